@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 
 from usdsparkle.scene import gprims
-from usdsparkle.scene.blackbody import blackbody_rgb
 from usdsparkle.scene.frames import orthonormal_tangent, vertex_tangents
 from usdsparkle.scene.surface import PolygonMesh, Primvar, build_surfaces
 from usdsparkle.scene.topology import TopologyError, triangulate
@@ -197,19 +196,3 @@ def test_gprim_axis_rotates_the_shape():
     assert extent == pytest.approx([4.0, 2.0, 2.0], rel=1e-3)
 
 
-def test_blackbody_6500_is_near_white_and_low_is_red():
-    assert blackbody_rgb(6500.0) == pytest.approx((1.0, 1.0, 1.0), abs=0.06)
-    r, g, b = blackbody_rgb(2000.0)
-    assert r > g > b
-    r, g, b = blackbody_rgb(15000.0)
-    assert b > g > r
-    for t in (1000.0, 3000.0, 6500.0, 20000.0):
-        rgb = np.asarray(blackbody_rgb(t))
-        assert rgb @ [0.2126, 0.7152, 0.0722] == pytest.approx(1.0)
-
-
-def test_blackbody_agrees_with_usdlux():
-    from pxr import UsdLux
-    for t in (2000.0, 4000.0, 6500.0, 9000.0):
-        assert blackbody_rgb(t) == pytest.approx(tuple(UsdLux.BlackbodyTemperatureAsRgb(t)),
-                                                 rel=0.03, abs=0.01)

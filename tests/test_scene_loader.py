@@ -573,6 +573,10 @@ def test_dome_cylinder_and_color_temperature():
     cyl.GetColorTemperatureAttr().Set(2500.0)
     r, g, b = {l.prim_path: l for l in load_scene(stage).lights}["/Cyl"].radiance
     assert r > g > b
+    # The tint is UsdLux's own table (what Storm draws), not a second blackbody model.
+    from pxr import UsdLux
+    expected = np.asarray(UsdLux.BlackbodyTemperatureAsRgb(2500.0))
+    assert np.array([r, g, b]) / (r + g + b) == pytest.approx(expected / expected.sum(), rel=1e-6)
 
 
 def test_default_camera_light_gives_unit_irradiance_at_the_centre():

@@ -1,6 +1,6 @@
 """UsdLux lights -> LightData in world space and metres.
 
-Le = intensity x 2^exposure x color (x blackbody(colorTemperature) when enabled). With
+Le = intensity x 2^exposure x color (x UsdLux.BlackbodyTemperatureAsRgb(colorTemperature) when enabled). With
 `normalize` on, Le is divided by the light's world-space emitting area (sphere 4 pi r^2,
 rect w h, disk pi r^2, cylinder 2 pi r l); a normalized DistantLight is divided by its solid
 angle 2 pi (1 - cos(angle / 2)) so that its irradiance equals the intensity (UsdLux treats a
@@ -18,7 +18,6 @@ import math
 import numpy as np
 from pxr import Sdf, Usd, UsdLux
 
-from .blackbody import blackbody_rgb
 from .types import LightData
 
 RANGE_IRRADIANCE = 1e-3
@@ -49,7 +48,9 @@ def _emission(light: UsdLux.LightAPI, tc: Usd.TimeCode) -> np.ndarray:
     rgb = np.asarray(light.GetColorAttr().Get(tc), dtype=np.float64)
     le = intensity * 2.0 ** exposure * rgb
     if light.GetEnableColorTemperatureAttr().Get(tc):
-        le = le * np.asarray(blackbody_rgb(float(light.GetColorTemperatureAttr().Get(tc))))
+        # UsdLux's own blackbody table, the colour Storm and usdview use.
+        le = le * np.asarray(UsdLux.BlackbodyTemperatureAsRgb(
+            float(light.GetColorTemperatureAttr().Get(tc))))
     return le
 
 
