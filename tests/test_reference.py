@@ -412,7 +412,7 @@ def test_rgb_intensity():
 
 
 def _canonical_i_total(P, C, N, seed):
-    """Scalar transcription of sparkle-model.md steps 1-6 with the paper's parameters."""
+    """Scalar transcription of docs/model.md Part 1, steps 1-6, with the paper's parameters."""
     rs_all = [tuple(float(c) for c in row) for row in seed_vectors(seed, 3)]
     dist = math.dist(P, C)
     z = math.floor(math.log2(0.3 * dist + 3) / 0.37851162325)

@@ -1,6 +1,6 @@
 """Float64 reference of the multi-grid flake intensity I_total (canonical steps 1-6).
 
-Implements `shared/docs/sparkle-model.md` ("Per shading point") plus what docs/model.md adds
+Implements docs/model.md Part 1 (the canonical reading, "For each seed") plus what its Part 2 adds
 (size, falloff, peak, per-flake colour variation, distance fade, r_s from pcg3d), written
 independently of the GLSL shader so that tests can compare two implementations of one function.
 Inputs P, C, N are in sparkle space, metres; everything is vectorised over points (..., 3).
@@ -8,7 +8,7 @@ Inputs P, C, N are in sparkle space, metres; everything is vectorised over point
 With the paper's parameters (size 1, falloff 1, peak 20, no colour variation, no fade, 3 seeds,
 3 instances) the result is exactly the canonical reading: the additions only generalise it.
 
-Stiff and extreme cases (the list at the end of sparkle-model.md) and how this code survives
+Stiff and extreme cases (the list at the end of docs/model.md Part 1) and how this code survives
 them. No NaN or Inf leaves for finite inputs and parameters in their PARAMETERS ranges;
 `I_total <= peak * seeds * instances` (x (1 + colorVariation) per RGB component):
 
