@@ -162,6 +162,12 @@ def bench(scenes, frame_spec, max_frames, resolution, methods_text, warmup, repe
             raise InputError(f"{path}: is a folder, expected a file path")
     if plot_path and Path(plot_path).suffix.lower() != ".png":
         raise InputError(f"--plot {plot_path}: the figure is written as PNG (use a .png path)")
+    if plot_path:
+        from usdsparkle.bench.plot import PlotUnavailable, require_pyplot
+        try:
+            require_pyplot()
+        except PlotUnavailable as exc:
+            raise InputError(f"--plot {plot_path}: {exc}") from None
     missing = [s for s in scenes if not Path(s).is_file()]
     if missing:
         raise InputError(f"{missing[0]}: no such scene file")

@@ -1,5 +1,5 @@
 """usdsparkle bench: JSON schema, interleaving, scene stats, error figures against the float64
-reference, Pareto front, markdown, plot and exit codes. Tiny resolutions and few frames; no
+reference, Pareto front, markdown, plot (matplotlib) and exit codes. Tiny resolutions and few frames; no
 assertion depends on a measured time."""
 from __future__ import annotations
 
@@ -291,3 +291,13 @@ def test_paper_tables_put_methods_in_rows_and_objects_in_columns():
     assert "| multigrid | 20.0 | 12.0 |" in text and "| none | 5.00 | 4.00 |" in text
     assert "Table III" not in text  # no 3-light scene measured
     assert "| multigrid | 40.0 | 41.0 | 39.0 |" in text  # Table IV: average, max, min
+
+
+def test_plot_without_matplotlib_exits_2_with_the_install_line(cli_runner, monkeypatch, tmp_path):
+    import sys
+    monkeypatch.setitem(sys.modules, "matplotlib", None)  # import matplotlib -> ImportError
+    result = cli_runner.invoke(cli, ["bench", str(PLANE_1), "--plot", str(tmp_path / "p.png"),
+                                     "--no-error", "--no-temporal"])
+    assert result.exit_code == 2, result.output
+    assert "usdsparkle[bench]" in result.output and "Traceback" not in result.output
+    assert not (tmp_path / "p.png").exists()
