@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 
+from ..scene.lights import default_camera_light as scene_default_light
 from ..scene.types import LightData, Scene
 from .variants import LIGHT_GROUPS
 
@@ -26,14 +27,9 @@ def light_group(light: LightData) -> str:
 
 
 def default_camera_light(scene: Scene) -> LightData:
-    """docs/model.md: with no light in the scene, a point light at the camera whose irradiance
-    at the scene's centre is E = 1: Le pi r^2 = d_centre^2 with r = 1 m (as the loader does)."""
-    camera = scene.camera.position
-    centre = 0.5 * (np.asarray(scene.bounds_min, float) + np.asarray(scene.bounds_max, float))
-    d2 = max(float(np.dot(centre - camera, centre - camera)), 1e-12)
-    le = d2 / math.pi
-    return LightData(prim_path="<default camera light>", kind="point", radiance=(le, le, le),
-                     position=tuple(float(c) for c in camera), radius=1.0)
+    """docs/model.md: with no light in the scene, the camera's headlight (as the loader
+    makes it): a distant light along the viewing axis with unit irradiance."""
+    return scene_default_light(scene.camera.camera_to_world)
 
 
 def aabb_distance(point: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:

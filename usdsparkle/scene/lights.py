@@ -8,7 +8,7 @@ normalized distant light's intensity as illuminance).
 
 `range` (metres) is the distance beyond which the light's irradiance, by the docs/model.md
 formulas and its brightest channel, is below RANGE_IRRADIANCE, i.e. one thousandth of the
-irradiance (1) that the default camera light gives the scene's centre. Distant and dome lights
+irradiance (1) that the default camera light gives the scene. Distant and dome lights
 have an infinite range.
 """
 from __future__ import annotations
@@ -147,13 +147,12 @@ def _rgb(le: np.ndarray) -> tuple[float, float, float]:
     return tuple(float(c) for c in le)
 
 
-def default_camera_light(camera_position: np.ndarray, scene_centre: np.ndarray) -> LightData:
-    """The light used when the stage has none (docs/model.md): a point light at the camera
-    with Le pi r^2 = d^2 (r = 1 m), so the scene's centre, d metres away, gets E = 1."""
-    d2 = float(np.sum((np.asarray(scene_centre) - np.asarray(camera_position)) ** 2))
-    d2 = max(d2, 1e-12)
-    le = d2 / math.pi
-    return LightData(prim_path=DEFAULT_LIGHT_PATH, kind="point", radiance=(le, le, le),
-                     position=tuple(float(c) for c in camera_position),
-                     direction=_unit(np.asarray(scene_centre) - np.asarray(camera_position)),
-                     radius=1.0, range=math.sqrt(d2 / RANGE_IRRADIANCE))
+def default_camera_light(camera_to_world: np.ndarray) -> LightData:
+    """The light used when the stage has none (docs/model.md): a headlight, as usdview's and
+    usdrecord's camera light, i.e. a distant light along the camera's viewing axis (its local
+    -Z) with unit irradiance E = 1 on a plane facing it, whatever the stage's units, the
+    camera's distance or the scene's size."""
+    forward = -np.asarray(camera_to_world, dtype=np.float64)[:3, 2]
+    return LightData(prim_path=DEFAULT_LIGHT_PATH, kind="distant", radiance=(1.0, 1.0, 1.0),
+                     position=tuple(float(c) for c in np.asarray(camera_to_world)[:3, 3]),
+                     direction=_unit(forward), angle=0.0)

@@ -193,7 +193,7 @@ class StageScene:
         else:
             camera = framing_camera(lo, hi, self.up_axis)
         if not lights:
-            lights.append(default_camera_light(camera.position, 0.5 * (np.asarray(lo) + hi)))
+            lights.append(default_camera_light(camera.camera_to_world))
         self._sink.extend(warnings)
         return Scene(source=self.source, time=t, meters_per_unit=mpu, up_axis=self.up_axis,
                      camera=camera, meshes=meshes, materials=materials, lights=lights,
