@@ -15,6 +15,8 @@ from .types import CameraData
 LENS_UNIT = Gf.Camera.FOCAL_LENGTH_UNIT  # 0.1 scene units
 FRAMING_FOCAL_LENGTH = 0.050  # metres (usdrecord's 50 mm default camera)
 FRAMING_APERTURE = (0.036, 0.024)  # metres
+FRAMING_AZIMUTH = 35.0  # degrees from the front axis towards +X
+FRAMING_ELEVATION = 25.0  # degrees above the horizon
 
 
 def rigid(m: np.ndarray) -> np.ndarray:
@@ -50,24 +52,38 @@ def read_camera(prim: Usd.Prim, world: np.ndarray, tc: Usd.TimeCode, mpu: float)
         near=float(near) * mpu, far=float(far) * mpu)
 
 
-def framing_camera(bounds_min, bounds_max, up_axis: str) -> CameraData:
-    """A 50 mm camera that sees the whole world box, as usdrecord makes when the stage has no
-    camera: looking down -Z with +Y up on a Y-up stage, along +Y with +Z up on a Z-up stage.
+def framing_view_axes(up_axis: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """World (right, up, back) axes of the framing camera: a three-quarter view, turned
+    FRAMING_AZIMUTH degrees from the stage's front axis (+Z on a Y-up stage, -Y on a Z-up
+    one) towards +X and raised FRAMING_ELEVATION degrees. A card facing the front, one facing
+    the side and a ground plane are all seen obliquely, never edge-on."""
+    az, el = np.radians(FRAMING_AZIMUTH), np.radians(FRAMING_ELEVATION)
+    if up_axis == "Z":
+        front, side, up_world = -np.eye(3)[1], np.eye(3)[0], np.eye(3)[2]
+    else:
+        front, side, up_world = np.eye(3)[2], np.eye(3)[0], np.eye(3)[1]
+    back = np.cos(el) * (np.cos(az) * front + np.sin(az) * side) + np.sin(el) * up_world
+    right = np.cross(up_world, back)
+    right /= np.linalg.norm(right)
+    up = np.cross(back, right)
+    return right, up, back
 
-    The distance is the smallest at which every corner of the box lies inside the narrower
-    half-angle in both directions, so the box stays in view whatever the image's aspect ratio
-    conforms the aperture to.
+
+def framing_camera(bounds_min, bounds_max, up_axis: str) -> CameraData:
+    """A 50 mm camera that sees the whole world box when the stage has no camera, from the
+    three-quarter view of `framing_view_axes`. (usdrecord's own framing camera looks straight
+    down the front axis, which shows a ground plane edge-on: nothing at all.)
+
+    The distance is the smallest at which the box's projection onto the image plane lies
+    inside the narrower half-angle in both directions, so the box stays in view whatever
+    the image's aspect ratio conforms the aperture to.
     """
     lo, hi = np.asarray(bounds_min, dtype=np.float64), np.asarray(bounds_max, dtype=np.float64)
     if not np.all(hi >= lo):
         lo, hi = np.full(3, -0.5), np.full(3, 0.5)
     centre = 0.5 * (lo + hi)
     half = np.maximum(0.5 * (hi - lo), 1e-4 * max(float(np.max(hi - lo)), 1e-3))
-    # Camera axes in world: right, up, back (the camera looks along -back).
-    if up_axis == "Z":
-        right, up, back = np.eye(3)[0], np.eye(3)[2], -np.eye(3)[1]
-    else:
-        right, up, back = np.eye(3)[0], np.eye(3)[1], np.eye(3)[2]
+    right, up, back = framing_view_axes(up_axis)  # the camera looks along -back
     tan_half = 0.5 * min(FRAMING_APERTURE) / FRAMING_FOCAL_LENGTH
     lateral = max(abs(float(half @ np.abs(right))), abs(float(half @ np.abs(up))))
     depth = float(half @ np.abs(back))
