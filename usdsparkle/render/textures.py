@@ -2,6 +2,8 @@
 
 - `sourceColorSpace` auto: 8-bit images are sRGB, others raw. sRGB 8-bit images upload as
   SRGB8_ALPHA8 so the GPU decodes before filtering; sRGB float images are decoded here.
+- Alpha is read unassociated (scene/images.py): rgb keeps its colour where alpha < 1; the
+  shader premultiplies its output for the blend.
 - Channels expand to RGBA as UsdUVTexture reads them: 1 -> (r, r, r, 1), 2 -> (r, r, r, g),
   3 -> (r, g, b, 1). Rows are flipped so st (0, 0) is the image's bottom-left corner.
 - Wrap `useMetadata` reads the file's `wrapmodes` attribute (e.g. "periodic,clamp") and falls
@@ -17,6 +19,7 @@ import moderngl
 import numpy as np
 import OpenImageIO as oiio
 
+from ..scene.images import open_texture
 from ..scene.types import TextureRef
 
 GL_SRGB8_ALPHA8 = 0x8C43
@@ -55,7 +58,7 @@ def _expand_rgba(pixels: np.ndarray) -> np.ndarray:
 
 def load_texture(ctx: moderngl.Context, path: str, color_space: str) -> GpuTexture:
     """Read `path` with OpenImageIO and upload it with mipmaps (trilinear, anisotropic)."""
-    buf = oiio.ImageBuf(path)
+    buf = open_texture(path)
     if buf.has_error:
         raise TextureReadError(f"{path}: {buf.geterror()}")
     spec = buf.spec()

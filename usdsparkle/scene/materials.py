@@ -22,6 +22,7 @@ from pxr import Ar, Sdf, Usd, UsdShade
 from ..material import SparkleParamError, has_sparkle, read_sparkle_params
 from ..params import SparkleParams
 from .errors import SceneError
+from .images import open_texture
 from .types import MaterialData, TextureRef
 
 # UsdPreviewSurface inputs and their fallbacks (UsdPreviewSurface specification 2.5).
@@ -270,7 +271,7 @@ def constant_texture_value(ref: TextureRef, st) -> float | tuple[float, ...] | N
     import OpenImageIO as oiio
     import numpy as np
 
-    buf = oiio.ImageBuf(ref.file)
+    buf = open_texture(ref.file)
     if buf.has_error:
         return None
     spec = buf.spec()
