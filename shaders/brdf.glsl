@@ -34,10 +34,14 @@ float smithVisibility(float NL, float NV, float alpha) {
     return 0.5 / max(gv + gl, 1e-8);
 }
 
-// Outgoing radiance from one light of irradiance E (on a plane facing the light) along L.
-vec3 shadeLight(Surface s, vec3 N, vec3 V, vec3 L, vec3 E) {
+// Outgoing radiance from one light of irradiance E (on a plane facing the light) along L,
+// added to two sums: the diffuse body, which UsdPreviewSurface's opacity covers, and the
+// specular and clearcoat reflection, which it does not (clear glass, opacity 0, still
+// reflects: the UsdPreviewSurface spec's opacity).
+void shadeLight(Surface s, vec3 N, vec3 V, vec3 L, vec3 E, inout vec3 diffuseSum,
+                inout vec3 specularSum) {
     float NL = dot(N, L);
-    if (NL <= 0.0) return vec3(0.0);
+    if (NL <= 0.0) return;
     float NV = max(dot(N, V), 1e-4);
     vec3 H = safeNormalize(L + V, N);
     float NH = clamp(dot(N, H), 0.0, 1.0);
@@ -45,13 +49,14 @@ vec3 shadeLight(Surface s, vec3 N, vec3 V, vec3 L, vec3 E) {
     vec3 F = fresnelSchlick(s.F0, s.F90, VH);
     vec3 spec = F * (ggxD(NH, s.alpha) * smithVisibility(NL, NV, s.alpha));
     vec3 diffuse = (1.0 - F) * s.diffuseAlbedo / PI;
-    vec3 base = diffuse + spec;
     if (s.clearcoat > 0.0) {
         float Fc = fresnelSchlick(vec3(0.04), vec3(1.0), VH).x * s.clearcoat;
         float coat = Fc * ggxD(NH, s.clearcoatAlpha) * smithVisibility(NL, NV, s.clearcoatAlpha);
-        base = base * (1.0 - Fc) + vec3(coat);
+        diffuse *= 1.0 - Fc;
+        spec = spec * (1.0 - Fc) + vec3(coat);
     }
-    return base * E * NL;
+    diffuseSum += diffuse * E * NL;
+    specularSum += spec * E * NL;
 }
 
 // Analytic fit of the split-sum environment BRDF (Karis 2014, "mobile" approximation).
@@ -63,15 +68,20 @@ vec2 environmentBRDF(float roughness, float NV) {
     return vec2(-1.04, 1.04) * a004 + r.zw;
 }
 
-// Radiance from a uniform dome of radiance Le (ambient term, scaled by occlusion).
-vec3 shadeDome(Surface s, vec3 N, vec3 V, vec3 Le) {
+// Radiance from a uniform dome of radiance Le (ambient term, scaled by occlusion), split
+// like shadeLight.
+void shadeDome(Surface s, vec3 N, vec3 V, vec3 Le, inout vec3 diffuseSum,
+               inout vec3 specularSum) {
     float NV = clamp(dot(N, V), 1e-4, 1.0);
     vec2 ab = environmentBRDF(sqrt(s.alpha), NV);
-    vec3 base = s.diffuseAlbedo + s.F0 * ab.x + s.F90 * ab.y;
+    vec3 diffuse = s.diffuseAlbedo;
+    vec3 spec = s.F0 * ab.x + s.F90 * ab.y;
     if (s.clearcoat > 0.0) {
         vec2 cab = environmentBRDF(sqrt(s.clearcoatAlpha), NV);
         float coat = s.clearcoat * (0.04 * cab.x + cab.y);
-        base = base * (1.0 - coat) + vec3(coat);
+        diffuse *= 1.0 - coat;
+        spec = spec * (1.0 - coat) + vec3(coat);
     }
-    return base * Le * s.occlusion;
+    diffuseSum += diffuse * Le * s.occlusion;
+    specularSum += spec * Le * s.occlusion;
 }

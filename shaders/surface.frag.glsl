@@ -175,12 +175,13 @@ void main() {
                                    v_objView, v_rel, dist, u_ortho != 0);
     vec3 glintSum = vec3(0.0);  // sum over lights of the glint radiance (before u_glColor)
 #endif
-    vec3 color = surf.emissive;
+    vec3 color = surf.emissive;      // covered by the opacity
+    vec3 specular = vec3(0.0);       // reflection: not covered (UsdPreviewSurface opacity)
     vec3 wardSum = vec3(0.0);  // sum over lights of s * E_light (eq 11)
     for (int i = SPHERE_BEGIN; i < SPHERE_BEGIN + N_SPHERE; ++i) {
         vec3 L, E;
         sphereLight(i, v_rel, L, E);
-        color += shadeLight(surf, N, V, L, E);
+        shadeLight(surf, N, V, L, E, color, specular);
 #if WITH_SPARKLE
         if (SPARKLE != 0) wardSum += sparkleWard(N, T, B, V, L) * E * MULTIGRID_POINT_WEIGHT;
 #endif
@@ -191,7 +192,7 @@ void main() {
     for (int i = DISTANT_BEGIN; i < DISTANT_BEGIN + N_DISTANT; ++i) {
         vec3 L, E;
         distantLight(i, L, E);
-        color += shadeLight(surf, N, V, L, E);
+        shadeLight(surf, N, V, L, E, color, specular);
 #if WITH_SPARKLE
         if (SPARKLE != 0) wardSum += sparkleWard(N, T, B, V, L) * E * MULTIGRID_POINT_WEIGHT;
 #endif
@@ -202,7 +203,7 @@ void main() {
     for (int i = RECT_BEGIN; i < DISK_BEGIN + N_DISK; ++i) {  // rect and disk: same formula
         vec3 L, E;
         areaLight(i, v_rel, L, E);
-        color += shadeLight(surf, N, V, L, E);
+        shadeLight(surf, N, V, L, E, color, specular);
 #if WITH_SPARKLE
         if (SPARKLE != 0) wardSum += sparkleWard(N, T, B, V, L) * E;
 #endif
@@ -212,7 +213,7 @@ void main() {
     }
     for (int i = DOME_BEGIN; i < DOME_BEGIN + N_DOME; ++i) {
         vec3 Le = domeRadiance(i);
-        color += shadeDome(surf, N, V, Le);
+        shadeDome(surf, N, V, Le, color, specular);
 #if WITH_SPARKLE
         // For the sparkle a dome is one light from the mirror direction with E = Le pi.
         if (SPARKLE != 0) wardSum += sparkleWard(N, T, B, V, reflect(-V, N)) * (Le * PI);
@@ -248,7 +249,7 @@ void main() {
 #endif
     color += sparkle;
 
-    o_beauty = vec4(color * alpha, alpha);  // premultiplied
+    o_beauty = vec4(color * alpha + specular, alpha);  // premultiplied
 #if WITH_AOVS
     o_sparkle = vec4(sparkle * alpha, alpha);
     o_normal = vec4(N * alpha, alpha);
