@@ -486,8 +486,15 @@ def test_no_camera_frames_the_bounds(up):
                         for z in (lo[2], hi[2])])
     x, y = _project(camera, corners)
     assert (np.abs(x) <= 1).all() and (np.abs(y) <= 1).all()
-    up_world = camera.camera_to_world[:3, 1]
-    assert up_world == pytest.approx([0, 1, 0] if up == "Y" else [0, 0, 1])
+    # A three-quarter view without roll: the image's x axis is level, its y axis points up,
+    # and the camera looks down at the box from the front and a side.
+    world_up = np.array([0, 1, 0] if up == "Y" else [0, 0, 1], float)
+    right, image_up, back = (camera.camera_to_world[:3, i] for i in range(3))
+    assert float(right @ world_up) == pytest.approx(0.0, abs=1e-12)
+    assert float(image_up @ world_up) > 0.5
+    assert float(back @ world_up) > 0.1  # above the box, looking down
+    front = np.array([0, 0, 1] if up == "Y" else [0, -1, 0], float)
+    assert 0.1 < float(back @ front) < 0.99 and float(back @ [1, 0, 0]) > 0.1
 
 
 # -- lights --------------------------------------------------------------------------------
@@ -579,16 +586,16 @@ def test_dome_cylinder_and_color_temperature():
     assert np.array([r, g, b]) / (r + g + b) == pytest.approx(expected / expected.sum(), rel=1e-6)
 
 
-def test_default_camera_light_gives_unit_irradiance_at_the_centre():
+def test_default_camera_light_is_a_unit_headlight():
     stage = new_stage()
     UsdGeom.Sphere.Define(stage, "/Ball")
     scene = load_scene(stage)
     (light,) = scene.lights
-    assert light.prim_path == DEFAULT_LIGHT_PATH and light.kind == "point"
-    centre = 0.5 * (np.array(scene.bounds_min) + scene.bounds_max)
-    d2 = np.sum((np.array(light.position) - centre) ** 2)
-    assert light.position == pytest.approx(tuple(scene.camera.position))
-    assert light.radiance[0] * math.pi * light.radius ** 2 / d2 == pytest.approx(1.0)
+    assert light.prim_path == DEFAULT_LIGHT_PATH and light.kind == "distant"
+    # Along the camera's viewing axis (its -Z), unit irradiance at any distance.
+    forward = -scene.camera.camera_to_world[:3, 2]
+    assert light.direction == pytest.approx(tuple(forward / np.linalg.norm(forward)))
+    assert light.angle == 0.0 and light.radiance == pytest.approx((1.0, 1.0, 1.0))
 
 
 def test_invisible_light_is_skipped():
