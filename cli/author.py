@@ -1,6 +1,7 @@
 """`usdsparkle author`: create or edit a sparkle material in a USD layer."""
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import click
@@ -87,6 +88,8 @@ def author(file: Path, material_path: str, create: bool, bind_paths: tuple[str, 
     byte-for-byte unchanged. The layer is written atomically (temporary file, then rename).
     """
     values = _parse_sets(sets)
+    if time is not None and not math.isfinite(time):
+        raise InputError(f"--time {time}: a time code must be a finite number")
     if not Sdf.Path.IsValidPathString(material_path) or not Sdf.Path(material_path).IsAbsolutePath():
         raise InputError(f"--material {material_path!r}: not an absolute prim path")
     stage = _open_stage(file, create)
@@ -114,7 +117,10 @@ def author(file: Path, material_path: str, create: bool, bind_paths: tuple[str, 
                              "cannot carry a material binding")
         targets.append(gprim)
 
-    material = apply_sparkle(prim, values, time)
+    try:
+        material = apply_sparkle(prim, values, time)
+    except ValueError as exc:
+        raise InputError(f"{file}: {exc}; nothing was written") from None
     for gprim in targets:
         UsdShade.MaterialBindingAPI.Apply(gprim).Bind(material)
 

@@ -26,22 +26,14 @@ def parse_resolution(text: str) -> tuple[int, int]:
 
 
 def parse_frames(spec: str) -> list[float]:
-    """Time codes of a usdrecord FrameSpec (`101`, `1:24`, `1:24x2`, `1,5,9:12`)."""
-    from pxr import Tf, UsdUtils
+    """Time codes of a usdrecord FrameSpec (`101`, `1:24`, `1:24x2`, `1,5,9:12`), parsed and
+    bounded by usdsparkle.framespec (never by UsdUtils, which crashes on `1:` and `inf`)."""
+    from usdsparkle.framespec import FrameSpecError, parse_frame_spec
 
-    times: list[float] = []
-    for part in spec.split(","):
-        try:
-            rng = UsdUtils.TimeCodeRange.CreateFromFrameSpec(part.strip())
-        except (Tf.ErrorException, ValueError):
-            raise InputError(f"--frames {spec!r}: not a frame spec "
-                             "(expected e.g. 101, 1:24 or 1:24x2)") from None
-        if not rng.IsValid():
-            raise InputError(f"--frames {spec!r}: not a frame spec (expected e.g. 1:24 or 1:24x2)")
-        times += [float(t.GetValue()) for t in rng]
-    if not times:
-        raise InputError(f"--frames {spec!r}: selects no frame")
-    return times
+    try:
+        return parse_frame_spec(spec)
+    except FrameSpecError as exc:
+        raise InputError(f"--frames {spec!r}: {exc}") from None
 
 
 def frame_path(output: str, time: float) -> Path:

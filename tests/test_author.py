@@ -141,3 +141,60 @@ def test_interrupted_write_keeps_old_file(tmp_path, monkeypatch):
         atomic.save_layer_atomically(layer)
     assert target.read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.usda"]
+
+
+def _typed_input_scene(path, declaration):
+    path.write_text('#usda 1.0\ndef Material "M" {\n    ' + declaration + '\n}\n')
+    return path
+
+
+@pytest.mark.parametrize("declaration, value", [
+    ('string inputs:sparkle:scale = "big"', "scale=50"),
+    ("int inputs:sparkle:intensity = 2", "intensity=0.5"),
+    ("float inputs:sparkle:color = 1", "color=1,1,1"),
+    ("rel inputs:sparkle:seed", "seed=4"),
+])
+def test_type_clash_with_existing_opinion_is_refused(cli_runner, tmp_path, declaration, value):
+    target = _typed_input_scene(tmp_path / "scene.usda", declaration)
+    before = target.read_bytes()
+    r = cli_runner.invoke(cli, ["author", str(target), "--material", "/M", "--set", value])
+    assert r.exit_code == 2, r.output
+    name = value.split("=")[0]
+    assert f"/M.inputs:sparkle:{name}" in r.output and "scene.usda" in r.output
+    assert "Traceback" not in r.output
+    assert target.read_bytes() == before
+    assert Usd.Stage.Open(str(target)), "the layer must stay parseable"
+
+
+def test_type_clash_names_the_sublayer_holding_it(cli_runner, tmp_path):
+    _typed_input_scene(tmp_path / "looks.usda", 'string inputs:sparkle:scale = "big"')
+    root = tmp_path / "shot.usda"
+    root.write_text('#usda 1.0\n(\n    subLayers = [@looks.usda@]\n)\n')
+    before = root.read_bytes()
+    r = cli_runner.invoke(cli, ["author", str(root), "--material", "/M", "--set", "scale=50"])
+    assert r.exit_code == 2, r.output
+    assert "looks.usda" in r.output and "declared string" in r.output
+    assert root.read_bytes() == before
+
+
+def test_matching_existing_type_is_edited(cli_runner, tmp_path):
+    target = _typed_input_scene(tmp_path / "scene.usda", "float inputs:sparkle:scale = 10")
+    r = cli_runner.invoke(cli, ["author", str(target), "--material", "/M", "--set", "scale=50"])
+    assert r.exit_code == 0, r.output
+    stage = Usd.Stage.Open(str(target))
+    assert stage.GetPrimAtPath("/M").GetAttribute("inputs:sparkle:scale").Get() == 50
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--set", "scale=1e39"], "32-bit float"),
+    (["--set", "color=1,-1e39,1"], "32-bit float"),
+    (["--set", "intensity=inf"], "finite"),
+    (["--time", "nan", "--set", "scale=3"], "finite"),
+])
+def test_values_beyond_float32_are_refused(cli_runner, tmp_path, args, message):
+    target = _scene(tmp_path / "scene.usda")
+    before = target.read_bytes()
+    r = cli_runner.invoke(cli, ["author", str(target), "--material", "/Looks/Existing"] + args)
+    assert r.exit_code == 2, r.output
+    assert message in r.output and "Traceback" not in r.output
+    assert target.read_bytes() == before

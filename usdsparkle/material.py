@@ -32,6 +32,35 @@ def has_sparkle(prim: Usd.Prim) -> bool:
     return prim.IsValid() and SCHEMA_NAME in prim.GetAppliedSchemas()
 
 
+def authoring_clashes(prim: Usd.Prim, names) -> list[str]:
+    """Why each of the inputs `names` (schema short names) cannot be authored on `prim` as the
+    schema's type: an existing opinion in some layer declares it with another value type (a
+    `string inputs:sparkle:scale`), or the name is taken by a relationship. Writing a float
+    over such an opinion would leave a layer that USD cannot parse or a value no tool reads.
+    Empty when every input can be authored."""
+    clashes = []
+    for name in names:
+        spec = SPEC_BY_NAME[name]
+        expected = _SDF_TYPES[spec.usd_type]
+        prop = prim.GetProperty(spec.attr_name)
+        if not prop:
+            continue
+        for prop_spec in prop.GetPropertyStack(Usd.TimeCode.Default()):
+            layer = prop_spec.layer.identifier
+            if not isinstance(prop_spec, Sdf.AttributeSpec):
+                clashes.append(f"{prim.GetPath()}.{spec.attr_name} is a relationship in "
+                               f"{layer}, not a {expected} attribute")
+                break
+            if prop_spec.typeName.type != expected.type:
+                clashes.append(f"{prim.GetPath()}.{spec.attr_name} is declared "
+                               f"{prop_spec.typeName} in {layer}, the schema declares "
+                               f"{expected}: a {spec.usd_type} value cannot be written over "
+                               f"that opinion (fix or remove the {prop_spec.typeName} "
+                               f"declaration first)")
+                break
+    return clashes
+
+
 def _to_usd(spec: ParamSpec, value: Any) -> Any:
     if spec.usd_type == "color3f":
         return Gf.Vec3f(*(float(c) for c in value))
@@ -50,8 +79,9 @@ def apply_sparkle(material: UsdShade.Material | Usd.Prim,
     `values` is a SparkleParams (every input is authored) or a mapping keyed by schema short
     name (`roughnessX`) or field name (`roughness_x`), of which only the given keys are
     authored; the rest keep the schema fallbacks. `time` authors time samples instead of
-    defaults. Raises ValueError for a prim that is not a Material, an unknown name or an
-    out-of-range value, before anything is written.
+    defaults. Raises ValueError for a prim that is not a Material, an unknown name, an
+    out-of-range value or an input whose existing opinion has another type
+    (`authoring_clashes`), before anything is written.
     """
     prim = material.GetPrim() if isinstance(material, UsdShade.Material) else material
     if not prim.IsA(UsdShade.Material):
@@ -72,6 +102,9 @@ def apply_sparkle(material: UsdShade.Material | Usd.Prim,
             if why is not None:
                 raise ValueError(f"{spec.name}: {why}")
             items[spec.name] = value
+    clashes = authoring_clashes(prim, items)
+    if clashes:
+        raise ValueError("; ".join(clashes))
     prim.AddAppliedSchema(SCHEMA_NAME)
     mat = UsdShade.Material(prim)
     when = Usd.TimeCode.Default() if time is None else Usd.TimeCode(time)

@@ -18,6 +18,11 @@ METHODS = ("multigrid", "wang2016", "deliot2023", "hybrid", "zirr2016", "chermai
 QUALITIES = ("paper", "footprint", "smoothlod", "filtered")
 
 
+# The largest finite float32: float and color3f inputs are stored as 32-bit floats, so a
+# larger value would be written to the layer as inf.
+FLOAT32_MAX = 3.4028234663852886e38
+
+
 @dataclass(frozen=True)
 class ParamSpec:
     """One sparkle input: schema name, dataclass field, USD type name and valid range."""
@@ -61,6 +66,9 @@ class ParamSpec:
                 return f"must be an integer, got {c!r}"
             if not math.isfinite(c):
                 return f"must be finite, got {c!r}"
+            if self.usd_type != "int" and abs(c) > FLOAT32_MAX:
+                return (f"must fit a 32-bit float (magnitude <= {FLOAT32_MAX:.7g}; larger "
+                        f"values are stored as inf), got {_fmt(c)}")
             if self.minimum is not None and (c <= self.minimum if self.exclusive_min else c < self.minimum):
                 return f"must be {self.range_text()}, got {_fmt(c)}"
             if self.maximum is not None and c > self.maximum:
