@@ -187,7 +187,7 @@ def test_matching_existing_type_is_edited(cli_runner, tmp_path):
 
 @pytest.mark.parametrize("args, message", [
     (["--set", "scale=1e39"], "32-bit float"),
-    (["--set", "color=1,-1e39,1"], "32-bit float"),
+    (["--set", "color=1,1e39,1"], "32-bit float"),
     (["--set", "intensity=inf"], "finite"),
     (["--time", "nan", "--set", "scale=3"], "finite"),
 ])

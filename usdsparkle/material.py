@@ -98,10 +98,11 @@ def apply_sparkle(material: UsdShade.Material | Usd.Prim,
             if spec is None:
                 raise ValueError(f"unknown sparkle input {key!r}; known: "
                                  + ", ".join(p.name for p in PARAMETERS))
-            why = spec.check(value)
-            if why is not None:
-                raise ValueError(f"{spec.name}: {why}")
             items[spec.name] = value
+    for name, value in items.items():
+        why = SPEC_BY_NAME[name].check_storable(value)
+        if why is not None:
+            raise ValueError(f"{name}: {why}")
     clashes = authoring_clashes(prim, items)
     if clashes:
         raise ValueError("; ".join(clashes))

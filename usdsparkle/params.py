@@ -66,13 +66,23 @@ class ParamSpec:
                 return f"must be an integer, got {c!r}"
             if not math.isfinite(c):
                 return f"must be finite, got {c!r}"
-            if self.usd_type != "int" and abs(c) > FLOAT32_MAX:
-                return (f"must fit a 32-bit float (magnitude <= {FLOAT32_MAX:.7g}; larger "
-                        f"values are stored as inf), got {_fmt(c)}")
             if self.minimum is not None and (c <= self.minimum if self.exclusive_min else c < self.minimum):
                 return f"must be {self.range_text()}, got {_fmt(c)}"
             if self.maximum is not None and c > self.maximum:
                 return f"must be {self.range_text()}, got {_fmt(c)}"
+        return None
+
+    def check_storable(self, value: Any) -> str | None:
+        """Why `value` cannot be stored in this input's USD type (None when it can): float and
+        color3f inputs are 32-bit, so a magnitude above FLOAT32_MAX would be written as inf.
+        (SparkleParams itself accepts float64 values: the reference evaluates them.)"""
+        why = self.check(value)
+        if why is not None or self.usd_type not in ("float", "color3f"):
+            return why
+        for c in (value if self.usd_type == "color3f" else (value,)):
+            if abs(c) > FLOAT32_MAX:
+                return (f"must fit a 32-bit float (magnitude <= {FLOAT32_MAX:.7g}; larger "
+                        f"values are stored as inf), got {_fmt(c)}")
         return None
 
 
@@ -277,7 +287,7 @@ def parse_value(spec: ParamSpec, text: str) -> Any:
         kind = {"color3f": "three comma-separated numbers", "int": "an integer",
                 "float": "a number"}[spec.usd_type]
         raise ValueError(f"{spec.name}={text!r} does not parse: expected {kind}") from None
-    why = spec.check(value)
+    why = spec.check_storable(value)
     if why is not None:
         raise ValueError(f"{spec.name}={text!r} is out of range: {why}")
     return value
