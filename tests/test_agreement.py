@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from usdsparkle.reference.image import reference_sparkle
-from usdsparkle.stability import onoff_disagreement, relative_l1
+from usdsparkle.metrics import onoff_disagreement, relative_l1
 
 SAMPLES = Path(__file__).resolve().parents[1] / "samples"
 WIDTH, HEIGHT = 128, 72

@@ -13,7 +13,8 @@ from usdsparkle.params import QUALITIES, SparkleParams
 from usdsparkle.reference import footprint as fp
 from usdsparkle.reference.sparkle import LOG2_1_3, lod_levels, sparkle_intensity
 from usdsparkle.resources import shaders_dir
-from usdsparkle.stability import relative_l1, run_all
+from usdsparkle.metrics import relative_l1
+from usdsparkle.stability import run_all
 from usdsparkle.stiff_cases import CASE_BY_NAME, plane_scene
 
 NEW_MODES = tuple(q for q in QUALITIES if q != "paper")

@@ -3,7 +3,8 @@ import numpy as np
 import pytest
 
 from usdsparkle.params import SparkleParams
-from usdsparkle.stability import relative_l1, run_all, run_case
+from usdsparkle.metrics import relative_l1
+from usdsparkle.stability import run_all, run_case
 from usdsparkle.stiff_cases import CASE_BY_NAME, STIFF_CASES
 
 # Every case the canonical model page lists must be here (names checked, not just counted).

@@ -12,6 +12,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from .metrics import (mean_difference_z, onoff_disagreement, relative_l1,
+                      relative_mean_difference)
 from .params import SparkleParams
 from .reference.image import (_world_from_instance, effective_params, reference_sparkle,
                               sample_geometry)
@@ -21,9 +23,6 @@ from .reference.lights import light_irradiance
 from .scene.types import Scene
 from .stiff_cases import STIFF_CASES, StiffCase
 
-# Radiance below this mean level (per pixel, linear) is invisible; relative errors are taken
-# against at least this much so that a case whose answer is ~0 does not divide by ~0.
-ERROR_FLOOR = 1e-3
 # A statistics case passes while its means differ by at most this many standard errors.
 Z_LIMIT = 4.0
 # Ward's alpha uses max(N.V, 1e-4) in both backends (docs/model.md).
@@ -46,35 +45,6 @@ class CaseResult:
 
     def as_json(self) -> dict:
         return asdict(self)
-
-
-def relative_l1(image: np.ndarray, reference: np.ndarray) -> float:
-    """sum |image - reference| / sum |reference|, the denominator floored at ERROR_FLOOR per
-    pixel so that near-black references do not inflate the figure."""
-    pixels = reference.shape[0] * reference.shape[1]
-    denom = max(float(np.abs(reference).sum()), ERROR_FLOOR * pixels)
-    return float(np.abs(image.astype(np.float64) - reference).sum() / denom)
-
-
-def relative_mean_difference(image: np.ndarray, reference: np.ndarray) -> float:
-    """|mean(image) - mean(reference)| / mean(reference), floored like relative_l1."""
-    denom = max(float(np.abs(reference).mean()), ERROR_FLOOR)
-    return float(abs(image.astype(np.float64).mean() - reference.mean()) / denom)
-
-
-def mean_difference_z(image: np.ndarray, reference: np.ndarray) -> float:
-    """|mean(image) - mean(reference)| in standard errors of the difference of two means of
-    per-pixel values (the pixels of a statistics case are float32 noise, so independent draws)."""
-    a = image.astype(np.float64).mean(axis=-1).ravel()
-    b = reference.mean(axis=-1).ravel()
-    se = np.sqrt(a.var() / a.size + b.var() / b.size)
-    diff = abs(a.mean() - b.mean())
-    return float(diff / se) if se > 0 else (0.0 if diff == 0 else float("inf"))
-
-
-def onoff_disagreement(image: np.ndarray, reference: np.ndarray, threshold: float = 1e-6) -> float:
-    """Fraction of pixels where one image sparkles and the other does not."""
-    return float(np.mean((image.max(axis=-1) > threshold) != (reference.max(axis=-1) > threshold)))
 
 
 def sparkle_bound(scene: Scene, visibility: dict[str, np.ndarray], width: int | None = None,

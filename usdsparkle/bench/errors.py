@@ -20,21 +20,9 @@ import numpy as np
 from ..reference.image import reference_sparkle
 from ..render.visibility import render_visibility
 from ..scene.types import Scene
-from ..stability import ERROR_FLOOR
+from ..metrics import relative_rmse
 from .pool import RendererPool
 from .quality import QualityConfig, authored_params, with_sparkle_params
-
-
-def relative_rmse(image: np.ndarray, reference: np.ndarray) -> float:
-    """sqrt(mean((image - reference)^2)) / sqrt(mean(reference^2)) over all pixels and
-    channels; the denominator is floored at ERROR_FLOOR (usdsparkle.stability) so a
-    near-black reference does not inflate the figure."""
-    image = np.asarray(image, np.float64)
-    reference = np.asarray(reference, np.float64)
-    if image.shape != reference.shape:
-        raise ValueError(f"image {image.shape} and reference {reference.shape} differ in shape")
-    rms_ref = float(np.sqrt(np.mean(reference * reference)))
-    return float(np.sqrt(np.mean((image - reference) ** 2))) / max(rms_ref, ERROR_FLOOR)
 
 
 def flip_available() -> bool:

@@ -17,6 +17,7 @@ import sys
 
 import numpy as np
 
+from ..metrics import relative_l1
 from ..params import METHODS
 
 OBJECTS = ("plane", "cube", "sphere", "model")
@@ -40,10 +41,6 @@ def frame_times(lights: int, width: int, height: int, repeats: int,
                 scene, repeats=repeats)
             out[method][obj] = float(np.mean(times))
     return out
-
-
-def relative_l1(image: np.ndarray, reference: np.ndarray) -> float:
-    return float(np.abs(image - reference).sum() / max(np.abs(reference).sum(), 1e-12))
 
 
 def hybrid_errors(width: int, height: int, ssaa: int, repeats: int) -> list[tuple]:
