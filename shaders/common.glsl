@@ -10,12 +10,14 @@ vec3 safeNormalize(vec3 v, vec3 fallback) {
 float maxComponent(vec3 v) { return max(v.x, max(v.y, v.z)); }
 
 // Orthonormal frame (T, B) around unit N from a candidate tangent. The candidate is
-// Gram-Schmidt re-orthonormalised; when it is (near) zero or parallel to N the frame is built
-// from N alone (Duff et al. 2017, "Building an orthonormal basis, revisited"). B = N x T.
+// Gram-Schmidt re-orthonormalised; when it is zero or parallel to N, |t| <= 1e-6 |candidate|
+// (relative, as usdsparkle/reference/ward.py: a scaled instance's tangent is not unit), the
+// frame is built from N alone (Duff et al. 2017, "Building an orthonormal basis, revisited").
+// B = N x T.
 void buildFrame(vec3 N, vec3 candidate, out vec3 T, out vec3 B) {
     vec3 t = candidate - dot(candidate, N) * N;
     float tt = dot(t, t);
-    if (tt > 1e-12) {
+    if (tt > 1e-12 * dot(candidate, candidate) && tt > 1e-36) {
         T = t * inversesqrt(tt);
     } else {
         float s = N.z >= 0.0 ? 1.0 : -1.0;

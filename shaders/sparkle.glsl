@@ -44,14 +44,18 @@ uniform double u_spPow13D[SPARKLE_LEVELS];
 #endif
 
 // Ward anisotropic specular of eq 11 for one light direction L, evaluated in log space:
-//   log s = (log k_s + log NL - log NV) / 2 + log NL - log(4 pi a_x a_y)
+//   log s = (log k_s + log NL - log max(NV, SPARKLE_NV_MIN)) / 2 + log NL - log(4 pi a_x a_y)
 //           - 2 (t1^2 + t2^2) / max(1 + H.N, 1e-6)
-// so beta's overflow and gamma's underflow at tiny roughness cancel before exp; log s is capped
-// at 40 (s <= 2.4e17). s = 0 when N.L or N.V <= 1e-30 (the paper: <= 0).
+// so beta's overflow and gamma's underflow at tiny roughness cancel before exp. The guards are
+// those of usdsparkle/reference/ward.py and docs/model.md: alpha uses max(N.V, 1e-4), log s is
+// capped at SPARKLE_LOG_S_MAX (s <= e^40 = 2.4e17, far from float32's 3.4e38 after the flake
+// sum and the irradiance multiply it), and s = 0 when N.L <= 0 or N.V <= 0.
+#define SPARKLE_NV_MIN 1e-4
+#define SPARKLE_LOG_S_MAX 40.0
 float sparkleWard(vec3 N, vec3 T, vec3 B, vec3 V, vec3 L) {
     float NL = dot(N, L);
     float NV = dot(N, V);
-    if (NL <= 1e-30 || NV <= 1e-30) return 0.0;
+    if (NL <= 0.0 || NV <= 0.0) return 0.0;
     vec3 H = safeNormalize(L + V, N);
     float HN = dot(H, N);
     float e;
@@ -62,9 +66,9 @@ float sparkleWard(vec3 N, vec3 T, vec3 B, vec3 V, vec3 L) {
     } else {
         e = max(1.0 - HN * HN, 0.0) * (u_spInvAx * u_spInvAx);  // (H.T)^2 + (H.B)^2 = 1 - (H.N)^2
     }
-    float logS = 0.5 * (u_spLogKs + log(NL) - log(NV)) + log(NL) - u_spLog4PiAxAy
-                 - 2.0 * e / max(1.0 + HN, 1e-6);
-    return exp(min(logS, 40.0));
+    float logS = 0.5 * (u_spLogKs + log(NL) - log(max(NV, SPARKLE_NV_MIN))) + log(NL)
+                 - u_spLog4PiAxAy - 2.0 * e / max(1.0 + HN, 1e-6);
+    return exp(min(logS, SPARKLE_LOG_S_MAX));
 }
 
 // I_total (RGB when colour variation is on) at a point of the sparkle space.

@@ -1,9 +1,14 @@
 """Shared fixtures: paths to the shared real assets (absent in a user's clone) and CLI runner."""
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
+
+# Every renderer made by a test checks that each program's uniforms are all written
+# (usdsparkle.render.renderer.CHECK_UNIFORMS_ENV).
+os.environ["USDSPARKLE_CHECK_UNIFORMS"] = "1"
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED = REPO.parent / "shared"

@@ -20,7 +20,7 @@ from usdsparkle.reference import (
     remapped_view, seed_vectors, sparkle_intensity, sparkle_radiance, tangent_frame,
     texture_noise, ward)
 from usdsparkle.reference.perlin import fade, grad
-from usdsparkle.reference.ward import NV_MIN, S_MAX
+from usdsparkle.reference.ward import NV_MIN, ROUGHNESS_MIN, S_MAX
 from usdsparkle.scene.types import LightData
 
 pytestmark = pytest.mark.filterwarnings("error")
@@ -735,7 +735,8 @@ def test_grazing_view_and_light():
 def test_tiny_roughness(roughness):
     params = SparkleParams(roughness_x=roughness, roughness_y=roughness)
     peak = ward(Z, X, Z, Z, params)  # H = N: gamma = 1, beta = 1 / (4 pi a^2)
-    expected = min(math.sqrt(0.045) / (4 * math.pi) / roughness / roughness, S_MAX)
+    a = max(roughness, ROUGHNESS_MIN)  # the renderer's clamp, and the reference's
+    expected = min(math.sqrt(0.045) / (4 * math.pi) / a / a, S_MAX)
     assert peak == pytest.approx(expected, rel=1e-12)
     L, V = _unit([0.3, 0.0, 1.0]), _unit([-0.1, 0.2, 1.0])
     off = ward(Z, X, L, V, params)
@@ -840,3 +841,34 @@ def test_randomised_sweep_stays_finite_and_bounded():
                             direction=(0.0, 0.0, -1.0), width=1.0, height=1.0)]
         R = sparkle_radiance(P, C, N, T, lights, params)
         assert np.all(np.isfinite(R)) and np.all(R >= 0.0), (trial, params)
+
+
+def test_ward_guards_are_the_renderers():
+    """The roughness clamp and the log-s cap are one number in both backends."""
+    import re
+    from pathlib import Path
+
+    from usdsparkle.reference.ward import LOG_S_MAX
+    from usdsparkle.render.renderer import MIN_SPARKLE_ROUGHNESS
+    assert ROUGHNESS_MIN == MIN_SPARKLE_ROUGHNESS
+    shader = (Path(__file__).resolve().parents[1] / "shaders" / "sparkle.glsl").read_text()
+    defined = dict(re.findall(r"#define (SPARKLE_\w+) ([-+.\deE]+)", shader))
+    assert float(defined["SPARKLE_LOG_S_MAX"]) == LOG_S_MAX
+    assert float(defined["SPARKLE_NV_MIN"]) == NV_MIN
+    # The cap acts: with k_s huge, N.L = 1 and N.V at its clamp, log s would pass 40.
+    params = SparkleParams(roughness_x=1e-9, roughness_y=1e-9, specular=1e30)
+    assert ward(Z, X, Z, Z, params) == pytest.approx(S_MAX, rel=1e-12)
+
+
+def test_tangent_test_is_relative_to_the_tangents_length():
+    """A scaled instance's tangent (length 1e-3 or 1e3) selects the same frame as a unit one."""
+    from usdsparkle.reference.ward import tangent_frame
+    t_unit = _unit([1.0, 0.0, 1e-4])  # leaning towards N = Z, well inside the usable range
+    for length in (1e-3, 1.0, 1e3):
+        _, t, _ = tangent_frame(Z, length * t_unit)
+        np.testing.assert_allclose(t, [1.0, 0.0, 0.0], atol=1e-12)
+    # Parallel to N within 1e-8 of its length: degenerate at every length (the basis of N).
+    _, basis, _ = tangent_frame(Z, _unit([0.0, 0.0, 1.0]))
+    for length in (1e-3, 1.0, 1e3):
+        _, t, _ = tangent_frame(Z, length * _unit([1e-8, 0.0, 1.0]))
+        np.testing.assert_allclose(t, basis, atol=1e-12)

@@ -543,3 +543,21 @@ def test_shared_assets_validate_without_crashing(tmp_path):
     summary = data["summary"]
     assert summary["files"] == len(data["files"]) > 0
     print("\nshared assets:", json.dumps(summary, indent=1))
+
+
+@pytest.mark.parametrize("method, warned", [("multigrid", False), ("wang2016", True),
+                                            ("deliot2023", False)])
+def test_invisible_flakes_count_the_seeds_the_method_draws(tmp_path, method, warned):
+    """tau = 3e-6 (scale 0.474): 16 seeds x 3 instances put a flake on a few pixels of a 4K
+    frame, the one seed and instance wang2016 really draws on fewer than one; the glint methods
+    draw no multi-grid flakes at all, so scale and size cannot hide them."""
+    assert sparkle_fraction(tau_of(0.474, 1), 16, 3) * 3840 * 2160 > 1
+    assert sparkle_fraction(tau_of(0.474, 1), 1, 1) * 3840 * 2160 < 1
+    material = (f'float inputs:sparkle:scale = 0.474\n'
+                f'            int inputs:sparkle:seedCount = 16\n'
+                f'            uniform token inputs:sparkle:method = "{method}"')
+    code, problems = problems_of(write(tmp_path, scene(material)))
+    assert code == 0
+    rules = [(p["rule"], p["attribute"]) for p in problems]
+    expected = [(P.rule_name("SparkleInvisible"), "inputs:sparkle:scale")] if warned else []
+    assert rules == expected

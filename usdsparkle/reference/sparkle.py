@@ -27,7 +27,7 @@ them. No NaN or Inf leaves for finite inputs and parameters in their PARAMETERS 
 | grazing view in Ward (ward.py) | alpha = sqrt(k_s N.L / N.V) -> inf | s = 0 for N.V <= 0; alpha uses max(N.V, 1e-4) |
 | grazing light (ward.py) | none | s = 0 for N.L <= 0; s -> 0 like (N.L)^1.5 as N.L -> 0+ |
 | H.N -> -1 (ward.py) | 1 / (1 + H.N) | 1 + H.N is clamped to >= 1e-6 (never active for lit unit vectors, where H.N > 0); L = -V gives H = 0 |
-| roughness -> 0 (ward.py) | beta -> inf times gamma -> 0 = NaN | log s = log alpha + log beta - 2 (t1^2 + t2^2)/(1 + H.N), then exp; t^2 = inf gives s = 0; s capped at 1e30 |
+| roughness -> 0 (ward.py) | beta -> inf times gamma -> 0 = NaN | log s = log alpha + log beta - 2 (t1^2 + t2^2)/(1 + H.N), then exp; t^2 = inf gives s = 0; a_x, a_y >= 1e-6; log s capped at 40 (s <= 2.4e17, as the shader) |
 | degenerate tangents: T = 0, T parallel to N, no UVs (ward.py) | B = N x T = 0 | T is made orthogonal to N and unit; when \\|T - (T.N) N\\| <= 1e-6 \\|T\\| the tangent of the Duff et al. 2017 orthonormal basis of N is used (with a_x = a_y the choice does not matter) |
 """
 from __future__ import annotations

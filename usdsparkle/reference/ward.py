@@ -14,10 +14,13 @@ Guards (text for docs/model.md):
   H.N > 0, so the clamp never changes a lit value; L = -V gives |L + V| = 0 and H = 0.
 - Roughness -> 0: beta overflows while gamma underflows. s is evaluated in log space,
   `log s = log alpha + log beta - 2 (t1^2 + t2^2) / (1 + H.N)`, then exponentiated: an
-  overflowing t1^2 gives log s = -inf, s = 0, never inf * 0. s is capped at S_MAX = 1e30
-  (reached only for roughness below ~1e-13), so products with I_total and E stay finite.
+  overflowing t1^2 gives log s = -inf, s = 0, never inf * 0. a_x and a_y are clamped to
+  ROUGHNESS_MIN = 1e-6 (the renderer's MIN_SPARKLE_ROUGHNESS) and log s is capped at
+  LOG_S_MAX = 40 (s <= 2.4e17), the shader's SPARKLE_LOG_S_MAX: float32 products of s with
+  I_total and E then stay finite.
 - Tangent: T is made orthogonal to N (Gram-Schmidt) and unit. When T is zero or parallel to N
-  (no UVs), the tangent of the orthonormal basis of Duff et al. (JCGT 6(1), 2017) built from N
+  (|T - (T.N) N| <= 1e-6 |T|, relative: a scaled instance's tangent is not unit; or below
+  1e-18, where float32 squares underflow), as without UVs, the tangent of the orthonormal basis of Duff et al. (JCGT 6(1), 2017) built from N
   alone is used instead. With a_x = a_y the result does not depend on the choice of T.
 - N, L, V are normalised here; a zero-length N gives N.L = 0, hence s = 0.
 """
@@ -32,9 +35,11 @@ from .vec import as_vectors, dot, safe_normalize
 
 NV_MIN = 1.0e-4
 HN_MIN = 1.0e-6
-S_MAX = 1.0e30
+LOG_S_MAX = 40.0
+S_MAX = math.exp(LOG_S_MAX)
+ROUGHNESS_MIN = 1.0e-6
 TANGENT_MIN = 1.0e-6  # |T - (T.N)N| below this fraction of |T| counts as degenerate
-_LOG_S_MAX = math.log(S_MAX)
+TANGENT_FLOOR = 1.0e-18  # ... and below this length (float32 t.t underflows past 1e-36)
 _LOG_4PI = math.log(4.0 * math.pi)
 
 
@@ -54,7 +59,7 @@ def tangent_frame(N: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray,
     t_perp = T - dot(T, n)[..., None] * n
     t_unit, t_len = safe_normalize(t_perp)
     _, full_len = safe_normalize(T)
-    usable = t_len > TANGENT_MIN * full_len
+    usable = (t_len > TANGENT_MIN * full_len) & (t_len > TANGENT_FLOOR)
     t = np.where(usable[..., None], t_unit, basis_tangent(n))
     return n, t, np.cross(n, t)
 
@@ -71,8 +76,8 @@ def ward(N: np.ndarray, T: np.ndarray, L: np.ndarray, V: np.ndarray,
     lit = (nl > 0.0) & (nv > 0.0)
     h, _ = safe_normalize(l_unit + v_unit)
     hn = dot(h, n)
-    ax = np.float64(params.roughness_x)
-    ay = np.float64(params.roughness_y)
+    ax = np.float64(max(params.roughness_x, ROUGHNESS_MIN))
+    ay = np.float64(max(params.roughness_y, ROUGHNESS_MIN))
     nl_lit = np.where(lit, nl, 1.0)
     nv_lit = np.where(lit, np.maximum(nv, NV_MIN), 1.0)
     with np.errstate(divide="ignore", over="ignore"):
@@ -82,5 +87,5 @@ def ward(N: np.ndarray, T: np.ndarray, L: np.ndarray, V: np.ndarray,
         t1 = dot(h, t) / ax
         t2 = dot(h, b) / ay
         exponent = -2.0 * (t1 * t1 + t2 * t2) / np.maximum(1.0 + hn, HN_MIN)
-    log_s = np.minimum(log_alpha + log_beta + exponent, _LOG_S_MAX)
+    log_s = np.minimum(log_alpha + log_beta + exponent, LOG_S_MAX)
     return np.where(lit, np.exp(log_s), 0.0)

@@ -12,6 +12,7 @@ Depth averages over the covered samples only. No other antialiasing is applied.
 from __future__ import annotations
 
 import math
+import os
 import time
 from dataclasses import dataclass, field
 
@@ -79,9 +80,30 @@ class _Draw:
     bounds: tuple[np.ndarray, np.ndarray]  # world box (lo, hi), metres
 
 
+# Debug check (the test suite turns it on through this variable, tests/conftest.py): after a
+# draw's uniforms are set, every uniform its program declares must have been written, so a
+# uniform renamed on one side only fails loudly instead of silently keeping its zero default.
+# Specialised variants only: the uber program declares every uniform by design and reads each
+# behind a runtime switch, so a draw legitimately leaves the switched-off ones unwritten.
+CHECK_UNIFORMS_ENV = "USDSPARKLE_CHECK_UNIFORMS"
+_written: dict[int, set[str]] = {}  # program.glo -> uniform names written since the last reset
+
+
+class UnwrittenUniformError(RuntimeError):
+    """A program declares (active) uniforms that the renderer never wrote."""
+
+
+def unwritten_uniforms(program: moderngl.Program) -> list[str]:
+    """The active uniforms of `program` not written since `_written` was reset for it."""
+    written = _written.get(program.glo, set())
+    return sorted(name for name in program
+                  if isinstance(program[name], moderngl.Uniform) and name not in written)
+
+
 def _write(program: moderngl.Program, name: str, value, dtype: str = "f4") -> None:
     """Set a uniform if the program has it (unused ones are optimised away), padding or
     trimming arrays to the active length."""
+    _written.setdefault(program.glo, set()).add(name)
     uniform = program.get(name, None)
     if uniform is None:
         return
@@ -137,6 +159,7 @@ class Renderer:
         self.uber = bool(uber)
         self.noise = noise
         self.sparkle_skip_below = float(sparkle_skip_below)
+        self.check_uniforms = os.environ.get(CHECK_UNIFORMS_ENV) == "1"
         self.ctx = gl_context()
         self.programs = ProgramCache(self.ctx)
         self.meshes = GpuMeshCache(self.ctx)
@@ -353,8 +376,15 @@ class Renderer:
         for d in draws:
             compiled = self.programs.get(d.key.as_uber() if self.uber else d.key)
             program = compiled.program
+            _written[program.glo] = set()
             self._set_frame_uniforms(program, frame)
             self._set_draw_uniforms(program, d, scene)
+            if self.check_uniforms and not self.uber:
+                missing = unwritten_uniforms(program)
+                if missing:
+                    raise UnwrittenUniformError(
+                        f"{d.item.prim_path} ({d.key.label()}): the program declares "
+                        f"uniform(s) {', '.join(missing)} that the renderer never writes")
             if d.blended:
                 ctx.enable(moderngl.BLEND)
                 fbo.depth_mask = False
@@ -429,6 +459,7 @@ class Renderer:
         for slot, name in enumerate(TEXTURE_INPUTS):
             uniform = program.get(f"u_tex_{name}", None)
             entry = d.textures.get(name)
+            _written.setdefault(program.glo, set()).add(f"u_tex_{name}")
             if entry is None:
                 continue  # uber: the unused sampler stays on unit 0 and is never read
             gpu, ref, wrap_s, wrap_t = entry
@@ -443,6 +474,7 @@ class Renderer:
         _write(program, "u_texScale", scale)
         _write(program, "u_texBias", bias)
         _write(program, "u_texModes", modes, "i4")
+        _written.setdefault(program.glo, set()).update(("u_noiseTexture", "u_chDictionary"))
         if program.get("u_noiseTexture", None) is not None:
             self._noise().use(NOISE_UNIT)
             program["u_noiseTexture"].value = NOISE_UNIT

@@ -14,6 +14,7 @@ from pxr import Sdf, Usd, UsdShade, UsdValidation
 
 from ..material import has_sparkle
 from ..params import PARAMETERS, SPEC_BY_NAME, ParamSpec
+from ..peers.methods import PURE_GLINT_METHODS
 from ..plugin import SCHEMA_NAME
 from .opinions import (api_schema_layer, attribute_layer, authored_times, authored_type_name,
                        declaring_layer, has_authored_default, prim_layer, time_value)
@@ -294,10 +295,24 @@ def _zero_factor(name: str, what: str) -> tuple[tuple[str, ...], Callable[[dict]
     return (name,), why
 
 
+def drawn_flake_layers(method: str, seed_count: int, grid_count: int) -> tuple[int, int]:
+    """(seeds, grid instances) of multi-grid flakes the renderer really draws for `method`:
+    wang2016 draws one seed on one instance whatever seedCount and gridCount say (as
+    usdsparkle.render.renderer.sparkle_variant_fields), the glint methods none."""
+    if method in PURE_GLINT_METHODS:
+        return 0, 0
+    if method == "wang2016":
+        return 1, 1
+    return seed_count, grid_count
+
+
 def _tiny_flakes(values: dict) -> str | None:
-    instances = 1 if values["method"] == "wang2016" else values["gridCount"]
+    seeds, instances = drawn_flake_layers(values["method"], values["seedCount"],
+                                          values["gridCount"])
+    if seeds == 0:
+        return None  # a glint method: scale and size do not size its glints
     tau = tau_of(values["scale"], values["size"])
-    fraction = sparkle_fraction(tau, values["seedCount"], instances)
+    fraction = sparkle_fraction(tau, seeds, instances)
     if fraction * FRAME_PIXELS >= 1.0:
         return None
     return (f"tau = size * scale^2 / 75000 = {tau:.3g} (scale {values['scale']:g}, size "
