@@ -41,6 +41,40 @@ def test_cases_actually_sparkle_where_they_should(results):
     assert results["tau-tiny"].max_value == 0.0
 
 
+# The extreme each named case exists for: its samples must reach it (stability.regime_problems).
+NAMED_REGIMES = {"grazing-view": "min_nv", "normal-incidence": "min_tt", "grazing-light": "min_nl",
+                 "camera-on-surface": "min_dist", "camera-1e6m": "min_dist",
+                 "degenerate-tangents": "min_tangent_ratio", "scaled-tangents": "max_tangent_length",
+                 "roughness-1e-6": "min_roughness"}
+
+
+@pytest.mark.parametrize("name, extreme", sorted(NAMED_REGIMES.items()))
+def test_cases_reach_their_named_regime(results, name, extreme):
+    case = CASE_BY_NAME[name]
+    assert extreme in {e for e, _, _ in case.regime}
+    reached = results[name].reached
+    for e, op, limit in case.regime:
+        assert reached[e] <= limit if op == "<=" else reached[e] >= limit, (name, e, reached)
+    if name == "grazing-view":
+        assert reached["min_nv"] <= 1e-5  # the Ward clamp at 1e-4 acts there
+    if name == "normal-incidence":
+        assert reached["min_tt"] <= 1e-12  # eq 8's stretch switch acts there
+
+
+def test_a_case_that_misses_its_regime_fails():
+    """The grazing view as it once was (camera 7 mm above a plane, an ordinary lens) reaches
+    N.V of only ~7e-3: named for N.V -> 0, it must fail."""
+    from dataclasses import replace
+
+    from usdsparkle.render.renderer import Renderer
+    from usdsparkle.stiff_cases import plane_scene
+    old = replace(CASE_BY_NAME["grazing-view"],
+                  build=lambda p: plane_scene(p, eye=(0.0, 0.007, 2.0), target=(0.0, 0.0, 0.0)))
+    r = run_case(old, SparkleParams(), Renderer(96, 64), 96, 64)
+    assert not r.passed and "did not reach its regime: min_nv" in r.why
+    assert r.reached["min_nv"] > 1e-3
+
+
 def test_object_space_far_from_origin_matches_the_origin():
     from usdsparkle.render.renderer import Renderer
     renderer = Renderer(96, 64)
@@ -126,8 +160,11 @@ def test_stability_command_on_the_showroom_paint(cli_runner, tmp_path):
     assert len(cases) == len(STIFF_CASES) * len(QUALITIES)
     assert {c["quality"] for c in cases} == set(QUALITIES)
     for c in cases:
-        assert {"name", "nan_count", "inf_count", "max_value", "max_rel_error", "passed"} <= set(c)
+        assert {"name", "nan_count", "inf_count", "max_value", "max_rel_error", "passed",
+                "reached"} <= set(c)
         assert c["passed"] and c["nan_count"] == 0 and c["inf_count"] == 0
+    grazing = next(c for c in cases if c["name"] == "grazing-view")
+    assert grazing["reached"]["min_nv"] <= 1e-5
 
 
 def test_stability_command_refuses_bad_input(cli_runner, tmp_path):

@@ -8,7 +8,7 @@ by pixel, or in the mean where each pixel's answer is float32 noise by design.
 """
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
@@ -42,6 +42,7 @@ class CaseResult:
     why: str = ""
     quality: str = "paper"  # the multigrid quality mode the case ran with
     method: str = "multigrid"  # the sparkle method the case ran with (docs/methods.md)
+    reached: dict = field(default_factory=dict)  # reached_extremes of the case's samples
 
     def as_json(self) -> dict:
         return asdict(self)
@@ -76,11 +77,71 @@ def sparkle_bound(scene: Scene, visibility: dict[str, np.ndarray], width: int | 
     return bound
 
 
+def reached_extremes(scene: Scene, visibility: dict[str, np.ndarray]) -> dict[str, float]:
+    """The extremes the sparkle samples of a frame actually reach, in float64 at the
+    reference's sample points (the GL samples see the same points):
+    min_nv (N.V), min_nl (N.L over lit samples and lights), min_tt (t.t of eq 8,
+    t = Vdir - (Vdir.N) N), min_dist / max_dist (camera distance, metres), min_origin_dist
+    (|P|), min_tangent_ratio (|T - (T.N) N| / |T|, 0 for a zero T), min/max_tangent_length
+    and min_roughness (of the sparkle params). Empty when no sample sees a sparkle surface."""
+    C = np.asarray(scene.camera.position, np.float64)
+    parts: dict[str, list[float]] = {}
+
+    def note(name, values):
+        values = np.asarray(values, np.float64)
+        if values.size:
+            parts.setdefault(name, []).append(float(values.min() if name.startswith("min")
+                                                    else values.max()))
+    for index, item in enumerate(scene.meshes):
+        params = effective_params(scene, item, None)
+        geo = sample_geometry(scene, visibility, index) if params is not None else None
+        if geo is None:
+            continue
+        rel = geo.P - C
+        dist = np.linalg.norm(rel, axis=-1)
+        vdir = rel / np.maximum(dist, 1e-300)[:, None]
+        n = geo.N
+        has_n = np.linalg.norm(n, axis=-1) > 0
+        vn = np.einsum("ij,ij->i", vdir, n)
+        t = vdir - vn[:, None] * n
+        note("min_nv", -vn[has_n])
+        note("min_tt", np.einsum("ij,ij->i", t, t)[has_n])
+        for light in scene.lights:
+            _, L = light_irradiance(light, geo.P, N=n, V=-vdir)
+            nl = np.einsum("ij,ij->i", L, n)
+            note("min_nl", nl[has_n & (nl > 0)])
+        note("min_dist", dist)
+        note("max_dist", dist)
+        note("min_origin_dist", np.linalg.norm(geo.P, axis=-1))
+        t_len = np.linalg.norm(geo.T, axis=-1)
+        t_perp = geo.T - np.einsum("ij,ij->i", geo.T, n)[:, None] * n
+        ratio = np.divide(np.linalg.norm(t_perp, axis=-1), t_len, out=np.zeros_like(t_len),
+                          where=t_len > 0)
+        note("min_tangent_ratio", ratio[has_n])
+        note("min_tangent_length", t_len)
+        note("max_tangent_length", t_len)
+        note("min_roughness", [min(params.roughness_x, params.roughness_y)])
+    return {k: (min(v) if k.startswith("min") else max(v)) for k, v in sorted(parts.items())}
+
+
+def regime_problems(case: StiffCase, reached: dict[str, float]) -> list[str]:
+    """Why the case did not reach its named regime (empty when it did)."""
+    problems = []
+    for name, op, limit in case.regime:
+        value = reached.get(name)
+        ok = value is not None and (value <= limit if op == "<=" else value >= limit)
+        if not ok:
+            problems.append(f"did not reach its regime: {name} "
+                            f"{'unreached' if value is None else f'{value:.3g}'} "
+                            f"(needs {op} {limit:g})")
+    return problems
+
+
 def run_case(case: StiffCase, params: SparkleParams, renderer, width: int, height: int
              ) -> CaseResult:
     """Render one case on both backends and judge it."""
     from .render.visibility import render_visibility
-    scene = case.build(params)
+    scene = case.scene(params, width, height)
     images = renderer.render(scene, aovs=("beauty", "sparkle"))
     visibility = render_visibility(scene, width, height, renderer.ssaa)
     ref = reference_sparkle(scene, width, height, renderer.ssaa, visibility=visibility)
@@ -90,7 +151,8 @@ def run_case(case: StiffCase, params: SparkleParams, renderer, width: int, heigh
     finite = [o[np.isfinite(o)] for o in outputs[1:]]
     max_value = float(max((f.max() for f in finite if f.size), default=0.0))
     bound = sparkle_bound(scene, visibility, width, height)
-    problems = []
+    reached = reached_extremes(scene, visibility)
+    problems = regime_problems(case, reached)
     if nan_count or inf_count:
         problems.append(f"{nan_count} NaN, {inf_count} Inf")
     if max_value > bound * (1 + 1e-3) + 1e-12:
@@ -109,7 +171,7 @@ def run_case(case: StiffCase, params: SparkleParams, renderer, width: int, heigh
             if rel > case.tolerance:
                 problems.append(f"GL vs reference relative L1 {rel:.4f} > {case.tolerance}")
     return CaseResult(case.name, nan_count, inf_count, max_value, rel, bound, onoff,
-                      passed=not problems, why="; ".join(problems))
+                      passed=not problems, why="; ".join(problems), reached=reached)
 
 
 def run_all(params: SparkleParams, width: int = 96, height: int = 64,

@@ -34,6 +34,18 @@ class StiffCase:
     # errors, stability.Z_LIMIT).
     compare: str = "pixels"
     tolerance: float = 0.02
+    # The regime the case is named for, as (extreme, "<=" or ">=", limit) on the extremes its
+    # samples reach (stability.reached_extremes): a case that does not reach it tests nothing.
+    regime: tuple[tuple[str, str, float], ...] = ()
+    # Adjusts the scene to the render size (e.g. puts a pixel centre on the optical axis).
+    fit: Callable[[Scene, int, int], None] | None = None
+
+    def scene(self, params: SparkleParams, width: int, height: int) -> Scene:
+        """The case's scene for `params`, fitted to a width x height render."""
+        scene = self.build(params)
+        if self.fit is not None:
+            self.fit(scene, width, height)
+        return scene
 
 
 def grid_plane(size: float, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -53,7 +65,8 @@ def plane_scene(params: SparkleParams, *, eye=(0.0, 1.2, 2.0), target=(0.0, 0.0,
                 light_pos=(0.0, 3.0, 0.0), offset=(0.0, 0.0, 0.0), size: float = 4.0,
                 normals: np.ndarray | None = None, tangents: np.ndarray | None = None,
                 positions: np.ndarray | None = None, indices: np.ndarray | None = None,
-                near: float = 0.01, far: float = 1.0e4, light_kind: str = "sphere") -> Scene:
+                near: float = 0.01, far: float = 1.0e4, light_kind: str = "sphere",
+                focal_length: float | None = None) -> Scene:
     """A sparkle plane under one light. `offset` moves plane, camera and light together (the
     image must not change); the other keywords break the mesh on purpose."""
     offset = np.asarray(offset, np.float64)
@@ -78,6 +91,8 @@ def plane_scene(params: SparkleParams, *, eye=(0.0, 1.2, 2.0), target=(0.0, 0.0,
     camera = CameraData(prim_path="/World/Cam",
                         camera_to_world=look_at(eye_w, np.asarray(target) + offset),
                         near=near, far=far)
+    if focal_length is not None:
+        camera.focal_length = focal_length
     light_w = tuple(float(v) for v in np.asarray(light_pos) + offset)
     if light_kind == "distant":
         d = -np.asarray(light_pos, np.float64)
@@ -105,6 +120,30 @@ def _zero_area_scene(params: SparkleParams) -> Scene:
     return plane_scene(params, positions=positions, indices=np.concatenate([indices, degenerate]))
 
 
+def centre_a_pixel(scene: Scene, width: int, height: int) -> None:
+    """Shift the aperture by half a pixel so that one pixel centre lies on the optical axis
+    (with an even size the axis otherwise runs between four pixels): at normal incidence that
+    sample sees the surface exactly along its normal, t = 0."""
+    cam = scene.camera
+    half_pixel = float(cam.vertical_aperture) / (2.0 * height)  # the aperture is conformed
+    cam.horizontal_aperture_offset = half_pixel                  # vertically, so hap / w = vap / h
+    cam.vertical_aperture_offset = -half_pixel
+
+
+# The grazing-view camera: at eye height h a ray meets a plane at N.V = sin(its angle below the
+# horizon), so the smallest N.V is set by the pixel nearest the horizon, not by h. A 240 m lens
+# (vertical field 1e-4 rad) puts those rays 1e-6 rad below it (0.8e-6 at 64 rows), on a plane
+# 2 to 130 m away; the light on the far side puts H near N there so the flakes are lit.
+GRAZING_FOCAL_LENGTH = 240.0
+
+
+def _scaled_tangents(n_vert: int) -> np.ndarray:
+    """Tangents of a scaled instance: length 1e-3, leaning 1e-4 rad off the normal towards +Z
+    (usable: |t| = 1e-4 |T|; an absolute t.t > 1e-12 test would call it degenerate)."""
+    t = np.array([0.0, 1.0, 1.0e-4])
+    return np.tile((1.0e-3 * t / np.linalg.norm(t)).astype(np.float32), (n_vert, 1))
+
+
 def _cases() -> list[StiffCase]:
     n_vert = len(grid_plane(4.0, 8)[0])
     return [
@@ -112,25 +151,36 @@ def _cases() -> list[StiffCase]:
                   lambda p: plane_scene(p)),
         StiffCase("camera-on-surface", "camera 0.1 mm above the plane, near plane 10 um: dist -> 0",
                   lambda p: plane_scene(p, eye=(0.0, 1.0e-4, 0.0), target=(0.0, 0.0, -1.0),
-                                        near=1.0e-5, light_pos=(0.0, 3.0, -2.0))),
+                                        near=1.0e-5, light_pos=(0.0, 3.0, -2.0)),
+                  regime=(("min_dist", "<=", 1.0e-3),)),
         # zeta ~ 3e4 at 1e6 m multiplies float32's 6e-8 error of Vdir to ~2e-3 in eq 3's
         # remapped view vector: the flake pattern per pixel is float32 noise (the remap is
         # meant to be random per pixel there), so only its statistics can agree.
         StiffCase("camera-1e6m", "camera 1e6 m away, LOD levels far out",
                   lambda p: plane_scene(p, eye=(0.0, 6.0e5, 8.0e5), near=1.0e3, far=2.0e6,
                                         size=2.0e6, light_pos=(0.0, 1.0e6, -1.0e6)),
-                  compare="statistics"),
+                  compare="statistics", regime=(("min_dist", ">=", 5.0e5),)),
         StiffCase("normal-incidence", "view straight down the normal (t -> 0) with H = N",
                   lambda p: plane_scene(p, eye=(0.0, 2.0, 0.0), target=(0.0, 0.0, 0.0),
-                                        light_pos=(0.0, 3.0, 0.0))),
-        StiffCase("grazing-view", "camera 0.2 degrees above the plane (N.V -> 0)",
-                  lambda p: plane_scene(p, eye=(0.0, 0.007, 2.0), target=(0.0, 0.0, 0.0))),
+                                        light_pos=(0.0, 3.0, 0.0)),
+                  regime=(("min_tt", "<=", 1.0e-12),), fit=centre_a_pixel),
+        StiffCase("grazing-view", "rays 1e-6 rad above the plane's horizon (N.V -> 0)",
+                  lambda p: plane_scene(p, eye=(0.0, 1.0e-4, 2.0), target=(0.0, 1.0e-4, -100.0),
+                                        size=300.0, light_pos=(0.0, 20.0, -200.0),
+                                        focal_length=GRAZING_FOCAL_LENGTH),
+                  regime=(("min_nv", "<=", 1.0e-5),)),
         StiffCase("grazing-light", "light on the horizon (N.L -> 0, H.N -> -1 behind)",
-                  lambda p: plane_scene(p, light_pos=(0.0, 1.0e-4, -3.0))),
+                  lambda p: plane_scene(p, light_pos=(0.0, 1.0e-4, -3.0)),
+                  regime=(("min_nl", "<=", 1.0e-4),)),
         StiffCase("roughness-1e-4", "Ward lobe with a_x = a_y = 1e-4 (beta overflows, gamma underflows)",
-                  lambda p: plane_scene(p.replace(roughness_x=1e-4, roughness_y=1e-4))),
+                  lambda p: plane_scene(p.replace(roughness_x=1e-4, roughness_y=1e-4)),
+                  regime=(("min_roughness", "<=", 1.0e-4),)),
+        StiffCase("roughness-1e-6", "a_x = a_y = 1e-6, the clamp of both backends",
+                  lambda p: plane_scene(p.replace(roughness_x=1e-6, roughness_y=1e-6)),
+                  regime=(("min_roughness", "<=", 1.0e-6),)),
         StiffCase("anisotropic-extreme", "a_x = 1e-4, a_y = 1",
-                  lambda p: plane_scene(p.replace(roughness_x=1e-4, roughness_y=1.0))),
+                  lambda p: plane_scene(p.replace(roughness_x=1e-4, roughness_y=1.0)),
+                  regime=(("min_roughness", "<=", 1.0e-4),)),
         StiffCase("tau-above-1", "scale 300: tau = 1.2, every pixel sparkles",
                   lambda p: plane_scene(p.replace(scale=300.0))),
         StiffCase("tau-tiny", "scale 1e-3: flakes vanish",
@@ -141,15 +191,24 @@ def _cases() -> list[StiffCase]:
                   lambda p: plane_scene(p.replace(jitter=1e8, noise_density=1e8)),
                   compare="statistics"),
         StiffCase("far-origin-object", "scene 1e5 m from the origin, object-space grid",
-                  lambda p: plane_scene(p.replace(space="object"), offset=(1.0e5, 0.0, 1.0e5))),
+                  lambda p: plane_scene(p.replace(space="object"), offset=(1.0e5, 0.0, 1.0e5)),
+                  regime=(("min_origin_dist", ">=", 1.0e5),)),
         # The shader keeps world-space grid lookups in GLSL doubles (P = C + (P - C)), so the
         # case compares like any other.
         StiffCase("far-origin-world", "scene 1e5 m from the origin, world-space grid",
-                  lambda p: plane_scene(p.replace(space="world"), offset=(1.0e5, 0.0, 1.0e5))),
+                  lambda p: plane_scene(p.replace(space="world"), offset=(1.0e5, 0.0, 1.0e5)),
+                  regime=(("min_origin_dist", ">=", 1.0e5),)),
         StiffCase("degenerate-tangents", "tangents parallel to the normal, and zero",
                   lambda p: plane_scene(p, tangents=np.where(
                       (np.arange(n_vert) % 2 == 0)[:, None],
-                      np.array([0.0, 1.0, 0.0], np.float32), np.zeros(3, np.float32)))),
+                      np.array([0.0, 1.0, 0.0], np.float32), np.zeros(3, np.float32))),
+                  regime=(("min_tangent_ratio", "<=", 1.0e-6),)),
+        StiffCase("scaled-tangents", "tangents of length 1e-3, 1e-4 rad off the normal, "
+                  "anisotropic lobe (a scaled instance)",
+                  lambda p: plane_scene(p.replace(roughness_x=0.15, roughness_y=0.6),
+                                        tangents=_scaled_tangents(n_vert)),
+                  regime=(("max_tangent_length", "<=", 1.0e-2),
+                          ("min_tangent_ratio", "<=", 1.0e-3))),
         StiffCase("zero-area-triangles", "triangles collapsed to a line and to a point",
                   _zero_area_scene),
         StiffCase("zero-length-normals", "every other normal is (0, 0, 0)",
