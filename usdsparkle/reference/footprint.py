@@ -58,21 +58,32 @@ def jitter_distribution(jitter: float, noise_density: float) -> tuple[np.ndarray
     """Values and weights of a cell's jitter fract(p_n eta + 0.5) (eq 6), eta = perlin3.
 
     Without jitter (p_n or p_d = 0) every cell has 0.5. Otherwise the histogram of the jitter
-    of 20000 noise values over 24 bins, each bin at its centre.
+    of 20000 noise values over 24 bins, each bin at its centre (read-only arrays, cached).
     """
-    if jitter == 0.0 or noise_density == 0.0:
-        return np.array([0.5]), np.array([1.0])
-    arg = np.float64(jitter) * _noise_values() + 0.5
-    j = arg - np.floor(arg)
-    counts, _ = np.histogram(j, bins=_JITTER_BINS, range=(0.0, 1.0))
-    keep = counts > 0
-    centres = (np.arange(_JITTER_BINS) + 0.5) / _JITTER_BINS
-    return centres[keep], counts[keep] / counts.sum()
+    return _jitter_histogram(float(jitter) if noise_density != 0.0 else 0.0)
 
 
-def _layer_means(tau: float, falloff: float, jitter_values: np.ndarray,
-                 jitter_weights: np.ndarray) -> np.ndarray:
-    """H(h_b; c_i) / peak at the 32 bin centres h_b and 17 cosines c_i: (17, 32)."""
+@lru_cache(maxsize=1024)
+def _jitter_histogram(jitter: float) -> tuple[np.ndarray, np.ndarray]:
+    if jitter == 0.0:
+        values, weights = np.array([0.5]), np.array([1.0])
+    else:
+        arg = np.float64(jitter) * _noise_values() + 0.5
+        j = arg - np.floor(arg)
+        counts, _ = np.histogram(j, bins=_JITTER_BINS, range=(0.0, 1.0))
+        keep = counts > 0
+        centres = (np.arange(_JITTER_BINS) + 0.5) / _JITTER_BINS
+        values, weights = centres[keep], counts[keep] / counts.sum()
+    values.setflags(write=False)
+    weights.setflags(write=False)
+    return values, weights
+
+
+def layer_means_direct(tau: float, falloff: float, jitter_values: np.ndarray,
+                       jitter_weights: np.ndarray) -> np.ndarray:
+    """H(h_b; c_i) / peak at the 32 bin centres h_b and 17 cosines c_i: (17, 32), by the plain
+    quadrature over every point (0.3 s a call). The specification `_layer_means` computes
+    faster; tests/test_footprint_table.py checks that the two agree."""
     g = (np.arange(_XZ) + 0.5) / _XZ
     x, z = np.meshgrid(g, g, indexing="ij")
     x, z = x.ravel(), z.ravel()
@@ -97,15 +108,125 @@ def _layer_means(tau: float, falloff: float, jitter_values: np.ndarray,
     return out
 
 
-@lru_cache(maxsize=64)
-def _mean_table_cached(tau: float, falloff: float, jitter: float, noise_density: float
-                       ) -> np.ndarray:
+# The fast path: every jitter centre a table can use is one of 25 (the 24 histogram bins of
+# `jitter_distribution`, or 0.5 without jitter), and the squared in-plane distances of the
+# quadrature points to a centre depend on nothing else. They are computed and sorted once.
+_CENTRE_JITTERS = np.append((np.arange(_JITTER_BINS) + 0.5) / _JITTER_BINS, 0.5)
+_CENTRE_INDEX = {float(v): i for i, v in enumerate(_CENTRE_JITTERS)}
+FAST_FALLOFF_MAX = 8  # integer falloffs up to this take the prefix-sum path
+
+
+@lru_cache(maxsize=1)
+def _sorted_inplane() -> np.ndarray:
+    """Squared in-plane distances of the 4 x 1024 quadrature points (azimuths x points) to
+    the flake centre of each of the 25 jitters, per cosine c_i, sorted: (17, 25, 4096)."""
+    g = (np.arange(_XZ) + 0.5) / _XZ
+    x, z = np.meshgrid(g, g, indexing="ij")
+    x, z = x.ravel(), z.ravel()
+    centre = 0.75 - 0.5 * _CENTRE_JITTERS
+    dx = x[None, :] - centre[:, None]  # (j, xz)
+    dz = z[None, :] - centre[:, None]
+    rows = np.empty((C_NODES, len(centre), len(_AZIMUTHS), _XZ * _XZ))
+    for i in range(C_NODES):
+        c = i / (C_NODES - 1)
+        for a, phi in enumerate(_AZIMUTHS):
+            tx, tz = np.cos(phi), np.sin(phi)
+            along = dx * tx + dz * tz  # the same float operations as layer_means_direct
+            across2 = dx * dx + dz * dz - along * along
+            rows[i, :, a] = across2 + (c * along) ** 2
+    rows = np.sort(rows.reshape(C_NODES, len(centre), -1), axis=-1)
+    rows.setflags(write=False)
+    return rows
+
+
+@lru_cache(maxsize=FAST_FALLOFF_MAX + 1)
+def _power_prefix(k: int) -> np.ndarray:
+    """Prefix sums of v^k along each sorted row, with a leading 0: (17, 25, 4097)."""
+    rows = _sorted_inplane()
+    out = np.zeros(rows.shape[:-1] + (rows.shape[-1] + 1,))
+    np.cumsum(rows ** k if k else np.ones_like(rows), axis=-1, out=out[..., 1:])
+    out.setflags(write=False)
+    return out
+
+
+def _count_below(rows: np.ndarray, row: np.ndarray, needle: np.ndarray) -> np.ndarray:
+    """How many values of sorted `rows[row]` are < `needle`, elementwise (row and needle
+    broadcast; rows hold a power of two of values): a branchless bisection over all needles
+    at once, one gather per halving (a searchsorted call per row costs more in overhead)."""
+    width = rows.shape[1]
+    assert width & (width - 1) == 0
+    row, needle = np.broadcast_arrays(row, needle)
+    flat = rows.ravel()
+    base = (row * width - 1).ravel()
+    needle = needle.ravel()
+    pos = np.zeros(needle.shape, np.int64)
+    step = width
+    while step > 1:
+        step //= 2
+        pos += step * (flat[base + pos + step] < needle)
+    return (pos + (flat[base + pos + 1] < needle)).reshape(row.shape)
+
+
+def _layer_means(tau: float, falloff: float, jitter_values: np.ndarray,
+                 jitter_weights: np.ndarray) -> np.ndarray:
+    """`layer_means_direct`, by prefix sums for an integer falloff F <= 8 (else the direct sum).
+
+    A point adds (1 - (dy^2 + v) / tau)^F = ((s - v) / tau)^F with s = tau - dy^2 when v < s,
+    else 0. With the in-plane distances v sorted, the points of layer h are a prefix of the
+    row (one searchsorted), and the binomial expansion sum_k C(F, k) s^(F-k) (-v)^k turns
+    their sum into prefix sums of v^k: O(F) a layer instead of 4096 powers. Exact algebra;
+    the floats differ from the direct sum by rounding only (to about 1e-13 of the peak).
+    """
+    jitter_values = np.asarray(jitter_values, np.float64)
+    cols = [_CENTRE_INDEX.get(float(v)) for v in jitter_values]
+    fall = int(falloff) if float(falloff).is_integer() else 0
+    if not 1 <= fall <= FAST_FALLOFF_MAX or None in cols:
+        return layer_means_direct(tau, falloff, jitter_values, jitter_weights)
+    cols = np.array(cols)
+    rows = _sorted_inplane()
+    n_c, n_all, width = rows.shape
+    h = (np.arange(H_BINS) + 0.5) / H_BINS
+    centre = 0.75 - 0.5 * jitter_values
+    budget = np.float64(tau) - (h[None, :] - centre[:, None]) ** 2  # s at (j, h)
+    # Only layers the flake reaches (s > 0) have points to sum: the rest stay 0.
+    jj, hh = np.nonzero(budget > 0.0)
+    total = np.zeros((n_c, len(cols), H_BINS))
+    if len(jj):
+        s = budget[jj, hh][None, :]  # (1, active)
+        row = np.arange(n_c)[:, None] * n_all + cols[jj][None, :]  # (c, active)
+        count = _count_below(rows.reshape(-1, width), row, s)
+        at = row * (width + 1) + count  # index into the flattened prefix tables
+        ratio = s / tau
+        acc = np.zeros(count.shape)
+        binom = 1.0
+        for k in range(fall + 1):
+            prefix = count if k == 0 else _power_prefix(k).ravel()[at]
+            acc += binom * ratio ** (fall - k) * prefix / np.float64(tau) ** k
+            binom *= -(fall - k) / (k + 1.0)
+        total[:, jj, hh] = acc
+    means = total / width  # the mean over azimuths and points
+    return np.einsum("ijh,j->ih", means, np.asarray(jitter_weights, np.float64))
+
+
+# A table is 17 x 33 floats: thousands of materials' tables fit in a few MB.
+TABLE_CACHE_SIZE = 4096
+
+
+def _table_inputs(params) -> tuple[float, float, float]:
+    """What a table depends on: tau, falloff and the jitter distribution, which depends on
+    p_n alone once p_d is not 0 (so materials differing in p_d share one table)."""
+    jitter = float(params.jitter) if float(params.noise_density) != 0.0 else 0.0
+    return float(params.tau), float(params.falloff), jitter
+
+
+@lru_cache(maxsize=TABLE_CACHE_SIZE)
+def _mean_table_cached(tau: float, falloff: float, jitter: float) -> np.ndarray:
     if not tau > 0.0:
         return np.zeros((C_NODES, H_BINS + 1))
     if np.isinf(tau):
         means = np.ones((C_NODES, H_BINS))  # every point sits at a flake's peak
     else:
-        values, weights = jitter_distribution(jitter, noise_density)
+        values, weights = jitter_distribution(jitter, 1.0)
         means = _layer_means(tau, falloff, values, weights)
     table = np.zeros((C_NODES, H_BINS + 1))
     table[:, 1:] = np.cumsum(means, axis=1) / H_BINS
@@ -115,8 +236,7 @@ def _mean_table_cached(tau: float, falloff: float, jitter: float, noise_density:
 
 def mean_table(params) -> np.ndarray:
     """The cumulative layer-mean table T (17, 33) of I / peak for `params` (see module doc)."""
-    return _mean_table_cached(float(params.tau), float(params.falloff), float(params.jitter),
-                              float(params.noise_density))
+    return _mean_table_cached(*_table_inputs(params))
 
 
 def flake_mean_analytic(tau: float, falloff: float) -> float:
@@ -134,19 +254,24 @@ def fourier_table(params) -> np.ndarray:
     `mean_table` (each harmonic divided by the bin average's sinc(n / 32)). M is the volume
     mean exactly; K = 6 harmonics keep H to about 1% of M (5% without jitter, where the
     layers are sharp)."""
-    return _fourier_cached(float(params.tau), float(params.falloff), float(params.jitter),
-                           float(params.noise_density))
+    return _fourier_cached(*_table_inputs(params))
 
 
-@lru_cache(maxsize=64)
-def _fourier_cached(tau: float, falloff: float, jitter: float, noise_density: float
-                    ) -> np.ndarray:
-    means = np.diff(_mean_table_cached(tau, falloff, jitter, noise_density), axis=1) * H_BINS
+@lru_cache(maxsize=1)
+def _fourier_basis() -> tuple[np.ndarray, np.ndarray]:
+    """(HARMONICS, 32) rows 2 cos(2 pi n h_b) / (32 sinc(n / 32)) and the same with sin: the
+    bin means times these give a_n, b_n."""
     centres = (np.arange(H_BINS) + 0.5) / H_BINS
     n = np.arange(1, HARMONICS + 1)[:, None]
-    bin_sinc = np.sinc(n[:, 0] / H_BINS)
-    a = 2.0 * (means[:, None, :] * np.cos(2 * np.pi * n * centres)).mean(-1) / bin_sinc
-    b = 2.0 * (means[:, None, :] * np.sin(2 * np.pi * n * centres)).mean(-1) / bin_sinc
+    scale = 2.0 / (H_BINS * np.sinc(n / H_BINS))
+    return scale * np.cos(2 * np.pi * n * centres), scale * np.sin(2 * np.pi * n * centres)
+
+
+@lru_cache(maxsize=TABLE_CACHE_SIZE)
+def _fourier_cached(tau: float, falloff: float, jitter: float) -> np.ndarray:
+    means = np.diff(_mean_table_cached(tau, falloff, jitter), axis=1) * H_BINS
+    cos_basis, sin_basis = _fourier_basis()
+    a, b = means @ cos_basis.T, means @ sin_basis.T
     table = np.empty((C_NODES, 1 + 2 * HARMONICS))
     table[:, 0] = means.mean(axis=1)
     table[:, 1::2], table[:, 2::2] = a, b

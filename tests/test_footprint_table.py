@@ -1,0 +1,55 @@
+"""The footprint mean table's fast path (prefix sums over sorted in-plane distances) against
+the plain quadrature it replaces, and the cache key of the table."""
+import numpy as np
+import pytest
+
+from usdsparkle.params import SparkleParams
+from usdsparkle.reference import footprint as fp
+
+
+@pytest.mark.parametrize("tau, falloff, jitter, noise_density", [
+    (0.075, 1.0, 100.0, 7.5),   # the defaults (scale 75)
+    (0.0107, 3.0, 0.0, 7.5),    # no jitter: the single centre 0.5, sharp layers
+    (0.5, 2.0, 3.0, 1.0),       # a flake wider than half a cell, clipped by the cell
+    (2.0, 1.0, 100.0, 7.5),     # tau beyond every point's distance: all points count
+    (0.3, 8.0, 0.4, 7.5),       # the highest falloff of the fast path, a narrow jitter
+    (1e-7, 1.0, 100.0, 7.5),    # a flake smaller than the quadrature's spacing
+    (3e4, 2.0, 100.0, 7.5),     # huge tau: (s / tau) -> 1, the v^k terms vanish
+])
+def test_fast_layer_means_match_the_direct_quadrature(tau, falloff, jitter, noise_density):
+    values, weights = fp.jitter_distribution(jitter, noise_density)
+    direct = fp.layer_means_direct(tau, falloff, values, weights)
+    fast = fp._layer_means(tau, falloff, values, weights)
+    assert fast.shape == direct.shape == (fp.C_NODES, fp.H_BINS)
+    assert np.all(np.isfinite(fast))
+    np.testing.assert_allclose(fast, direct, rtol=1e-10, atol=1e-12 * max(direct.max(), 1e-300))
+
+
+def test_non_integer_falloff_takes_the_direct_quadrature():
+    values, weights = fp.jitter_distribution(100.0, 7.5)
+    np.testing.assert_array_equal(fp._layer_means(0.02, 1.5, values, weights),
+                                  fp.layer_means_direct(0.02, 1.5, values, weights))
+
+
+def test_materials_that_differ_only_in_noise_density_share_one_table():
+    a = fp.fourier_table(SparkleParams(noise_density=7.5))
+    b = fp.fourier_table(SparkleParams(noise_density=3.0))
+    assert a is b  # p_d != 0 does not enter the jitter distribution
+    off = fp.fourier_table(SparkleParams(noise_density=0.0))
+    assert off is fp.fourier_table(SparkleParams(jitter=0.0))
+    assert not np.allclose(off, a)
+
+
+def test_fourier_table_is_the_old_fourier_series_of_the_direct_quadrature():
+    params = SparkleParams(scale=60.0, falloff=2.0)
+    values, weights = fp.jitter_distribution(params.jitter, params.noise_density)
+    means = fp.layer_means_direct(params.tau, params.falloff, values, weights)
+    centres = (np.arange(fp.H_BINS) + 0.5) / fp.H_BINS
+    n = np.arange(1, fp.HARMONICS + 1)[:, None]
+    sinc = np.sinc(n[:, 0] / fp.H_BINS)
+    a = 2.0 * (means[:, None, :] * np.cos(2 * np.pi * n * centres)).mean(-1) / sinc
+    b = 2.0 * (means[:, None, :] * np.sin(2 * np.pi * n * centres)).mean(-1) / sinc
+    table = fp.fourier_table(params)
+    np.testing.assert_allclose(table[:, 0], means.mean(axis=1), rtol=1e-10, atol=1e-14)
+    np.testing.assert_allclose(table[:, 1::2], a, rtol=1e-9, atol=1e-13)
+    np.testing.assert_allclose(table[:, 2::2], b, rtol=1e-9, atol=1e-13)
