@@ -79,7 +79,7 @@ def _default_methods() -> str:
 
 
 @click.command("bench")
-@click.argument("scenes", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@click.argument("scenes", nargs=-1, type=click.Path(dir_okay=False))
 @click.option("--frames", "frame_spec", help="FrameSpec of the frames to time, e.g. 1:24 "
               "(default: the stage's whole range).")
 @click.option("--max-frames", type=click.IntRange(1), help="Thin each scene's frames evenly "
@@ -121,6 +121,9 @@ def _default_methods() -> str:
 @click.option("--camera", help="Camera prim path or name (default: the primary camera).")
 @click.option("--sparkle-all", is_flag=True, help="Give every surface the paper's default "
               "sparkle (for assets authored without SparkleMaterialAPI).")
+@click.option("--materials", type=click.IntRange(0), default=0, show_default=True,
+              help="Also time a generated stage of this many distinct sparkle materials "
+              "against the same stage with one material, shader compile apart (0: off).")
 @click.option("--json", "json_path", type=click.Path(dir_okay=False),
               help="Write the results as JSON.")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False),
@@ -129,8 +132,8 @@ def _default_methods() -> str:
               help="Write the markdown report.")
 def bench(scenes, frame_spec, max_frames, resolution, methods_text, warmup, repeat, settle, uber,
           error, error_resolution, reference_ssaa, error_ssaa, error_scenes, temporal, temporal_frames,
-          temporal_resolution, temporal_reference_ssaa, temporal_scenes, camera, sparkle_all, json_path,
-          plot_path, markdown_path) -> None:
+          temporal_resolution, temporal_reference_ssaa, temporal_scenes, camera, sparkle_all, materials,
+          json_path, plot_path, markdown_path) -> None:
     """Benchmark the sparkle methods on one or more USD SCENES.
 
     Times every frame per method (interleaved A B A B), measures each quality config's error
@@ -152,7 +155,9 @@ def bench(scenes, frame_spec, max_frames, resolution, methods_text, warmup, repe
         temporal_resolution=parse_resolution(temporal_resolution),
         temporal_reference_ssaa=temporal_reference_ssaa,
         temporal_scenes=_patterns(temporal_scenes), camera=camera, sparkle_all=sparkle_all,
-        command=_command_line(tuple(scenes)))
+        materials=materials, command=_command_line(tuple(scenes)))
+    if not scenes and not materials:
+        raise InputError("no SCENES given (and no --materials study): nothing to benchmark")
     if error and reference_ssaa <= max(options.error_ssaa):
         raise InputError(f"--reference-ssaa {reference_ssaa}: must exceed every --error-ssaa "
                          f"level ({max(options.error_ssaa)}), or the reference is no better "
@@ -235,6 +240,8 @@ def single_scene_json(report: dict) -> dict:
     scene = dict(report["scenes"][0])
     scene.update({"device_info": report["device_info"], "options": report["options"],
                   "command": report["command"], "targets": report["targets"]})
+    if "materials" in report:
+        scene["materials"] = report["materials"]
     return scene
 
 
@@ -258,4 +265,9 @@ def _print_summary(report: dict) -> None:
         verdict = "" if t["met"] is None else (" (target met)" if t["met"] else
                                                f" (target <= {t['target']} missed)")
         click.echo(f"{t['label']}: {t['measured']:.2f}x{verdict}")
+    m = report.get("materials")
+    if m:
+        click.echo(f"{m['count']} materials / 1: cold frame less compile "
+                   f"{m['ratio_cold_less_compile']:.2f}x, warm {m['ratio_warm']:.2f}x "
+                   f"({m['stages']['many']['programs']} program(s))")
 

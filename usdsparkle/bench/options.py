@@ -39,6 +39,7 @@ class BenchOptions:
     purposes: tuple[str, ...] = ("proxy",)
     camera: str | None = None
     sparkle_all: bool = False                # every surface gets the paper's sparkle
+    materials: int = 0                       # >0: the N-material vs 1-material study
     command: str = ""                        # the command line, quoted in the report
 
     def wants_error(self, scene_path: str) -> bool:
@@ -59,6 +60,7 @@ class BenchOptions:
             "temporal_reference_ssaa": self.temporal_reference_ssaa,
             "error_scenes": list(self.error_scenes),
             "temporal_scenes": list(self.temporal_scenes), "sparkle_all": self.sparkle_all,
+            "materials": self.materials,
         }
 
 

@@ -38,14 +38,44 @@ def frame_time_section(scenes: Sequence[dict]) -> list[str]:
             f = e["frame_ms"]
             rows.append([s["name"], method, _ms(f["mean"]), _ms(f["min"]), _ms(f["max"]),
                          _ms(f["p95"]), _ms(f["median"]), str(f["samples"]),
-                         str(e["variants_compiled"])])
+                         str(e["variants_compiled"]), _ms(e.get("compile_ms"))])
         for name, e in s.get("variants", {}).items():
             f = e["frame_ms"]
             rows.append([s["name"], name, _ms(f["mean"]), _ms(f["min"]), _ms(f["max"]),
                          _ms(f["p95"]), _ms(f["median"]), str(f["samples"]),
-                         str(e["variants_compiled"])])
+                         str(e["variants_compiled"]), _ms(e.get("compile_ms"))])
+    lines += ["Shader compile (preprocess, compile, link of every program of the method) is "
+              "not in the frame times: the warm-up render paid it. It is listed apart.", ""]
     return lines + _table(["scene", "method", "mean ms", "min ms", "max ms", "p95 ms",
-                           "median ms", "renders timed", "shader variants"], rows)
+                           "median ms", "renders timed", "shader variants", "compile ms"], rows)
+
+
+def materials_section(report: dict) -> list[str]:
+    """The N-material stage against the 1-material stage (usdsparkle.bench.materials)."""
+    m = report.get("materials")
+    if not m:
+        return []
+    many, one = m["stages"]["many"], m["stages"]["one"]
+    lines = ["## Many materials", "",
+             f"A generated stage of {m['count']} quads, each with its own sparkle material "
+             f"({m['distinct_scales']} distinct scales, so as many expected-value tables; "
+             "distinct seeds, colours, intensities), against the same stage with all quads "
+             f"bound to one material, at {_res(m['resolution'])}. Cold: a fresh renderer with "
+             "the table caches emptied (median of "
+             f"{len(many['cold_frame_ms'])}); compile (preprocess, compile, link) is measured "
+             "apart. Warm: median of "
+             f"{len(many['warm_ms'])} interleaved frames of one renderer per stage.", ""]
+    rows = [[name, str(e["materials"]), str(e["draw_calls"]), str(e["programs"]),
+             _ms(e["cold_median_ms"]), _ms(e["compile_median_ms"]),
+             _ms(e["cold_less_compile_median_ms"]), _ms(e["warm_median_ms"])]
+            for name, e in ((f"{m['count']} materials", many), ("1 material", one))]
+    lines += _table(["stage", "materials", "draw calls", "programs", "cold frame ms",
+                     "compile ms", "cold less compile ms", "warm frame ms"], rows)
+    verdict = "holds" if m["within_claim"] else "does not hold"
+    lines += [f"Ratio {m['count']} / 1: cold less compile {_x(m['ratio_cold_less_compile'])}, "
+              f"warm {_x(m['ratio_warm'])}. The claim (cold frame of {m['count']} materials "
+              f"<= 2 x the 1-material frame + its compile) {verdict} in this run.", ""]
+    return lines
 
 
 PAPER_OBJECTS = ("plane", "cube", "sphere", "model")
@@ -222,6 +252,7 @@ def markdown_report(report: dict, plot: str | None = None, title: str = "Benchma
     lines += targets_section(report)
     lines += error_section(scenes, plot)
     lines += temporal_section(scenes)
+    lines += materials_section(report)
     notes = [f"- {s['name']}: {n}" for s in scenes for n in s.get("notes", [])]
     if notes:
         lines += ["## Notes", ""] + notes + [""]

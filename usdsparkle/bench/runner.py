@@ -74,6 +74,9 @@ def _method_entry(variant: TimingVariant) -> dict:
         "lights_after_culling": stats.lights_after_culling,
         "sparkle_materials": stats.sparkle_materials,
         "variants_compiled": stats.variants_compiled,
+        # preprocess + compile + link of its programs, all frames: not in frame_ms, whose
+        # warm-up render paid it (llvmpipe may JIT more at a program's first draw)
+        "compile_ms": variant.renderer.programs.compile_ms,
         "variants": [key.label() for key in stats.variant_keys],
     }
 
@@ -337,7 +340,13 @@ def bench_scenes(paths: Sequence[str], options: BenchOptions,
     device = device_info()
     scenes = [bench_scene(p, options, progress, device=device) for p in paths]
     lights = paired_light_ratios(paths, options, progress)
-    return {"device": device["description"], "device_info": device,
-            "options": options.as_json(), "command": options.command, "scenes": scenes,
-            "light_ratios": lights, "targets": targets(scenes, lights)}
+    report = {"device": device["description"], "device_info": device,
+              "options": options.as_json(), "command": options.command, "scenes": scenes,
+              "light_ratios": lights, "targets": targets(scenes, lights)}
+    if options.materials:
+        from .materials import materials_study
+        progress.note(f"{options.materials} materials against 1")
+        report["materials"] = materials_study(options.materials, options.resolution,
+                                              repeat=options.repeat, settle=options.settle)
+    return report
 

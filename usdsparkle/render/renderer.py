@@ -62,6 +62,7 @@ class RenderStats:
     sparkle_materials: int = 0         # distinct materials drawn with a sparkle method
     variants_compiled: int = 0         # programs in the cache (all frames)
     variant_keys: list[VariantKey] = field(default_factory=list)  # used by this frame
+    compile_ms: float = 0.0            # shader compile + link time inside this frame
     warnings: list[str] = field(default_factory=list)
 
 
@@ -353,6 +354,7 @@ class Renderer:
     # ---------------------------------------------------------------- drawing
     def _draw_frame(self, scene: Scene, aovs: tuple[str, ...], fbo: moderngl.Framebuffer) -> None:
         aovs_on = aovs != ("beauty",)
+        compiled_before = self.programs.compile_ms
         draws = self._prepare(scene, aovs_on)
         ctx = self.ctx
         fbo.use()
@@ -415,6 +417,7 @@ class Renderer:
         fbo.depth_mask = True
         stats.sparkle_materials = len(sparkle_materials)
         stats.variants_compiled = len(self.programs)
+        stats.compile_ms = self.programs.compile_ms - compiled_before
         stats.warnings = self.stats.warnings
         self.stats = stats
 

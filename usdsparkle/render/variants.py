@@ -14,6 +14,7 @@ define come out of a key:
 from __future__ import annotations
 
 import dataclasses
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -195,18 +196,24 @@ def compile_program(ctx: moderngl.Context, vertex: str, fragment: str, defines: 
 
 
 class ProgramCache:
-    """Surface programs compiled on first use and kept per VariantKey."""
+    """Surface programs compiled on first use and kept per VariantKey: every draw whose key
+    is equal shares one program (material values are uniforms, not part of the key).
+    `compile_ms` sums the wall time of preprocessing, compiling and linking, so that the
+    bench can report it apart from frame time."""
 
     def __init__(self, ctx: moderngl.Context):
         self.ctx = ctx
         self._programs: dict[VariantKey, CompiledProgram] = {}
         self.compile_count = 0
+        self.compile_ms = 0.0
 
     def get(self, key: VariantKey) -> CompiledProgram:
         found = self._programs.get(key)
         if found is None:
+            start = time.perf_counter()
             found = compile_program(self.ctx, "surface.vert.glsl", "surface.frag.glsl",
                                     key.defines())
+            self.compile_ms += (time.perf_counter() - start) * 1000.0
             self._programs[key] = found
             self.compile_count += 1
         return found
