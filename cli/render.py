@@ -138,6 +138,9 @@ def render(scene: str, output: str, frame_spec: str | None, camera: str | None, 
     todo = [(t, frame_path(output, t) if "#" in output else Path(output)) for t in times]
     if resume:
         todo = [(t, p) for t, p in todo if not p.exists()]
+    for message in stage_scene.mtlx.warnings:  # unreadable .mtlx: file and line
+        click.echo(f"warning: {message}", err=True)
+    shading_said: set[str] = set()
     show_bar = len(todo) > 1 and sys.stdout.isatty()
     with click.progressbar(todo, label="rendering", show_pos=True,
                            file=None if show_bar else _NullFile()) as frames:
@@ -153,6 +156,10 @@ def render(scene: str, output: str, frame_spec: str | None, camera: str | None, 
                     noise="texture" if noise == "texture" else "perlin").astype(np.float32)}
             else:
                 images = renderer.render(frame, aovs=(aov,))
+                for material, shading in renderer.stats.shading.items():
+                    if material not in shading_said:  # once per material
+                        shading_said.add(material)
+                        click.echo(f"material {material}: {shading}", err=True)
             world_to_camera = np.linalg.inv(frame.camera.camera_to_world)
             metadata = {
                 "usdsparkle:camera": stage_scene.camera_path or "<framing camera>",

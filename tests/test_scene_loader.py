@@ -727,19 +727,21 @@ def test_texture_inside_usdz_is_extracted(tmp_path):
 
 
 def test_non_preview_material_falls_back_to_display_color():
+    # (MaterialX networks are read since issue 16: tests/test_mtlx_scene.py; a RenderMan-only
+    # material still falls back.)
     stage = new_stage()
     mesh = quad(stage, "/Q")
     mesh.CreateDisplayColorAttr([(0.9, 0.1, 0.1)])
-    material = UsdShade.Material.Define(stage, "/MtlxOnly")
-    shader = UsdShade.Shader.Define(stage, "/MtlxOnly/Std")
-    shader.CreateIdAttr("ND_standard_surface_surfaceshader")
-    material.CreateSurfaceOutput("mtlx").ConnectToSource(shader.ConnectableAPI(), "out")
+    material = UsdShade.Material.Define(stage, "/RiOnly")
+    shader = UsdShade.Shader.Define(stage, "/RiOnly/Pxr")
+    shader.CreateIdAttr("PxrSurface")
+    material.CreateSurfaceOutput("ri").ConnectToSource(shader.ConnectableAPI(), "out")
     bind(mesh, material)
     scene = load_scene(stage)
     (item,) = scene.meshes
     assert item.material_path is None and scene.materials == {}
     assert np.allclose(item.colors, (0.9, 0.1, 0.1))
-    assert any("/MtlxOnly" in w and "mtlx" in w for w in scene.warnings)
+    assert any("/RiOnly" in w and "ri" in w for w in scene.warnings)
 
 
 def test_displacement_warned_and_primvar_reader_recorded():

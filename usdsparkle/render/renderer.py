@@ -64,6 +64,8 @@ class RenderStats:
     variant_keys: list[VariantKey] = field(default_factory=list)  # used by this frame
     compile_ms: float = 0.0            # shader compile + link time inside this frame
     warnings: list[str] = field(default_factory=list)
+    # material path -> the shading it was drawn with this frame (MaterialX, UsdPreviewSurface)
+    shading: dict[str, str] = field(default_factory=dict)
 
 
 @dataclass
@@ -113,6 +115,13 @@ def _write(program: moderngl.Program, name: str, value, dtype: str = "f4") -> No
     if arr.size < n:
         arr = np.concatenate([arr, np.zeros(n - arr.size, dtype)])
     uniform.write(arr[:n].tobytes())
+
+
+def shading_label(material: MaterialData) -> str:
+    """How a material is drawn, for `render`'s once-per-material line."""
+    if material.mtlx_shader is not None:
+        return f"{material.shading} ({material.mtlx_shader}), through its UsdPreviewSurface mapping"
+    return material.shading
 
 
 def effective_method(material: MaterialData | None, override: str | None) -> str:
@@ -411,6 +420,8 @@ class Renderer:
                 sparkle_materials.add(d.material.path)
             if d.key not in stats.variant_keys:
                 stats.variant_keys.append(d.key)
+            if d.material is not None:
+                stats.shading[d.material.path] = shading_label(d.material)
         ctx.disable(moderngl.BLEND)
         ctx.disable(moderngl.CULL_FACE)
         ctx.front_face = "ccw"

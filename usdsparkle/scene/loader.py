@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 from pxr import Sdf, Tf, Usd, UsdGeom, UsdShade, UsdUtils
 
+from ..mtlx.compose import compose_mtlx_references
 from .cameras import framing_camera, read_camera
 from .errors import SceneError, WarningSink
 from .geometry import UV_FALLBACK_NAMES, GprimReader, MeshReader
@@ -77,8 +78,14 @@ class StageScene:
         self._sink = WarningSink()
         self._stage, self.source = _open(stage_or_path, load_payloads)
         self._init_warnings: list[str] = []
+        # .mtlx references: composed in memory through the session layer (usd-core has no
+        # UsdMtlx); the arcs that failed for lack of a .mtlx file format are then covered.
+        self.mtlx = compose_mtlx_references(self._stage)
+        for message in self.mtlx.warnings:
+            self._note(message)
         for error in self._stage.GetCompositionErrors():
-            self._note(f"composition error: {error}")
+            if not self.mtlx.covers(str(error)):
+                self._note(f"composition error: {error}")
         unknown = [p for p in purposes if p not in PURPOSES]
         if unknown:
             raise ValueError(f"unknown purposes {unknown}; choose from {', '.join(PURPOSES)}")

@@ -23,6 +23,7 @@ from ..material import SparkleParamError, has_sparkle, read_sparkle_params
 from ..params import SparkleParams
 from .errors import SceneError
 from .images import open_texture
+from .mtlx_materials import mtlx_surface, read_mtlx_material, shader_id
 from .types import MaterialData, TextureRef
 
 # UsdPreviewSurface inputs and their fallbacks (UsdPreviewSurface specification 2.5).
@@ -141,12 +142,23 @@ class MaterialReader:
         warnings: list[str] = []
         path = str(prim.GetPath())
         sparkle = self._sparkle(prim, tc)
+        mtlx = mtlx_surface(UsdShade.Material(prim))
+        if mtlx is not None:  # fallback order: MaterialX, UsdPreviewSurface, displayColor
+            data = MaterialData(path=path, inputs=dict(PREVIEW_INPUTS), sparkle=sparkle,
+                                shading=f"MaterialX {shader_id(mtlx)}",
+                                mtlx_shader=str(mtlx.GetPath()))
+            uv_names: list[str] = []
+            if read_mtlx_material(data, mtlx, tc, warnings, uv_names):
+                return data, tuple(uv_names), warnings
+            warnings.append(f"{path}: MaterialX surface {mtlx.GetPath()} ({shader_id(mtlx)}) "
+                            "is not supported; falling back")
         shader, why = self.surface_shader(UsdShade.Material(prim))
         if shader is None:
             warnings.append(f"{path}: material {why}; drawn with displayColor")
             if sparkle is None:
                 return None, (), warnings
-            return MaterialData(path=path, inputs=dict(PREVIEW_INPUTS), sparkle=sparkle), (), warnings
+            return MaterialData(path=path, inputs=dict(PREVIEW_INPUTS), sparkle=sparkle,
+                                shading="displayColor"), (), warnings
         data = MaterialData(path=path, sparkle=sparkle)
         uv_names: list[str] = []
         for name, fallback in PREVIEW_INPUTS.items():

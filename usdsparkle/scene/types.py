@@ -78,6 +78,11 @@ class MaterialData:
     # Inputs fed by a UsdPrimvarReader, input name -> primvar name (e.g. diffuseColor ->
     # "displayColor": use MeshItem.colors); `inputs` then holds the reader's fallback.
     primvar_inputs: dict[str, str] = field(default_factory=dict)
+    # Which shading the material's inputs come from: "UsdPreviewSurface", "displayColor" or
+    # "MaterialX <nodedef>"; with MaterialX, `mtlx_shader` is its surface shader prim and
+    # `inputs`/`textures` hold its UsdPreviewSurface mapping (scene/mtlx_materials.py).
+    shading: str = "UsdPreviewSurface"
+    mtlx_shader: str | None = None
 
 
 @dataclass

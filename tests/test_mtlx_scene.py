@@ -1,0 +1,181 @@
+"""MaterialX scene loading: .mtlx references composed in memory (UsdMtlx's form), MaterialX
+networks in UsdShade form mapped onto the renderer's inputs, unreadable .mtlx files a warning
+with file and line and a fallback."""
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pxr import Sdf, Usd, UsdGeom, UsdShade
+
+from usdsparkle.scene import StageScene
+
+MTLX_TEST = Path(__file__).resolve().parents[2] / "shared/assets/usd-wg/test_assets/MaterialXTest"
+
+STANDARD_SURFACE = """<?xml version="1.0"?>
+<materialx version="1.39" colorspace="lin_rec709">
+  <image name="albedo" type="color3">
+    <input name="file" type="filename" value="albedo.png" colorspace="srgb_texture" />
+  </image>
+  <standard_surface name="SR_red" type="surfaceshader">
+    <input name="base" type="float" value="0.5" />
+    <input name="base_color" type="color3" value="0.8, 0.1, 0.1" />
+    <input name="specular_roughness" type="float" value="0.35" />
+    <input name="metalness" type="float" value="0" />
+  </standard_surface>
+  <surfacematerial name="Red" type="material">
+    <input name="surfaceshader" type="surfaceshader" nodename="SR_red" />
+  </surfacematerial>
+  <standard_surface name="SR_tex" type="surfaceshader">
+    <input name="base_color" type="color3" nodename="albedo" />
+  </standard_surface>
+  <surfacematerial name="Textured" type="material">
+    <input name="surfaceshader" type="surfaceshader" nodename="SR_tex" />
+  </surfacematerial>
+</materialx>
+"""
+
+BROKEN = """<?xml version="1.0"?>
+<materialx version="1.39">
+  <standard_surface name="SR" type="surfaceshader">
+    <input name="base" type="float" value="1"
+</materialx>
+"""
+
+
+def _stage_file(folder: Path, mtlx_name: str, material: str) -> Path:
+    """A sphere bound to </MaterialX/Materials/<material>> of a referenced .mtlx."""
+    stage = Usd.Stage.CreateNew(str(folder / "scene.usda"))
+    scope = stage.DefinePrim("/MaterialX", "Scope")
+    scope.GetReferences().AddReference(f"./{mtlx_name}", "/MaterialX")
+    sphere = UsdGeom.Sphere.Define(stage, "/World/ball")
+    UsdShade.MaterialBindingAPI.Apply(sphere.GetPrim()).GetDirectBindingRel().SetTargets(
+        [Sdf.Path(f"/MaterialX/Materials/{material}")])
+    stage.GetRootLayer().Save()
+    return folder / "scene.usda"
+
+
+def _digest(folder: Path) -> dict[str, str]:
+    return {p.name: hashlib.sha1(p.read_bytes()).hexdigest() for p in folder.iterdir()
+            if p.is_file()}
+
+
+def _write_png(path: Path, rgb) -> None:
+    import OpenImageIO as oiio
+    pixels = np.zeros((4, 4, 3), np.uint8)
+    pixels[...] = rgb
+    spec = oiio.ImageSpec(4, 4, 3, oiio.UINT8)
+    out = oiio.ImageOutput.create(str(path))
+    out.open(str(path), spec)
+    out.write_image(pixels)
+    out.close()
+
+
+def test_referenced_mtlx_materials_compose_and_bind(tmp_path):
+    (tmp_path / "looks.mtlx").write_text(STANDARD_SURFACE)
+    _write_png(tmp_path / "albedo.png", (200, 40, 40))
+    scene_file = _stage_file(tmp_path, "looks.mtlx", "Red")
+    before = _digest(tmp_path)
+    stage_scene = StageScene(scene_file)
+    frame = stage_scene.frame()
+    assert list(frame.materials) == ["/MaterialX/Materials/Red"]
+    red = frame.materials["/MaterialX/Materials/Red"]
+    assert red.shading == "MaterialX ND_standard_surface_surfaceshader"
+    assert red.mtlx_shader == "/MaterialX/Materials/Red/SR_red"
+    assert red.inputs["diffuseColor"] == pytest.approx((0.4, 0.05, 0.05), abs=1e-6)
+    assert red.inputs["roughness"] == pytest.approx(0.35, abs=1e-6)
+    assert not any("composition error" in w for w in stage_scene.warnings)
+    # The user's files are untouched and no layer of theirs is dirty.
+    assert _digest(tmp_path) == before
+    assert not stage_scene.stage.GetRootLayer().dirty
+    stage = stage_scene.stage
+    textured = UsdShade.Material(stage.GetPrimAtPath("/MaterialX/Materials/Textured"))
+    shader, _, _ = textured.ComputeSurfaceSource("mtlx")
+    assert shader.GetShaderId() == "ND_standard_surface_surfaceshader"
+    image = stage.GetPrimAtPath("/MaterialX/Materials/Textured/albedo")
+    assert UsdShade.Shader(image).GetShaderId() == "ND_image_color3"
+    file_attr = image.GetAttribute("inputs:file")
+    assert Path(file_attr.Get().path) == tmp_path / "albedo.png"
+    assert file_attr.GetMetadata("colorSpace") == "srgb_texture"
+
+
+def test_mtlx_image_node_becomes_a_texture(tmp_path):
+    (tmp_path / "looks.mtlx").write_text(STANDARD_SURFACE)
+    _write_png(tmp_path / "albedo.png", (200, 40, 40))
+    frame = StageScene(_stage_file(tmp_path, "looks.mtlx", "Textured")).frame()
+    data = frame.materials["/MaterialX/Materials/Textured"]
+    ref = data.textures["diffuseColor"]
+    assert Path(ref.file) == tmp_path / "albedo.png"
+    assert ref.color_space == "sRGB"
+    assert ref.uv_set == "st"
+    assert ref.scale[:3] == pytest.approx((1.0, 1.0, 1.0))  # standard_surface base = 1
+
+
+def test_broken_mtlx_is_a_warning_with_file_and_line_and_falls_back(tmp_path):
+    (tmp_path / "broken.mtlx").write_text(BROKEN)
+    stage_scene = StageScene(_stage_file(tmp_path, "broken.mtlx", "Red"))
+    frame = stage_scene.frame()
+    expected = f"{tmp_path / 'broken.mtlx'}:5"
+    assert any(expected in w for w in stage_scene.mtlx.warnings), stage_scene.mtlx.warnings
+    assert any(expected in w for w in stage_scene.warnings)
+    assert frame.materials == {}          # the binding targets nothing: displayColor
+    assert frame.meshes and frame.meshes[0].material_path is None
+
+
+def test_usdshade_network_of_the_usdpreviewsurface_node(tmp_path):
+    """A MaterialX network authored in UsdShade form (no .mtlx file), mtlx surface output."""
+    stage = Usd.Stage.CreateInMemory()
+    UsdGeom.Sphere.Define(stage, "/ball")
+    material = UsdShade.Material.Define(stage, "/M")
+    shader = UsdShade.Shader.Define(stage, "/M/ups")
+    shader.SetShaderId("ND_UsdPreviewSurface_surfaceshader")
+    shader.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).Set((0.2, 0.5, 0.7))
+    shader.CreateInput("roughness", Sdf.ValueTypeNames.Float).Set(0.6)
+    material.CreateSurfaceOutput("mtlx").ConnectToSource(shader.ConnectableAPI(), "out")
+    UsdShade.MaterialBindingAPI.Apply(stage.GetPrimAtPath("/ball")).Bind(material)
+    data = StageScene(stage).frame().materials["/M"]
+    assert data.shading == "MaterialX ND_UsdPreviewSurface_surfaceshader"
+    assert data.inputs["diffuseColor"] == pytest.approx((0.2, 0.5, 0.7), abs=1e-6)
+    assert data.inputs["roughness"] == pytest.approx(0.6, abs=1e-6)
+    assert data.inputs["metallic"] == 0.0  # the nodedef's default
+
+
+needs_mtlx_test = pytest.mark.skipif(not MTLX_TEST.is_dir(),
+                                     reason=f"shared MaterialXTest assets not found at {MTLX_TEST}")
+
+
+@needs_mtlx_test
+def test_materialxtest_teapot_variants_bind_their_materials():
+    path = MTLX_TEST / "basicTextured.usda"
+    stage = Usd.Stage.Open(str(path))
+    stage_scene = StageScene(stage)
+    frame = stage_scene.frame()
+    assert set(frame.materials) == {"/MaterialX/Materials/Tiled_Brass"}
+    brass = frame.materials["/MaterialX/Materials/Tiled_Brass"]
+    assert brass.inputs["metallic"] == 1.0
+    assert "roughness" in brass.textures
+    with Usd.EditContext(stage, stage.GetSessionLayer()):
+        variants = stage.GetPrimAtPath("/Teapot").GetVariantSet("materialvariants")
+        variants.SetVariantSelection("Plastic")
+    plastic = StageScene(stage).frame().materials["/MaterialX/Materials/USD_Plastic"]
+    assert plastic.inputs["diffuseColor"] == pytest.approx((0.10470402, 0.24188282, 0.818),
+                                                           abs=1e-6)
+    # Only the session layer was edited (here and by the loader); the asset's layers are clean.
+    assert not any(layer.dirty for layer in stage.GetLayerStack(includeSessionLayers=False))
+
+
+@pytest.mark.gl
+def test_render_cli_says_which_shading_each_material_used(tmp_path, cli_runner):
+    from usdsparkle_cli.main import cli
+    (tmp_path / "looks.mtlx").write_text(STANDARD_SURFACE)
+    _write_png(tmp_path / "albedo.png", (200, 40, 40))
+    scene_file = _stage_file(tmp_path, "looks.mtlx", "Red")
+    out = tmp_path / "out.png"
+    result = cli_runner.invoke(cli, ["render", str(scene_file), "-o", str(out),
+                                     "--resolution", "32x24"])
+    assert result.exit_code == 0, result.output
+    lines = [ln for ln in result.output.splitlines() if ln.startswith("material ")]
+    assert lines == [lines[0]] and "/MaterialX/Materials/Red: MaterialX" in lines[0]
+    assert out.is_file()
