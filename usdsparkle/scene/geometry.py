@@ -39,6 +39,18 @@ def read_primvar(api: UsdGeom.PrimvarsAPI, name: str, tc: Usd.TimeCode) -> Primv
                    indices=indices)
 
 
+def read_shading_primvar(api: UsdGeom.PrimvarsAPI, name: str, tc: Usd.TimeCode,
+                         where: str, warnings: list[str]) -> Primvar | None:
+    """A primvar that a material's UsdPrimvarReader reads: numeric, else None and a
+    warning (a string or token primvar cannot feed a UsdPreviewSurface input)."""
+    try:
+        return read_primvar(api, name, tc)
+    except (TypeError, ValueError):
+        warnings.append(f"{where}: primvar {name!r} is not numeric; its primvar reader's "
+                        f"fallback is used")
+        return None
+
+
 def _primvar_varying(api: UsdGeom.PrimvarsAPI, name: str) -> bool:
     pv = api.GetPrimvar(name)
     return bool(pv) and (_varying(pv.GetAttr()) or (pv.IsIndexed() and _varying(pv.GetIndicesAttr())))
@@ -87,21 +99,25 @@ class MeshReader:
             _varying(s.GetIndicesAttr()) for s in self.subsets)
         self._triangulation = None
         self._triangulation_key = None
-        self._cache: dict[tuple[str, ...], tuple[list[SurfaceArrays], list[str]]] = {}
+        self._cache: dict[tuple, tuple[list[SurfaceArrays], list[str]]] = {}
 
-    def surfaces(self, tc: Usd.TimeCode, requested_uvs: tuple[str, ...] = ()
+    def surfaces(self, tc: Usd.TimeCode, requested_uvs: tuple[str, ...] = (),
+                 requested_primvars: tuple[str, ...] = ()
                  ) -> tuple[list[SurfaceArrays], list[str]]:
+        """The face groups at `tc` with the UV sets and the primvars (those materials read
+        through UsdPrimvarReader nodes) requested; a primvar the prim lacks is left out."""
         uv_names = choose_uv_names(self.uv_available, requested_uvs)
+        key = (uv_names, tuple(requested_primvars))
         static = not self._varying_base and not any(_primvar_varying(self.api, n)
-                                                    for n in uv_names)
-        if static and uv_names in self._cache:
-            return self._cache[uv_names]
-        result = self._build(tc, uv_names)
+                                                    for n in uv_names + key[1])
+        if static and key in self._cache:
+            return self._cache[key]
+        result = self._build(tc, uv_names, key[1])
         if static:
-            self._cache[uv_names] = result
+            self._cache[key] = result
         return result
 
-    def _build(self, tc, uv_names):
+    def _build(self, tc, uv_names, primvar_names=()):
         m = self.mesh
         points = m.GetPointsAttr().Get(tc)
         counts = m.GetFaceVertexCountsAttr().Get(tc)
@@ -133,6 +149,9 @@ class MeshReader:
             holes=holes, left_handed=self.left_handed, normals=normals,
             uv_sets={n: pv for n in uv_names if (pv := read_primvar(self.api, n, tc)) is not None},
             color=read_primvar(self.api, "displayColor", tc), face_groups=face_groups,
+            primvars={n: pv for n in primvar_names
+                      if (pv := read_shading_primvar(self.api, n, tc, self.path, warnings))
+                      is not None},
             flat_normals=self.flat)
         try:
             tri = None
@@ -173,13 +192,34 @@ class GprimReader:
     def _get(self, name, tc):
         return self.prim.GetAttribute(name).Get(tc)
 
-    def surfaces(self, tc: Usd.TimeCode, requested_uvs: tuple[str, ...] = ()
+    def surfaces(self, tc: Usd.TimeCode, requested_uvs: tuple[str, ...] = (),
+                 requested_primvars: tuple[str, ...] = ()
                  ) -> tuple[list[SurfaceArrays], list[str]]:
-        if self._static and self._cached is not None:
-            return self._cached
+        """The tessellated shape at `tc`; requested primvars must be constant here (an
+        implicit shape has no authored points to vary over)."""
+        key = tuple(requested_primvars)
+        static = self._static and not any(_primvar_varying(UsdGeom.PrimvarsAPI(self.prim), n)
+                                          for n in key)
+        if static and self._cached is not None and self._cached[0] == key:
+            return self._cached[1]
         result = self._build(tc)
-        if self._static:
-            self._cached = result
+        surfaces, warnings = result
+        for name in key:
+            pv = read_shading_primvar(UsdGeom.PrimvarsAPI(self.prim), name, tc, self.path,
+                                      warnings)
+            if pv is None or not len(pv.values):
+                continue
+            if pv.interpolation != "constant" and len(pv.values) > 1:
+                warnings.append(f"{self.path}: primvar {name!r} with {pv.interpolation} "
+                                f"interpolation on a {self.kind}: its first value used")
+            value = pv.values[0 if pv.indices is None or not len(pv.indices)
+                              else int(pv.indices[0])]
+            for surface in surfaces:
+                surface.primvars[name] = np.broadcast_to(
+                    np.asarray(value, np.float32).ravel(),
+                    (len(surface.positions), np.asarray(value).size)).copy()
+        if static:
+            self._cached = (key, result)
         return result
 
     def _build(self, tc):

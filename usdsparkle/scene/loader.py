@@ -157,7 +157,9 @@ class StageScene:
         def emit(g: _Gprim, local_to_world: np.ndarray, instances: np.ndarray | None = None):
             mats = [material(p) for p in g.materials]
             requested = tuple(dict.fromkeys(n for _, uvs in mats for n in uvs))
-            surfaces, more = g.reader.surfaces(tc, requested)
+            primvars = tuple(dict.fromkeys(n for data, _ in mats if data is not None
+                                           for n in data.primvar_inputs.values()))
+            surfaces, more = g.reader.surfaces(tc, requested, primvars)
             warnings.extend(more)
             for s in surfaces:
                 data, uvs = mats[s.group] if s.group < len(mats) else (None, ())
@@ -169,7 +171,7 @@ class StageScene:
                     material_path=None if data is None else data.path,
                     uvs=s.uvs.get(uv_set) if uv_set else None, colors=s.colors,
                     double_sided=g.reader.double_sided, instance_transforms=instances,
-                    uv_set=uv_set))
+                    uv_set=uv_set, primvars=_primvars_of(s.primvars, data)))
 
         for g in self._gprims:
             if shown(g.visibility):
@@ -394,6 +396,13 @@ class StageScene:
                     combined = xj[:, None] @ (to_root @ inner_xf)[None]
                     out.append((g, combined.reshape(-1, 4, 4)))
         return out
+
+
+def _primvars_of(primvars: dict[str, np.ndarray], data: MaterialData | None
+                 ) -> dict[str, np.ndarray]:
+    """The primvars of a surface that its own material reads (face groups share a reader)."""
+    wanted = set(data.primvar_inputs.values()) if data is not None else set()
+    return {n: v for n, v in primvars.items() if n in wanted}
 
 
 def load_scene(stage_or_path, time: float | None = None, **kw) -> Scene:

@@ -47,6 +47,12 @@ _TEXTURE_DEFAULTS = {"sourceColorSpace": "auto", "wrapS": "useMetadata", "wrapT"
                      "scale": (1.0, 1.0, 1.0, 1.0), "bias": (0.0, 0.0, 0.0, 0.0),
                      "fallback": (0.0, 0.0, 0.0, 1.0)}
 _CHANNELS = {"r": 0, "g": 1, "b": 2, "a": 3}
+# UsdPrimvarReader node types that can feed a UsdPreviewSurface input, and their widths.
+PRIMVAR_READER_WIDTHS = {"UsdPrimvarReader_float": 1, "UsdPrimvarReader_int": 1,
+                         "UsdPrimvarReader_float2": 2, "UsdPrimvarReader_float3": 3,
+                         "UsdPrimvarReader_normal": 3, "UsdPrimvarReader_point": 3,
+                         "UsdPrimvarReader_vector": 3, "UsdPrimvarReader_float4": 4}
+_VECTOR_INPUTS = ("diffuseColor", "emissiveColor", "specularColor", "normal")
 
 
 def _value(value):
@@ -212,12 +218,23 @@ class MaterialReader:
             else:
                 fallback = _value(input_value(node, "fallback", tc, _TEXTURE_DEFAULTS["fallback"]))
                 data.inputs[name] = _channels(fallback, out_name)
-        elif node_id.startswith("UsdPrimvarReader"):
-            varname = input_value(node, "varname", tc, "")
-            data.primvar_inputs[name] = str(varname)
+        elif node_id in PRIMVAR_READER_WIDTHS:
+            varname = str(input_value(node, "varname", tc, "") or "")
+            width = PRIMVAR_READER_WIDTHS[node_id]
+            # The spec's fallback of every reader is zeros of its width.
             fallback = input_value(node, "fallback", tc, None)
-            if fallback is not None:
-                data.inputs[name] = _value(fallback)
+            value = _vec(fallback if fallback is not None else (0.0,) * width, width)
+            data.inputs[name] = value[0] if name not in _VECTOR_INPUTS else \
+                (value * 3 if width == 1 else (value + (0.0, 0.0))[:3])
+            if varname:
+                data.primvar_inputs[name] = varname
+            else:
+                warnings.append(f"{node.GetPath()}: {node_id} without inputs:varname; its "
+                                f"fallback feeds {name}")
+        elif node_id.startswith("UsdPrimvarReader"):
+            warnings.append(f"{data.path}: input {name} is fed by {node.GetPath()} "
+                            f"({node_id}), which cannot feed a UsdPreviewSurface input; "
+                            f"fallback used")
         else:
             warnings.append(f"{data.path}: input {name} is fed by {node.GetPath()} "
                             f"({node_id or 'unidentified'}), not supported; fallback used")
@@ -313,6 +330,13 @@ def name_is_active(value) -> bool:
         return False
     values = value if isinstance(value, tuple) else (value,)
     return any(float(v) != 0.0 for v in values)
+
+
+def _vec(value, width: int) -> tuple[float, ...]:
+    """A scalar or vector value as `width` floats (missing components 0)."""
+    v = tuple(float(c) for c in value) if isinstance(value, (tuple, list)) or hasattr(
+        value, "__len__") else (float(value),)
+    return (v + (0.0,) * width)[:width]
 
 
 def _vec4(value) -> tuple[float, float, float, float]:

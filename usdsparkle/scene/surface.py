@@ -41,6 +41,8 @@ class PolygonMesh:
     normals: Primvar | None = None
     uv_sets: dict[str, Primvar] = field(default_factory=dict)
     color: Primvar | None = None
+    # Primvars that materials read through UsdPrimvarReader nodes, by name.
+    primvars: dict[str, Primvar] = field(default_factory=dict)
     face_groups: np.ndarray | None = None  # (F,) int group of each face (GeomSubsets)
     flat_normals: bool = False  # computed normals per face (subdivisionScheme none)
 
@@ -56,6 +58,8 @@ class SurfaceArrays:
     indices: np.ndarray  # (T, 3) uint32
     uvs: dict[str, np.ndarray] = field(default_factory=dict)  # (V, 2) float32 by primvar name
     colors: np.ndarray | None = None  # (V, 3) float32
+    # Primvars read by materials' UsdPrimvarReader nodes: (V, C) float32 by primvar name.
+    primvars: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 class PrimvarError(ValueError):
@@ -199,10 +203,23 @@ def build_surfaces(mesh: PolygonMesh, tri: Triangulation | None = None,
         if idx is not None:
             color_lookup = (values, idx)
 
+    shading_lookups: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    for pv_name, pv in mesh.primvars.items():
+        values = np.asarray(pv.values, dtype=np.float64)
+        values = values.reshape(len(values), -1) if values.size else values.reshape(0, 1)
+        if not 1 <= values.shape[1] <= 4:
+            warnings.append(f"{name}: primvar {pv_name!r} has {values.shape[1]} components "
+                            f"per element; a primvar reader reads 1 to 4; ignored")
+            continue
+        idx = lookup(pv)
+        if idx is not None:
+            shading_lookups[pv_name] = (values, idx)
+
     # Output vertices: distinct combinations of the per-corner lookups.
     columns = [tri_points.ravel()]
     for idx in [normal_index] + [i for _, i in uv_lookups.values()] + \
-               ([color_lookup[1]] if color_lookup else []):
+               ([color_lookup[1]] if color_lookup else []) + \
+               [i for _, i in shading_lookups.values()]:
         if idx is tri_points or not idx.any():
             continue  # same as the point index, or constant: splits nothing
         columns.append(idx.ravel())
@@ -214,6 +231,7 @@ def build_surfaces(mesh: PolygonMesh, tri: Triangulation | None = None,
     normals = normal_values[normal_index.ravel()[first]]
     uvs = {n: v[i.ravel()[first]] for n, (v, i) in uv_lookups.items()}
     colors = color_lookup[0][color_lookup[1].ravel()[first]] if color_lookup else None
+    shading = {n: v[i.ravel()[first]] for n, (v, i) in shading_lookups.items()}
 
     if mesh.face_groups is not None:
         tri_groups = np.asarray(mesh.face_groups, dtype=np.int64)[faces]
@@ -237,7 +255,8 @@ def build_surfaces(mesh: PolygonMesh, tri: Triangulation | None = None,
             group=int(group), positions=pick(positions), normals=_unit_f32(n),
             tangents=_unit_f32(tangents), indices=tris.astype(np.uint32),
             uvs={k: v.astype(np.float32) for k, v in group_uvs.items()},
-            colors=None if colors is None else pick(colors).astype(np.float32)))
+            colors=None if colors is None else pick(colors).astype(np.float32),
+            primvars={k: pick(v).astype(np.float32) for k, v in shading.items()}))
     return surfaces, warnings
 
 

@@ -35,6 +35,9 @@ class MeshItem:
     # PointInstancer: (K, 4, 4) float64 instance-to-local transforms; None for a plain prim.
     instance_transforms: np.ndarray | None = None
     uv_set: str | None = None  # name of the primvar `uvs` came from (st unless a material reads another)
+    # Primvars the material reads through UsdPrimvarReader nodes: (V, C) float32 per vertex,
+    # C = 1..4 as authored, by primvar name (MaterialData.primvar_inputs names them).
+    primvars: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def triangle_count(self) -> int:
@@ -76,7 +79,8 @@ class MaterialData:
     textures: dict[str, TextureRef] = field(default_factory=dict)
     sparkle: SparkleParams | None = None
     # Inputs fed by a UsdPrimvarReader, input name -> primvar name (e.g. diffuseColor ->
-    # "displayColor": use MeshItem.colors); `inputs` then holds the reader's fallback.
+    # "displayColor"): the mesh's MeshItem.primvars[name] where it has that primvar, else
+    # `inputs`, which then holds the reader's fallback (the spec's zeros when unauthored).
     primvar_inputs: dict[str, str] = field(default_factory=dict)
     # Which shading the material's inputs come from: "UsdPreviewSurface", "displayColor" or
     # "MaterialX <nodedef>"; with MaterialX, `mtlx_shader` is its surface shader prim and
