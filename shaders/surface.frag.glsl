@@ -41,6 +41,9 @@ in vec3 v_color;
 in vec3 v_objPos;
 in vec3 v_objView;
 flat in mat3 v_objFromWorldNormal;
+#if WITH_PRIMVARS
+#include "primvars.glsl"
+#endif
 
 // UsdPreviewSurface input values (used where no texture feeds the input).
 uniform vec3 u_diffuseColor;
@@ -116,6 +119,36 @@ Surface evaluateSurface(vec2 st, out float opacity) {
 #if WITH_TEX_OCCLUSION
     if (USE_TEX_OCCLUSION != 0)
         occlusion = inputScalar(sampleInput(u_tex_occlusion, SLOT_OCCLUSION, st), SLOT_OCCLUSION);
+#endif
+#if WITH_PRIMVARS
+    // Inputs fed per vertex by primvar readers (an input has one source: no texture here).
+#if PV_DIFFUSECOLOR >= 0
+    diffuse = primvarColor(PV_DIFFUSECOLOR);
+#endif
+#if PV_EMISSIVECOLOR >= 0
+    emissive = primvarColor(PV_EMISSIVECOLOR);
+#endif
+#if PV_SPECULARCOLOR >= 0
+    specularColor = primvarColor(PV_SPECULARCOLOR);
+#endif
+#if PV_ROUGHNESS >= 0
+    roughness = primvarScalar(PV_ROUGHNESS);
+#endif
+#if PV_METALLIC >= 0
+    metallic = primvarScalar(PV_METALLIC);
+#endif
+#if PV_CLEARCOAT >= 0
+    clearcoat = primvarScalar(PV_CLEARCOAT);
+#endif
+#if PV_CLEARCOATROUGHNESS >= 0
+    clearcoatRoughness = primvarScalar(PV_CLEARCOATROUGHNESS);
+#endif
+#if PV_OPACITY >= 0
+    opacity = primvarScalar(PV_OPACITY);
+#endif
+#if PV_OCCLUSION >= 0
+    occlusion = primvarScalar(PV_OCCLUSION);
+#endif
 #endif
     Surface s;
     diffuse = max(diffuse, vec3(0.0));

@@ -14,6 +14,23 @@ in vec2 in_uv;
 #if WITH_COLORS
 in vec3 in_color;
 #endif
+#if WITH_PRIMVARS
+// UsdPreviewSurface inputs fed per vertex by primvar readers, packed (render/primvars.py).
+in vec4 in_pv0;
+out vec4 v_pv0;
+#if PV_SLOTS > 1
+in vec4 in_pv1;
+out vec4 v_pv1;
+#endif
+#if PV_SLOTS > 2
+in vec4 in_pv2;
+out vec4 v_pv2;
+#endif
+#if PV_SLOTS > 3
+in vec4 in_pv3;
+out vec4 v_pv3;
+#endif
+#endif
 in mat4 in_camrelModel;         // per instance: camera-relative world from centred object
 in mat3 in_objectFromWorld;     // per instance: inverse of the linear part (sparkle space)
 
@@ -58,6 +75,18 @@ void main() {
     v_color = in_color;
 #else
     v_color = vec3(0.18);
+#endif
+#if WITH_PRIMVARS
+    v_pv0 = in_pv0;
+#if PV_SLOTS > 1
+    v_pv1 = in_pv1;
+#endif
+#if PV_SLOTS > 2
+    v_pv2 = in_pv2;
+#endif
+#if PV_SLOTS > 3
+    v_pv3 = in_pv3;
+#endif
 #endif
     v_objPos = in_position + u_centre;
     v_objView = in_objectFromWorld * rel.xyz;

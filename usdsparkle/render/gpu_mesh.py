@@ -2,8 +2,9 @@
 
 Positions are uploaded relative to the item's centre (the middle of its local bounds) in
 float32; the centre goes back in through the float64-composed per-instance matrix, so even
-vertices authored far from their prim's origin keep their precision. Tangents, UVs and vertex
-colours are uploaded lazily, the first time a variant that reads them draws the item.
+vertices authored far from their prim's origin keep their precision. Tangents, UVs, vertex
+colours and primvar-fed inputs are uploaded lazily, the first time a variant that reads them
+draws the item.
 """
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ import moderngl
 import numpy as np
 
 from ..scene.types import CameraData, MeshItem
+from . import primvars
 from .camera import camera_relative
 
 INSTANCE_FORMAT = "16f 9f/i"
@@ -52,6 +54,21 @@ class GpuMesh:
         width = 2 if name == "uv" else 3
         buf = self.ctx.buffer(np.ascontiguousarray(data, np.float32).reshape(-1, width))
         self._optional[name] = buf
+        return buf
+
+    def primvar_buffer(self, layout: tuple[tuple[str, str], ...]) -> moderngl.Buffer | None:
+        """The packed per-vertex primvar inputs (render/primvars.py) for `layout`, pairs of
+        (input, primvar name), uploaded on first request."""
+        key = "pv:" + ",".join(f"{i}={p}" for i, p in layout)
+        if key in self._optional:
+            return self._optional[key]
+        item = self._item()
+        if item is None or not layout:
+            return None
+        columns = {name: primvars.as_input(item.primvars[pv], primvars.PRIMVAR_INPUTS[name])
+                   for name, pv in layout}
+        buf = self.ctx.buffer(np.ascontiguousarray(primvars.pack(columns, self.vertex_count)))
+        self._optional[key] = buf
         return buf
 
     def release(self) -> None:
@@ -101,7 +118,8 @@ class GpuMesh:
         return pts.min(axis=0), pts.max(axis=0)
 
     def vertex_array(self, program: moderngl.Program, tangents: bool, uvs: bool,
-                     colors: bool) -> moderngl.VertexArray:
+                     colors: bool, primvar_layout: tuple[tuple[str, str], ...] = ()
+                     ) -> moderngl.VertexArray:
         """A VAO binding only the attributes the program's variant reads."""
         key = id(program)
         vao = self._vaos.get(key)
@@ -116,6 +134,14 @@ class GpuMesh:
                     buf = self.optional_buffer(name)
                     if buf is not None:
                         content.append((buf, fmt, attr))
+            if primvar_layout:
+                slots = primvars.slot_count(tuple(i for i, _ in primvar_layout))
+                buf = self.primvar_buffer(primvar_layout)
+                names = [f"in_pv{k}" for k in range(slots)]
+                active = [program.get(n, None) is not None for n in names]
+                if buf is not None and any(active):  # skip (16x) slots the compiler dropped
+                    fmt = " ".join("4f" if a else "16x" for a in active)
+                    content.append((buf, fmt, *(n for n, a in zip(names, active) if a)))
             inst_attrs = [a for a in INSTANCE_ATTRIBUTES if program.get(a, None) is not None]
             if inst_attrs == list(INSTANCE_ATTRIBUTES):
                 content.append((self.instances, INSTANCE_FORMAT, *INSTANCE_ATTRIBUTES))

@@ -28,6 +28,7 @@ from .context import gl_context
 from .gpu_mesh import GpuMesh, GpuMeshCache
 from .lights import cull_lights, default_camera_light, pack_lights, strongest_lights
 from .noise_texture import RESOLUTION, noise_texture_data
+from . import primvars
 from .pcg import seed_vectors
 from .textures import (CHANNEL_CODES, WRAP_CODES, TextureCache, TextureReadError, resolve_wrap,
                        transform_rows)
@@ -81,6 +82,7 @@ class _Draw:
     blended: bool
     sort_distance: float
     bounds: tuple[np.ndarray, np.ndarray]  # world box (lo, hi), metres
+    primvar_layout: tuple[tuple[str, str], ...] = ()  # (input, primvar) fed per vertex
 
 
 # Debug check (the test suite turns it on through this variable, tests/conftest.py): after a
@@ -283,6 +285,28 @@ class Renderer:
             self._dictionary_texture = tex
         return self._dictionary_texture
 
+    @staticmethod
+    def _primvar_inputs(item: MeshItem, material: MaterialData, values: dict
+                        ) -> tuple[tuple[str, str], ...]:
+        """Inputs fed by primvar readers: a primvar with one value over the mesh sets the
+        input's value here, a varying one is returned as (input, primvar) to draw per
+        vertex; a primvar the mesh lacks leaves the reader's fallback in `values`."""
+        layout = []
+        for name, primvar in material.primvar_inputs.items():
+            data = item.primvars.get(primvar)
+            if data is None or not len(data) or name not in values:
+                continue
+            width = 3 if isinstance(values[name], tuple) else 1
+            column = primvars.as_input(data, width)
+            constant = primvars.constant_value(column)
+            if constant is not None:
+                values[name] = tuple(float(c) for c in constant) if width == 3 \
+                    else float(constant[0])
+            elif name in primvars.PRIMVAR_INPUTS:
+                layout.append((name, primvar))
+        order = list(primvars.PRIMVAR_INPUTS)
+        return tuple(sorted(layout, key=lambda pair: order.index(pair[0])))
+
     def _material_inputs(self, item: MeshItem, material: MaterialData | None,
                          warnings: list[str]) -> tuple[dict, dict]:
         """Preview surface values and usable textures (unusable ones fall back)."""
@@ -330,6 +354,8 @@ class Renderer:
             lo, hi = mesh.update_instances(item, scene.camera)
             material = scene.materials.get(item.material_path) if item.material_path else None
             values, textures = self._material_inputs(item, material, warnings)
+            layout = self._primvar_inputs(item, material, values) if material else ()
+            fed = tuple(name for name, _ in layout)
             method = effective_method(material, self.method_override)
             sparkle = material.sparkle if method != "none" else None
             culled = cull_lights(lights, lo, hi)
@@ -340,13 +366,15 @@ class Renderer:
                 culled = strongest_lights(culled, lo, hi, limit)
             counts, packed = pack_lights(culled, cam)
             cutout = float(values["opacityThreshold"]) > 0.0
-            blended = not cutout and ("opacity" in textures or float(values["opacity"]) < 1.0)
+            blended = not cutout and ("opacity" in textures or "opacity" in fed
+                                      or float(values["opacity"]) < 1.0)
             key = VariantKey(
                 lights=counts,
                 textures=tuple(n for n in TEXTURE_INPUTS if n in textures and n != "normal"),
                 normal_map="normal" in textures,
                 uvs=bool(textures),
                 vertex_colors=material is None and item.colors is not None,
+                primvars=fed,
                 noise=self.noise, cutout=cutout, aovs=aovs_on,
                 **sparkle_variant_fields(sparkle, method) if sparkle else {},
             )
@@ -354,7 +382,7 @@ class Renderer:
                 key = VariantKey(**{**key.__dict__, "noise": "runtime"})
             centre = 0.5 * (lo + hi)
             draws.append(_Draw(item, mesh, key, material, sparkle, packed, values, textures,
-                               blended, float(np.linalg.norm(centre - cam)), (lo, hi)))
+                               blended, float(np.linalg.norm(centre - cam)), (lo, hi), layout))
         opaque = [d for d in draws if not d.blended]
         blended = sorted((d for d in draws if d.blended), key=lambda d: -d.sort_distance)
         self.stats.warnings = warnings
@@ -409,7 +437,8 @@ class Renderer:
                 ctx.cull_face = "back"
             ctx.front_face = "cw" if d.mesh.mirrored else "ccw"
             vao = d.mesh.vertex_array(program, tangents=d.key.tangents, uvs=d.key.uvs or self.uber,
-                                      colors=d.key.vertex_colors or self.uber)
+                                      colors=d.key.vertex_colors or self.uber,
+                                      primvar_layout=d.primvar_layout)
             vao.render(moderngl.TRIANGLES, instances=d.mesh.instance_count)
             stats.draw_calls += 1
             stats.triangles += d.item.triangle_count

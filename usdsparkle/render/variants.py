@@ -22,6 +22,7 @@ import moderngl
 
 from ..peers.methods import GLINT_METHODS, MULTIGRID_METHODS
 from ..resources import shaders_dir
+from .primvars import PRIMVAR_INPUTS, offsets, slot_count
 from .preprocess import ShaderCompileError, ShaderSource, preprocess, translate_log
 
 # UsdPreviewSurface inputs a UsdUVTexture may feed, in shader slot order (textures.glsl).
@@ -52,6 +53,7 @@ class VariantKey:
     quality: str = "paper"                        # multigrid quality mode (docs/quality.md)
     uvs: bool = False                             # UVs uploaded (some texture needs them)
     vertex_colors: bool = False                   # displayColor drives the diffuse colour
+    primvars: tuple[str, ...] = ()                # inputs fed per vertex by primvar readers
     noise: str = "runtime"                        # runtime | texture (only with jitter)
     cutout: bool = False                          # opacityThreshold > 0: discard
     aovs: bool = False                            # sparkle/normal/depth targets written
@@ -92,6 +94,8 @@ class VariantKey:
             "WITH_QUALITY": int(self.uber or (self.sparkle and self.quality != "paper")),
             "WITH_UV": int(self.uber or self.uvs),
             "WITH_COLORS": int(self.uber or self.vertex_colors),
+            "WITH_PRIMVARS": int(bool(self.primvars)),
+            "PV_SLOTS": slot_count(self.primvars),
             "WITH_TANGENTS": int(self.tangents),
             "WITH_AOVS": int(self.aovs),
             "WITH_GLINTS": int(self.glints),
@@ -103,6 +107,9 @@ class VariantKey:
         for name in TEXTURE_INPUTS:
             used = name in self.textures or (name == "normal" and self.normal_map)
             d[f"WITH_TEX_{name.upper()}"] = int(self.uber or used)
+        at = offsets(self.primvars)
+        for name in PRIMVAR_INPUTS:  # block switches too: the uber program keeps its layout
+            d[f"PV_{name.upper()}"] = at.get(name, -1)
         if self.uber:
             d["LIGHT_SLOTS"] = UBER_LIGHT_SLOTS
             d.update({
@@ -152,8 +159,10 @@ class VariantKey:
     def as_uber(self) -> "VariantKey":
         """The key of the one uber program that can draw what this key describes."""
         # Glint methods keep their own block switches: one uber program per glint method.
+        # Primvar-fed inputs read vertex attributes: the uber program keeps their layout.
         method = self.method if self.glints else "none"
-        return VariantKey(method=method, noise=self.noise, aovs=self.aovs, uber=True)
+        return VariantKey(method=method, noise=self.noise, aovs=self.aovs, uber=True,
+                          primvars=self.primvars)
 
     def label(self) -> str:
         """A short human-readable name (bench output, stats)."""
