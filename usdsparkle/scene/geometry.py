@@ -10,6 +10,7 @@ import numpy as np
 from pxr import Sdf, Usd, UsdGeom
 
 from . import gprims
+from .skinning import SkinnedMesh
 from .surface import PolygonMesh, Primvar, SurfaceArrays, build_surfaces
 from .topology import TopologyError, triangulate
 
@@ -51,6 +52,26 @@ def read_shading_primvar(api: UsdGeom.PrimvarsAPI, name: str, tc: Usd.TimeCode,
         return None
 
 
+def skinned_normals(normals: Primvar | None, matrices: np.ndarray, face_vertex_indices
+                    ) -> Primvar | None:
+    """Authored normals carried by the per-point skinning matrices (row vectors) and
+    renormalised; per-face or constant normals cannot follow a per-point deformation, so
+    they are dropped (the surface builder then computes normals from the skinned points)."""
+    if normals is None or normals.interpolation not in ("vertex", "varying", "faceVarying"):
+        return None
+    values = np.asarray(normals.values, dtype=np.float64).reshape(-1, 3)
+    if normals.indices is not None:
+        values = values[np.clip(normals.indices, 0, len(values) - 1)]
+    if normals.interpolation == "faceVarying":
+        point_of = face_vertex_indices
+    else:
+        point_of = np.arange(len(values))
+    if len(point_of) != len(values) or (len(point_of) and point_of.max() >= len(matrices)):
+        return None  # a size mismatch: let the builder compute normals
+    out = np.einsum("ni,nij->nj", values, matrices[point_of])
+    return Primvar(normals.name, out, normals.interpolation)
+
+
 def _primvar_varying(api: UsdGeom.PrimvarsAPI, name: str) -> bool:
     pv = api.GetPrimvar(name)
     return bool(pv) and (_varying(pv.GetAttr()) or (pv.IsIndexed() and _varying(pv.GetIndicesAttr())))
@@ -78,9 +99,10 @@ class MeshReader:
     """UsdGeomMesh -> SurfaceArrays, one per face group (group 0: faces in no
     `materialBind` GeomSubset; group i: the faces of `subsets[i - 1]`)."""
 
-    def __init__(self, prim: Usd.Prim, meters_per_unit: float):
+    def __init__(self, prim: Usd.Prim, meters_per_unit: float, skin: SkinnedMesh | None = None):
         self.prim = prim
         self.path = str(prim.GetPath())
+        self.skin = skin  # UsdSkel skinning target: points are deformed per frame
         self.mesh = UsdGeom.Mesh(prim)
         self.mpu = meters_per_unit
         self.api = UsdGeom.PrimvarsAPI(prim)
@@ -96,7 +118,12 @@ class MeshReader:
         self._varying_base = self._topology_varying or any(_varying(a) for a in (
             m.GetPointsAttr(), m.GetNormalsAttr())) or any(
             _primvar_varying(self.api, n) for n in ("normals", "displayColor")) or any(
-            _varying(s.GetIndicesAttr()) for s in self.subsets)
+            _varying(s.GetIndicesAttr()) for s in self.subsets) or bool(
+            skin is not None and skin.time_varying)
+        # Whether positions or normals may change from frame to frame (MeshItem.deforming).
+        self.deforming = self._topology_varying or bool(skin is not None and skin.time_varying) \
+            or any(_varying(a) for a in (m.GetPointsAttr(), m.GetNormalsAttr())) \
+            or _primvar_varying(self.api, "normals")
         self._triangulation = None
         self._triangulation_key = None
         self._cache: dict[tuple, tuple[list[SurfaceArrays], list[str]]] = {}
@@ -124,7 +151,7 @@ class MeshReader:
         indices = m.GetFaceVertexIndicesAttr().Get(tc)
         if not points or not counts or not indices:
             return [], []
-        points = np.asarray(points, dtype=np.float64) * self.mpu
+        points = np.asarray(points, dtype=np.float64)
         holes = np.asarray(m.GetHoleIndicesAttr().Get(tc) or [], dtype=np.int64)
         normals = read_primvar(self.api, "normals", tc)
         if normals is None and m.GetNormalsAttr().HasValue():
@@ -132,8 +159,15 @@ class MeshReader:
             if value:
                 normals = Primvar("normals", np.asarray(value, dtype=np.float64),
                                   str(m.GetNormalsInterpolation()))
-        face_count = len(counts)
         warnings: list[str] = []
+        if self.skin is not None:
+            deformed = self.skin.deform(points, tc)
+            warnings.extend(deformed.warnings)
+            points = deformed.points
+            normals = skinned_normals(normals, deformed.normal_matrices,
+                                      np.asarray(indices, dtype=np.int64))
+        points = points * self.mpu
+        face_count = len(counts)
         face_groups = None
         if self.subsets:
             face_groups = np.zeros(face_count, dtype=np.int64)
@@ -187,6 +221,8 @@ class GprimReader:
                                           "size", "width", "length", "axis",
                                           "primvars:displayColor")]
         self._static = not any(_varying(a) for a in self._attrs)
+        self.deforming = any(_varying(a) for a in self._attrs
+                             if a.GetName() != "primvars:displayColor")
         self._cached = None
 
     def _get(self, name, tc):

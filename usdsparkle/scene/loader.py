@@ -21,6 +21,7 @@ from .errors import SceneError, WarningSink
 from .geometry import UV_FALLBACK_NAMES, GprimReader, MeshReader
 from .lights import default_camera_light, light_kind_of, read_light
 from .materials import MaterialReader
+from .skinning import SkelBindings
 from .types import LightData, MaterialData, MeshItem, Scene
 from .xforms import instance_transforms, to_column
 
@@ -99,6 +100,7 @@ class StageScene:
         self._gprims: list[_Gprim] = []
         self._instancers: list[_Instancer] = []
         self._lights: list[_Light] = []
+        self._skel = SkelBindings(self._stage)
         self._walk()
         self._bind_materials()
         self._camera_prim = self._pick_camera(camera)
@@ -171,7 +173,8 @@ class StageScene:
                     material_path=None if data is None else data.path,
                     uvs=s.uvs.get(uv_set) if uv_set else None, colors=s.colors,
                     double_sided=g.reader.double_sided, instance_transforms=instances,
-                    uv_set=uv_set, primvars=_primvars_of(s.primvars, data)))
+                    uv_set=uv_set, primvars=_primvars_of(s.primvars, data),
+                    deforming=g.reader.deforming))
 
         for g in self._gprims:
             if shown(g.visibility):
@@ -250,8 +253,11 @@ class StageScene:
         key = str(source.GetPath())
         reader = self._readers.get(key)
         if reader is None:
-            cls = MeshReader if source.IsA(UsdGeom.Mesh) else GprimReader
-            reader = self._readers[key] = cls(source, self.meters_per_unit)
+            if source.IsA(UsdGeom.Mesh):
+                reader = MeshReader(source, self.meters_per_unit, self._skel.get(source))
+            else:
+                reader = GprimReader(source, self.meters_per_unit)
+            self._readers[key] = reader
         return reader
 
     def _purpose_excluded(self, prim: Usd.Prim) -> bool:
