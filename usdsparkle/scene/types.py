@@ -38,6 +38,11 @@ class MeshItem:
     # Primvars the material reads through UsdPrimvarReader nodes: (V, C) float32 per vertex,
     # C = 1..4 as authored, by primvar name (MaterialData.primvar_inputs names them).
     primvars: dict[str, np.ndarray] = field(default_factory=dict)
+    # True when positions or normals may differ from one frame to the next (UsdSkel
+    # skinning, time-sampled points, topology or implicit-shape sizes): a renderer that
+    # caches GPU geometry must re-upload such a mesh every frame; a False mesh has the same
+    # positions and normals at every time.
+    deforming: bool = False
 
     @property
     def triangle_count(self) -> int:
