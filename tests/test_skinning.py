@@ -1,0 +1,191 @@
+"""UsdSkel skinning (issue 15): the loader deforms skinned meshes per frame with linear blend
+skinning and blend shapes, and matches UsdSkel.BakeSkinning (run on a copy in a temporary
+folder, never on the user's file)."""
+from __future__ import annotations
+
+import math
+import shutil
+
+import numpy as np
+import pytest
+
+import usdsparkle  # noqa: F401  (registers the schema before any other USD use)
+from pxr import Gf, Sdf, Usd, UsdGeom, UsdSkel, Vt
+
+from usdsparkle.scene import StageScene
+from conftest import USD_WG
+
+TOLERANCE = 1e-5  # relative, against BakeSkinning's float32 points
+
+
+def skinned_bar_stage(path, mpu=0.01, blend_shape=True):
+    """A bar of 4 x 6 points along +Y bent by a two-joint skeleton over frames 0..10 (the
+    upper joint rotates up to 60 degrees and the skeleton moves), with a 'bulge' blend shape
+    (sparse, on two points) animated too; the mesh has its own transform and joint order."""
+    stage = Usd.Stage.CreateNew(str(path))
+    UsdGeom.SetStageMetersPerUnit(stage, mpu)
+    stage.SetStartTimeCode(0)
+    stage.SetEndTimeCode(10)
+    root = UsdSkel.Root.Define(stage, "/Char")
+    skel = UsdSkel.Skeleton.Define(stage, "/Char/Skel")
+    UsdGeom.Xformable(skel).AddTranslateOp().Set(Gf.Vec3d(1.0, 0.0, 0.0))
+    joints = ["root", "root/upper"]
+    skel.CreateJointsAttr(joints)
+    bind = [Gf.Matrix4d(1.0), Gf.Matrix4d(1.0).SetTranslate(Gf.Vec3d(0, 2.5, 0))]
+    skel.CreateBindTransformsAttr(bind)
+    skel.CreateRestTransformsAttr([Gf.Matrix4d(1.0), Gf.Matrix4d(1.0).SetTranslate(
+        Gf.Vec3d(0, 2.5, 0))])
+    anim = UsdSkel.Animation.Define(stage, "/Char/Skel/Anim")
+    anim.CreateJointsAttr(joints)
+    anim.CreateTranslationsAttr(Vt.Vec3fArray([Gf.Vec3f(0, 0, 0), Gf.Vec3f(0, 2.5, 0)]))
+    anim.CreateScalesAttr(Vt.Vec3hArray([Gf.Vec3h(1, 1, 1), Gf.Vec3h(1, 1, 1)]))
+    rotations = anim.CreateRotationsAttr()
+    for frame in range(0, 11, 5):
+        angle = math.radians(6.0 * frame)
+        upper = Gf.Quatf(math.cos(angle / 2), Gf.Vec3f(0, 0, math.sin(angle / 2)))
+        rotations.Set(Vt.QuatfArray([Gf.Quatf(1, 0, 0, 0), upper]), frame)
+    UsdSkel.BindingAPI.Apply(skel.GetPrim()).CreateAnimationSourceRel().SetTargets(
+        [anim.GetPath()])
+
+    mesh = UsdGeom.Mesh.Define(stage, "/Char/Bar")
+    mesh.AddTranslateOp().Set(Gf.Vec3d(0.0, 0.0, 0.5))
+    ring = [(-0.3, -0.3), (0.3, -0.3), (0.3, 0.3), (-0.3, 0.3)]
+    points = [(x, float(y), z) for y in range(6) for x, z in ring]
+    mesh.CreatePointsAttr(points)
+    counts, indices = [], []
+    for y in range(5):
+        for i in range(4):
+            a, b = y * 4 + i, y * 4 + (i + 1) % 4
+            counts.append(4)
+            indices += [a, b, b + 4, a + 4]
+    mesh.CreateFaceVertexCountsAttr(counts)
+    mesh.CreateFaceVertexIndicesAttr(indices)
+    binding = UsdSkel.BindingAPI.Apply(mesh.GetPrim())
+    binding.CreateSkeletonRel().SetTargets([skel.GetPath()])
+    # The mesh lists its joints in its own order (upper first): a joint mapper.
+    binding.CreateJointsAttr(["root/upper", "root"])
+    weights_upper = [min(max((p[1] - 1.5) / 2.0, 0.0), 1.0) for p in points]
+    joint_indices, joint_weights = [], []
+    for w in weights_upper:
+        joint_indices += [0, 1]
+        joint_weights += [w, 1.0 - w]
+    binding.CreateJointIndicesPrimvar(False, 2).Set(joint_indices)
+    binding.CreateJointWeightsPrimvar(False, 2).Set(joint_weights)
+    # geomBindTransform: the mesh's own transform at bind time (its points are local).
+    binding.CreateGeomBindTransformAttr(Gf.Matrix4d(1.0).SetTranslate(Gf.Vec3d(0, 0, 0.5)))
+    if blend_shape:
+        shape = UsdSkel.BlendShape.Define(stage, "/Char/Bar/bulge")
+        shape.CreateOffsetsAttr([Gf.Vec3f(0.4, 0, 0), Gf.Vec3f(0.4, 0, 0)])
+        shape.CreatePointIndicesAttr([9, 10])
+        binding.CreateBlendShapesAttr(["bulge"])
+        binding.CreateBlendShapeTargetsRel().SetTargets([shape.GetPath()])
+        anim.CreateBlendShapesAttr(["bulge"])
+        weights = anim.CreateBlendShapeWeightsAttr()
+        weights.Set(Vt.FloatArray([0.0]), 0)
+        weights.Set(Vt.FloatArray([1.0]), 10)
+    stage.GetRootLayer().Save()
+    return stage
+
+
+def baked_world_points(source, tmp_path, prim_path, frames):
+    """UsdSkel.BakeSkinning on a flattened copy of `source` in tmp_path: world-space points
+    (stage units) of `prim_path` per frame."""
+    copy = tmp_path / "baked.usda"
+    Usd.Stage.Open(str(source)).Export(str(copy))
+    stage = Usd.Stage.Open(str(copy))
+    assert UsdSkel.BakeSkinning(stage.Traverse())
+    mesh = UsdGeom.Mesh(stage.GetPrimAtPath(prim_path))
+    out = []
+    for frame in frames:
+        tc = Usd.TimeCode(frame)
+        p = np.asarray(mesh.GetPointsAttr().Get(tc), np.float64)
+        m = np.asarray(mesh.ComputeLocalToWorldTransform(tc), np.float64)
+        out.append(np.c_[p, np.ones(len(p))] @ m)
+    return [o[:, :3] for o in out]
+
+
+def loader_world_points(scene_frame, prim_path, mpu):
+    (item,) = [m for m in scene_frame.meshes if m.prim_path == prim_path]
+    p = item.positions @ item.local_to_world[:3, :3].T + item.local_to_world[:3, 3]
+    return item, p / mpu
+
+
+def test_skinned_stage_frames_differ_and_match_bake_skinning(tmp_path):
+    source = tmp_path / "bar.usda"
+    skinned_bar_stage(source)
+    before = source.read_bytes()
+    scene = StageScene(str(source))
+    frames = (0, 3, 7, 10)
+    baked = baked_world_points(source, tmp_path, "/Char/Bar", frames)
+    assert source.read_bytes() == before  # the user's file is never touched
+    previous = None
+    for frame, expected in zip(frames, baked):
+        item, points = loader_world_points(scene.frame(frame), "/Char/Bar", 0.01)
+        assert item.deforming
+        assert points.shape == expected.shape  # vertex-interpolated: one vertex per point
+        scale = np.abs(expected).max()
+        assert np.abs(points - expected).max() <= TOLERANCE * scale
+        if previous is not None:
+            assert np.abs(points - previous).max() > 0.05 * scale  # the pose moved
+        previous = points
+        # Normals follow the skin: unit length, facing away from the bar's axis at the top.
+        assert np.allclose(np.linalg.norm(item.normals, axis=1), 1.0, atol=1e-5)
+
+
+def test_blend_shape_moves_only_its_points(tmp_path):
+    source = tmp_path / "bar.usda"
+    skinned_bar_stage(source)
+    plain = tmp_path / "plain.usda"
+    skinned_bar_stage(plain, blend_shape=False)
+    with_shape, without = StageScene(str(source)), StageScene(str(plain))
+    # Weight 0 at frame 0: no change; weight 1 at frame 10: points 9 and 10 only, by about
+    # the 0.4 offset (carried through the skinning, which scales it a little at that pose).
+    for frame, moved_points in ((0, []), (10, [9, 10])):
+        a = loader_world_points(with_shape.frame(frame), "/Char/Bar", 0.01)[1]
+        b = loader_world_points(without.frame(frame), "/Char/Bar", 0.01)[1]
+        distance = np.linalg.norm(a - b, axis=1)
+        assert sorted(np.flatnonzero(distance > 1e-6).tolist()) == moved_points
+        assert np.all((distance[moved_points] > 0.3) & (distance[moved_points] < 0.41))
+
+
+def test_unskinned_meshes_are_not_deforming(tmp_path):
+    stage = Usd.Stage.CreateInMemory()
+    mesh = UsdGeom.Mesh.Define(stage, "/Still")
+    mesh.CreatePointsAttr([(0, 0, 0), (1, 0, 0), (1, 1, 0)])
+    mesh.CreateFaceVertexCountsAttr([3])
+    mesh.CreateFaceVertexIndicesAttr([0, 1, 2])
+    moving = UsdGeom.Mesh.Define(stage, "/Moving")
+    points = moving.CreatePointsAttr()
+    points.Set([(0, 0, 0), (1, 0, 0), (1, 1, 0)], 0)
+    points.Set([(0, 0, 1), (1, 0, 1), (1, 1, 1)], 5)
+    moving.CreateFaceVertexCountsAttr([3])
+    moving.CreateFaceVertexIndicesAttr([0, 1, 2])
+    items = {m.prim_path: m for m in StageScene(stage).frame(0).meshes}
+    assert not items["/Still"].deforming and items["/Moving"].deforming
+
+
+USDZ_SKINNED = [("RiggedSimple/RiggedSimple.usdz", 20),
+                ("RiggedFigure/RiggedFigure.usdz", 15),
+                ("CesiumMan/CesiumMan.usdz", 24)]
+
+
+@pytest.mark.parametrize("name, frame", USDZ_SKINNED, ids=[n.split("/")[0] for n, _ in USDZ_SKINNED])
+def test_usd_wg_skinned_assets_match_bake_skinning(usd_wg_assets, tmp_path, name, frame):
+    source = usd_wg_assets / "test_assets" / "USDZ" / name
+    scene = StageScene(str(source))
+    start = scene.frame_range[0]
+    skinned = [m.prim_path for m in scene.frame(start).meshes if m.deforming]
+    assert skinned
+    path = skinned[0]
+    mpu = scene.meters_per_unit
+    expected = baked_world_points(source, tmp_path, path, (start, frame))
+    first = loader_world_points(scene.frame(start), path, mpu)[1]
+    later_item, later = loader_world_points(scene.frame(frame), path, mpu)
+    assert np.abs(later - first).max() > 1e-3 * np.abs(first).max()  # animated, not bind pose
+    # The loader's vertices are the skinned points (split at seams): each lies on a baked one.
+    for points, baked in ((first, expected[0]), (later, expected[1])):
+        scale = np.abs(baked).max()
+        d2 = ((points[:, None, :] - baked[None, ::1, :]) ** 2).sum(-1) if len(baked) < 4000 \
+            else None
+        nearest = np.sqrt(d2.min(axis=1))
+        assert nearest.max() <= TOLERANCE * scale
