@@ -1,14 +1,13 @@
 """`usdsparkle render`: render USD frames with the sparkle preview renderer (usdrecord style)."""
 from __future__ import annotations
 
-import json
 import re
 import sys
 from pathlib import Path
 
 import click
-import numpy as np
 
+from usdsparkle.batch import RenderJob
 from usdsparkle.params import METHODS
 
 from .errors import InputError, ProblemsFound
@@ -51,15 +50,6 @@ def frame_path(output: str, time: float) -> Path:
     return Path(_HASHES.sub(number, output, count=1))
 
 
-def aov_pixels(images: dict, aov: str, exposure: float):
-    """The image to write: beauty and sparkle scaled by 2^exposure (alpha kept)."""
-    img = images[aov]
-    if aov in ("beauty", "sparkle") and exposure:
-        img = img.copy()
-        img[..., :3] *= 2.0 ** exposure
-    return img
-
-
 @click.command("render")
 @click.argument("scene", type=click.Path(dir_okay=False))
 @click.option("-o", "--output", required=True,
@@ -85,16 +75,32 @@ def aov_pixels(images: dict, aov: str, exposure: float):
               help="Exposure in stops applied to beauty and sparkle before writing.")
 @click.option("--half", is_flag=True, help="EXR: write half floats instead of float.")
 @click.option("--resume", is_flag=True, help="Skip frames whose output file already exists.")
+@click.option("--workers", type=click.IntRange(1), help="Render on a local Dask cluster of N "
+              "worker processes (needs usdsparkle[farm]).")
+@click.option("--scheduler", metavar="ADDRESS", help="Render on the Dask cluster whose "
+              "scheduler is at ADDRESS (e.g. tcp://farm:8786); SCENE and OUTPUT must be paths "
+              "every worker can read and write.")
+@click.option("--chunk-size", type=click.IntRange(1), default=1, show_default=True,
+              help="Frames per farm task.")
+@click.option("--retries", type=click.IntRange(0), default=2, show_default=True,
+              help="Farm: times a failed task is retried before its frames are reported.")
 def render(scene: str, output: str, frame_spec: str | None, camera: str | None, resolution: str,
            purposes: str, method: str | None, aov: str, ssaa: int, backend: str, noise: str,
-           exposure: float, half: bool, resume: bool) -> None:
+           exposure: float, half: bool, resume: bool, workers: int | None,
+           scheduler: str | None, chunk_size: int, retries: int) -> None:
     """Render SCENE to OUTPUT with the real-time sparkle preview renderer.
 
     Follows usdrecord: --frames FrameSpec, # in OUTPUT for the frame number, the primary
     camera by default. Images are written atomically (no partial files).
 
+    With --workers or --scheduler the frames are rendered on a Dask cluster
+    (usdsparkle.farm); each worker writes the frames it rendered.
+
     Exit codes: 0 ok, 1 rendering failed, 2 bad usage or unreadable scene.
     """
+    if workers and scheduler:
+        raise InputError("--workers and --scheduler: give one (a local cluster of N workers, "
+                         "or an existing scheduler)")
     ext = Path(output).suffix.lower()
     if ext not in EXTENSIONS:
         raise InputError(f"-o {output}: unsupported image extension {ext or '(none)'!r}; "
@@ -124,66 +130,112 @@ def render(scene: str, output: str, frame_spec: str | None, camera: str | None, 
     if times is None:
         times = [stage_scene.frame_range[0]]
 
-    from usdsparkle.render import Renderer
-    from usdsparkle.render.context import GLUnavailable
-    from usdsparkle.render.imagefile import ImageWriteError, write_image
-
-    try:
-        renderer = Renderer(width, height, ssaa=min(ssaa, 8), method_override=method, noise=noise)
-    except GLUnavailable as exc:
-        raise ProblemsFound(str(exc)) from None
-    settings = {"resolution": [width, height], "ssaa": ssaa, "method": method, "aov": aov,
-                "backend": backend,
-                "noise": noise, "exposure": exposure, "purposes": list(stage_scene.purposes)}
-    todo = [(t, frame_path(output, t) if "#" in output else Path(output)) for t in times]
+    job = RenderJob(scene=str(Path(scene).resolve()), width=width, height=height, ssaa=ssaa,
+                    method=method, aov=aov, backend=backend, noise=noise, exposure=exposure,
+                    half=half, purposes=purpose_list, camera=camera)
+    todo = [(t, str(frame_path(output, t) if "#" in output else Path(output))) for t in times]
     if resume:
-        todo = [(t, p) for t, p in todo if not p.exists()]
+        todo = [(t, p) for t, p in todo if not Path(p).exists()]
     for message in stage_scene.mtlx.warnings:  # unreadable .mtlx: file and line
         click.echo(f"warning: {message}", err=True)
-    shading_said: set[str] = set()
-    show_bar = len(todo) > 1 and sys.stdout.isatty()
-    with click.progressbar(todo, label="rendering", show_pos=True,
-                           file=None if show_bar else _NullFile()) as frames:
-        for time, path in frames:
+    if workers or scheduler:
+        todo = [(t, str(Path(p).resolve())) for t, p in todo]
+        done, failed = _render_on_farm(job, todo, workers, scheduler, chunk_size, retries)
+    else:
+        done, failed = _render_here(job, stage_scene, todo)
+    _report(done, failed, len(todo))
+
+
+def _render_here(job: RenderJob, stage_scene, todo: list) -> tuple[list, list]:
+    """The single in-process render, frame by frame."""
+    from usdsparkle.batch import (FrameDone, FrameError, FrameFailed, make_renderer, render_frame,
+                                  shading_notes)
+    from usdsparkle.render.context import GLUnavailable
+
+    try:
+        renderer = make_renderer(job)
+    except GLUnavailable as exc:
+        raise ProblemsFound(str(exc)) from None
+    done, failed = [], []
+    with _FrameLog(len(todo)) as log:
+        for time, path in todo:
             try:
-                frame = stage_scene.frame(time)
-            except SceneError as exc:
-                raise InputError(str(exc)) from None
-            if backend == "reference":
-                from usdsparkle.reference.image import reference_sparkle
-                images = {"sparkle": reference_sparkle(
-                    frame, width, height, ssaa, method_override=method,
-                    noise="texture" if noise == "texture" else "perlin").astype(np.float32)}
-            else:
-                images = renderer.render(frame, aovs=(aov,))
-                for material, shading in renderer.stats.shading.items():
-                    if material not in shading_said:  # once per material
-                        shading_said.add(material)
-                        click.echo(f"material {material}: {shading}", err=True)
-            world_to_camera = np.linalg.inv(frame.camera.camera_to_world)
-            metadata = {
-                "usdsparkle:camera": stage_scene.camera_path or "<framing camera>",
-                "usdsparkle:timeCode": json.dumps(time),
-                "usdsparkle:renderSettings": json.dumps(settings, sort_keys=True),
-                "usdsparkle:scene": str(scene),
-            }
-            try:
-                write_image(path, aov_pixels(images, aov, exposure), half=half, metadata=metadata,
-                            world_to_camera=world_to_camera)
-            except (ImageWriteError, OSError) as exc:
-                raise ProblemsFound(f"{path}: cannot write the image ({exc})") from None
-    for message in renderer.stats.warnings:
+                ms = render_frame(job, stage_scene, renderer, time, path)
+            except FrameError as exc:
+                if exc.bad_input:
+                    raise InputError(str(exc)) from None
+                failed.append(FrameFailed(time, path, str(exc)))
+                log.failed(failed[-1])
+                continue
+            done.append(FrameDone(time, path, ms, "local", tuple(renderer.stats.warnings),
+                                  shading=shading_notes(job, renderer)))
+            log.done(done[-1])
+    return done, failed
+
+
+def _render_on_farm(job: RenderJob, todo: list, workers: int | None, scheduler: str | None,
+                    chunk_size: int, retries: int) -> tuple[list, list]:
+    from usdsparkle import farm
+
+    try:
+        with farm.farm_client(workers=workers, scheduler=scheduler) as client, \
+                _FrameLog(len(todo)) as log:
+            return farm.run_on_cluster(client, job, todo, chunk_size=chunk_size,
+                                       retries=retries, on_done=log.done, on_failed=log.failed)
+    except farm.FarmUnavailable as exc:
+        raise InputError(str(exc)) from None
+    finally:
+        farm.remove_stale_temporaries([p for _, p in todo])
+
+
+def _report(done: list, failed: list, total: int) -> None:
+    """Warnings once each; failed frames listed with their errors; exit 1 (2 for bad input)."""
+    for message in dict.fromkeys(w for d in done for w in d.warnings):
         click.echo(f"warning: {message}", err=True)
+    if not failed:
+        return
+    failed = sorted(failed, key=lambda f: f.time)
+    for f in failed:
+        click.echo(f"failed: frame {f.time:g} ({f.path}): {f.error}", err=True)
+    message = (f"{len(failed)} of {total} frames failed: "
+               + ", ".join(f"{f.time:g}" for f in failed))
+    if all(f.bad_input for f in failed):
+        raise InputError(message)
+    raise ProblemsFound(message)
 
 
-class _NullFile:
-    """A sink for click.progressbar when no bar is wanted (not a terminal, one frame)."""
+class _FrameLog:
+    """What the user sees while frames finish: a progress bar on a terminal, else one line per
+    frame (frame, file, ms, worker) as a farm's log collector expects."""
 
-    def write(self, text: str) -> None:  # noqa: D401 - file protocol
-        pass
+    def __init__(self, total: int):
+        self.total = total
+        self.tty = sys.stdout.isatty()
+        self._bar = None
+        self._shading_said: set[str] = set()
 
-    def flush(self) -> None:
-        pass
+    def __enter__(self) -> "_FrameLog":
+        if self.tty and self.total > 1:
+            self._bar = click.progressbar(length=self.total, label="rendering", show_pos=True)
+            self._bar.__enter__()
+        return self
 
-    def isatty(self) -> bool:
-        return False
+    def __exit__(self, *exc) -> None:
+        if self._bar is not None:
+            self._bar.__exit__(*exc)
+
+    def done(self, d) -> None:
+        for material, shading in d.shading:
+            if material not in self._shading_said:  # once per material
+                self._shading_said.add(material)
+                click.echo(f"material {material}: {shading}", err=True)
+        if self._bar is not None:
+            self._bar.update(1)
+        elif not self.tty:
+            click.echo(f"frame {d.time:g} {d.path} {d.ms:.1f} ms worker {d.worker}")
+
+    def failed(self, f) -> None:
+        if self._bar is not None:
+            self._bar.update(1)
+        elif not self.tty:
+            click.echo(f"frame {f.time:g} {f.path} FAILED: {f.error}")

@@ -1,0 +1,108 @@
+"""Farm rendering (usdsparkle.farm) on one LocalCluster of 2 worker processes shared by the
+module: farm frames equal the serial render bit for bit, a frame that always fails is reported
+while the others are written, and a worker killed mid-range loses no frame."""
+from __future__ import annotations
+
+import os
+import re
+import signal
+from pathlib import Path
+
+import numpy as np
+import OpenImageIO as oiio
+import pytest
+from distributed import Client, LocalCluster
+
+from usdsparkle import farm
+from usdsparkle.batch import RenderJob
+from usdsparkle_cli.main import cli
+
+from test_render_cli import STAGE
+
+pytestmark = pytest.mark.gl
+
+SIZE = ("--resolution", "40x24")
+
+
+@pytest.fixture(scope="module")
+def client():
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster, Client(cluster) as c:
+        yield c
+
+
+@pytest.fixture
+def stage_file(tmp_path):
+    path = tmp_path / "scene.usda"
+    path.write_text(STAGE.replace("endTimeCode = 3", "endTimeCode = 12"))
+    return path
+
+
+def pixels(path: Path) -> np.ndarray:
+    buf = oiio.ImageBuf(str(path))
+    assert not buf.has_error, buf.geterror()
+    return buf.get_pixels(oiio.FLOAT)
+
+
+def render(cli_runner, *args):
+    return cli_runner.invoke(cli, ["render", *map(str, args)], catch_exceptions=False)
+
+
+def test_farm_frames_equal_the_serial_render_bit_for_bit(cli_runner, client, stage_file,
+                                                         tmp_path):
+    serial = render(cli_runner, stage_file, "-o", tmp_path / "serial" / "f.####.exr",
+                    "--frames", "1:6", *SIZE)
+    assert serial.exit_code == 0, serial.output
+    result = render(cli_runner, stage_file, "-o", tmp_path / "farm" / "f.####.exr",
+                    "--frames", "1:6", *SIZE, "--scheduler", client.scheduler.address)
+    assert result.exit_code == 0, result.output
+    # One line per finished frame (stdout is not a terminal): frame, file, ms, worker.
+    lines = re.findall(r"^frame (\d+) (\S+) ([\d.]+) ms worker (\S+)$", result.output, re.M)
+    assert sorted(int(f) for f, *_ in lines) == [1, 2, 3, 4, 5, 6]
+    assert {w for *_, w in lines} <= set(client.scheduler_info()["workers"])
+    names = sorted(p.name for p in (tmp_path / "farm").iterdir())
+    assert names == [f"f.{i:04d}.exr" for i in range(1, 7)]  # no temporary file left
+    for name in names:
+        a, b = pixels(tmp_path / "serial" / name), pixels(tmp_path / "farm" / name)
+        assert a.tobytes() == b.tobytes(), name
+    # Not a trivially equal pair: the camera moves, so frames differ from each other.
+    assert pixels(tmp_path / "farm" / names[0]).tobytes() != \
+        pixels(tmp_path / "farm" / names[-1]).tobytes()
+
+
+def test_a_frame_that_always_fails_is_reported_and_the_rest_written(cli_runner, client,
+                                                                     stage_file, tmp_path):
+    out = tmp_path / "out"
+    (out / "f.0003.png").mkdir(parents=True)  # frame 3's file cannot be written: a folder
+    result = render(cli_runner, stage_file, "-o", out / "f.####.png", "--frames", "1:5",
+                    *SIZE, "--scheduler", client.scheduler.address, "--retries", "1")
+    assert result.exit_code == 1, result.output
+    assert re.search(r"failed: frame 3 \(.*f\.0003\.png\): .*cannot write the image",
+                     result.output)
+    assert "1 of 5 frames failed: 3" in result.output
+    for i in (1, 2, 4, 5):
+        assert (out / f"f.{i:04d}.png").is_file()
+    assert (out / "f.0003.png").is_dir()
+    assert sorted(p.name for p in out.iterdir()) == [f"f.{i:04d}.png" for i in range(1, 6)]
+
+
+def test_a_worker_killed_mid_range_loses_no_frame(client, stage_file, tmp_path):
+    job = RenderJob(scene=str(stage_file), width=40, height=24)
+    frames = [(float(t), str(tmp_path / "out" / f"f.{t:04d}.exr")) for t in range(1, 13)]
+    pids = client.run(os.getpid)
+    killed: dict[str, int] = {}
+
+    def kill_first_worker(done) -> None:
+        if not killed:  # the worker of the first finished frame dies with frames to go
+            killed[done.worker] = len(list((tmp_path / "out").glob("f.*.exr")))
+            os.kill(pids[done.worker], signal.SIGKILL)
+
+    done, failed = farm.run_on_cluster(client, job, frames, on_done=kill_first_worker)
+    farm.remove_stale_temporaries([p for _, p in frames])
+    assert killed and next(iter(killed.values())) < len(frames)
+    assert failed == []
+    assert sorted(set(d.time for d in done)) == [t for t, _ in frames]
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == \
+        sorted(Path(p).name for _, p in frames)
+    for _, path in frames:
+        assert np.isfinite(pixels(Path(path))).all()

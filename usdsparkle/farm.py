@@ -1,0 +1,248 @@
+"""Farm rendering on Dask: chunks of frames as `dask.distributed` tasks.
+
+Dask schedules, retries and reschedules; this module only says what a task is and collects
+what comes back.
+
+- A task is `render_chunk(job, frames)`: a few (time code, path) pairs of one `RenderJob`.
+  The worker renders and writes each frame itself (atomically, `usdsparkle.batch`), so only
+  small records travel back to the client, never pixels.
+- Each worker process keeps its opened stage and its Renderer (GL context, compiled programs,
+  GPU meshes and textures) in `_WorkerCache`, keyed by the scene file, its modification time
+  and the settings, so every later chunk of the same scene starts drawing at once.
+- GL work runs on one thread per process that owns the EGL context (a GL context is current
+  on one thread only; Dask may run tasks on several threads).
+- A chunk whose frames fail raises `ChunkFailed` after trying all of them, so Dask retries it
+  (`retries`); what still fails comes back as `FrameFailed` records. A worker that dies has its
+  tasks rescheduled by the scheduler (a task that kills `allowed-failures` workers in a row
+  comes back as KilledWorker and its frames are reported failed).
+
+`distributed` is the optional extra `usdsparkle[farm]`; only the client side
+(`farm_client`, `run_on_cluster`) imports it.
+"""
+from __future__ import annotations
+
+import contextlib
+import glob
+import logging
+import os
+import threading
+import time as _time
+import uuid
+from collections import OrderedDict
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+from typing import Callable, Iterator
+
+from .batch import (FrameDone, FrameError, FrameFailed, RenderJob, make_renderer, open_scene,
+                    render_frame, shading_notes)
+
+Frame = tuple[float, str]            # (time code, output path)
+
+
+class FarmUnavailable(RuntimeError):
+    """`distributed` is not installed, or the scheduler cannot be reached."""
+
+
+class ChunkFailed(Exception):
+    """Some frames of a chunk failed (after the others were written): Dask retries the task.
+    Carries what was written and what failed, as plain records."""
+
+    def __init__(self, done: list[FrameDone], failed: list[FrameFailed]):
+        super().__init__(done, failed)
+        self.done = done
+        self.failed = failed
+
+    def __str__(self) -> str:
+        return "; ".join(f"frame {f.time:g}: {f.error}" for f in self.failed)
+
+
+# ------------------------------------------------------------------------- worker side
+class _WorkerCache:
+    """One process's opened stages and renderers, most recent last, a few of each kept.
+
+    The stage is keyed by RenderJob.scene_key (file, mtime, purposes, camera): editing the
+    file between runs reopens it. The renderer by RenderJob.renderer_key; an evicted one is
+    released (moderngl does not free GL objects on garbage collection)."""
+
+    def __init__(self, keep: int = 2):
+        self.keep = keep
+        self.scenes: OrderedDict[tuple, object] = OrderedDict()
+        self.renderers: OrderedDict[tuple, object] = OrderedDict()
+
+    def get(self, job: RenderJob) -> tuple[object, object, float]:
+        """(stage scene, renderer, ms spent opening/creating whatever was not cached)."""
+        start = _time.perf_counter()
+        scene = self._lookup(self.scenes, job.scene_key(), lambda: open_scene(job), None)
+        renderer = self._lookup(self.renderers, job.renderer_key(), lambda: make_renderer(job),
+                                lambda r: r.release())
+        return scene, renderer, (_time.perf_counter() - start) * 1000.0
+
+    def _lookup(self, table: OrderedDict, key: tuple, make, release):
+        if key in table:
+            table.move_to_end(key)
+            return table[key]
+        value = table[key] = make()
+        while len(table) > self.keep:
+            _, old = table.popitem(last=False)
+            if release is not None:
+                release(old)
+        return value
+
+
+_CACHE = _WorkerCache()
+_GL_THREAD: ThreadPoolExecutor | None = None
+_GL_THREAD_LOCK = threading.Lock()
+
+
+def _gl_thread() -> ThreadPoolExecutor:
+    """The process's one GL thread (created on first use; it owns the EGL context)."""
+    global _GL_THREAD
+    with _GL_THREAD_LOCK:
+        if _GL_THREAD is None:
+            _GL_THREAD = ThreadPoolExecutor(max_workers=1, thread_name_prefix="usdsparkle-gl")
+        return _GL_THREAD
+
+
+def _worker_name() -> str:
+    try:
+        from distributed import get_worker
+        return str(get_worker().address)
+    except (ImportError, ValueError):
+        return f"pid {os.getpid()}"
+
+
+def render_chunk(job: RenderJob, frames: list[Frame]) -> list[FrameDone]:
+    """The Dask task: render and write `frames` of `job` on this worker; returns one FrameDone
+    per frame, or raises ChunkFailed when any failed (after trying every one)."""
+    worker = _worker_name()
+    return _gl_thread().submit(_render_chunk_here, job, list(frames), worker).result()
+
+
+def _render_chunk_here(job: RenderJob, frames: list[Frame], worker: str) -> list[FrameDone]:
+    done: list[FrameDone] = []
+    failed: list[FrameFailed] = []
+    try:
+        scene, renderer, setup_ms = _CACHE.get(job)
+    except Exception as exc:  # noqa: BLE001 - reported per frame, the task fails and retries
+        from .scene import SceneError
+        bad = isinstance(exc, SceneError)
+        message = str(exc) if bad else f"{type(exc).__name__}: {exc}"
+        raise ChunkFailed([], [FrameFailed(t, p, message, bad_input=bad) for t, p in frames])
+    for time, path in frames:
+        try:
+            ms = render_frame(job, scene, renderer, time, path)
+        except FrameError as exc:
+            failed.append(FrameFailed(time, path, str(exc), bad_input=exc.bad_input))
+            continue
+        except Exception as exc:  # noqa: BLE001 - any failure of one frame is that frame's
+            failed.append(FrameFailed(time, path, f"{type(exc).__name__}: {exc}"))
+            continue
+        done.append(FrameDone(time, str(path), ms, worker, tuple(renderer.stats.warnings),
+                              setup_ms=setup_ms, shading=shading_notes(job, renderer)))
+        setup_ms = 0.0
+    if failed:
+        raise ChunkFailed(done, failed)
+    return done
+
+
+# ------------------------------------------------------------------------- client side
+def _distributed():
+    try:
+        import distributed
+    except ImportError:
+        raise FarmUnavailable("farm rendering needs Dask's distributed package: "
+                              "pip install 'usdsparkle[farm]'") from None
+    return distributed
+
+
+@contextlib.contextmanager
+def farm_client(workers: int | None = None, scheduler: str | None = None,
+                connect_timeout: float = 20.0) -> Iterator[object]:
+    """A dask.distributed Client: to the scheduler at `scheduler`, or to a LocalCluster of
+    `workers` processes (one thread each) that lives as long as the block."""
+    distributed = _distributed()
+    if scheduler:
+        try:
+            client = distributed.Client(scheduler, timeout=connect_timeout)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise FarmUnavailable(f"--scheduler {scheduler}: cannot connect to a Dask "
+                                  f"scheduler ({exc})") from None
+        try:
+            yield client
+        finally:
+            client.close()
+        return
+    cluster = distributed.LocalCluster(
+        n_workers=int(workers or 1), threads_per_worker=1, processes=True,
+        dashboard_address=None, silence_logs=logging.ERROR)
+    try:
+        client = distributed.Client(cluster)
+        try:
+            yield client
+        finally:
+            client.close()
+    finally:
+        cluster.close()
+
+
+def chunks(frames: list[Frame], size: int) -> list[list[Frame]]:
+    """Consecutive runs of `size` frames (the last one shorter)."""
+    size = max(1, int(size))
+    return [frames[i:i + size] for i in range(0, len(frames), size)]
+
+
+def run_on_cluster(client, job: RenderJob, frames: list[Frame], *, chunk_size: int = 1,
+                   retries: int = 2, on_done: Callable[[FrameDone], None] = lambda d: None,
+                   on_failed: Callable[[FrameFailed], None] = lambda f: None
+                   ) -> tuple[list[FrameDone], list[FrameFailed]]:
+    """Render `frames` of `job` on the cluster behind `client`, chunk_size frames a task,
+    each task retried up to `retries` times. Calls on_done / on_failed as frames come back
+    (in completion order) and returns everything. Outstanding tasks are cancelled when this
+    returns or raises (KeyboardInterrupt included)."""
+    distributed = _distributed()
+    run = uuid.uuid4().hex[:8]
+    futures = {}
+    for chunk in chunks(frames, chunk_size):
+        key = f"usdsparkle-frames-{chunk[0][0]:g}-{chunk[-1][0]:g}-{run}"
+        futures[client.submit(render_chunk, job, chunk, key=key, retries=retries,
+                              pure=False)] = chunk
+    done: list[FrameDone] = []
+    failed: list[FrameFailed] = []
+    try:
+        for future in distributed.as_completed(list(futures)):
+            chunk = futures[future]
+            if future.status == "finished":
+                got, lost = future.result(), []
+            else:
+                exc = future.exception()
+                if isinstance(exc, ChunkFailed):
+                    got, lost = exc.done, exc.failed
+                else:  # KilledWorker, a worker that could not unpickle the task, ...
+                    got, lost = [], [FrameFailed(t, p, f"{type(exc).__name__}: {exc}")
+                                     for t, p in chunk]
+            for record in got:
+                done.append(record)
+                on_done(record)
+            for record in lost:
+                failed.append(record)
+                on_failed(record)
+    finally:
+        pending = [f for f in futures if not f.done()]
+        if pending:
+            client.cancel(pending, force=True)
+    return done, failed
+
+
+def remove_stale_temporaries(paths: list[str]) -> int:
+    """Remove the temporary files `usdsparkle.atomic.atomic_path` leaves beside `paths` when
+    a worker is killed in the middle of a write (`.STEM.XXXX.tmpEXT`); returns how many.
+    Called once no task of the run is writing any more."""
+    removed = 0
+    for target in dict.fromkeys(Path(p) for p in paths):
+        pattern = os.path.join(glob.escape(str(target.parent)),
+                               f".{glob.escape(target.stem)}.*.tmp{glob.escape(target.suffix)}")
+        for stale in glob.glob(pattern):
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(stale)
+                removed += 1
+    return removed
