@@ -16,6 +16,10 @@ float maxComponent(vec3 v) { return max(v.x, max(v.y, v.z)); }
 // B = N x T.
 void buildFrame(vec3 N, vec3 candidate, out vec3 T, out vec3 B) {
     vec3 t = candidate - dot(candidate, N) * N;
+    // A second pass removes the N component the first leaves behind (its rounding, about
+    // 6e-8 |candidate|, is large against |t| when the candidate leans close to N): twice is
+    // enough (Kahan), as the float64 reference's single pass is exact to its own precision.
+    t -= dot(t, N) * N;
     float tt = dot(t, t);
     if (tt > 1e-12 * dot(candidate, candidate) && tt > 1e-36) {
         T = t * inversesqrt(tt);

@@ -64,7 +64,11 @@ float sparkleWard(vec3 N, vec3 T, vec3 B, vec3 V, vec3 L) {
         float t2 = dot(H, B) * u_spInvAy;
         e = t1 * t1 + t2 * t2;
     } else {
-        e = max(1.0 - HN * HN, 0.0) * (u_spInvAx * u_spInvAx);  // (H.T)^2 + (H.B)^2 = 1 - (H.N)^2
+        // (H.T)^2 + (H.B)^2 = |H x N|^2: the cross product keeps the tangential part that
+        // 1 - (H.N)^2 would round away in float32 (|H x N| < 2.4e-4 is 0 there), which decides
+        // the lobe at roughness 1e-6.
+        vec3 c = cross(H, N);
+        e = dot(c, c) * (u_spInvAx * u_spInvAx);
     }
     float logS = 0.5 * (u_spLogKs + log(NL) - log(max(NV, SPARKLE_NV_MIN))) + log(NL)
                  - u_spLog4PiAxAy - 2.0 * e / max(1.0 + HN, 1e-6);
