@@ -74,9 +74,10 @@ def framing_camera(bounds_min, bounds_max, up_axis: str) -> CameraData:
     three-quarter view of `framing_view_axes`. (usdrecord's own framing camera looks straight
     down the front axis, which shows a ground plane edge-on: nothing at all.)
 
-    The distance is the smallest at which the box's projection onto the image plane lies
-    inside the narrower half-angle in both directions, so the box stays in view whatever
-    the image's aspect ratio conforms the aperture to.
+    The distance is the smallest at which every corner of the box lies inside the narrower
+    half-angle in both image directions, so the box stays in view whatever the image's
+    aspect ratio conforms the aperture to: a corner at lateral offsets (x, y) and depth z
+    towards the camera needs distance >= z + max(|x|, |y|) / tan(half-angle).
     """
     lo, hi = np.asarray(bounds_min, dtype=np.float64), np.asarray(bounds_max, dtype=np.float64)
     if not np.all(hi >= lo):
@@ -85,9 +86,11 @@ def framing_camera(bounds_min, bounds_max, up_axis: str) -> CameraData:
     half = np.maximum(0.5 * (hi - lo), 1e-4 * max(float(np.max(hi - lo)), 1e-3))
     right, up, back = framing_view_axes(up_axis)  # the camera looks along -back
     tan_half = 0.5 * min(FRAMING_APERTURE) / FRAMING_FOCAL_LENGTH
-    lateral = max(abs(float(half @ np.abs(right))), abs(float(half @ np.abs(up))))
-    depth = float(half @ np.abs(back))
-    distance = depth + lateral / tan_half
+    signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
+    corners = signs * half  # relative to the centre
+    x, y, z = corners @ right, corners @ up, corners @ back
+    distance = float(np.max(z + np.maximum(np.abs(x), np.abs(y)) / tan_half))
+    depth = float(np.max(np.abs(z)))
     m = np.eye(4)
     m[:3, 0], m[:3, 1], m[:3, 2] = right, up, back
     m[:3, 3] = centre + distance * back
