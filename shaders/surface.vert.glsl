@@ -14,6 +14,9 @@ in vec2 in_uv;
 #if WITH_COLORS
 in vec3 in_color;
 #endif
+#if WITH_REST_POSITIONS
+in vec3 in_restPosition;        // skinned mesh: the vertex in the rest pose, minus the centre
+#endif
 #if WITH_PRIMVARS
 // UsdPreviewSurface inputs fed per vertex by primvar readers, packed (render/primvars.py).
 in vec4 in_pv0;
@@ -88,7 +91,11 @@ void main() {
     v_pv3 = in_pv3;
 #endif
 #endif
+#if WITH_REST_POSITIONS
+    v_objPos = in_restPosition + u_centre;  // the flakes stay where they are on the skin
+#else
     v_objPos = in_position + u_centre;
+#endif
     v_objView = in_objectFromWorld * rel.xyz;
     v_objFromWorldNormal = transpose(linear);
 #if WITH_GLINTS

@@ -48,10 +48,13 @@ class GpuMesh:
         if name in self._optional:
             return self._optional[name]
         item = self._item()
-        data = getattr(item, {"tangent": "tangents", "uv": "uvs", "color": "colors"}[name], None)
+        data = getattr(item, {"tangent": "tangents", "uv": "uvs", "color": "colors",
+                              "rest": "rest_positions"}[name], None)
         if data is None:
             return None
         width = 2 if name == "uv" else 3
+        if name == "rest":  # centred like the positions, so float32 keeps the precision
+            data = np.asarray(data, np.float64).reshape(-1, 3) - self.centre
         buf = self.ctx.buffer(np.ascontiguousarray(data, np.float32).reshape(-1, width))
         self._optional[name] = buf
         return buf
@@ -118,8 +121,8 @@ class GpuMesh:
         return pts.min(axis=0), pts.max(axis=0)
 
     def vertex_array(self, program: moderngl.Program, tangents: bool, uvs: bool,
-                     colors: bool, primvar_layout: tuple[tuple[str, str], ...] = ()
-                     ) -> moderngl.VertexArray:
+                     colors: bool, primvar_layout: tuple[tuple[str, str], ...] = (),
+                     rest: bool = False) -> moderngl.VertexArray:
         """A VAO binding only the attributes the program's variant reads."""
         key = id(program)
         vao = self._vaos.get(key)
@@ -129,7 +132,8 @@ class GpuMesh:
                 content.append((self.normals, "3f", "in_normal"))
             for wanted, name, fmt, attr in ((tangents, "tangent", "3f", "in_tangent"),
                                             (uvs, "uv", "2f", "in_uv"),
-                                            (colors, "color", "3f", "in_color")):
+                                            (colors, "color", "3f", "in_color"),
+                                            (rest, "rest", "3f", "in_restPosition")):
                 if wanted and program.get(attr, None) is not None:
                     buf = self.optional_buffer(name)
                     if buf is not None:

@@ -375,6 +375,9 @@ class Renderer:
                 uvs=bool(textures),
                 vertex_colors=material is None and item.colors is not None,
                 primvars=fed,
+                # Object-space sparkle on a skinned mesh: the grid on the rest pose.
+                rest_positions=bool(sparkle is not None and item.rest_positions is not None
+                                    and (sparkle.space == "object" or self.uber)),
                 noise=self.noise, cutout=cutout, aovs=aovs_on,
                 **sparkle_variant_fields(sparkle, method) if sparkle else {},
             )
@@ -438,7 +441,8 @@ class Renderer:
             ctx.front_face = "cw" if d.mesh.mirrored else "ccw"
             vao = d.mesh.vertex_array(program, tangents=d.key.tangents, uvs=d.key.uvs or self.uber,
                                       colors=d.key.vertex_colors or self.uber,
-                                      primvar_layout=d.primvar_layout)
+                                      primvar_layout=d.primvar_layout,
+                                      rest=d.key.rest_positions)
             vao.render(moderngl.TRIANGLES, instances=d.mesh.instance_count)
             stats.draw_calls += 1
             stats.triangles += d.item.triangle_count

@@ -54,6 +54,7 @@ class VariantKey:
     uvs: bool = False                             # UVs uploaded (some texture needs them)
     vertex_colors: bool = False                   # displayColor drives the diffuse colour
     primvars: tuple[str, ...] = ()                # inputs fed per vertex by primvar readers
+    rest_positions: bool = False                  # skinned: the sparkle grid reads rest pose
     noise: str = "runtime"                        # runtime | texture (only with jitter)
     cutout: bool = False                          # opacityThreshold > 0: discard
     aovs: bool = False                            # sparkle/normal/depth targets written
@@ -95,6 +96,7 @@ class VariantKey:
             "WITH_UV": int(self.uber or self.uvs),
             "WITH_COLORS": int(self.uber or self.vertex_colors),
             "WITH_PRIMVARS": int(bool(self.primvars)),
+            "WITH_REST_POSITIONS": int(self.rest_positions),
             "PV_SLOTS": slot_count(self.primvars),
             "WITH_TANGENTS": int(self.tangents),
             "WITH_AOVS": int(self.aovs),
@@ -162,7 +164,7 @@ class VariantKey:
         # Primvar-fed inputs read vertex attributes: the uber program keeps their layout.
         method = self.method if self.glints else "none"
         return VariantKey(method=method, noise=self.noise, aovs=self.aovs, uber=True,
-                          primvars=self.primvars)
+                          primvars=self.primvars, rest_positions=self.rest_positions)
 
     def label(self) -> str:
         """A short human-readable name (bench output, stats)."""

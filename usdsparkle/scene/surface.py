@@ -45,6 +45,9 @@ class PolygonMesh:
     primvars: dict[str, Primvar] = field(default_factory=dict)
     face_groups: np.ndarray | None = None  # (F,) int group of each face (GeomSubsets)
     flat_normals: bool = False  # computed normals per face (subdivisionScheme none)
+    # (P, 3) undeformed points, metres, when `points` are deformed (UsdSkel): the sparkle's
+    # object-space grid reads these so the flakes stay on the skin.
+    rest_points: np.ndarray | None = None
 
 
 @dataclass
@@ -60,6 +63,7 @@ class SurfaceArrays:
     colors: np.ndarray | None = None  # (V, 3) float32
     # Primvars read by materials' UsdPrimvarReader nodes: (V, C) float32 by primvar name.
     primvars: dict[str, np.ndarray] = field(default_factory=dict)
+    rest_positions: np.ndarray | None = None  # (V, 3) float64, undeformed (skinned meshes)
 
 
 class PrimvarError(ValueError):
@@ -228,6 +232,8 @@ def build_surfaces(mesh: PolygonMesh, tri: Triangulation | None = None,
     vertex_tris = inverse.reshape(-1, 3)
 
     positions = points[columns[0][first]]
+    rest = None if mesh.rest_points is None else \
+        np.asarray(mesh.rest_points, np.float64)[columns[0][first]]
     normals = normal_values[normal_index.ravel()[first]]
     uvs = {n: v[i.ravel()[first]] for n, (v, i) in uv_lookups.items()}
     colors = color_lookup[0][color_lookup[1].ravel()[first]] if color_lookup else None
@@ -256,7 +262,8 @@ def build_surfaces(mesh: PolygonMesh, tri: Triangulation | None = None,
             tangents=_unit_f32(tangents), indices=tris.astype(np.uint32),
             uvs={k: v.astype(np.float32) for k, v in group_uvs.items()},
             colors=None if colors is None else pick(colors).astype(np.float32),
-            primvars={k: pick(v).astype(np.float32) for k, v in shading.items()}))
+            primvars={k: pick(v).astype(np.float32) for k, v in shading.items()},
+            rest_positions=None if rest is None else pick(rest)))
     return surfaces, warnings
 
 

@@ -43,6 +43,9 @@ class MeshItem:
     # caches GPU geometry must re-upload such a mesh every frame; a False mesh has the same
     # positions and normals at every time.
     deforming: bool = False
+    # (V, 3) float64 undeformed local positions of a skinned mesh's vertices (None for every
+    # other mesh): the sparkle's object-space grid reads them, so flakes stay on the skin.
+    rest_positions: np.ndarray | None = None
 
     @property
     def triangle_count(self) -> int:
