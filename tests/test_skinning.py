@@ -189,3 +189,84 @@ def test_usd_wg_skinned_assets_match_bake_skinning(usd_wg_assets, tmp_path, name
             else None
         nearest = np.sqrt(d2.min(axis=1))
         assert nearest.max() <= TOLERANCE * scale
+
+
+def _sliding_card(path, skinned: bool):
+    """A 2 x 2 card with a sparkle material that slides 0.3 units along +X by frame 10:
+    through a one-joint skeleton's animation (skinned), or through its own translate
+    (rigid). A camera in front, a distant light from the camera side."""
+    from pxr import UsdLux, UsdShade
+    from usdsparkle.material import apply_sparkle
+
+    stage = Usd.Stage.CreateNew(str(path))
+    UsdGeom.SetStageMetersPerUnit(stage, 1.0)
+    stage.SetStartTimeCode(0)
+    stage.SetEndTimeCode(10)
+    UsdSkel.Root.Define(stage, "/Root")
+    mesh = UsdGeom.Mesh.Define(stage, "/Root/Card")
+    mesh.CreatePointsAttr([(-1, -1, 0), (1, -1, 0), (1, 1, 0), (-1, 1, 0)])
+    mesh.CreateFaceVertexCountsAttr([4])
+    mesh.CreateFaceVertexIndicesAttr([0, 1, 2, 3])
+    if skinned:
+        skel = UsdSkel.Skeleton.Define(stage, "/Root/Skel")
+        skel.CreateJointsAttr(["root"])
+        skel.CreateBindTransformsAttr([Gf.Matrix4d(1.0)])
+        skel.CreateRestTransformsAttr([Gf.Matrix4d(1.0)])
+        anim = UsdSkel.Animation.Define(stage, "/Root/Skel/Anim")
+        anim.CreateJointsAttr(["root"])
+        translations = anim.CreateTranslationsAttr()
+        translations.Set(Vt.Vec3fArray([Gf.Vec3f(0, 0, 0)]), 0)
+        translations.Set(Vt.Vec3fArray([Gf.Vec3f(0.3, 0, 0)]), 10)
+        anim.CreateRotationsAttr(Vt.QuatfArray([Gf.Quatf(1, 0, 0, 0)]))
+        anim.CreateScalesAttr(Vt.Vec3hArray([Gf.Vec3h(1, 1, 1)]))
+        UsdSkel.BindingAPI.Apply(skel.GetPrim()).CreateAnimationSourceRel().SetTargets(
+            [anim.GetPath()])
+        binding = UsdSkel.BindingAPI.Apply(mesh.GetPrim())
+        binding.CreateSkeletonRel().SetTargets([skel.GetPath()])
+        binding.CreateJointIndicesPrimvar(True, 1).Set([0])
+        binding.CreateJointWeightsPrimvar(True, 1).Set([1.0])
+    else:
+        op = mesh.AddTranslateOp()
+        op.Set(Gf.Vec3d(0, 0, 0), 0)
+        op.Set(Gf.Vec3d(0.3, 0, 0), 10)
+    material = UsdShade.Material.Define(stage, "/Root/Paint")
+    surface = UsdShade.Shader.Define(stage, "/Root/Paint/Surface")
+    surface.CreateIdAttr("UsdPreviewSurface")
+    material.CreateSurfaceOutput().ConnectToSource(surface.ConnectableAPI(), "surface")
+    apply_sparkle(material, {"scale": 40.0, "quality": "paper"})  # discrete flakes
+    UsdShade.MaterialBindingAPI.Apply(mesh.GetPrim()).Bind(material)
+    cam = UsdGeom.Camera.Define(stage, "/Cam")
+    cam.AddTranslateOp().Set(Gf.Vec3d(0, 0, 4))
+    light = UsdLux.DistantLight.Define(stage, "/Sun")
+    light.AddRotateXYZOp().Set(Gf.Vec3f(-10, 15, 0))
+    light.CreateIntensityAttr(3.0)
+    light.CreateNormalizeAttr(True)  # E = 3
+    stage.GetRootLayer().Save()
+
+
+@pytest.mark.gl
+def test_flakes_stay_on_the_skin(tmp_path):
+    """The object-space sparkle of a skinned card reads the rest pose: sliding it through its
+    skeleton gives the flakes of the same card slid by its own transform (where flakes
+    follow the object by construction), not a pattern that swims over the surface."""
+    from usdsparkle.render import Renderer
+
+    _sliding_card(tmp_path / "skinned.usda", skinned=True)
+    _sliding_card(tmp_path / "rigid.usda", skinned=False)
+    renderer = Renderer(64, 64)
+    try:
+        images = {}
+        for name in ("skinned", "rigid"):
+            scene = StageScene(str(tmp_path / f"{name}.usda")).frame(10)
+            images[name] = renderer.render(scene, aovs=("sparkle",))["sparkle"]
+        assert renderer.stats.variant_keys[0].rest_positions is False  # rigid: no rest pose
+        scene = StageScene(str(tmp_path / "skinned.usda")).frame(10)
+        renderer.render(scene, aovs=("sparkle",))
+        assert renderer.stats.variant_keys[0].rest_positions is True
+    finally:
+        renderer.release()
+    lit = images["rigid"].max(axis=-1) > 1e-3
+    assert 0.01 < lit.mean() < 0.9  # flakes, not a uniform sheen
+    from imagecompare import assert_images_close
+    assert_images_close(images["skinned"], images["rigid"], "flakes_on_skin",
+                        threshold=1e-3, max_fraction=0.002)
