@@ -40,7 +40,11 @@ in vec2 v_uv;
 in vec3 v_color;
 in vec3 v_objPos;
 in vec3 v_objView;
+#if WITH_REST_POSITIONS
+in mat3 v_objFromWorldNormal;   // skinned: per vertex, into the rest pose
+#else
 flat in mat3 v_objFromWorldNormal;
+#endif
 #if WITH_PRIMVARS
 #include "primvars.glsl"
 #endif

@@ -16,6 +16,7 @@ in vec3 in_color;
 #endif
 #if WITH_REST_POSITIONS
 in vec3 in_restPosition;        // skinned mesh: the vertex in the rest pose, minus the centre
+in vec4 in_restRotation;        // quaternion (x, y, z, w): directions here -> rest pose
 #endif
 #if WITH_PRIMVARS
 // UsdPreviewSurface inputs fed per vertex by primvar readers, packed (render/primvars.py).
@@ -48,7 +49,11 @@ out vec2 v_uv;
 out vec3 v_color;
 out vec3 v_objPos;              // P in object (instance) space
 out vec3 v_objView;             // P - C in object space (linear in P: interpolates exactly)
+#if WITH_REST_POSITIONS
+out mat3 v_objFromWorldNormal;  // world normal -> rest-pose normal direction (per vertex)
+#else
 flat out mat3 v_objFromWorldNormal;  // world normal -> object-space normal direction
+#endif
 #if WITH_GLINTS
 // Pixel footprint axes in object space (shaders/footprint.glsl), constant per instance.
 uniform vec3 u_fpPixelX;        // world ray step per output pixel (per unit depth, or ortho)
@@ -98,6 +103,18 @@ void main() {
 #endif
     v_objView = in_objectFromWorld * rel.xyz;
     v_objFromWorldNormal = transpose(linear);
+#if WITH_REST_POSITIONS
+    // A skinned vertex: the sparkle's object-space view and normal in the rest pose.
+    vec4 q = in_restRotation;
+    mat3 toRest = mat3(1.0 - 2.0 * (q.y * q.y + q.z * q.z), 2.0 * (q.x * q.y + q.w * q.z),
+                       2.0 * (q.x * q.z - q.w * q.y),
+                       2.0 * (q.x * q.y - q.w * q.z), 1.0 - 2.0 * (q.x * q.x + q.z * q.z),
+                       2.0 * (q.y * q.z + q.w * q.x),
+                       2.0 * (q.x * q.z + q.w * q.y), 2.0 * (q.y * q.z - q.w * q.x),
+                       1.0 - 2.0 * (q.x * q.x + q.y * q.y));
+    v_objView = toRest * v_objView;
+    v_objFromWorldNormal = toRest * v_objFromWorldNormal;
+#endif
 #if WITH_GLINTS
     v_objPixelX = in_objectFromWorld * u_fpPixelX;
     v_objPixelY = in_objectFromWorld * u_fpPixelY;

@@ -49,10 +49,10 @@ class GpuMesh:
             return self._optional[name]
         item = self._item()
         data = getattr(item, {"tangent": "tangents", "uv": "uvs", "color": "colors",
-                              "rest": "rest_positions"}[name], None)
+                              "rest": "rest_positions", "restrot": "rest_rotations"}[name], None)
         if data is None:
             return None
-        width = 2 if name == "uv" else 3
+        width = {"uv": 2, "restrot": 4}.get(name, 3)
         if name == "rest":  # centred like the positions, so float32 keeps the precision
             data = np.asarray(data, np.float64).reshape(-1, 3) - self.centre
         buf = self.ctx.buffer(np.ascontiguousarray(data, np.float32).reshape(-1, width))
@@ -133,7 +133,8 @@ class GpuMesh:
             for wanted, name, fmt, attr in ((tangents, "tangent", "3f", "in_tangent"),
                                             (uvs, "uv", "2f", "in_uv"),
                                             (colors, "color", "3f", "in_color"),
-                                            (rest, "rest", "3f", "in_restPosition")):
+                                            (rest, "rest", "3f", "in_restPosition"),
+                                            (rest, "restrot", "4f", "in_restRotation")):
                 if wanted and program.get(attr, None) is not None:
                     buf = self.optional_buffer(name)
                     if buf is not None:

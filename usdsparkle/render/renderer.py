@@ -366,6 +366,14 @@ class Renderer:
                 culled = strongest_lights(culled, lo, hi, limit)
             counts, packed = pack_lights(culled, cam)
             cutout = float(values["opacityThreshold"]) > 0.0
+            rest = bool(sparkle is not None and item.rest_positions is not None
+                        and item.rest_rotations is not None
+                        and (sparkle.space == "object" or self.uber))
+            if rest and primvars.slot_count(fed) > 3:  # 16 vertex attributes at most
+                warnings.append(f"{item.prim_path}: too many per-vertex primvar inputs to "
+                                f"also keep the sparkle on the rest pose; it follows the skin "
+                                f"only as the deformed mesh")
+                rest = False
             blended = not cutout and ("opacity" in textures or "opacity" in fed
                                       or float(values["opacity"]) < 1.0)
             key = VariantKey(
@@ -376,8 +384,7 @@ class Renderer:
                 vertex_colors=material is None and item.colors is not None,
                 primvars=fed,
                 # Object-space sparkle on a skinned mesh: the grid on the rest pose.
-                rest_positions=bool(sparkle is not None and item.rest_positions is not None
-                                    and (sparkle.space == "object" or self.uber)),
+                rest_positions=rest,
                 noise=self.noise, cutout=cutout, aovs=aovs_on,
                 **sparkle_variant_fields(sparkle, method) if sparkle else {},
             )

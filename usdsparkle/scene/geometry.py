@@ -160,12 +160,13 @@ class MeshReader:
                 normals = Primvar("normals", np.asarray(value, dtype=np.float64),
                                   str(m.GetNormalsInterpolation()))
         warnings: list[str] = []
-        rest_points = None
+        rest_points = rest_rotations = None
         if self.skin is not None:
             rest_points = points * self.mpu
             deformed = self.skin.deform(points, tc)
             warnings.extend(deformed.warnings)
             points = deformed.points
+            rest_rotations = deformed.rest_rotations
             normals = skinned_normals(normals, deformed.normal_matrices,
                                       np.asarray(indices, dtype=np.int64))
         points = points * self.mpu
@@ -188,7 +189,7 @@ class MeshReader:
             primvars={n: pv for n in primvar_names
                       if (pv := read_shading_primvar(self.api, n, tc, self.path, warnings))
                       is not None},
-            flat_normals=self.flat, rest_points=rest_points)
+            flat_normals=self.flat, rest_points=rest_points, rest_rotations=rest_rotations)
         try:
             tri = None
             if not self._topology_varying and self._triangulation is not None:

@@ -174,7 +174,8 @@ class StageScene:
                     uvs=s.uvs.get(uv_set) if uv_set else None, colors=s.colors,
                     double_sided=g.reader.double_sided, instance_transforms=instances,
                     uv_set=uv_set, primvars=_primvars_of(s.primvars, data),
-                    deforming=g.reader.deforming, rest_positions=s.rest_positions))
+                    deforming=g.reader.deforming, rest_positions=s.rest_positions,
+                    rest_rotations=s.rest_rotations))
 
         for g in self._gprims:
             if shown(g.visibility):

@@ -14,7 +14,10 @@ and point offsets). The deformation itself is numpy, vectorised over points:
    p_local = p_skel skelLocalToWorld inverse(meshLocalToWorld).
 
 Normals take the inverse transpose of the same per-point 3x3 blend, then are renormalised.
-Everything is in stage units; the mesh reader converts to metres after.
+The rotation part of that blend (its polar decomposition), inverted, takes directions at a
+deformed point back to the rest pose: the sparkle evaluates its object-space normal and view
+there, so the flakes keep their place and orientation on the skin. Everything is in stage
+units; the mesh reader converts to metres after.
 """
 from __future__ import annotations
 
@@ -27,6 +30,38 @@ from pxr import Usd, UsdGeom, UsdSkel
 def _matrices(values) -> np.ndarray:
     """A VtMatrix4dArray (or list of Gf.Matrix4d) as (N, 4, 4) float64."""
     return np.array([np.array(m, dtype=np.float64) for m in values]).reshape(-1, 4, 4)
+
+
+def rotation_quaternions(linear: np.ndarray) -> np.ndarray:
+    """(N, 4) unit quaternions (x, y, z, w) of the rotations nearest (N, 3, 3) column-
+    convention linear maps (polar decomposition through the SVD, reflections removed)."""
+    u, _, vt = np.linalg.svd(linear)
+    flip = np.linalg.det(u @ vt) < 0
+    u[flip, :, -1] *= -1.0
+    r = u @ vt
+    trace = r[:, 0, 0] + r[:, 1, 1] + r[:, 2, 2]
+    q = np.empty((len(r), 4))
+    # The largest of w, x, y, z picks the stable formula for each matrix.
+    cases = np.argmax(np.stack([trace, r[:, 0, 0], r[:, 1, 1], r[:, 2, 2]], 1), axis=1)
+    for case in range(4):
+        m = r[cases == case]
+        if not len(m):
+            continue
+        if case == 0:
+            s = 2.0 * np.sqrt(np.maximum(1.0 + m[:, 0, 0] + m[:, 1, 1] + m[:, 2, 2], 1e-300))
+            out = [(m[:, 2, 1] - m[:, 1, 2]) / s, (m[:, 0, 2] - m[:, 2, 0]) / s,
+                   (m[:, 1, 0] - m[:, 0, 1]) / s, 0.25 * s]
+        else:
+            i = case - 1
+            j, k = (i + 1) % 3, (i + 2) % 3
+            s = 2.0 * np.sqrt(np.maximum(1.0 + m[:, i, i] - m[:, j, j] - m[:, k, k], 1e-300))
+            out = [None] * 4
+            out[i] = 0.25 * s
+            out[j] = (m[:, j, i] + m[:, i, j]) / s
+            out[k] = (m[:, k, i] + m[:, i, k]) / s
+            out[3] = (m[:, k, j] - m[:, j, k]) / s
+        q[cases == case] = np.stack(out, 1)
+    return q / np.linalg.norm(q, axis=1, keepdims=True)
 
 
 def _animated_xforms(prim: Usd.Prim) -> bool:
@@ -45,6 +80,8 @@ class Deformation:
 
     points: np.ndarray  # (N, 3) float64
     normal_matrices: np.ndarray  # (N, 3, 3) float64
+    # (N, 4) unit quaternions (x, y, z, w): directions at the deformed point -> rest pose
+    rest_rotations: np.ndarray | None = None
     warnings: list[str] = field(default_factory=list)
 
 
@@ -165,7 +202,10 @@ class SkinnedMesh:
             normal_matrices = np.transpose(np.linalg.inv(linear), (0, 2, 1))
         except np.linalg.LinAlgError:
             normal_matrices = np.transpose(np.linalg.pinv(linear), (0, 2, 1))
-        return Deformation(skinned, normal_matrices, warnings)
+        # Column convention: deformed = A rest with A = linear^T; back to rest: R(A)^T.
+        rest = rotation_quaternions(np.transpose(linear, (0, 2, 1)))
+        rest[:, :3] *= -1.0  # the conjugate quaternion: the inverse rotation
+        return Deformation(skinned, normal_matrices, rest, warnings)
 
 
 class SkelBindings:

@@ -48,6 +48,7 @@ class PolygonMesh:
     # (P, 3) undeformed points, metres, when `points` are deformed (UsdSkel): the sparkle's
     # object-space grid reads these so the flakes stay on the skin.
     rest_points: np.ndarray | None = None
+    rest_rotations: np.ndarray | None = None  # (P, 4) quaternions: deformed -> rest directions
 
 
 @dataclass
@@ -64,6 +65,7 @@ class SurfaceArrays:
     # Primvars read by materials' UsdPrimvarReader nodes: (V, C) float32 by primvar name.
     primvars: dict[str, np.ndarray] = field(default_factory=dict)
     rest_positions: np.ndarray | None = None  # (V, 3) float64, undeformed (skinned meshes)
+    rest_rotations: np.ndarray | None = None  # (V, 4) float32 quaternions, deformed -> rest
 
 
 class PrimvarError(ValueError):
@@ -234,6 +236,8 @@ def build_surfaces(mesh: PolygonMesh, tri: Triangulation | None = None,
     positions = points[columns[0][first]]
     rest = None if mesh.rest_points is None else \
         np.asarray(mesh.rest_points, np.float64)[columns[0][first]]
+    rest_q = None if mesh.rest_rotations is None else \
+        np.asarray(mesh.rest_rotations, np.float32)[columns[0][first]]
     normals = normal_values[normal_index.ravel()[first]]
     uvs = {n: v[i.ravel()[first]] for n, (v, i) in uv_lookups.items()}
     colors = color_lookup[0][color_lookup[1].ravel()[first]] if color_lookup else None
@@ -263,7 +267,8 @@ def build_surfaces(mesh: PolygonMesh, tri: Triangulation | None = None,
             uvs={k: v.astype(np.float32) for k, v in group_uvs.items()},
             colors=None if colors is None else pick(colors).astype(np.float32),
             primvars={k: pick(v).astype(np.float32) for k, v in shading.items()},
-            rest_positions=None if rest is None else pick(rest)))
+            rest_positions=None if rest is None else pick(rest),
+            rest_rotations=None if rest_q is None else pick(rest_q)))
     return surfaces, warnings
 
 

@@ -46,6 +46,9 @@ class MeshItem:
     # (V, 3) float64 undeformed local positions of a skinned mesh's vertices (None for every
     # other mesh): the sparkle's object-space grid reads them, so flakes stay on the skin.
     rest_positions: np.ndarray | None = None
+    # (V, 4) float32 unit quaternions (x, y, z, w) turning directions at each deformed vertex
+    # back into the rest pose (the sparkle's object-space normal and view); None when unskinned.
+    rest_rotations: np.ndarray | None = None
 
     @property
     def triangle_count(self) -> int:
