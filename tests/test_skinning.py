@@ -270,3 +270,67 @@ def test_flakes_stay_on_the_skin(tmp_path):
     from imagecompare import assert_images_close
     assert_images_close(images["skinned"], images["rigid"], "flakes_on_skin",
                         threshold=1e-3, max_fraction=0.002)
+
+
+def _turning_card(path, skinned: bool):
+    """The sliding card's stage, turned 40 degrees about +Y by frame 10 instead: through its
+    skeleton (skinned) or its own rotate (rigid)."""
+    _sliding_card(path, skinned)
+    stage = Usd.Stage.Open(str(path))
+    if skinned:
+        anim = UsdSkel.Animation(stage.GetPrimAtPath("/Root/Skel/Anim"))
+        anim.GetTranslationsAttr().Clear()
+        anim.GetTranslationsAttr().Set(Vt.Vec3fArray([Gf.Vec3f(0, 0, 0)]))
+        half = math.radians(40.0) / 2
+        anim.GetRotationsAttr().Clear()
+        anim.GetRotationsAttr().Set(Vt.QuatfArray([Gf.Quatf(1, 0, 0, 0)]), 0)
+        anim.GetRotationsAttr().Set(Vt.QuatfArray([Gf.Quatf(math.cos(half), Gf.Vec3f(
+            0, math.sin(half), 0))]), 10)
+    else:
+        mesh = UsdGeom.Mesh(stage.GetPrimAtPath("/Root/Card"))
+        mesh.ClearXformOpOrder()
+        op = mesh.AddRotateYOp()
+        op.Set(0.0, 0)
+        op.Set(40.0, 10)
+    stage.GetRootLayer().Save()
+
+
+@pytest.mark.gl
+def test_flakes_keep_their_orientation_on_a_turning_skin(tmp_path):
+    """Turned by its skeleton, a card's object-space sparkle evaluates its normal and view in
+    the rest pose, as the same card turned by its transform does: the flakes glint alike."""
+    from imagecompare import assert_images_close
+    from usdsparkle.render import Renderer
+
+    _turning_card(tmp_path / "skinned.usda", skinned=True)
+    _turning_card(tmp_path / "rigid.usda", skinned=False)
+    renderer = Renderer(64, 64)
+    try:
+        images = {name: renderer.render(StageScene(str(tmp_path / f"{name}.usda")).frame(10),
+                                        aovs=("sparkle",))["sparkle"]
+                  for name in ("skinned", "rigid")}
+    finally:
+        renderer.release()
+    lit = images["rigid"].max(axis=-1) > 1e-3
+    assert 0.01 < lit.mean() < 0.9
+    assert_images_close(images["skinned"], images["rigid"], "flakes_turn_with_skin",
+                        threshold=2e-3, max_fraction=0.005)
+
+
+def test_rest_rotations_undo_the_skinning_rotation():
+    from usdsparkle.scene.skinning import rotation_quaternions
+
+    rng = np.random.default_rng(3)
+    axes = rng.normal(size=(200, 3))
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    angles = rng.uniform(-math.pi, math.pi, 200)
+    mats = np.array([np.asarray(Gf.Matrix3d(Gf.Rotation(Gf.Vec3d(*a), math.degrees(t))))
+                     .T for a, t in zip(axes, angles)])  # column convention
+    scaled = mats * rng.uniform(0.5, 2.0, (200, 1, 1))  # uniform scale: same rotation
+    q = rotation_quaternions(scaled)
+    x, y, z, w = q.T
+    back = np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
+                     2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+                     2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+                    1).reshape(-1, 3, 3)
+    np.testing.assert_allclose(back, mats, atol=1e-9)
