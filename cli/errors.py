@@ -1,6 +1,9 @@
 """User-facing errors with the documented exit codes (0 ok, 1 problems found, 2 bad usage or
-unreadable input). Commands raise these; click prints the message without a traceback."""
+unreadable input, 130 / 143 interrupted by SIGINT / SIGTERM). Commands raise these; click prints
+the message without a traceback."""
 from __future__ import annotations
+
+import signal
 
 import click
 
@@ -22,3 +25,32 @@ class ProblemsFound(click.ClickException):
     """The command ran and found problems (validation errors, failed cases): exit 1."""
 
     exit_code = EXIT_PROBLEMS
+
+
+class Interrupted(BaseException):
+    """SIGINT or SIGTERM arrived: unwind (temporary files are removed, farm tasks cancelled)
+    and exit 128 + the signal number, as shells report a process killed by it.
+
+    A BaseException, not KeyboardInterrupt: click turns KeyboardInterrupt into "Aborted!" and
+    exit 1, the code for "problems found"."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+        self.exit_code = 128 + signum
+
+
+def raise_on_termination_signals() -> None:
+    """Make SIGINT and SIGTERM raise Interrupted in the main thread. Only the first signal
+    raises: one that arrives while the first is unwinding (a second Ctrl-C, the SIGTERM a
+    farm sends after SIGINT) is ignored, so the cleanup finishes."""
+    state = {"raised": False}
+
+    def handler(signum, _frame):
+        if state["raised"]:
+            return
+        state["raised"] = True
+        raise Interrupted(signum)
+
+    signal.signal(signal.SIGINT, handler)
+    signal.signal(signal.SIGTERM, handler)

@@ -1,6 +1,7 @@
 """Entry point of the `usdsparkle` command: a click group whose subcommands live one per module."""
 from __future__ import annotations
 
+import signal
 import sys
 
 import click
@@ -8,6 +9,7 @@ import click
 import usdsparkle  # registers the schema and validator plugins before any other USD use
 
 from . import author, bench, render, stability, validate
+from .errors import Interrupted, raise_on_termination_signals
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -33,12 +35,13 @@ cli.add_command(stability.stability)
 
 
 def main() -> None:
-    """Console-script entry point."""
+    """Console-script entry point. SIGINT exits 130, SIGTERM 143 (see errors.Interrupted)."""
+    raise_on_termination_signals()
     try:
         cli.main(prog_name="usdsparkle")
-    except KeyboardInterrupt:
-        click.echo("interrupted", err=True)
-        sys.exit(130)
+    except Interrupted as exc:
+        click.echo(f"interrupted ({signal.Signals(exc.signum).name})", err=True)
+        sys.exit(exc.exit_code)
 
 
 if __name__ == "__main__":
