@@ -7,14 +7,13 @@ from pathlib import Path
 
 import click
 
-from usdsparkle.batch import RenderJob
+from usdsparkle.batch import RenderJob, frame_metadata, scene_mtime_ns
 from usdsparkle.params import METHODS
 
 from .errors import InputError, ProblemsFound
 
 AOV_CHOICES = ("beauty", "sparkle", "normal", "depth")
 EXTENSIONS = (".exr", ".png")
-_HASHES = re.compile(r"#+")
 
 
 def parse_resolution(text: str) -> tuple[int, int]:
@@ -35,33 +34,83 @@ def parse_frames(spec: str) -> list[float]:
         raise InputError(f"--frames {spec!r}: {exc}") from None
 
 
-def frame_path(output: str, time: float) -> Path:
-    """OUTPUT with its run of `#` replaced by the zero-padded frame number (width = run length;
-    a fractional time keeps its fraction: `0001.5`)."""
-    def number(m: re.Match) -> str:
-        width = len(m.group(0))
-        whole = int(time // 1)
-        text = f"{whole:0{width}d}"
-        frac = time - whole
-        if frac:
-            text += f"{frac:.6f}".rstrip("0")[1:]
-        return text
+def check_extension(output: str) -> None:
+    ext = Path(output).suffix.lower()
+    if ext not in EXTENSIONS:
+        raise InputError(f"-o {output}: unsupported image extension {ext or '(none)'!r}; "
+                         f"use {' or '.join(EXTENSIONS)}")
 
-    return Path(_HASHES.sub(number, output, count=1))
+
+def parse_aovs(text: str) -> tuple[str, ...]:
+    """`beauty` or `beauty,sparkle,depth`: known names, each once."""
+    names = tuple(a.strip() for a in text.split(","))
+    unknown = [a for a in names if a not in AOV_CHOICES]
+    if unknown or not names:
+        raise InputError(f"--aov {text!r}: unknown AOV {', '.join(map(repr, unknown))}; choose "
+                         f"from {', '.join(AOV_CHOICES)} (comma-separated for several)")
+    if len(set(names)) != len(names):
+        raise InputError(f"--aov {text!r}: an AOV is named twice")
+    return names
+
+
+def check_aovs(aovs: tuple[str, ...], backend: str, output: str) -> None:
+    """Several AOVs need EXR (named layers); the reference backend renders sparkle only."""
+    if backend == "reference" and aovs != ("sparkle",):
+        raise InputError(f"--backend reference renders the sparkle AOV only (got --aov "
+                         f"{','.join(aovs)}); pass --aov sparkle")
+    if len(aovs) > 1 and Path(output).suffix.lower() != ".exr":
+        raise InputError(f"-o {output}: {len(aovs)} AOVs ({','.join(aovs)}) go into one "
+                         "multi-layer EXR; use a .exr output")
+
+
+def _render_settings(stage_scene, requested: str | None):
+    """The RenderSettings to apply (--settings, else the stage's renderSettingsPrimPath)."""
+    from usdsparkle.rendersettings import (RenderSettingsError, read_render_settings,
+                                           settings_prim_path)
+
+    path = settings_prim_path(stage_scene.stage, requested)
+    if path is None:
+        return None
+    try:
+        return read_render_settings(stage_scene.stage, path, stage_scene.source)
+    except RenderSettingsError as exc:
+        raise InputError(str(exc)) from None
+
+
+def frame_names(output: str, times: list[float]) -> list[str]:
+    """The file of each time code: OUTPUT with its placeholder (usdrecord's `####` for whole
+    frames, `###.###` for fractional ones) replaced by the frame number. A placeholder that
+    cannot name the frames (none for several frames, too few decimals, two placeholders) is
+    exit 2."""
+    from usdsparkle.placeholders import PlaceholderError, check, frame_name
+
+    try:
+        placeholder = check(output, times)
+    except PlaceholderError as exc:
+        raise InputError(f"-o {output}: {exc}") from None
+    return [frame_name(output, placeholder, t) for t in times]
 
 
 @click.command("render")
 @click.argument("scene", type=click.Path(dir_okay=False))
-@click.option("-o", "--output", required=True,
-              help="Image path (.exr scene-linear, .png sRGB); a run of # is the frame number.")
+@click.option("-o", "--output",
+              help="Image path (.exr scene-linear, .png sRGB); #### in it is the frame number, "
+                   "###.### a fractional one (usdrecord's placeholders). Default: the "
+                   "RenderProduct's productName of the render settings.")
 @click.option("--frames", "frame_spec", help="FrameSpec, e.g. 1:24 or 1:24x2 (default: the "
               "stage's start time code).")
 @click.option("--camera", help="Camera prim path or name (default: the primary camera).")
-@click.option("--resolution", default="960x540", show_default=True, help="WIDTHxHEIGHT.")
+@click.option("--resolution", help="WIDTHxHEIGHT (default: the render settings', else 960x540).")
 @click.option("--purposes", default="proxy", show_default=True,
               help="Comma-separated purposes drawn besides default (render, proxy, guide).")
 @click.option("--method", type=click.Choice(METHODS), help="Override the materials' sparkle method.")
-@click.option("--aov", type=click.Choice(AOV_CHOICES), default="beauty", show_default=True)
+@click.option("--aov", help="AOV, or comma-separated AOVs written as the layers of one EXR: "
+              f"{', '.join(AOV_CHOICES)} (default: the render product's RenderVars, else "
+              "beauty).")
+@click.option("--settings", "settings_prim", metavar="PRIM",
+              help="UsdRender RenderSettings prim to read resolution, camera, pixel aspect "
+                   "ratio and the RenderProduct (output, AOVs) from (default: the stage's "
+                   "renderSettingsPrimPath); options given here override it.")
 @click.option("--ssaa", type=click.IntRange(1, 32), default=1, show_default=True,
               help="Supersampling: N x N samples per pixel, box-filtered (GL: up to 8; the "
                    "reference: up to 32, e.g. 16 for a converged image).")
@@ -74,7 +123,9 @@ def frame_path(output: str, time: float) -> Path:
 @click.option("--exposure", type=float, default=0.0, show_default=True,
               help="Exposure in stops applied to beauty and sparkle before writing.")
 @click.option("--half", is_flag=True, help="EXR: write half floats instead of float.")
-@click.option("--resume", is_flag=True, help="Skip frames whose output file already exists.")
+@click.option("--resume", is_flag=True, help="Keep frames whose file exists and was rendered "
+              "with the same scene file (and modification time), camera and settings; render "
+              "the others.")
 @click.option("--workers", type=click.IntRange(1), help="Render on a local Dask cluster of N "
               "worker processes (needs usdsparkle[farm]).")
 @click.option("--scheduler", metavar="ADDRESS", help="Render on the Dask cluster whose "
@@ -87,7 +138,8 @@ def frame_path(output: str, time: float) -> Path:
 def render(scene: str, output: str, frame_spec: str | None, camera: str | None, resolution: str,
            purposes: str, method: str | None, aov: str, ssaa: int, backend: str, noise: str,
            exposure: float, half: bool, resume: bool, workers: int | None,
-           scheduler: str | None, chunk_size: int, retries: int) -> None:
+           scheduler: str | None, chunk_size: int, retries: int,
+           settings_prim: str | None) -> None:
     """Render SCENE to OUTPUT with the real-time sparkle preview renderer.
 
     Follows usdrecord: --frames FrameSpec, # in OUTPUT for the frame number, the primary
@@ -101,21 +153,18 @@ def render(scene: str, output: str, frame_spec: str | None, camera: str | None, 
     if workers and scheduler:
         raise InputError("--workers and --scheduler: give one (a local cluster of N workers, "
                          "or an existing scheduler)")
-    ext = Path(output).suffix.lower()
-    if ext not in EXTENSIONS:
-        raise InputError(f"-o {output}: unsupported image extension {ext or '(none)'!r}; "
-                         f"use {' or '.join(EXTENSIONS)}")
-    width, height = parse_resolution(resolution)
-    if backend == "reference" and aov != "sparkle":
-        raise InputError(f"--backend reference renders the sparkle AOV only (got --aov {aov}); "
-                         "pass --aov sparkle")
+    if output:
+        check_extension(output)
+    size = parse_resolution(resolution) if resolution else None
+    aovs = parse_aovs(aov) if aov else None
+    if aovs and output:
+        check_aovs(aovs, backend, output)
     if backend == "gl" and ssaa > 8:
         raise InputError(f"--ssaa {ssaa}: the GL backend supersamples up to 8 x 8; "
                          "use --backend reference for a converged image")
     times = parse_frames(frame_spec) if frame_spec else None
-    if (times is not None and len(times) > 1) and "#" not in output:
-        raise InputError(f"-o {output}: rendering {len(times)} frames needs a # run in the "
-                         "output path for the frame number (e.g. out.####.exr)")
+    if times is not None and output:
+        frame_names(output, times)  # a placeholder that cannot name them is exit 2 up front
     purpose_list = tuple(p.strip() for p in purposes.split(",") if p.strip())
 
     from usdsparkle.scene import PURPOSES, SceneError, StageScene
@@ -123,19 +172,42 @@ def render(scene: str, output: str, frame_spec: str | None, camera: str | None, 
     bad = [p for p in purpose_list if p not in PURPOSES]
     if bad:
         raise InputError(f"--purposes: unknown {', '.join(bad)}; choose from {', '.join(PURPOSES)}")
+    scene_modified = scene_mtime_ns(scene)  # before opening: a later edit is noticed
     try:
         stage_scene = StageScene(scene, purposes=purpose_list, camera=camera)
     except SceneError as exc:
         raise InputError(str(exc)) from None
     if times is None:
         times = [stage_scene.frame_range[0]]
+    rs = _render_settings(stage_scene, settings_prim)
+    if rs is not None and rs.camera and camera is None:  # --camera overrides the settings'
+        camera = rs.camera
+        try:
+            stage_scene = StageScene(stage_scene.stage, purposes=purpose_list, camera=camera)
+        except SceneError as exc:
+            raise InputError(f"{scene}: {rs.prim}.camera: {exc}") from None
+    output = output or (rs.output if rs else None)
+    if not output:
+        raise InputError("-o/--output: missing (and no RenderSettings prim gives a "
+                         "RenderProduct productName)")
+    check_extension(output)
+    width, height = size or (rs.resolution if rs and rs.resolution else None) or (960, 540)
+    aovs = aovs or (rs.aovs if rs else None) or ("beauty",)
+    check_aovs(aovs, backend, output)
 
-    job = RenderJob(scene=str(Path(scene).resolve()), width=width, height=height, ssaa=ssaa,
-                    method=method, aov=aov, backend=backend, noise=noise, exposure=exposure,
-                    half=half, purposes=purpose_list, camera=camera)
-    todo = [(t, str(frame_path(output, t) if "#" in output else Path(output))) for t in times]
+    job = RenderJob(scene=str(Path(scene).resolve()), scene_mtime_ns=scene_modified,
+                    width=width, height=height, ssaa=ssaa, method=method, aovs=aovs,
+                    backend=backend, noise=noise, exposure=exposure, half=half,
+                    purposes=purpose_list, camera=camera,
+                    pixel_aspect=rs.pixel_aspect if rs and rs.pixel_aspect else 1.0)
+    todo = list(zip(times, frame_names(output, times)))
     if resume:
-        todo = [(t, p) for t, p in todo if not Path(p).exists()]
+        from usdsparkle.resume import plan
+
+        resumed = plan(todo, lambda t: frame_metadata(job, stage_scene.camera_path,
+                                                      stage_scene.purposes, t))
+        click.echo(resumed.summary(), err=True)
+        todo = resumed.todo
     for message in stage_scene.mtlx.warnings:  # unreadable .mtlx: file and line
         click.echo(f"warning: {message}", err=True)
     if workers or scheduler:
@@ -196,9 +268,9 @@ def _report(done: list, failed: list, total: int) -> None:
         return
     failed = sorted(failed, key=lambda f: f.time)
     for f in failed:
-        click.echo(f"failed: frame {f.time:g} ({f.path}): {f.error}", err=True)
+        click.echo(f"failed: frame {f.time:.12g} ({f.path}): {f.error}", err=True)
     message = (f"{len(failed)} of {total} frames failed: "
-               + ", ".join(f"{f.time:g}" for f in failed))
+               + ", ".join(f"{f.time:.12g}" for f in failed))
     if all(f.bad_input for f in failed):
         raise InputError(message)
     raise ProblemsFound(message)
@@ -232,10 +304,10 @@ class _FrameLog:
         if self._bar is not None:
             self._bar.update(1)
         elif not self.tty:
-            click.echo(f"frame {d.time:g} {d.path} {d.ms:.1f} ms worker {d.worker}")
+            click.echo(f"frame {d.time:.12g} {d.path} {d.ms:.1f} ms worker {d.worker}")
 
     def failed(self, f) -> None:
         if self._bar is not None:
             self._bar.update(1)
         elif not self.tty:
-            click.echo(f"frame {f.time:g} {f.path} FAILED: {f.error}")
+            click.echo(f"frame {f.time:.12g} {f.path} FAILED: {f.error}")

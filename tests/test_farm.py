@@ -1,6 +1,7 @@
 """Farm rendering (usdsparkle.farm) on one LocalCluster of 2 worker processes shared by the
 module: farm frames equal the serial render bit for bit, a frame that always fails is reported
-while the others are written, and a worker killed mid-range loses no frame."""
+while the others are written, a worker killed mid-range loses no frame, and each worker opens
+a scene once for all its chunks."""
 from __future__ import annotations
 
 import os
@@ -87,7 +88,8 @@ def test_a_frame_that_always_fails_is_reported_and_the_rest_written(cli_runner, 
 
 
 def test_a_worker_killed_mid_range_loses_no_frame(client, stage_file, tmp_path):
-    job = RenderJob(scene=str(stage_file), width=40, height=24)
+    job = RenderJob(scene=str(stage_file), scene_mtime_ns=stage_file.stat().st_mtime_ns,
+                    width=40, height=24)
     frames = [(float(t), str(tmp_path / "out" / f"f.{t:04d}.exr")) for t in range(1, 13)]
     pids = client.run(os.getpid)
     killed: dict[str, int] = {}
@@ -97,10 +99,14 @@ def test_a_worker_killed_mid_range_loses_no_frame(client, stage_file, tmp_path):
             killed[done.worker] = len(list((tmp_path / "out").glob("f.*.exr")))
             os.kill(pids[done.worker], signal.SIGKILL)
 
-    done, failed = farm.run_on_cluster(client, job, frames, on_done=kill_first_worker)
+    done, failed = farm.run_on_cluster(client, job, frames, chunk_size=2,
+                                       on_done=kill_first_worker)
     farm.remove_stale_temporaries([p for _, p in frames])
     assert killed and next(iter(killed.values())) < len(frames)
     assert failed == []
+    # Each worker opened this scene once and kept it for its later chunks.
+    for worker in {d.worker for d in done}:
+        assert sum(d.setup_ms > 0 for d in done if d.worker == worker) == 1
     assert sorted(set(d.time for d in done)) == [t for t, _ in frames]
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == \
         sorted(Path(p).name for _, p in frames)

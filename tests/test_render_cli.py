@@ -92,9 +92,9 @@ def test_png_half_aovs_and_resume(cli_runner, stage_file, tmp_path):
     buf = oiio.ImageBuf(str(depth))
     assert buf.spec().format == oiio.HALF and buf.spec().nchannels == 1
     assert buf.get_pixels(oiio.FLOAT)[9, 16, 0] == pytest.approx(2.5, abs=0.02)
-    # --resume leaves an existing frame untouched.
+    # --resume leaves an existing frame of the same settings untouched.
     before = png.stat().st_mtime_ns
-    assert run(cli_runner, stage_file, "-o", png, "--resolution", "32x18",
+    assert run(cli_runner, stage_file, "-o", png, "--resolution", "32x18", "--ssaa", "2",
                "--resume").exit_code == 0
     assert png.stat().st_mtime_ns == before
 

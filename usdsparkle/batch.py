@@ -7,6 +7,7 @@ it by `open_scene` and `make_renderer`, which a farm worker caches between chunk
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import time as _time
@@ -21,22 +22,24 @@ class RenderJob:
     """Everything a frame's pixels and metadata depend on, besides its time code and path."""
 
     scene: str                   # absolute path of the stage file
+    scene_mtime_ns: int          # its modification time when the render started
     width: int
     height: int
     ssaa: int = 1
     method: str | None = None
-    aov: str = "beauty"
+    aovs: tuple[str, ...] = ("beauty",)
     backend: str = "gl"
     noise: str = "runtime"
     exposure: float = 0.0
     half: bool = False
     purposes: tuple[str, ...] = ("proxy",)
     camera: str | None = None
+    pixel_aspect: float = 1.0    # pixel width / height (RenderSettings pixelAspectRatio)
 
     def scene_key(self) -> tuple:
         """What an opened stage depends on: the file (and its modification time), purposes and
         camera. A worker reuses its opened stage while this key stays the same."""
-        return (self.scene, scene_mtime_ns(self.scene), self.purposes, self.camera)
+        return (self.scene, self.scene_mtime_ns, self.purposes, self.camera)
 
     def renderer_key(self) -> tuple:
         """What a Renderer (GL context objects, compiled programs, GPU caches) depends on."""
@@ -45,9 +48,9 @@ class RenderJob:
     def settings(self, stage_purposes: tuple[str, ...]) -> dict:
         """The `usdsparkle:renderSettings` metadata written into each image."""
         return {"resolution": [self.width, self.height], "ssaa": self.ssaa,
-                "method": self.method, "aov": self.aov, "backend": self.backend,
-                "noise": self.noise, "exposure": self.exposure,
-                "purposes": list(stage_purposes)}
+                "method": self.method, "aov": ",".join(self.aovs), "backend": self.backend,
+                "noise": self.noise, "exposure": self.exposure, "half": self.half,
+                "pixelAspect": self.pixel_aspect, "purposes": list(stage_purposes)}
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -94,11 +97,30 @@ def scene_mtime_ns(path: str) -> int:
         return -1
 
 
+def frame_metadata(job: RenderJob, camera_path: str | None, purposes: tuple[str, ...],
+                   time: float) -> dict[str, str]:
+    """The metadata every image carries (EXR header attributes, PNG text chunks): enough to
+    tell, on --resume, whether an existing file was rendered with the same settings."""
+    return {
+        "usdsparkle:camera": camera_path or "<framing camera>",
+        "usdsparkle:timeCode": json.dumps(time),
+        "usdsparkle:renderSettings": json.dumps(job.settings(purposes), sort_keys=True),
+        "usdsparkle:scene": job.scene,
+        "usdsparkle:sceneModified": str(job.scene_mtime_ns),
+    }
+
+
 def open_scene(job: RenderJob):
-    """The job's stage, prepared for rendering (raises usdsparkle.scene.SceneError)."""
+    """The job's stage, prepared for rendering (raises usdsparkle.scene.SceneError, and
+    FrameError when the file changed since the render started: its frames would mix two
+    versions of the scene)."""
     from .scene import StageScene
 
-    return StageScene(job.scene, purposes=job.purposes, camera=job.camera)
+    scene = StageScene(job.scene, purposes=job.purposes, camera=job.camera)
+    if scene_mtime_ns(job.scene) != job.scene_mtime_ns:
+        raise FrameError(f"{job.scene}: the scene file changed after the render started; "
+                         "render again to use the new version")
+    return scene
 
 
 def make_renderer(job: RenderJob):
@@ -116,6 +138,28 @@ def aov_pixels(images: dict, aov: str, exposure: float) -> np.ndarray:
         img = img.copy()
         img[..., :3] *= 2.0 ** exposure
     return img
+
+
+# Channel names of each AOV in a multi-AOV EXR: beauty is the unprefixed RGBA layer
+# compositors show by default, the others are layers `sparkle.R`, `normal.X`, `depth.Z`.
+LAYER_CHANNELS = {"beauty": ("R", "G", "B", "A"), "sparkle": ("R", "G", "B"),
+                  "normal": ("X", "Y", "Z"), "depth": ("Z",)}
+
+
+def layered_pixels(images: dict, aovs: tuple[str, ...], exposure: float
+                   ) -> tuple[np.ndarray, tuple[str, ...] | None]:
+    """(H, W, C) pixels and channel names to write: one AOV as it is (names from its channel
+    count), several stacked into named layers (see LAYER_CHANNELS)."""
+    if len(aovs) == 1:
+        return aov_pixels(images, aovs[0], exposure), None
+    parts, names = [], []
+    for aov in aovs:
+        img = aov_pixels(images, aov, exposure)
+        img = img[..., None] if img.ndim == 2 else img
+        prefix = "" if aov == "beauty" else f"{aov}."
+        parts.append(img)
+        names += [prefix + c for c in LAYER_CHANNELS[aov][:img.shape[2]]]
+    return np.concatenate(parts, axis=2), tuple(names)
 
 
 def shading_notes(job: RenderJob, renderer) -> tuple[tuple[str, str], ...]:
@@ -138,24 +182,22 @@ def render_frame(job: RenderJob, stage_scene, renderer, time: float, path: str |
         frame = stage_scene.frame(time)
     except SceneError as exc:
         raise FrameError(str(exc), bad_input=True) from None
+    if job.pixel_aspect != 1.0:
+        frame = dataclasses.replace(
+            frame, camera=dataclasses.replace(frame.camera, pixel_aspect=job.pixel_aspect))
     if job.backend == "reference":
         from .reference.image import reference_sparkle
         images = {"sparkle": reference_sparkle(
             frame, job.width, job.height, job.ssaa, method_override=job.method,
             noise="texture" if job.noise == "texture" else "perlin").astype(np.float32)}
     else:
-        images = renderer.render(frame, aovs=(job.aov,))
+        images = renderer.render(frame, aovs=job.aovs)
     world_to_camera = np.linalg.inv(frame.camera.camera_to_world)
-    metadata = {
-        "usdsparkle:camera": stage_scene.camera_path or "<framing camera>",
-        "usdsparkle:timeCode": json.dumps(time),
-        "usdsparkle:renderSettings": json.dumps(job.settings(stage_scene.purposes),
-                                                sort_keys=True),
-        "usdsparkle:scene": job.scene,
-    }
+    metadata = frame_metadata(job, stage_scene.camera_path, stage_scene.purposes, time)
     try:
-        write_image(path, aov_pixels(images, job.aov, job.exposure), half=job.half,
-                    metadata=metadata, world_to_camera=world_to_camera)
+        pixels, channels = layered_pixels(images, job.aovs, job.exposure)
+        write_image(path, pixels, half=job.half, metadata=metadata,
+                    world_to_camera=world_to_camera, channel_names=channels)
     except (ImageWriteError, OSError) as exc:
         raise FrameError(f"{path}: cannot write the image ({exc})") from None
     return (_time.perf_counter() - start) * 1000.0

@@ -53,7 +53,7 @@ class ChunkFailed(Exception):
         self.failed = failed
 
     def __str__(self) -> str:
-        return "; ".join(f"frame {f.time:g}: {f.error}" for f in self.failed)
+        return "; ".join(f"frame {f.time:.12g}: {f.error}" for f in self.failed)
 
 
 # ------------------------------------------------------------------------- worker side
@@ -70,12 +70,14 @@ class _WorkerCache:
         self.renderers: OrderedDict[tuple, object] = OrderedDict()
 
     def get(self, job: RenderJob) -> tuple[object, object, float]:
-        """(stage scene, renderer, ms spent opening/creating whatever was not cached)."""
+        """(stage scene, renderer, ms spent opening/creating what was not cached: 0 when both
+        were)."""
         start = _time.perf_counter()
+        cached = job.scene_key() in self.scenes and job.renderer_key() in self.renderers
         scene = self._lookup(self.scenes, job.scene_key(), lambda: open_scene(job), None)
         renderer = self._lookup(self.renderers, job.renderer_key(), lambda: make_renderer(job),
                                 lambda r: r.release())
-        return scene, renderer, (_time.perf_counter() - start) * 1000.0
+        return scene, renderer, 0.0 if cached else (_time.perf_counter() - start) * 1000.0
 
     def _lookup(self, table: OrderedDict, key: tuple, make, release):
         if key in table:
@@ -125,8 +127,9 @@ def _render_chunk_here(job: RenderJob, frames: list[Frame], worker: str) -> list
         scene, renderer, setup_ms = _CACHE.get(job)
     except Exception as exc:  # noqa: BLE001 - reported per frame, the task fails and retries
         from .scene import SceneError
-        bad = isinstance(exc, SceneError)
-        message = str(exc) if bad else f"{type(exc).__name__}: {exc}"
+        known = isinstance(exc, (SceneError, FrameError))
+        bad = isinstance(exc, SceneError) or getattr(exc, "bad_input", False)
+        message = str(exc) if known else f"{type(exc).__name__}: {exc}"
         raise ChunkFailed([], [FrameFailed(t, p, message, bad_input=bad) for t, p in frames])
     for time, path in frames:
         try:
@@ -203,7 +206,7 @@ def run_on_cluster(client, job: RenderJob, frames: list[Frame], *, chunk_size: i
     run = uuid.uuid4().hex[:8]
     futures = {}
     for chunk in chunks(frames, chunk_size):
-        key = f"usdsparkle-frames-{chunk[0][0]:g}-{chunk[-1][0]:g}-{run}"
+        key = f"usdsparkle-frames-{chunk[0][0]:.12g}-{chunk[-1][0]:.12g}-{run}"
         futures[client.submit(render_chunk, job, chunk, key=key, retries=retries,
                               pure=False)] = chunk
     done: list[FrameDone] = []

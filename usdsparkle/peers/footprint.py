@@ -38,11 +38,12 @@ def pixel_axes(camera: CameraData, width: int, height: int) -> tuple[np.ndarray,
     rot = m[:3, :3]
     right, up, forward = rot[:, 0], rot[:, 1], -rot[:, 2]
     vap = float(camera.vertical_aperture)
+    aspect = float(camera.pixel_aspect)  # a pixel is `aspect` times wider than tall
     if camera.projection == "orthographic":
         step = vap / height
-        return step * right, -step * up, forward
+        return step * aspect * right, -step * up, forward
     k = vap / (float(camera.focal_length) * height)
-    return k * right, -k * up, forward / float(np.dot(forward, forward))
+    return k * aspect * right, -k * up, forward / float(np.dot(forward, forward))
 
 
 def footprint(rel: np.ndarray, normal: np.ndarray, ex: np.ndarray, ey: np.ndarray,

@@ -69,7 +69,7 @@ def rays_through(camera: CameraData, width: int, height: int, cols: np.ndarray,
     helper samples). The aperture is conformed to the grid's aspect by keeping the vertical
     aperture (usdrecord's default), as the GL projection does."""
     vap = float(camera.vertical_aperture)
-    hap = vap * width / height
+    hap = vap * width * float(camera.pixel_aspect) / height
     sx = (-hap / 2 + camera.horizontal_aperture_offset) + (cols + 0.5) / width * hap
     sy = (vap / 2 + camera.vertical_aperture_offset) - (rows + 0.5) / height * vap
     m = np.asarray(camera.camera_to_world, np.float64)

@@ -24,8 +24,9 @@ def camera_relative(camera: CameraData, world_from_local: np.ndarray) -> np.ndar
 
 
 def projection(camera: CameraData, width: int, height: int, near: float, far: float) -> np.ndarray:
-    """(4, 4) OpenGL clip-from-camera matrix with the aperture conformed to width/height."""
-    aspect = width / height
+    """(4, 4) OpenGL clip-from-camera matrix with the aperture conformed to the image's
+    aspect (width x pixel aspect / height)."""
+    aspect = width * float(camera.pixel_aspect) / height
     vap = float(camera.vertical_aperture)
     hap = vap * aspect
     hoff, voff = float(camera.horizontal_aperture_offset), float(camera.vertical_aperture_offset)

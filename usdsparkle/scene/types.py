@@ -140,6 +140,7 @@ class CameraData:
     vertical_aperture_offset: float = 0.0
     near: float = 0.1  # metres
     far: float = 1.0e6
+    pixel_aspect: float = 1.0  # width / height of one image pixel (RenderSettings)
 
     @property
     def position(self) -> np.ndarray:
