@@ -8,6 +8,10 @@ normal), depth (1 channel, camera distance in metres, 0 where nothing was hit).
 Sampling is reproducible: each target pixel is the box average of ssaa x ssaa samples taken at
 the pixel centres of the ssaa-times larger image (ssaa = 1: the pixel centre), averaged in float.
 Depth averages over the covered samples only. No other antialiasing is applied.
+
+`.render_rows(scene, y0, y1)` draws and reads only output rows [y0, y1) (a scissor on the
+same supersampled target): the viewer refines a still image strip by strip, and the strips
+together are exactly the image `render` gives, pixel for pixel.
 """
 from __future__ import annotations
 
@@ -126,6 +130,19 @@ def shading_label(material: MaterialData) -> str:
     return material.shading
 
 
+def finish_aov(aov: str, mean: np.ndarray) -> np.ndarray:
+    """The AOV image from the per-pixel mean of its raw RGBA samples: beauty as is, depth
+    divided by the covered fraction (kept in alpha), the others' RGB."""
+    if aov == "beauty":
+        img = mean
+    elif aov == "depth":
+        coverage = mean[..., 3:4]
+        img = np.divide(mean[..., 0:1], coverage, out=np.zeros_like(coverage), where=coverage > 0)
+    else:
+        img = mean[..., :3]
+    return np.ascontiguousarray(img, dtype=np.float32)
+
+
 def effective_method(material: MaterialData | None, override: str | None) -> str:
     """The sparkle method a draw uses: the material's, replaced by the override (which only
     applies to materials that have SparkleMaterialAPI)."""
@@ -209,6 +226,27 @@ class Renderer:
             self.ctx.finish()
             times.append((time.perf_counter() - start) * 1000.0)
         return self._read(targets, aovs), times
+
+    def render_rows(self, scene: Scene, y0: int, y1: int, aovs=("beauty",)
+                    ) -> dict[str, np.ndarray]:
+        """Render only output rows [y0, y1) (0 = top): every draw runs as in `render`, the
+        scissor keeps the samples outside those rows from being shaded. Returns each AOV's
+        (y1 - y0, W, C) float32 rows, equal to the same rows of `render`'s image."""
+        aovs = self._check_aovs(aovs)
+        if not 0 <= y0 < y1 <= self.height:
+            raise ValueError(f"rows {y0}:{y1} outside the image's {self.height} rows")
+        s = self.ssaa
+        fbo, _ = self._framebuffer(aovs != ("beauty",))
+        region = (0, (self.height - y1) * s, self.width * s, (y1 - y0) * s)  # GL: bottom-up
+        self._draw_frame(scene, aovs, fbo, scissor=region)
+        out = {}
+        for aov in aovs:
+            data = fbo.read(viewport=region, components=4, dtype="f4",
+                            attachment=AOVS.index(aov))
+            raw = np.frombuffer(data, dtype=np.float32).reshape(region[3], region[2], 4)[::-1]
+            blocks = raw.reshape(y1 - y0, s, self.width, s, 4).astype(np.float64)
+            out[aov] = finish_aov(aov, blocks.mean(axis=(1, 3)))
+        return out
 
     def time_frame(self, scene: Scene, aovs=("beauty",)) -> float:
         """Draw one frame and return its milliseconds (CPU preparation + GPU work, bracketed
@@ -347,6 +385,7 @@ class Renderer:
         lights = list(scene.lights) or [default_camera_light(scene)]
         cam = scene.camera.position
         draws = []
+        self.meshes.begin_frame()
         for item in scene.meshes:
             if len(item.indices) == 0:
                 continue
@@ -399,7 +438,9 @@ class Renderer:
         return opaque + blended
 
     # ---------------------------------------------------------------- drawing
-    def _draw_frame(self, scene: Scene, aovs: tuple[str, ...], fbo: moderngl.Framebuffer) -> None:
+    def _draw_frame(self, scene: Scene, aovs: tuple[str, ...], fbo: moderngl.Framebuffer,
+                    scissor: tuple[int, int, int, int] | None = None) -> None:
+        """Draw every item; `scissor` (x, y, w, h in samples) limits clearing and shading."""
         aovs_on = aovs != ("beauty",)
         compiled_before = self.programs.compile_ms
         draws = self._prepare(scene, aovs_on)
@@ -407,7 +448,8 @@ class Renderer:
         fbo.use()
         fbo.viewport = (0, 0, *self.sample_size)
         fbo.depth_mask = True
-        fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        fbo.scissor = scissor  # None: the whole target
+        fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0, viewport=scissor)
         lo, hi = np.asarray(scene.bounds_min, float), np.asarray(scene.bounds_max, float)
         if draws:  # the scene's bounds may be unset: the drawn items' bounds count too
             lo = np.minimum(lo, np.min([d.bounds[0] for d in draws], axis=0))
@@ -466,6 +508,7 @@ class Renderer:
         ctx.disable(moderngl.CULL_FACE)
         ctx.front_face = "ccw"
         fbo.depth_mask = True
+        fbo.scissor = None
         stats.sparkle_materials = len(sparkle_materials)
         stats.variants_compiled = len(self.programs)
         stats.compile_ms = self.programs.compile_ms - compiled_before
@@ -583,21 +626,16 @@ class Renderer:
 
     # ---------------------------------------------------------------- read-back
     def _read(self, targets: list[moderngl.Texture], aovs: tuple[str, ...]) -> dict[str, np.ndarray]:
-        w, h = self.sample_size
         s = self.ssaa
         out = {}
         for aov in aovs:
-            index = AOVS.index(aov)
-            raw = np.frombuffer(targets[index].read(), dtype=np.float32).reshape(h, w, 4)[::-1]
+            raw = self._raw(targets, aov)
             blocks = raw.reshape(self.height, s, self.width, s, 4).astype(np.float64)
-            mean = blocks.mean(axis=(1, 3))
-            if aov == "beauty":
-                img = mean
-            elif aov == "depth":
-                coverage = mean[..., 3:4]
-                img = np.divide(mean[..., 0:1], coverage, out=np.zeros_like(coverage),
-                                where=coverage > 0)
-            else:
-                img = mean[..., :3]
-            out[aov] = np.ascontiguousarray(img, dtype=np.float32)
+            out[aov] = finish_aov(aov, blocks.mean(axis=(1, 3)))
         return out
+
+    def _raw(self, targets: list[moderngl.Texture], aov: str) -> np.ndarray:
+        """The AOV's target at sample resolution, (h, w, 4) float32, top row first."""
+        w, h = self.sample_size
+        data = targets[AOVS.index(aov)].read()
+        return np.frombuffer(data, dtype=np.float32).reshape(h, w, 4)[::-1]

@@ -112,6 +112,7 @@ class TextureCache:
         self.ctx = ctx
         self._textures: dict[tuple[str, str], GpuTexture | TextureReadError] = {}
         self._samplers: dict[tuple[int, str, str], moderngl.Sampler] = {}
+        self.uploads = 0  # textures loaded onto the GPU so far
 
     def get(self, ref: TextureRef) -> GpuTexture:
         key = (ref.file, ref.color_space)
@@ -119,6 +120,7 @@ class TextureCache:
         if found is None:
             try:
                 found = load_texture(self.ctx, ref.file, ref.color_space)
+                self.uploads += 1
             except TextureReadError as exc:
                 found = exc
             self._textures[key] = found
