@@ -8,7 +8,7 @@ import click
 
 import usdsparkle  # registers the schema and validator plugins before any other USD use
 
-from . import author, bench, render, stability, validate
+from . import author, bench, render, stability, validate, view
 from .errors import Interrupted, raise_on_termination_signals
 
 
@@ -32,6 +32,7 @@ cli.add_command(validate.validate)
 cli.add_command(render.render)
 cli.add_command(bench.bench)
 cli.add_command(stability.stability)
+cli.add_command(view.view)
 
 
 def main() -> None:

@@ -108,12 +108,18 @@ def apply_sparkle(material: UsdShade.Material | Usd.Prim,
         raise ValueError("; ".join(clashes))
     prim.AddAppliedSchema(SCHEMA_NAME)
     mat = UsdShade.Material(prim)
-    when = Usd.TimeCode.Default() if time is None else Usd.TimeCode(time)
     for name, value in items.items():
-        spec = SPEC_BY_NAME[name]
-        inp = mat.CreateInput(f"sparkle:{name}", _SDF_TYPES[spec.usd_type])
-        inp.Set(_to_usd(spec, value), when)
+        author_sparkle_input(mat, SPEC_BY_NAME[name], value, time)
     return mat
+
+
+def author_sparkle_input(material: UsdShade.Material, spec: ParamSpec, value: Any,
+                         time: Usd.TimeCode | float | None = None) -> None:
+    """Author one already-checked sparkle input on the stage's edit target (a time sample at
+    `time`, else the default): the one place `author` and the viewer write a value."""
+    when = Usd.TimeCode.Default() if time is None else Usd.TimeCode(time)
+    inp = material.CreateInput(f"sparkle:{spec.name}", _SDF_TYPES[spec.usd_type])
+    inp.Set(_to_usd(spec, value), when)
 
 
 def _from_usd(spec: ParamSpec, value: Any) -> Any:

@@ -1,0 +1,247 @@
+"""`usdsparkle view`: a real GLFW window under Xvfb driven by --script, and the session logic
+(the same functions the window calls) for edits, undo, save and the live link."""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pxr import Sdf
+
+from imagecompare import assert_images_close
+
+REPO = Path(__file__).resolve().parents[1]
+SHOWROOM = REPO / "samples" / "showroom.usda"
+CAR_PAINT = "/World/Looks/CarPaint"
+RESOLUTION = "320x180"
+XVFB = shutil.which("xvfb-run")
+
+needs_extra = pytest.mark.skipif(
+    __import__("importlib").util.find_spec("moderngl_window") is None
+    or __import__("importlib").util.find_spec("imgui_bundle") is None,
+    reason="the view extra is not installed (pip install '.[view]')")
+needs_xvfb = pytest.mark.skipif(XVFB is None, reason="xvfb-run not found (Debian: apt-get "
+                                "install xvfb; .ci/run installs it)")
+
+
+def _cli(*args: str, display: bool = True, timeout: float = 300) -> subprocess.CompletedProcess:
+    command = [sys.executable, "-m", "usdsparkle_cli.main", *args]
+    if display:
+        command = [XVFB, "-a", "-s", "-screen 0 1280x800x24", *command]
+    return subprocess.run(command, capture_output=True, text=True, timeout=timeout, cwd=REPO)
+
+
+@pytest.fixture
+def showroom(tmp_path) -> Path:
+    """A copy of the showroom sample (its geometry layer beside it) that tests may edit."""
+    for name in ("showroom.usda", "showroom_geometry.usdc"):
+        shutil.copy(SHOWROOM.parent / name, tmp_path / name)
+    return tmp_path / "showroom.usda"
+
+
+def _script(tmp_path: Path, steps: list) -> Path:
+    path = tmp_path / "steps.json"
+    path.write_text(json.dumps(steps))
+    return path
+
+
+def _read_exr(path: Path) -> np.ndarray:
+    import OpenImageIO as oiio
+    buf = oiio.ImageBuf(str(path))
+    assert not buf.has_error, buf.geterror()
+    return buf.get_pixels(oiio.FLOAT)
+
+
+@needs_extra
+@needs_xvfb
+@pytest.mark.gl
+@pytest.mark.slow
+def test_scripted_session_saves_expected_opinions_and_matches_render(showroom, tmp_path):
+    original = Sdf.Layer.OpenAsAnonymous(str(showroom))
+    shot = tmp_path / "shot.exr"
+    stats = tmp_path / "stats.json"
+    steps = [
+        {"wait": 1},
+        {"set": {"material": CAR_PAINT, "input": "scale", "value": 120}},
+        {"set": {"material": CAR_PAINT, "input": "color", "value": [0.9, 0.5, 0.2]}},
+        {"undo": 1},
+        {"save": True},
+        {"converge": True},
+        {"screenshot": str(shot)},
+        {"quit": True},
+    ]
+    result = _cli("view", str(showroom), "--resolution", RESOLUTION,
+                  "--script", str(_script(tmp_path, steps)), "--stats", str(stats))
+    assert result.returncode == 0, result.stderr
+
+    # The saved layer is the original with exactly one opinion changed.
+    expected = Sdf.Layer.CreateAnonymous(".usda")
+    expected.TransferContent(original)
+    expected.GetAttributeAtPath(f"{CAR_PAINT}.inputs:sparkle:scale").default = 120.0
+    saved = Sdf.Layer.OpenAsAnonymous(str(showroom))
+    assert saved.ExportToString() == expected.ExportToString()
+    assert _cli("validate", str(showroom), display=False).returncode == 0
+
+    # The converged screenshot is what `render --ssaa 4` writes for the same camera and time.
+    reference = tmp_path / "render.exr"
+    rendered = _cli("render", str(showroom), "-o", str(reference), "--ssaa", "4",
+                    "--resolution", RESOLUTION, display=False)
+    assert rendered.returncode == 0, rendered.stderr
+    actual, wanted = _read_exr(shot), _read_exr(reference)
+    relative_l1 = np.abs(actual - wanted).sum() / np.abs(wanted).sum()
+    assert relative_l1 <= 1e-2, relative_l1
+    assert_images_close(actual, wanted, "view_converged_vs_render", threshold=1e-3,
+                        relative=True, max_fraction=1e-3)
+
+    report = json.loads(stats.read_text())
+    assert report["frames"] >= 1 + 4 * 4  # one 1-sample frame, then 16 strips
+    assert report["gpu_uploads_after_first_frame"] == 0
+    assert len(report["edit_to_frame_ms"]) == 3  # two sets and the undo, each drawn
+    assert report["peak_rss_mib"] > 0
+
+
+@needs_extra
+@needs_xvfb
+@pytest.mark.gl
+def test_invalid_value_fails_the_step_and_changes_nothing(showroom, tmp_path):
+    before = showroom.read_bytes()
+    steps = [{"set": {"material": CAR_PAINT, "input": "scale", "value": 90}}, {"save": True},
+             {"set": {"material": CAR_PAINT, "input": "scale", "value": -3}}]
+    result = _cli("view", str(showroom), "--resolution", "64x36",
+                  "--script", str(_script(tmp_path, steps)))
+    assert result.returncode == 1
+    assert "step 2 (set)" in result.stderr and "scale='-3' is out of range" in result.stderr
+    assert showroom.read_bytes() == before
+
+
+@pytest.mark.parametrize("steps, message", [
+    ({"wait": 1}, "expected a JSON list of steps"),
+    ([{"wait": 1}, {"spin": 3}], "step 1: unknown step 'spin'"),
+    ([{"orbit": [10]}], "step 0 (orbit): expected [DEGREES_X, DEGREES_Y]"),
+    ([{"wait": 1, "save": True}], "step 0: expected an object with exactly one key"),
+    ([{"screenshot": "shot.tif"}], "step 0 (screenshot): expected an image path"),
+])
+def test_bad_script_exits_2_naming_the_step(cli_runner, showroom, tmp_path, steps, message):
+    from usdsparkle_cli.main import cli
+    result = cli_runner.invoke(cli, ["view", str(showroom), "--script",
+                                     str(_script(tmp_path, steps))])
+    if "the viewer extra" in result.output:
+        pytest.skip("the view extra is not installed")
+    assert result.exit_code == 2, result.output
+    assert message in result.output
+
+
+def test_without_the_extra_exits_2_with_the_install_line(cli_runner, showroom, monkeypatch):
+    from usdsparkle.view import app
+    from usdsparkle_cli.main import cli
+    monkeypatch.setattr(app, "missing_extra", lambda: "No module named 'imgui_bundle'")
+    result = cli_runner.invoke(cli, ["view", str(showroom)])
+    assert result.exit_code == 2
+    assert "pip install 'usdsparkle[view]'" in result.output
+
+
+@needs_extra
+@needs_xvfb
+@pytest.mark.gl
+def test_stage_without_sparkle_material_opens_and_says_so(tmp_path):
+    stage_file = tmp_path / "plain.usda"
+    stage_file.write_text('#usda 1.0\n(metersPerUnit = 1\nupAxis = "Y")\n'
+                          'def Cube "box" {\n    double size = 1\n}\n')
+    shot = tmp_path / "plain.png"
+    result = _cli("view", str(stage_file), "--resolution", "64x36",
+                  "--script", str(_script(tmp_path, [{"wait": 2}, {"screenshot": str(shot)}])))
+    assert result.returncode == 0, result.stderr
+    assert "no material with SparkleMaterialAPI" in result.stderr
+    assert shot.is_file()
+
+
+# -- the session logic the window drives (headless: the EGL context) ---------------------------
+
+@pytest.fixture
+def session(showroom):
+    from usdsparkle.view.session import ViewerSession
+    s = ViewerSession(str(showroom), resolution=(96, 54), ssaa=2)
+    yield s
+    s.close()
+
+
+@pytest.mark.gl
+def test_edit_undo_redo_and_refused_value(session, showroom):
+    from usdsparkle.view.session import EditError
+    attr = session.stage.GetAttributeAtPath(f"{CAR_PAINT}.inputs:sparkle:scale")
+    session.draw()
+    session.set_input(CAR_PAINT, "scale", 100)
+    session.set_input(CAR_PAINT, "scale", 90, coalesce=True)  # one drag, one undo step
+    assert attr.Get() == 90 and len(session.undo_stack) == 1 and session.dirty
+    session.undo()
+    assert attr.Get() == 150
+    session.redo()
+    assert attr.Get() == 90
+    with pytest.raises(EditError, match="scale='0' is out of range"):
+        session.set_input(CAR_PAINT, "scale", 0)
+    with pytest.raises(EditError, match="no prim /World/Looks/Nope"):
+        session.set_input("/World/Looks/Nope", "scale", 1)
+    assert attr.Get() == 90 and len(session.undo_stack) == 1
+
+
+@pytest.mark.gl
+def test_new_opinion_undone_leaves_no_spec(session):
+    layer = session.stage.GetRootLayer()
+    path = f"{CAR_PAINT}.inputs:sparkle:zirr:microRoughness"
+    prim_spec = layer.GetPrimAtPath(CAR_PAINT)
+    prim_spec.RemoveProperty(layer.GetAttributeAtPath(path))  # the sample authors every input
+    assert layer.GetAttributeAtPath(path) is None
+    session.set_input(CAR_PAINT, "zirr:microRoughness", 0.2)
+    assert layer.GetAttributeAtPath(path).default == pytest.approx(0.2)
+    session.undo()
+    assert layer.GetAttributeAtPath(path) is None
+
+
+@pytest.mark.gl
+def test_time_sampled_input_is_edited_at_the_current_time(session):
+    mat = session.stage.GetPrimAtPath(CAR_PAINT)
+    attr = mat.GetAttribute("inputs:sparkle:intensity")
+    attr.Set(0.5, 1.0)
+    attr.Set(1.5, 10.0)
+    session.set_time(10.0)
+    assert session.is_time_sampled(CAR_PAINT, "intensity")
+    edit = session.set_input(CAR_PAINT, "intensity", 2.0)
+    assert edit.time == 10.0 and attr.Get(10.0) == 2.0 and attr.Get(1.0) == 0.5
+    session.undo()
+    assert attr.Get(10.0) == 1.5
+
+
+@pytest.mark.gl
+def test_sparkle_edit_keeps_gpu_geometry_and_changes_the_image(session):
+    first = session.converge().copy()
+    uploads = session.fast.meshes.uploads
+    source = session.scene_source
+    session.set_input(CAR_PAINT, "intensity", 4.0)
+    after = session.converge()
+    assert session.scene_source is source          # no rebuild for a value change
+    assert session.fast.meshes.uploads == uploads  # no geometry uploaded again
+    assert not np.array_equal(first, after)
+
+
+@pytest.mark.gl
+def test_external_edit_on_disk_is_reloaded_keeping_the_camera(session, showroom):
+    session.orbit(20.0, 5.0)
+    camera = session.scene().camera.camera_to_world.copy()
+    before = session.converge().copy()
+    text = showroom.read_text().replace("float inputs:sparkle:intensity = 0.5",
+                                        "float inputs:sparkle:intensity = 3")
+    assert text != showroom.read_text()
+    time.sleep(0.01)
+    showroom.write_text(text)
+    os.utime(showroom, None)
+    assert session.poll_files() == [str(showroom.resolve())]
+    attr = session.stage.GetAttributeAtPath(f"{CAR_PAINT}.inputs:sparkle:intensity")
+    assert attr.Get() == 3
+    np.testing.assert_array_equal(session.scene().camera.camera_to_world, camera)
+    assert not np.array_equal(session.converge(), before)

@@ -1,0 +1,304 @@
+"""The viewer's window: moderngl-window (GLFW) and Dear ImGui (imgui-bundle), the `view` extra.
+
+Only UI lives here: every widget, key and mouse drag calls a `ViewerSession` method (the same
+ones `--script` steps call). The renderer draws into its own float targets with the window's
+GL context (`adopt_context`); the image is shown through shaders/view_display.*.glsl.
+
+Mouse (usdview's conventions, with or without Alt): left drag tumbles, middle drag pans,
+right drag dollies, the wheel dollies. Keys: F frames all, Ctrl+Z undoes, Ctrl+Shift+Z redoes,
+Ctrl+S saves, Space plays or pauses, Escape quits.
+"""
+from __future__ import annotations
+
+import math
+import time as _time
+
+import moderngl
+import numpy as np
+
+from ..params import PARAMETERS
+from ..render.context import adopt_context
+from ..render.variants import compile_program
+from .session import AOVS, EditError, ViewerSession
+
+PANEL_WIDTH = 380
+TUMBLE_DEGREES_PER_PIXEL = 0.25
+DOLLY_PER_PIXEL = 0.005      # right drag: distance x exp(-0.005 per pixel)
+DOLLY_PER_WHEEL_STEP = 0.9
+
+
+def missing_extra() -> str | None:
+    """None when the viewer's packages import, else what is missing."""
+    try:
+        import imgui_bundle  # noqa: F401
+        import moderngl_window  # noqa: F401
+        from moderngl_window.integrations import imgui_bundle as _  # noqa: F401
+    except ImportError as exc:
+        return str(exc)
+    return None
+
+
+class ViewerWindow:
+    """A GLFW window whose context becomes the renderer's; `attach(session)` after the
+    session is made (the session's renderers need the context first)."""
+
+    def __init__(self, width: int, height: int, title: str = "usdsparkle view"):
+        import moderngl_window
+        from imgui_bundle import imgui
+        from moderngl_window.integrations.imgui_bundle import ModernglWindowRenderer
+
+        cls = moderngl_window.get_local_window_cls("glfw")
+        self.viewport_size = (width, height)
+        self.wnd = cls(title=title, gl_version=(4, 5), size=(width + PANEL_WIDTH, height),
+                       resizable=False, vsync=False)
+        moderngl_window.activate_context(window=self.wnd)
+        self.ctx: moderngl.Context = self.wnd.ctx
+        adopt_context(self.ctx)
+        self.title = title
+        self.imgui = imgui
+        imgui.create_context()
+        self.gui = ModernglWindowRenderer(self.wnd)
+        self.session: ViewerSession | None = None
+        self._display = {}
+        self._texture: moderngl.Texture | None = None
+        self._buttons = set()
+        self._playing = False
+        self._last_tick = _time.perf_counter()
+        self._last_poll = 0.0
+        self._status = ""
+        self._material_index = 0
+        self._camera_index = 0
+        self._shown_version = None
+        self.wnd.key_event_func = self._on_key
+        self.wnd.mouse_drag_event_func = self._on_drag
+        self.wnd.mouse_press_event_func = self._on_press
+        self.wnd.mouse_release_event_func = self._on_release
+        self.wnd.mouse_scroll_event_func = self._on_scroll
+        self.wnd.mouse_position_event_func = self.gui.mouse_position_event
+        self.wnd.unicode_char_entered_func = self.gui.unicode_char_entered
+
+    def attach(self, session: ViewerSession) -> None:
+        self.session = session
+        w, h = self.viewport_size
+        self._texture = self.ctx.texture((w, h), 4, dtype="f4")
+        self._vao = None
+        if session.messages:
+            self._status = session.messages[-1]
+
+    # -- events (UI -> session) ------------------------------------------------------------
+    def _in_viewport(self, x: float) -> bool:
+        return x < self.viewport_size[0]
+
+    def _on_press(self, x, y, button):
+        self.gui.mouse_press_event(x, y, button)
+        if self._in_viewport(x) and not self.imgui.get_io().want_capture_mouse:
+            self._buttons.add(button)
+
+    def _on_release(self, x, y, button):
+        self.gui.mouse_release_event(x, y, button)
+        self._buttons.discard(button)
+
+    def _on_drag(self, x, y, dx, dy):
+        self.gui.mouse_drag_event(x, y, dx, dy)
+        mouse = self.wnd.mouse
+        if mouse.left in self._buttons:
+            self.session.orbit(dx * TUMBLE_DEGREES_PER_PIXEL, dy * TUMBLE_DEGREES_PER_PIXEL)
+        elif mouse.middle in self._buttons:
+            self.session.pan(dx, dy)
+        elif mouse.right in self._buttons:
+            self.session.dolly(math.exp(-(dx + dy) * DOLLY_PER_PIXEL))
+
+    def _on_scroll(self, x_offset, y_offset):
+        self.gui.mouse_scroll_event(x_offset, y_offset)
+        if not self.imgui.get_io().want_capture_mouse and y_offset:
+            self.session.dolly(DOLLY_PER_WHEEL_STEP ** y_offset)
+
+    def _on_key(self, key, action, modifiers):
+        self.gui.key_event(key, action, modifiers)
+        keys = self.wnd.keys
+        if action != keys.ACTION_PRESS or self.imgui.get_io().want_text_input:
+            return
+        if key == keys.Z and modifiers.ctrl:
+            done = self.session.redo() if modifiers.shift else self.session.undo()
+            self._status = ("nothing to " + ("redo" if modifiers.shift else "undo")) if done is None \
+                else f"{'redid' if modifiers.shift else 'undid'} {done.material}.{done.name}"
+        elif key == keys.S and modifiers.ctrl:
+            self._save()
+        elif key == keys.F:
+            self.session.frame_all()
+        elif key == keys.SPACE:
+            self._playing = not self._playing
+        elif key == keys.ESCAPE:
+            self.wnd.close()
+
+    def _save(self) -> None:
+        try:
+            self.session.save()
+            self._status = f"saved {self.session.layer.realPath}"
+        except OSError as exc:
+            self._status = f"not saved: {exc}"
+
+    # -- frames ----------------------------------------------------------------------------
+    def _program(self, aov: str):
+        kind = "normal" if aov == "normal" else ("depth" if aov == "depth" else "color")
+        if kind not in self._display:
+            compiled = compile_program(self.ctx, "view_display.vert.glsl", "view_display.frag.glsl",
+                                       {"AOV_NORMAL": int(kind == "normal"),
+                                        "AOV_DEPTH": int(kind == "depth")})
+            self._display[kind] = (compiled.program,
+                                   self.ctx.vertex_array(compiled.program, []))
+        return self._display[kind]
+
+    def present(self) -> None:
+        """Show the session's current image with the UI and swap buffers (events are polled)."""
+        s = self.session
+        image = s.image()
+        data = np.ascontiguousarray(image[::-1], np.float32)
+        if data.shape[2] == 1:
+            data = np.repeat(data, 4, axis=2)
+        elif data.shape[2] == 3:
+            data = np.concatenate([data, np.ones_like(data[..., :1])], axis=2)
+        self._texture.write(data.tobytes())
+        self.wnd.use()
+        self.ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE | moderngl.BLEND)
+        self.wnd.fbo.clear(0.1, 0.1, 0.1, 1.0)
+        w, h = self.viewport_size
+        self.wnd.fbo.viewport = (0, 0, w, h)
+        program, vao = self._program(s.aov)
+        self._texture.use(0)
+        program["u_image"].value = 0
+        if "u_exposureScale" in program:
+            program["u_exposureScale"].value = 2.0 ** s.exposure
+        if "u_depthMax" in program:
+            program["u_depthMax"].value = float(max(image[..., 0].max(), 1e-6))
+        vao.render(moderngl.TRIANGLES, vertices=3)
+        self.wnd.fbo.viewport = (0, 0, *self.wnd.buffer_size)
+        self._ui()
+        self.wnd.swap_buffers()
+
+    def tick(self) -> None:
+        """One interactive frame: live link, playback, refinement, then present."""
+        s = self.session
+        now = _time.perf_counter()
+        if now - self._last_poll > 0.25:
+            for path in s.poll_files():
+                self._status = f"reloaded {path}"
+            self._last_poll = now
+        if self._playing:
+            start, end = s.scene_source.frame_range
+            t = s.time + (now - self._last_tick) * s.scene_source.time_codes_per_second
+            s.set_time(start + (t - start) % max(end - start, 1e-9) if end > start else start)
+        self._last_tick = now
+        s.draw()
+        self.present()
+
+    def run(self) -> None:
+        while not self.wnd.is_closing:
+            self.tick()
+            if self.session.converged and not self._playing:
+                _time.sleep(0.01)  # idle: nothing to refine
+
+    def close(self) -> None:
+        self.gui.shutdown()
+        self.wnd.destroy()
+
+    # -- the panel -------------------------------------------------------------------------
+    def _ui(self) -> None:
+        imgui, s = self.imgui, self.session
+        imgui.new_frame()
+        w, h = self.viewport_size
+        imgui.set_next_window_pos((w, 0))
+        imgui.set_next_window_size((PANEL_WIDTH, h))
+        imgui.begin("usdsparkle", flags=imgui.WindowFlags_.no_move | imgui.WindowFlags_.no_resize
+                    | imgui.WindowFlags_.no_collapse)
+        stats = s.fast.stats
+        imgui.text(f"{s.path}{' *' if s.dirty else ''}")
+        imgui.text(f"frame {s.stats.frame_ms[-1] if s.stats.frame_ms else 0:.0f} ms  "
+                   f"samples {s.samples_per_pixel:.1f}/{s.ssaa * s.ssaa}")
+        imgui.text(f"triangles {stats.triangles}  draws {stats.draw_calls}  "
+                   f"lights {stats.lights_after_culling}")
+        self._camera_ui()
+        self._time_ui()
+        changed, index = imgui.combo("AOV", AOVS.index(s.aov), list(AOVS))
+        if changed:
+            s.set_aov(AOVS[index])
+        changed, exposure = imgui.slider_float("exposure", s.exposure, -8.0, 8.0)
+        if changed:
+            s.exposure = exposure
+        imgui.separator()
+        self._material_ui()
+        if self._status:
+            imgui.separator()
+            imgui.text_wrapped(self._status)
+        imgui.end()
+        imgui.render()
+        self.gui.render(imgui.get_draw_data())
+
+    def _camera_ui(self) -> None:
+        imgui, s = self.imgui, self.session
+        names = ["free camera" if s.free is not None else "stage camera (as opened)"] + s.cameras()
+        changed, index = imgui.combo("camera", 0, names)
+        if changed and index > 0:
+            try:
+                s.use_stage_camera(names[index])
+            except EditError as exc:
+                self._status = str(exc)
+
+    def _time_ui(self) -> None:
+        imgui, s = self.imgui, self.session
+        start, end = s.scene_source.frame_range
+        if imgui.button("pause" if self._playing else "play"):
+            self._playing = not self._playing
+        imgui.same_line()
+        if end > start:
+            changed, t = imgui.slider_float("time", s.time, start, end)
+            if changed:
+                s.set_time(t)
+        else:
+            imgui.text(f"time {s.time:g} (the stage has one time code)")
+
+    def _material_ui(self) -> None:
+        imgui, s = self.imgui, self.session
+        materials = s.sparkle_materials()
+        if not materials:
+            imgui.text_wrapped("No material on this stage has SparkleMaterialAPI.")
+            return
+        self._material_index = min(self._material_index, len(materials) - 1)
+        _, self._material_index = imgui.combo("material", self._material_index, materials)
+        path = materials[self._material_index]
+        for spec in PARAMETERS:
+            value = s.input_value(path, spec.name)
+            label = spec.name + (" (t)" if s.is_time_sampled(path, spec.name) else "")
+            changed, new = self._widget(spec, label, value)
+            if imgui.is_item_hovered():
+                imgui.set_tooltip(spec.doc + f"\nvalid: {spec.range_text()}"
+                                  + ("\ntime-sampled: edits author a sample at the current time"
+                                     if " (t)" in label else ""))
+            if changed:
+                try:
+                    s.set_input(path, spec.name, new, coalesce=not imgui.is_item_activated())
+                    self._status = ""
+                except EditError as exc:
+                    self._status = f"refused: {exc}"
+
+    def _widget(self, spec, label, value):
+        imgui = self.imgui
+        if spec.usd_type == "token":
+            tokens = list(spec.tokens)
+            changed, index = imgui.combo(label, tokens.index(value) if value in tokens else 0,
+                                         tokens)
+            return changed, tokens[index]
+        if spec.usd_type == "color3f":
+            changed, colour = imgui.color_edit3(label, list(value),
+                                                imgui.ColorEditFlags_.float | imgui.ColorEditFlags_.hdr)
+            return changed, tuple(float(c) for c in colour)
+        if spec.usd_type == "int":
+            lo = int(spec.minimum) if spec.minimum is not None else -(2**31)
+            hi = int(spec.maximum) if spec.maximum is not None else 2**31 - 1
+            changed, new = imgui.drag_int(label, int(value), 0.1, lo, min(hi, 2**31 - 1))
+            return changed, new
+        lo = spec.minimum if spec.minimum is not None else -1e9
+        hi = spec.maximum if spec.maximum is not None else 1e9
+        speed = max(abs(float(value)) * 0.005, 1e-4)
+        changed, new = imgui.drag_float(label, float(value), speed, lo, hi, "%.4g")
+        return changed, new
