@@ -27,7 +27,7 @@ import numpy as np
 from pxr import Sdf, Tf, Usd, UsdGeom, UsdShade
 
 from ..atomic import save_layer_atomically
-from ..material import author_sparkle_input, has_sparkle
+from ..material import author_sparkle_input, authoring_clashes, has_sparkle
 from ..params import SPEC_BY_NAME, parse_value
 from ..render import Renderer
 from ..batch import RenderJob, aov_pixels, frame_metadata, scene_mtime_ns
@@ -149,9 +149,13 @@ class ViewerSession:
         if spec is None:
             raise EditError(f"unknown sparkle input {name!r}; known: " + ", ".join(SPEC_BY_NAME))
         try:
-            return parse_value(spec, value_text(value)), prim
+            parsed = parse_value(spec, value_text(value))
         except ValueError as exc:
             raise EditError(f"{material}: {exc}") from None
+        clashes = authoring_clashes(prim, [name])
+        if clashes:
+            raise EditError("; ".join(clashes))
+        return parsed, prim
 
     def set_input(self, material: str, name: str, value: Any, coalesce: bool = False) -> Edit:
         """Author a sparkle input on the edit layer (at the current time if it is time-sampled,
