@@ -74,6 +74,9 @@ def _edit_layer(stage: Usd.Stage, file: Path, layer_arg: str | None) -> Sdf.Laye
               help="Create the file and/or the Material prim when they do not exist.")
 @click.option("--bind", "bind_paths", multiple=True, metavar="GPRIM",
               help="Bind the material to this prim (repeatable).")
+@click.option("--preset", "preset", metavar="NAME",
+              help="Start from a named set of inputs (usdsparkle/presets.py, e.g. "
+                   "deliot2023-authors); --set values override it.")
 @click.option("--set", "sets", multiple=True, metavar="NAME=VALUE",
               help="Set a sparkle input by its schema name, e.g. scale=80, color=1,0.9,0.8 (repeatable).")
 @click.option("--layer", "layer_arg", metavar="LAYER",
@@ -81,13 +84,20 @@ def _edit_layer(stage: Usd.Stage, file: Path, layer_arg: str | None) -> Sdf.Laye
 @click.option("--time", "time", type=float, default=None,
               help="Author the --set values as time samples at this time code.")
 def author(file: Path, material_path: str, create: bool, bind_paths: tuple[str, ...],
-           sets: tuple[str, ...], layer_arg: str | None, time: float | None) -> None:
+           sets: tuple[str, ...], layer_arg: str | None, time: float | None,
+           preset: str | None = None) -> None:
     """Create or edit a sparkle material in FILE (its root layer, or --layer).
 
     Every value is checked before anything is written; a refused edit leaves the file
     byte-for-byte unchanged. The layer is written atomically (temporary file, then rename).
     """
-    values = _parse_sets(sets)
+    values = {}
+    if preset is not None:
+        from usdsparkle.presets import PRESETS, preset_values
+        if preset not in PRESETS:
+            raise InputError(f"--preset {preset!r}: unknown preset; known: {', '.join(PRESETS)}")
+        values = preset_values(preset)
+    values.update(_parse_sets(sets))
     if time is not None and not math.isfinite(time):
         raise InputError(f"--time {time}: a time code must be a finite number")
     if not Sdf.Path.IsValidPathString(material_path) or not Sdf.Path(material_path).IsAbsolutePath():

@@ -22,6 +22,7 @@ struct DeliotPixel {
     float cells[DELIOT_SLOTS];     // N: microfacets of the vertex's cell
     float blended[DELIOT_SLOTS];   // N_b = W N
     uint seed[DELIOT_SLOTS];       // slope-lattice seed
+    vec2 offset[DELIOT_SLOTS];     // the vertex's slope-lattice phase in [0, 1)^2
 };
 
 float dlLog1m(float p) { return p < 1e-4 ? -p * (1.0 + 0.5 * p) : log(1.0 - min(p, 1.0 - 1e-6)); }
@@ -135,6 +136,8 @@ DeliotPixel deliotSetup(vec2 st, vec2 dsx, vec2 dsy) {
             px.cells[slot] = cells;
             px.blended[slot] = cells * weight;
             px.seed[slot] = hv.y;
+            uvec3 phase = pcg3d(uvec3(hv.y, hv.z, hv.x));
+            px.offset[slot] = vec2(hashUnit24(phase.x), hashUnit24(phase.y));
         }
     }
     return px;
@@ -152,16 +155,18 @@ float deliotCornerCount(float u, float g, float blended, float p, float logQ) {
     return gate * (1.0 + clamp(floor(g * sd + mean), 0.0, rest));
 }
 
-// Step 7: G for a local half-vector slope (h.T, h.B) and p = r_m D(h) / D(n).
+// Step 7: G for a local half-vector slope (h.T, h.B) and p = r_m D(h) / D(n). Each vertex
+// reads its own slope lattice, |slope| / r_m shifted by the vertex's phase (the authors' code).
 float deliotGlintFactor(DeliotPixel px, vec2 slope, float p) {
-    vec2 sc = slope / u_dlRoughness;
-    vec2 base = floor(sc);
-    vec2 f = sc - base;
-    ivec2 ib = ivec2(base);
+    vec2 sc0 = abs(slope) / u_dlRoughness;
     p = clamp(p, 0.0, 1.0 - 1e-6);
     float logQ = dlLog1m(p);
     float total = 0.0;
     for (int slot = 0; slot < px.count; ++slot) {
+        vec2 sc = sc0 + px.offset[slot];
+        vec2 base = floor(sc);
+        vec2 f = sc - base;
+        ivec2 ib = ivec2(base);
         float sum = 0.0;
         for (int corner = 0; corner < 4; ++corner) {
             int cx = corner & 1, cy = corner >> 1;
@@ -174,21 +179,39 @@ float deliotGlintFactor(DeliotPixel px, vec2 slope, float p) {
     return total;
 }
 
-// Glint radiance factor of one delta light: (N.L) Vis D_glint, times E outside.
-float deliotLight(DeliotPixel px, vec3 N, vec3 T, vec3 B, vec3 V, vec3 L) {
+// GGX terms of one delta light: false when unlit; else D(h) / D(n) and (N.L) Vis.
+bool deliotGgx(vec3 N, vec3 T, vec3 B, vec3 V, vec3 L, out vec2 slope, out float ratio,
+               out float nlVis) {
     float NL = dot(N, L);
     float NV = dot(N, V);
-    if (NL <= 0.0 || NV <= 0.0) return 0.0;
+    if (NL <= 0.0 || NV <= 0.0) return false;
     vec3 H = safeNormalize(L + V, N);
     float hx = dot(H, T), hy = dot(H, B), hz = dot(H, N);
     float q = (hx / u_dlAx) * (hx / u_dlAx) + (hy / u_dlAy) * (hy / u_dlAy) + hz * hz;
     float qc = max(q, 1e-6);  // D(h) / D(n) = 1 / q^2 <= 1e12
-    float ratio = 1.0 / (qc * qc);
-    float G = deliotGlintFactor(px, vec2(hx, hy), u_dlRoughness * ratio);
+    ratio = 1.0 / (qc * qc);
+    slope = vec2(hx, hy);
     float NVc = max(NV, 1e-4);
     float vt = dot(V, T), vb = dot(V, B), lt = dot(L, T), lb = dot(L, B);
     float gv = NL * sqrt((u_dlAx * vt) * (u_dlAx * vt) + (u_dlAy * vb) * (u_dlAy * vb) + NVc * NVc);
     float gl = NVc * sqrt((u_dlAx * lt) * (u_dlAx * lt) + (u_dlAy * lb) * (u_dlAy * lb) + NL * NL);
-    float vis = 0.5 / max(gv + gl, 1e-8);
-    return NL * vis * G * u_dlDmaxOverR;
+    nlVis = NL * 0.5 / max(gv + gl, 1e-8);
+    return true;
+}
+
+// Glint radiance factor of one delta light: (N.L) Vis D_glint, times E outside.
+float deliotLight(DeliotPixel px, vec3 N, vec3 T, vec3 B, vec3 V, vec3 L) {
+    vec2 slope;
+    float ratio, nlVis;
+    if (!deliotGgx(N, T, B, V, L, slope, ratio, nlVis)) return 0.0;
+    float G = deliotGlintFactor(px, slope, u_dlRoughness * ratio);
+    return nlVis * G * u_dlDmaxOverR;
+}
+
+// Its expected value (N.L) Vis D(h): E[G] = r_m D(h) / D(n), the smooth GGX lobe.
+float deliotMeanLight(vec3 N, vec3 T, vec3 B, vec3 V, vec3 L) {
+    vec2 slope;
+    float ratio, nlVis;
+    if (!deliotGgx(N, T, B, V, L, slope, ratio, nlVis)) return 0.0;
+    return nlVis * ratio * u_dlRoughness * u_dlDmaxOverR;
 }

@@ -4,7 +4,7 @@
 // Light kinds: GLINT_LIGHT_POINT (sphere/point and distant lights: delta directions),
 // GLINT_LIGHT_AREA (rect, disk: from their centre); domes are not passed. Deliot takes point
 // lights only (the paper's restriction; under the hybrid the multi-grid term takes the others:
-// surface.frag.glsl, MULTIGRID_POINT_WEIGHT); zirr2016 and chermain2020 take both kinds
+// surface.frag.glsl, MULTIGRID_POINT_TERM); zirr2016 and chermain2020 take both kinds
 // (usdsparkle/peers/methods.py, DIRECTIONAL_LIGHT_KINDS).
 #include "pcg.glsl"
 #include "hashrand.glsl"
@@ -28,6 +28,10 @@
 uniform vec3 u_glColor;            // sparkle colour x intensity
 #if HYBRID
 uniform float u_hyTransition;      // transition distance D, metres
+// E[I_total] / (peak seeds grids) at c = |Vdir.N| = i / 16: the flake sum's volume mean
+// (usdsparkle.reference.footprint.fourier_table, column 0), times peak seeds grids.
+#define HYBRID_MEAN_NODES 17
+uniform float u_hyMeanI[HYBRID_MEAN_NODES];
 #endif
 
 struct GlintPixel {
@@ -41,12 +45,31 @@ struct GlintPixel {
     ChermainPixel chermain;
 #endif
     float nearWeight;              // weight of the glint term (1 - the hybrid's far weight)
+#if HYBRID
+    float farScale;                // (1 - nearWeight) / E[I_total] (hybridSetView)
+#endif
 };
 
 #if HYBRID
 // Far weight of the hybrid: smoothstep over one octave of distance, [D / sqrt 2, D sqrt 2].
 float hybridFarWeight(float dist) {
     return smoothstep(0.0, 1.0, log2(max(dist, 1e-30) / u_hyTransition) + 0.5);
+}
+
+// The hybrid's far parent, brightness-matched: under point and distant lights the multi-grid
+// flakes normalised to mean 1 (I_total / E[I_total]) carry the Deliot parent's expected value
+// (N.L) Vis D_GGX(h), so the mean is continuous across the transition band (docs/methods.md).
+// `sparkleCos` = |Vdir.N| in sparkle space (eq 8's c; 1 with the stretch off).
+void hybridSetView(inout GlintPixel gp, float sparkleCos) {
+    float ci = clamp(sparkleCos, 0.0, 1.0) * float(HYBRID_MEAN_NODES - 1);
+    int i0 = min(int(floor(ci)), HYBRID_MEAN_NODES - 2);
+    float mean = mix(u_hyMeanI[i0], u_hyMeanI[i0 + 1], ci - float(i0));
+    gp.farScale = mean > 1e-30 ? (1.0 - gp.nearWeight) / mean : 0.0;
+}
+
+// The far parent's factor of one point or distant light (times I_total and E outside).
+float hybridFarLight(GlintPixel gp, vec3 N, vec3 T, vec3 B, vec3 V, vec3 L) {
+    return gp.farScale * deliotMeanLight(N, T, B, V, L);
 }
 #endif
 
@@ -55,6 +78,7 @@ GlintPixel glintSetup(vec3 Pobj, vec3 Nobj, vec3 relObj, vec3 relWorld, float di
     gp.nearWeight = 1.0;
 #if HYBRID
     gp.nearWeight = 1.0 - hybridFarWeight(dist);
+    gp.farScale = 0.0;
 #endif
 #if GLINT_DELIOT
     gp.deliot.count = 0;

@@ -51,15 +51,16 @@ void main() {
 #endif
 #if WITH_SPARKLE
     if (SPARKLE != 0) {
-        float weight = 1.0;
-#if HYBRID
-        weight = 1.0 - glints.nearWeight;
-#endif
-        float s = sparkleWard(N, T, B, V, L);
         vec3 viewDir = safeNormalize(u_peRel, -N);
+        float factor = sparkleWard(N, T, B, V, L);
+        o_terms.x = factor;
+#if HYBRID
+        hybridSetView(glints, STRETCH == 0 ? 1.0 : abs(dot(viewDir, N)));
+        factor = hybridFarLight(glints, N, T, B, V, L);
+#endif
         vec3 I = sparkleIntensity(u_peP, viewDir, N, u_peRel, dist);
-        radiance += u_spColor * I * (s * weight);
-        o_terms = vec4(s, I);
+        radiance += u_spColor * I * (UNLIT != 0 ? 1.0 : factor);
+        o_terms.yzw = I;
     }
 #endif
     o_radiance = vec4(radiance, 1.0);

@@ -3,7 +3,9 @@
 // I_total depends on P, C and N only: it is computed once per pixel and reused for every light.
 //
 // Value macros (literals in a specialised variant, uniforms in the uber shader):
-//   GRID_COUNT, SEED_COUNT, ANISOTROPIC, JITTER, COLOR_VARIATION, FADE, SPACE_WORLD.
+//   GRID_COUNT, SEED_COUNT, ANISOTROPIC, JITTER, COLOR_VARIATION, FADE, SPACE_WORLD,
+//   STRETCH (eq 8's grazing stretch on), WANG_VIEW (wang2016's view term p_v normalize(v),
+//   without the per-seed r_s of eq 4, as Wang & Bowles have it).
 // Block switches (always literals): WITH_NOISE, WITH_COLOR_VARIATION, WITH_WORLD_SPACE.
 
 #define SPARKLE_MAX_SEEDS 16
@@ -165,14 +167,14 @@ vec3 sparkleIntensity(vec3 P, vec3 viewDir, vec3 N, vec3 rel, float dist) {
     float VN = dot(viewDir, N);
     vec3 t = viewDir - VN * N;
     float tt = dot(t, t);
-    vec3 tScaled = tt > 1e-12 ? t * ((abs(VN) - 1.0) / tt) : vec3(0.0);
+    vec3 tScaled = (STRETCH != 0 && tt > 1e-12) ? t * ((abs(VN) - 1.0) / tt) : vec3(0.0);
 #if WITH_WORLD_SPACE
     dvec3 Pw = u_cameraWorld + dvec3(rel);
 #endif
     // The view term of eq 4 depends on the seed only, not on the grid instance: once per seed.
     vec3 viewTerms[SEED_COUNT_MAX];
     for (int s = 0; s < SEED_COUNT; ++s) {
-        vec3 w = v + u_spRs[s];
+        vec3 w = WANG_VIEW != 0 ? v : v + u_spRs[s];
         float ww = dot(w, w);
         viewTerms[s] = ww > 1e-30 ? u_spViewInfluence * w * inversesqrt(ww) : vec3(0.0);
     }

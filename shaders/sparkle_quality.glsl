@@ -147,10 +147,10 @@ vec3 sparkleIntensityQuality(vec3 P, vec3 viewDir, vec3 N, vec3 rel, float dist,
         if (z0 > SPARKLE_LEVELS - 2) { z0 = SPARKLE_LEVELS - 2; wUp = 1.0; }
     }
     float VN = dot(viewDir, N);
-    float cosV = abs(VN);
+    float cosV = STRETCH != 0 ? abs(VN) : 1.0;  // c = 1: no stretch (grazingStretch off)
     vec3 t = viewDir - VN * N;
     float tt = dot(t, t);
-    vec3 tScaled = tt > 1e-12 ? t * ((abs(VN) - 1.0) / tt) : vec3(0.0);
+    vec3 tScaled = (STRETCH != 0 && tt > 1e-12) ? t * ((abs(VN) - 1.0) / tt) : vec3(0.0);
     // Footprint: area |dPdx x dPdy| and spread along the normal's dominant axis.
     vec3 nAbs = abs(N);
     int axis = (nAbs.x >= nAbs.y && nAbs.x >= nAbs.z) ? 0 : (nAbs.y >= nAbs.z ? 1 : 2);

@@ -26,11 +26,11 @@
 #if WITH_GLINTS
 #include "glints.glsl"
 #endif
-// Weight of the multi-grid term under point and distant lights (the hybrid fades it in).
-#if HYBRID
-#define MULTIGRID_POINT_WEIGHT (1.0 - glints.nearWeight)
-#else
-#define MULTIGRID_POINT_WEIGHT 1.0
+// The multi-grid term's factor of a point or distant light (the hybrid: glints.glsl).
+#if WITH_SPARKLE && HYBRID
+#define MULTIGRID_POINT_TERM(N, T, B, V, L) hybridFarLight(glints, N, T, B, V, L)
+#elif WITH_SPARKLE
+#define MULTIGRID_POINT_TERM(N, T, B, V, L) sparkleWard(N, T, B, V, L)
 #endif
 
 in vec3 v_rel;
@@ -211,6 +211,12 @@ void main() {
     GlintPixel glints = glintSetup(v_objPos, safeNormalize(v_objFromWorldNormal * N, vec3(0.0, 0.0, 1.0)),
                                    v_objView, v_rel, dist, u_ortho != 0);
     vec3 glintSum = vec3(0.0);  // sum over lights of the glint radiance (before u_glColor)
+#if HYBRID
+    hybridSetView(glints, STRETCH == 0 ? 1.0 : (SPACE_WORLD != 0
+        ? abs(dot(safeNormalize(v_rel, -V), N))
+        : abs(dot(safeNormalize(v_objView, vec3(0.0)),
+                  safeNormalize(v_objFromWorldNormal * N, vec3(0.0, 0.0, 1.0))))));
+#endif
 #endif
     vec3 color = surf.emissive;      // covered by the opacity
     vec3 specular = vec3(0.0);       // reflection: not covered (UsdPreviewSurface opacity)
@@ -220,7 +226,7 @@ void main() {
         sphereLight(i, v_rel, L, E);
         shadeLight(surf, N, V, L, E, color, specular);
 #if WITH_SPARKLE
-        if (SPARKLE != 0) wardSum += sparkleWard(N, T, B, V, L) * E * MULTIGRID_POINT_WEIGHT;
+        if (SPARKLE != 0) wardSum += MULTIGRID_POINT_TERM(N, T, B, V, L) * E;
 #endif
 #if WITH_GLINTS
         glintSum += glintLight(glints, N, T, B, V, L, E, GLINT_LIGHT_POINT);
@@ -231,7 +237,7 @@ void main() {
         distantLight(i, L, E);
         shadeLight(surf, N, V, L, E, color, specular);
 #if WITH_SPARKLE
-        if (SPARKLE != 0) wardSum += sparkleWard(N, T, B, V, L) * E * MULTIGRID_POINT_WEIGHT;
+        if (SPARKLE != 0) wardSum += MULTIGRID_POINT_TERM(N, T, B, V, L) * E;
 #endif
 #if WITH_GLINTS
         glintSum += glintLight(glints, N, T, B, V, L, E, GLINT_LIGHT_POINT);
@@ -260,8 +266,10 @@ void main() {
     vec3 sparkle = vec3(0.0);
 #if WITH_SPARKLE
     // Early out: the sparkle radiance is at most wardSum * u_spBound; below u_spSkipBelow
-    // (default 1e-6, absolute, scene-linear) I_total is not computed.
-    if (SPARKLE != 0 && maxComponent(wardSum) * u_spBound >= u_spSkipBelow) {
+    // (default 1e-6, absolute, scene-linear) I_total is not computed. UNLIT (wang2016's own
+    // mode, Wang & Bowles 2016): the sparkle is u_spColor * I_total whatever the lights.
+    vec3 lighting = UNLIT != 0 ? vec3(1.0) : wardSum;
+    if (SPARKLE != 0 && maxComponent(lighting) * u_spBound >= u_spSkipBelow) {
         vec3 Ns;
         vec3 viewDir;
         if (SPACE_WORLD != 0) {
@@ -278,7 +286,7 @@ void main() {
 #else
         vec3 I = sparkleIntensity(v_objPos, viewDir, Ns, v_rel, dist);
 #endif
-        sparkle = u_spColor * I * wardSum;
+        sparkle = u_spColor * I * lighting;
     }
 #endif
 #if WITH_GLINTS

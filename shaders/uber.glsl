@@ -17,4 +17,7 @@ uniform int u_qualitySmoothLod;
 uniform int u_normalMapOn;
 uniform int u_cutoutOn;
 uniform int u_vertexColorsOn;
+uniform int u_stretchOn;
+uniform int u_wangViewOn;
+uniform int u_unlitOn;
 uniform int u_useTex[10];

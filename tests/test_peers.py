@@ -87,7 +87,13 @@ def test_hybrid_is_its_parents_outside_the_transition(renderer):
     deliot = _sparkle(renderer, SparkleParams(method="deliot2023"))
     grid = _sparkle(renderer, SparkleParams(method="multigrid", quality="paper"))
     np.testing.assert_allclose(near, deliot, rtol=1e-5, atol=1e-6)
-    np.testing.assert_allclose(far, grid, rtol=1e-5, atol=1e-6)
+    # Far, the multi-grid flakes brightness-matched to Deliot's mean (docs/methods.md): the
+    # same flakes, lit by the GGX lobe instead of Ward's; the reference agrees.
+    assert far.max() > 0 and np.mean((far.max(-1) > 0) != (grid.max(-1) > 0)) < 0.005
+    assert _rel_l1(far, grid) > 0.05
+    scene = sparkle_quad_scene(SparkleParams(method="hybrid", hybrid_transition_distance=0.01,
+                                             quality="paper"))
+    assert _rel_l1(far, reference_sparkle(scene, SIZE, SIZE)) < 2e-3
 
 
 def test_hybrid_weight_is_seamless():

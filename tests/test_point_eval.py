@@ -14,7 +14,7 @@ SHADERS = Path(__file__).resolve().parents[1] / "shaders"
 SPARKLE_METHODS = [m for m in METHODS if m != "none"]
 # A flake's intensity near its edge, ((tau - delta) / tau)^falloff, turns the shader's own
 # float32 steps (the jitter multiplies the noise's rounding by p_n = 100) into a few percent:
-# at most this fraction of the lit, resolvable points may fall outside the reference's range.
+# at most this fraction of the resolvable points may fall outside the reference's range.
 # Ward's s has no such edge: it must agree at every resolvable point.
 MAX_EDGE_FRACTION = 0.05
 MATERIALS = {
@@ -49,7 +49,8 @@ def test_glsl_and_reference_agree_at_the_extremes(evaluator, points, method, mat
     assert not c.ward_disagreeing(), c.ward_disagreeing()
     if not (method == "chermain2020" and material == "roughness-1e-6"):
         assert c.lit() > 0  # (chermain2020's glints are 4e-8 wide in slope there: float32 noise)
-    assert len(c.disagreeing()) <= MAX_EDGE_FRACTION * c.lit(), (c.disagreeing(), c.lit())
+    compared = int(c.resolvable.sum())
+    assert len(c.disagreeing()) <= MAX_EDGE_FRACTION * compared, (c.disagreeing(), compared)
     if material == "anisotropic":
         # The comparison reaches every named extreme with a lit, resolvable point.
         for extreme in ("nv=1e-06", "nl=0.0001", "tt=1e-14", "|T|=0.001", "|T|=1000"):

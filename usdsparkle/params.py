@@ -12,6 +12,10 @@ from dataclasses import dataclass
 from typing import Any
 
 SPACES = ("object", "world")
+SWITCHES = ("on", "off")
+# wang2016's lighting: ward (the 2025 paper's baseline: the flakes times the Ward term of each
+# light) or unlit (Wang & Bowles 2016: the sparkle is added independently of the lights).
+WANG_LIGHTINGS = ("ward", "unlit")
 # Methods the renderer implements. "none" renders base shading only.
 METHODS = ("multigrid", "wang2016", "deliot2023", "hybrid", "zirr2016", "chermain2020", "none")
 # Quality modes of the multigrid method (docs/quality.md): paper is the paper's method exactly.
@@ -146,6 +150,10 @@ PARAMETERS: tuple[ParamSpec, ...] = (
               "their expected value), smoothlod (neighbouring LOD levels blended, no popping) "
               "or filtered (both); footprint, the fallback, has the best error for its frame time "
               "(docs/quality.md).", tokens=QUALITIES),
+    ParamSpec("grazingStretch", "grazing_stretch", "token", "on",
+              "Eq 8's grazing-angle stretch of the flakes along the view direction: on (the "
+              "paper's reading) or off (the authors' HDRP code, where it is off by default).",
+              tokens=SWITCHES),
     ParamSpec("deliot:screenSpaceScale", "deliot_screen_space_scale", "float", 1.5,
               "deliot2023 and hybrid: screen-space glint scale s. Grid cells are about s/2 "
               "pixel footprints wide: larger values give larger, sparser glints.",
@@ -190,6 +198,10 @@ PARAMETERS: tuple[ParamSpec, ...] = (
               "chermain2020: standard deviation, in dictionary levels, of the per-cell "
               "randomisation of the microfacet count (the paper's zeta): it mixes cells of "
               "sparse and dense glints.", minimum=0.0, maximum=20.0),
+    ParamSpec("wang:lighting", "wang_lighting", "token", "ward",
+              "wang2016: ward (the 2025 paper's baseline: flakes times the Ward term of each "
+              "light) or unlit (Wang & Bowles 2016: the sparkle is added whatever the lights, "
+              "so it shows in shadow; color x intensity x I_total).", tokens=WANG_LIGHTINGS),
     ParamSpec("space", "space", "token", "object",
               "Sparkle space of the grid lookup: object (flakes stick to the moving prim, "
               "precise far from the origin) or world (the paper's choice).", tokens=SPACES),
@@ -227,6 +239,7 @@ class SparkleParams:
     color_variation: float = 0.0
     fade_distance: float = 0.0
     quality: str = "footprint"
+    grazing_stretch: str = "on"
     deliot_screen_space_scale: float = 1.5
     deliot_log_microfacet_density: float = 10.0
     deliot_microfacet_roughness: float = 0.05
@@ -237,6 +250,7 @@ class SparkleParams:
     chermain_log_microfacet_density: float = 11.0
     chermain_microfacet_relative_area: float = 1.0
     chermain_density_randomization: float = 2.0
+    wang_lighting: str = "ward"
     space: str = "object"
     method: str = "multigrid"
 

@@ -68,11 +68,25 @@ def sparkle_bound(scene: Scene, visibility: dict[str, np.ndarray], width: int | 
             if params.method != "hybrid":
                 continue
         flakes = params.peak * params.seed_count * params.grid_count * (1 + params.color_variation)
+        if params.method == "wang2016" and params.wang_lighting == "unlit":
+            bound = max(bound, flakes * max(params.color) * params.intensity)
+            continue
         ward_max = (np.sqrt(params.specular / NV_MIN)
                     / (4 * np.pi * max(params.roughness_x, 1e-6) * max(params.roughness_y, 1e-6)))
         irradiance = sum(light_irradiance(light, geo.P, N=geo.N)[0].max(axis=-1)
                          for light in scene.lights) if scene.lights else np.zeros(1)
-        bound = max(bound, flakes * max(params.color) * params.intensity * ward_max
+        far = 0.0
+        if params.method == "hybrid":
+            # The brightness-matched far parent: I_total / E[I_total] <= max I / min E times
+            # (N.L) Vis D_GGX(h) <= D(n) / (4 NV_MIN) (usdsparkle.reference.glints).
+            from .peers.uniforms import hybrid_mean_intensity
+            from .reference.deliot2023 import d_max
+            grid = params.replace(method="multigrid")
+            mean = float(np.min(hybrid_mean_intensity(grid)))
+            if mean > 1e-30:
+                far = (flakes / mean * max(params.color) * params.intensity * d_max(params)
+                       / (4 * NV_MIN) * float(np.max(irradiance)))
+        bound = max(bound, far + flakes * max(params.color) * params.intensity * ward_max
                     * float(np.max(irradiance)))
     return bound
 

@@ -20,8 +20,11 @@ the same binomial counts and differ only by float32 rounding. Summary:
    area A = L^2 rho m^2; the point's 3 lattice vertices get barycentric weights b.
 5. Vertex: hv = pcg3d(i, j, grid seed); log density ~ Normal(logDensity, randomization) clamped
    to [0, 50], N = A exp(log density), N_b = W N microfacets (the distributed binomial law).
-6. Per light: p = r_m D(h) / D(n) (GGX, roughnessX/Y), slope lattice (h.T, h.B) / r_m with
-   bilinear weights; each lattice corner draws (u, g) from pcg3d(corner, hv.y) and counts
+6. Per light: p = r_m D(h) / D(n) (GGX, roughnessX/Y). Each vertex has its own slope lattice,
+   as the authors' code has it: |(h.T, h.B)| / r_m (mirror-symmetric) plus the vertex's random
+   phase o = unit24(pcg3d(hv.y, hv.z, hv.x).xy) in [0, 1)^2, with bilinear weights (one lattice
+   shared by all vertices made the surface-wide glint contrast pulse ~1.7x as h crossed its
+   cells); each lattice corner draws (u, g) from pcg3d(corner, hv.y) and counts
    K = gate(u) (1 + clamp(floor(g sd + mean), 0, N_b - 1)) with P(gate) = 1 - (1 - p)^N_b
    (smoothed), mean = (N_b - 1) p, sd = sqrt((N_b - 1) p (1 - p)).
 7. G = sum over grids and vertices of b K / N;  D_glint = G D(n) / r_m (E[D_glint] = D(h)).
@@ -100,6 +103,7 @@ class GlintVertices:
     count: np.ndarray   # (S, V) microfacets N of the vertex's cell
     blended: np.ndarray  # (S, V) N_b = W N
     seed: np.ndarray    # (S, V) uint32 slope-lattice seed hv.y
+    offset: np.ndarray  # (S, V, 2) the vertex's slope-lattice phase in [0, 1)^2
 
 
 def _simplex(u: np.ndarray, v: np.ndarray):
@@ -206,6 +210,7 @@ def glint_vertices(st: np.ndarray, dsx: np.ndarray, dsy: np.ndarray,
     count = np.ones((n, 3 * GRIDS))
     blended = np.zeros((n, 3 * GRIDS))
     seed = np.zeros((n, 3 * GRIDS), np.uint32)
+    offset = np.zeros((n, 3 * GRIDS, 2))
     ld, spread = float(params.deliot_log_microfacet_density), float(params.deliot_density_randomization)
     for g in range(GRIDS):
         level, e, j, weight = levels[g], es[g], bins[g], weights_w[g]
@@ -233,7 +238,9 @@ def glint_vertices(st: np.ndarray, dsx: np.ndarray, dsy: np.ndarray,
             count[:, slot] = cells
             blended[:, slot] = np.where(used, cells * weight, 0.0)
             seed[:, slot] = hv[:, 1]
-    return GlintVertices(bary, count, blended, seed)
+            phase = pcg3d(hv[:, [1, 2, 0]].astype(np.int64))
+            offset[:, slot] = np.stack([unit24(phase[:, 0]), unit24(phase[:, 1])], axis=-1)
+    return GlintVertices(bary, count, blended, seed, offset)
 
 
 def corner_count(u: np.ndarray, g: np.ndarray, blended: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -252,7 +259,7 @@ def glint_factor(vertices: GlintVertices, slope: np.ndarray, p: np.ndarray,
                  params: SparkleParams) -> np.ndarray:
     """G (S,) of step 7 for local half-vector slopes (S, 2) and probabilities p (S,)."""
     r = float(params.deliot_microfacet_roughness)
-    sc = slope / r
+    sc = np.abs(slope)[:, None, :] / r + vertices.offset  # (S, V, 2): each vertex's lattice
     base = np.floor(sc)
     f = sc - base
     ib = base.astype(np.int64)
@@ -260,12 +267,12 @@ def glint_factor(vertices: GlintVertices, slope: np.ndarray, p: np.ndarray,
     counts = np.zeros_like(vertices.bary)
     for cx in (0, 1):
         for cy in (0, 1):
-            w = (f[:, 0] if cx else 1.0 - f[:, 0]) * (f[:, 1] if cy else 1.0 - f[:, 1])
-            ids = np.stack(np.broadcast_arrays((ib[:, 0] + cx)[:, None], (ib[:, 1] + cy)[:, None],
-                                               vertices.seed.astype(np.int64)), axis=-1)
+            w = (f[..., 0] if cx else 1.0 - f[..., 0]) * (f[..., 1] if cy else 1.0 - f[..., 1])
+            ids = np.stack([ib[..., 0] + cx, ib[..., 1] + cy,
+                            vertices.seed.astype(np.int64)], axis=-1)
             h = pcg3d(ids)
-            counts += w[:, None] * corner_count(unit24(h[..., 0]), gaussian(h[..., 1], h[..., 2]),
-                                                vertices.blended, p)
+            counts += w * corner_count(unit24(h[..., 0]), gaussian(h[..., 1], h[..., 2]),
+                                       vertices.blended, p)
     return np.sum(vertices.bary * counts / vertices.count, axis=1)
 
 
@@ -286,6 +293,18 @@ def ggx_terms(n: np.ndarray, t: np.ndarray, b: np.ndarray, L: np.ndarray, V: np.
     gl = nv_c * np.sqrt((ax * dot(L, t)) ** 2 + (ay * dot(L, b)) ** 2 + nl_c ** 2)
     vis = 0.5 / np.maximum(gv + gl, 1e-8)
     return lit, np.stack([hx, hy], axis=-1), ratio, nl_c, vis
+
+
+def deliot_mean_term(N: np.ndarray, T: np.ndarray, L: np.ndarray, V: np.ndarray,
+                     params: SparkleParams) -> np.ndarray:
+    """E[(N.L) Vis D_glint] = (N.L) Vis D_GGX(h) of one delta light (per unit irradiance):
+    the smooth lobe the glints converge to (E[G] = r_m D(h) / D(n))."""
+    n, t, b = tangent_frame(N, T)
+    V, _ = safe_normalize(np.asarray(V, np.float64))
+    L, _ = safe_normalize(np.asarray(L, np.float64))
+    n, t, b, L, V = np.broadcast_arrays(n, t, b, L, V)
+    lit, _, ratio, nl, vis = ggx_terms(n, t, b, L, V, params)
+    return np.where(lit, nl * vis * ratio * d_max(params), 0.0)
 
 
 def d_max(params: SparkleParams) -> float:

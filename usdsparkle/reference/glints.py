@@ -4,7 +4,11 @@
 point, the normal by the inverse transpose, the pixel footprint of `usdsparkle.peers.footprint`)
 and evaluates `deliot2023` or the `hybrid`:
     hybrid = w_near * deliot(point and distant lights)
-             + (1 - w_near) * multigrid(point and distant lights) + multigrid(other lights),
+             + (1 - w_near) * I_total / E[I_total] * E[deliot](point and distant lights)
+             + multigrid(other lights),
+(the far parent brightness-matched: the flakes normalised to mean 1 carry Deliot's expected
+value (N.L) Vis D_GGX(h), so the band's mean is continuous; E[I_total] from
+`usdsparkle.peers.uniforms.hybrid_mean_intensity` at c = |Vdir.N|),
     w_near = 1 - smoothstep(0, 1, log2(dist / D) + 1/2),  D = hybrid:transitionDistance,
 so the hand-over runs over one octave of camera distance, [D / sqrt 2, D sqrt 2].
 """
@@ -18,7 +22,7 @@ from ..params import SparkleParams
 from ..peers.footprint import footprint, pixel_axes
 from ..peers.methods import POINT_LIGHT_KINDS
 from ..scene.types import CameraData, LightData
-from .deliot2023 import deliot_radiance
+from .deliot2023 import deliot_mean_term, deliot_radiance
 from .lights import light_irradiance
 from .radiance import sparkle_radiance
 
@@ -82,7 +86,11 @@ def glint_radiance(camera: CameraData, width: int, height: int, world_from_objec
     point = [light for light in lights if light.kind in POINT_LIGHT_KINDS]
     other = [light for light in lights if light.kind not in POINT_LIGHT_KINDS]
     if point:
-        out += (1.0 - near)[:, None] * sparkle_radiance(P, C, N, T, point, grid_params, **kwargs)
+        from ..peers.uniforms import hybrid_mean_intensity
+        out += (1.0 - near)[:, None] * sparkle_radiance(
+            P, C, N, T, point, grid_params, light_term=lambda n, t, l, v: deliot_mean_term(
+                n, t, l, v, params),
+            mean_intensity=hybrid_mean_intensity(grid_params), **kwargs)
     if other:
         out += sparkle_radiance(P, C, N, T, other, grid_params, **kwargs)
     return out

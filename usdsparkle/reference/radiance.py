@@ -1,4 +1,5 @@
-"""Reference sparkle radiance: `color * intensity * I_total * sum over lights (s * E)`.
+"""Reference sparkle radiance: `color * intensity * I_total * sum over lights (s * E)`
+(wang2016 with `wang:lighting` unlit: `color * intensity * I_total`, whatever the lights).
 
 The float64 counterpart of the shader's sparkle term, for comparison tests and reference
 images. I_total comes from `sparkle_intensity` (in sparkle space), s from `ward` and E, L from
@@ -27,7 +28,8 @@ def sparkle_radiance(P: np.ndarray, C: np.ndarray, N: np.ndarray, T: np.ndarray,
                      sparkle_from_world: np.ndarray | None = None,
                      seed_vectors: np.ndarray | None = None, dist: np.ndarray | None = None,
                      noise: str = "perlin", noise_texels: np.ndarray | None = None,
-                     footprint: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+                     footprint: tuple[np.ndarray, np.ndarray] | None = None,
+                     light_term=None, mean_intensity: np.ndarray | None = None) -> np.ndarray:
     """Sparkle radiance (..., 3) RGB at world points P with world camera C, normal N, tangent T.
 
     `sparkle_from_world` (4, 4), column-vector convention (p_s = M @ [p_w, 1]), maps world
@@ -37,6 +39,9 @@ def sparkle_radiance(P: np.ndarray, C: np.ndarray, N: np.ndarray, T: np.ndarray,
     term and the lights use the world vectors. No lights give zero radiance (the default
     camera light is the scene loader's business). `footprint` (dP/dx, dP/dy) in world metres
     is taken into sparkle space for the quality modes (docs/quality.md).
+    `light_term(N, T, L, V)` replaces Ward's s per light, and `mean_intensity` (17 values of
+    E[I_total] at c = |Vdir.N| = i / 16, in sparkle space) divides I_total (the hybrid's
+    brightness-matched far parent, `usdsparkle.reference.glints`).
     """
     P = as_vectors(P, "P")
     C = as_vectors(C, "C")
@@ -58,9 +63,25 @@ def sparkle_radiance(P: np.ndarray, C: np.ndarray, N: np.ndarray, T: np.ndarray,
                                   noise_texels=noise_texels, return_rgb=True,
                                   footprint=footprint)
     shape = intensity.shape
+    if mean_intensity is not None:
+        vdir, _ = safe_normalize(grid_P - grid_C)
+        n_unit, _ = safe_normalize(grid_N)
+        c = (np.abs(np.sum(vdir * n_unit, axis=-1)) if params.grazing_stretch == "on"
+             else np.ones(shape[:-1]))
+        ci = np.clip(c, 0.0, 1.0) * 16.0
+        i0 = np.minimum(np.floor(ci), 15).astype(np.int64)
+        table = np.asarray(mean_intensity, np.float64)
+        mean = table[i0] * (1.0 - (ci - i0)) + table[i0 + 1] * (ci - i0)
+        scale = np.divide(1.0, mean, out=np.zeros_like(mean), where=mean > 1e-30)
+        intensity = intensity * scale[..., None]
+    if params.method == "wang2016" and params.wang_lighting == "unlit":
+        # Wang & Bowles 2016: the sparkle is added independently of the lights.
+        color = np.asarray(params.color, dtype=np.float64)
+        return color * np.float64(params.intensity) * intensity
     lit = np.zeros(shape, dtype=np.float64)
     for light in lights:
         E, L = light_irradiance(light, P, N=N, V=V)
-        lit += ward(N, T, L, V, params)[..., None] * E
+        factor = ward(N, T, L, V, params) if light_term is None else light_term(N, T, L, V)
+        lit += factor[..., None] * E
     color = np.asarray(params.color, dtype=np.float64)
     return color * np.float64(params.intensity) * intensity * lit

@@ -125,10 +125,12 @@ class _View:
 
 def grid_position(view: _View, r_s: np.ndarray, instance: int, params: SparkleParams
                   ) -> np.ndarray:
-    """Eq 4: `p = p_s l P + p_v (v + r_s) / |v + r_s|`; a zero |v + r_s| drops the view term."""
+    """Eq 4: `p = p_s l P + p_v (v + r_s) / |v + r_s|`; a zero |v + r_s| drops the view term.
+    wang2016 uses Wang & Bowles' view term `p_v v / |v|`, without the per-seed r_s."""
     p_s = np.float64(params.scale)
     level = instance_level(view.zeta, instance)
-    w, _ = safe_normalize(view.v + np.asarray(r_s, dtype=np.float64))
+    offset = 0.0 if params.method == "wang2016" else np.asarray(r_s, dtype=np.float64)
+    w, _ = safe_normalize(view.v + offset)
     with np.errstate(over="ignore"):  # overflow to inf is clamped on the next lines
         spatial = np.clip(p_s * level, -COEFF_LIMIT, COEFF_LIMIT)[..., None] * view.P
         viewed = np.float64(params.view_influence) * w
@@ -162,7 +164,7 @@ def _flake(view: _View, r_s: np.ndarray, instance: int, params: SparkleParams, n
     jitter = 0.5 * (jitter_arg - np.floor(jitter_arg))
     dp = (p - cell) + jitter[..., None] - 0.75
     # Eq 8, normalised reading: rho = dp + (|Vdir.N| - 1) (dp.t) t / (t.t).
-    stretched = view.tt > STRETCH_MIN_TT
+    stretched = (view.tt > STRETCH_MIN_TT) & (params.grazing_stretch == "on")
     tt_safe = np.where(stretched, view.tt, 1.0)
     along = (np.abs(view.vn) - 1.0) * dot(dp, view.t) / tt_safe
     rho = np.where(stretched[..., None], dp + along[..., None] * view.t, dp)
@@ -231,8 +233,9 @@ def sparkle_intensity(P: np.ndarray, C: np.ndarray, N: np.ndarray, params: Spark
     - `footprint` (dP/dx, dP/dy), each (..., 3) in sparkle space: the sample's footprint axes
       (`footprint.py`), read by the footprint-aware quality modes; None is a zero footprint
       (the point sample). `params.quality` other than paper: see `quality_intensity`.
-    `params.space` and `params.method` are the caller's business: this always evaluates the
-    multigrid model in the space its inputs are given in.
+    `params.space` is the caller's business: this evaluates the multigrid model in the space
+    its inputs are given in (`params.method` wang2016 changes only the view term, see
+    `grid_position`; `params.grazing_stretch` off drops eq 8's stretch).
     """
     _check_noise(noise, noise_texels)
     view = _View(P, C, N, dist)
@@ -304,7 +307,8 @@ def quality_intensity(view: _View, r: np.ndarray, params: SparkleParams,
     axis = np.argmax(n_abs, axis=-1)  # the first of equal components, as the shader does
     pick = lambda a: np.take_along_axis(a, axis[..., None], -1)[..., 0]  # noqa: E731
     spread = np.minimum(np.abs(pick(dx)) + np.abs(pick(dy)), 1e300)
-    cos_view = np.abs(view.vn)
+    # c of eq 8; 1 (no stretch) with grazingStretch off.
+    cos_view = np.abs(view.vn) if params.grazing_stretch == "on" else np.ones_like(view.vn)
     table = fp.fourier_table(params) if aware else None
     peak = np.float64(params.peak)
     total = np.zeros(shape + ((3,) if return_rgb else ()), dtype=np.float64)

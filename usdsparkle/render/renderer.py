@@ -25,7 +25,7 @@ import numpy as np
 
 from ..params import METHODS, SparkleParams
 from ..peers.methods import PURE_GLINT_METHODS
-from ..peers.uniforms import footprint_uniforms, glint_uniforms
+from ..peers.uniforms import footprint_uniforms, glint_uniforms, hybrid_uniforms
 from ..scene.types import MaterialData, MeshItem, Scene
 from .camera import clip_range, projection, view_rotation
 from .context import gl_context
@@ -168,6 +168,9 @@ def sparkle_variant_fields(params: SparkleParams, method: str) -> dict:
         fade=params.fade_distance > 0.0,
         space=params.space,
         quality=params.quality if method == "multigrid" else "paper",
+        stretch=params.grazing_stretch == "on",
+        wang_view=single,
+        unlit=single and params.wang_lighting == "unlit",
     )
 
 
@@ -619,6 +622,9 @@ class Renderer:
         _write(program, "u_spPow13D", pow13, "f8")
         if key.glints:
             for name, (value, dtype) in glint_uniforms(params).items():
+                _write(program, name, value, dtype)
+        if key.method == "hybrid":
+            for name, (value, dtype) in hybrid_uniforms(params).items():
                 _write(program, name, value, dtype)
         if key.quality in ("footprint", "filtered"):
             from ..reference.footprint import fourier_table  # CPU table, like 1.3^z above

@@ -51,6 +51,9 @@ class VariantKey:
     fade: bool = False
     space: str = "object"                         # object | world
     quality: str = "paper"                        # multigrid quality mode (docs/quality.md)
+    stretch: bool = True                          # eq 8's grazing stretch (grazingStretch)
+    wang_view: bool = False                       # wang2016's view term p_v normalize(v), no r_s
+    unlit: bool = False                           # wang2016 unlit: sparkle whatever the lights
     uvs: bool = False                             # UVs uploaded (some texture needs them)
     vertex_colors: bool = False                   # displayColor drives the diffuse colour
     primvars: tuple[str, ...] = ()                # inputs fed per vertex by primvar readers
@@ -122,6 +125,7 @@ class VariantKey:
                 "FADE": "u_fadeOn", "SPACE_WORLD": "u_spaceWorld", "NORMAL_MAP": "u_normalMapOn",
                 "QUALITY_FOOTPRINT": "u_qualityFootprint", "QUALITY_SMOOTHLOD": "u_qualitySmoothLod",
                 "CUTOUT": "u_cutoutOn", "VERTEX_COLORS": "u_vertexColorsOn",
+                "STRETCH": "u_stretchOn", "WANG_VIEW": "u_wangViewOn", "UNLIT": "u_unlitOn",
             })
             for i, name in enumerate(TEXTURE_INPUTS):
                 d[f"USE_TEX_{name.upper()}"] = f"u_useTex[{i}]"
@@ -135,6 +139,8 @@ class VariantKey:
             "COLOR_VARIATION": int(self.color_variation), "FADE": int(self.fade),
             "SPACE_WORLD": int(self.space == "world"), "NORMAL_MAP": int(self.normal_map),
             "CUTOUT": int(self.cutout), "VERTEX_COLORS": int(self.vertex_colors),
+            "STRETCH": int(self.stretch), "WANG_VIEW": int(self.wang_view),
+            "UNLIT": int(self.unlit),
             "QUALITY_FOOTPRINT": int(self.quality in ("footprint", "filtered")),
             "QUALITY_SMOOTHLOD": int(self.quality in ("smoothlod", "filtered")),
         })
@@ -153,6 +159,8 @@ class VariantKey:
             "u_colorVariationOn": int(self.color_variation), "u_fadeOn": int(self.fade),
             "u_spaceWorld": int(self.space == "world"), "u_normalMapOn": int(self.normal_map),
             "u_cutoutOn": int(self.cutout), "u_vertexColorsOn": int(self.vertex_colors),
+            "u_stretchOn": int(self.stretch), "u_wangViewOn": int(self.wang_view),
+            "u_unlitOn": int(self.unlit),
             "u_qualityFootprint": int(self.quality in ("footprint", "filtered")),
             "u_qualitySmoothLod": int(self.quality in ("smoothlod", "filtered")),
         }

@@ -1,0 +1,216 @@
+"""The peers as their authors published them (issue 14): for each changed method, a test of
+the property the change is for."""
+import dataclasses
+
+import numpy as np
+import pytest
+
+from usdsparkle.params import SparkleParams
+
+
+# ---------------------------------------------------------------- deliot2023
+def _deliot_contrast(vertices, slope, params):
+    from usdsparkle.reference.deliot2023 import glint_factor
+    n = vertices.bary.shape[0]
+    p = np.full(n, params.deliot_microfacet_roughness * 0.8)
+    G = glint_factor(vertices, np.broadcast_to(slope, (n, 2)), p, params)
+    return float(G.std() / G.mean())
+
+
+@pytest.fixture(scope="module")
+def deliot_surface():
+    """Glint vertices of 20000 random points of a plane seen with a fixed pixel footprint of
+    0.5 m (cells of ~10^4 microfacets, so the spread of G is measured with little noise)."""
+    from usdsparkle.reference.deliot2023 import glint_vertices
+    params = SparkleParams(method="deliot2023")
+    rng = np.random.default_rng(14)
+    st = rng.uniform(-200.0, 200.0, (20000, 2))
+    dsx = np.broadcast_to([0.5, 0.0], st.shape)
+    dsy = np.broadcast_to([0.0, 0.5], st.shape)
+    return params, glint_vertices(st, dsx, dsy, params)
+
+
+def _lattice_sweep(r):
+    """Half-vector slopes from a node of the slope lattice (r_m spacing) across its cell."""
+    return [np.array([3.0 + f, 2.0 + f]) * r for f in (0.0, 0.25, 0.5, 0.75)]
+
+
+def test_deliot_surface_contrast_is_steady_as_the_half_vector_moves(deliot_surface):
+    """Each vertex has its own slope-lattice phase (the authors' code), so the surface-wide
+    relative spread of the glint factor G stays within 10% as h crosses a lattice cell."""
+    params, vertices = deliot_surface
+    contrast = [_deliot_contrast(vertices, s, params)
+                for s in _lattice_sweep(params.deliot_microfacet_roughness)]
+    assert max(contrast) / min(contrast) < 1.10, contrast
+
+
+def test_deliot_one_shared_lattice_would_pulse(deliot_surface):
+    """The check can fail: with every vertex on one lattice (phase 0, as before) the contrast
+    at a lattice node is far above mid-cell."""
+    params, vertices = deliot_surface
+    shared = dataclasses.replace(vertices, offset=np.zeros_like(vertices.offset))
+    contrast = [_deliot_contrast(shared, s, params)
+                for s in _lattice_sweep(params.deliot_microfacet_roughness)]
+    assert max(contrast) / min(contrast) > 1.3, contrast
+
+
+# ---------------------------------------------------------------- wang2016
+def _pattern_speed(params, dist, r_s):
+    """Grid cells per radian the flake pattern moves at a surface point as the camera turns
+    about it at distance `dist` (the view term of eq 4 moves; the spatial term does not)."""
+    from usdsparkle.reference.sparkle import _View, grid_position
+    P = np.zeros(3)
+    N = np.array([0.0, 0.0, 1.0])
+
+    def direction(a):  # a camera path over the hemisphere, not along an axis
+        c = np.array([np.sin(a), 0.3 * np.cos(a), np.cos(a)])
+        return c / np.linalg.norm(c)
+    speeds = []
+    for theta in np.linspace(0.2, 1.0, 9):
+        h = 1e-4
+        u0, u1 = direction(theta - h), direction(theta + h)
+        p0, p1 = (grid_position(_View(P, dist * u, N, None), r_s, 0, params) for u in (u0, u1))
+        speeds.append(np.linalg.norm(p1 - p0) / np.linalg.norm(u1 - u0))  # per radian
+    return float(np.median(speeds))
+
+
+@pytest.mark.parametrize("dist", [1.0, 3.0, 10.0, 30.0])
+def test_wang_pattern_moves_with_the_camera_as_theirs(dist):
+    """Wang & Bowles' view term p_v normalize(zeta Vdir) turns with the view direction: the
+    pattern moves p_v cells per radian of camera rotation (here 8), within 10%, at every
+    distance; the multi-grid view term p_v normalize(v + r_s) moves it more slowly."""
+    from usdsparkle.reference.pcg import seed_vectors
+    r0 = seed_vectors(0, 1)[0]
+    wang = SparkleParams(method="wang2016")
+    speed = _pattern_speed(wang, dist, r0)
+    assert speed == pytest.approx(wang.view_influence, rel=0.10), speed
+    multigrid = _pattern_speed(SparkleParams(), dist, r0)
+    assert multigrid < 0.9 * speed, (multigrid, speed)
+
+
+@pytest.mark.parametrize("lighting", ["ward", "unlit"])
+def test_wang_unlit_sparkles_in_shadow_and_ward_does_not(lighting):
+    """With the only light below the surface, Wang & Bowles' unlit sparkle still shows (both
+    backends, the same image); the 2025 paper's Ward-lit baseline is black."""
+    from usdsparkle.reference.image import reference_sparkle
+    from usdsparkle.render.renderer import Renderer
+    from usdsparkle.render.visibility import render_visibility
+    from usdsparkle.stability import relative_l1
+    from usdsparkle.stiff_cases import plane_scene
+    scene = plane_scene(SparkleParams(method="wang2016", wang_lighting=lighting),
+                        light_pos=(0.0, -3.0, 0.0))
+    gl = Renderer(96, 64).render(scene, aovs=("sparkle",))["sparkle"]
+    ref = reference_sparkle(scene, 96, 64, 1, visibility=render_visibility(scene, 96, 64, 1))
+    if lighting == "ward":
+        assert gl.max() == 0.0 and ref.max() == 0.0
+    else:
+        assert ref.max() > 1.0 and np.mean(ref.max(axis=-1) > 0) > 0.01
+        assert relative_l1(gl, ref) < 0.01
+
+
+# ---------------------------------------------------------------- multigrid
+def _sparkling_fraction(params, view_cos):
+    from usdsparkle.reference.sparkle import sparkle_intensity
+    rng = np.random.default_rng(8)
+    P = rng.uniform(-1.0, 1.0, (40000, 3))  # a volume: every depth of the cell lattice
+    N = np.array([0.0, 0.0, 1.0])
+    C = 2.0 * np.array([np.sqrt(1.0 - view_cos ** 2), 0.0, view_cos])
+    return float(np.mean(sparkle_intensity(P, C, np.broadcast_to(N, P.shape), params) > 0))
+
+
+def test_grazing_stretch_off_keeps_flakes_round():
+    """Eq 8 stretches a flake by 1 / |V.N| along the view: at 2 degrees above the surface far
+    more points of a volume sparkle than at normal incidence. grazingStretch off (the
+    authors' HDRP default) keeps the flakes round: the fraction stays that of normal
+    incidence."""
+    on = SparkleParams(seed_count=1, grid_count=1)  # one layer: the fraction does not saturate
+    off = on.replace(grazing_stretch="off")
+    grazing = np.sin(np.radians(2.0))
+    normal_fraction = _sparkling_fraction(off, 1.0)
+    assert _sparkling_fraction(off, grazing) == pytest.approx(normal_fraction, rel=0.15)
+    assert _sparkling_fraction(on, grazing) > 2.0 * normal_fraction
+
+
+@pytest.mark.parametrize("quality", ["paper", "footprint"])
+def test_grazing_stretch_off_agrees_on_both_backends(quality):
+    from usdsparkle.render.renderer import Renderer
+    from usdsparkle.stability import run_case
+    from usdsparkle.stiff_cases import CASE_BY_NAME
+    params = SparkleParams(grazing_stretch="off", quality=quality)
+    on = run_case(CASE_BY_NAME["grazing-view"], params.replace(grazing_stretch="on"),
+                  Renderer(96, 64), 96, 64)
+    r = run_case(CASE_BY_NAME["grazing-view"], params, Renderer(96, 64), 96, 64)
+    assert r.passed, r.why
+    assert r.max_value > 0.1 and abs(r.max_value - on.max_value) > 1e-3 * on.max_value
+
+
+# ---------------------------------------------------------------- hybrid
+@pytest.mark.parametrize("light, view", [((0.0, 0.0), (0.0, 0.0)), ((0.6, 0.0), (-0.6, 0.0)),
+                                         ((0.0, 0.0), (0.7, 0.2)), ((0.5, 0.3), (0.2, -0.6))])
+def test_hybrid_parents_have_one_mean(light, view):
+    """Across the transition band the hybrid blends Deliot's glints with the multi-grid
+    flakes. The flakes are scaled to Deliot's expected value, the smooth GGX lobe: over a
+    surface (40000 points of a tilted plane, so that the cells are cut at every depth) their
+    mean must be that lobe's within 4% (sampling and the mean table's quadrature), and
+    Deliot's own mean within 7% (its count 1 + floor(normal) sits 2-6% above the binomial
+    mean it approximates, measured; without the match the parents differed by 0.88-1.75x). Light and view are given by their
+    tangential components (sines); the same camera and points are seen once with the band
+    beyond them (Deliot alone) and once with it before them (the flakes alone)."""
+    from usdsparkle.reference.glints import glint_radiance, hybrid_near_weight
+    from usdsparkle.render.testscenes import look_at
+    from usdsparkle.scene.types import CameraData, LightData
+    rng = np.random.default_rng(5)
+    n = _unit3([0.2, 1.0, 0.3])
+    t = _unit3(np.cross(n, [0.0, 0.0, 1.0]))
+    b = np.cross(n, t)
+    uv = rng.uniform(-1.0, 1.0, (40000, 2))
+    P = uv[:, :1] * t + uv[:, 1:] * b
+    N = np.broadcast_to(n, P.shape)
+    T = np.broadcast_to(t, P.shape)
+
+    def direction(s):
+        return _unit3(s[0] * t + s[1] * b + np.sqrt(1 - s[0] ** 2 - s[1] ** 2) * n)
+    dist = 30.0  # the points' directions from the camera differ by at most 2 degrees
+    camera = CameraData(prim_path="/C", camera_to_world=look_at(dist * direction(view),
+                                                                  np.zeros(3)))
+    sun = LightData(prim_path="/L", kind="distant", radiance=(1.0, 1.0, 1.0),
+                    direction=tuple(-direction(light)), angle=0.0)
+    means = {}
+    for side, transition in (("near", 4.0 * dist), ("far", dist / 4.0)):
+        assert hybrid_near_weight(dist, transition) == (1.0 if side == "near" else 0.0)
+        params = SparkleParams(method="hybrid", hybrid_transition_distance=transition)
+        out = glint_radiance(camera, 64, 64, np.eye(4), P, N, T, [sun], params)
+        means[side] = float(out[:, 0].mean())
+    from usdsparkle.reference.deliot2023 import deliot_mean_term
+    V = camera.position - P
+    V /= np.linalg.norm(V, axis=-1, keepdims=True)
+    smooth = float(deliot_mean_term(N, T, np.broadcast_to(direction(light), P.shape), V,
+                                    SparkleParams()).mean())
+    assert means["near"] > 0
+    assert means["far"] == pytest.approx(smooth, rel=0.04), (means, smooth)
+    assert means["far"] == pytest.approx(means["near"], rel=0.07), means
+
+
+def _unit3(v):
+    v = np.asarray(v, np.float64)
+    return v / np.linalg.norm(v)
+
+
+# ---------------------------------------------------------------- presets
+def test_deliot_authors_preset_authors_their_defaults(cli_runner, tmp_path):
+    from pxr import Usd
+
+    from usdsparkle.material import read_sparkle_params
+    from usdsparkle_cli.main import cli
+    target = tmp_path / "look.usda"
+    r = cli_runner.invoke(cli, ["author", str(target), "--material", "/Looks/Glint", "--create",
+                                "--preset", "deliot2023-authors", "--set", "seed=7"])
+    assert r.exit_code == 0, r.output
+    stage = Usd.Stage.Open(str(target))  # kept: a prim of a freed stage is invalid
+    p = read_sparkle_params(stage.GetPrimAtPath("/Looks/Glint"))
+    assert p.method == "deliot2023" and p.deliot_microfacet_roughness == pytest.approx(0.005)
+    assert p.deliot_log_microfacet_density == 16.0 and p.seed == 7
+    assert SparkleParams().deliot_microfacet_roughness == 0.05  # ours stays beside theirs
+    bad = cli_runner.invoke(cli, ["author", str(target), "--material", "/Looks/Glint",
+                                  "--preset", "nonesuch"])
+    assert bad.exit_code == 2 and "unknown preset" in bad.output and "Traceback" not in bad.output
