@@ -28,7 +28,7 @@ SIZE = ("--resolution", "40x24")
 @pytest.fixture(scope="module")
 def client():
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as cluster, Client(cluster) as c:
+                      dashboard_address=":0") as cluster, Client(cluster) as c:
         yield c
 
 
@@ -85,6 +85,25 @@ def test_a_frame_that_always_fails_is_reported_and_the_rest_written(cli_runner, 
         assert (out / f"f.{i:04d}.png").is_file()
     assert (out / "f.0003.png").is_dir()
     assert sorted(p.name for p in out.iterdir()) == [f"f.{i:04d}.png" for i in range(1, 6)]
+
+
+def test_resume_keeps_farm_frames_of_the_same_settings_and_redoes_the_others(
+        cli_runner, client, stage_file, tmp_path):
+    """Frames the workers wrote carry the metadata a later --resume compares: kept with the
+    same settings (here by a serial run), redone on the farm with another resolution."""
+    out = tmp_path / "out" / "f.####.exr"
+    first = render(cli_runner, stage_file, "-o", out, "--frames", "1:4", *SIZE,
+                   "--scheduler", client.scheduler.address)
+    assert first.exit_code == 0, first.output
+    same = render(cli_runner, stage_file, "-o", out, "--frames", "1:4", *SIZE, "--resume")
+    assert same.exit_code == 0 and "resume: kept 4 frames" in same.output, same.output
+    other = render(cli_runner, stage_file, "-o", out, "--frames", "1:4", "--resolution",
+                   "32x18", "--resume", "--scheduler", client.scheduler.address)
+    assert other.exit_code == 0, other.output
+    assert "kept 0 frames; rendering 4 again (4 other resolution (40x24, now 32x18))" in \
+        other.output
+    assert len(re.findall(r"^frame \d+ ", other.output, re.M)) == 4
+    assert oiio.ImageInput.open(str(tmp_path / "out" / "f.0004.exr")).spec().width == 32
 
 
 def test_a_worker_killed_mid_range_loses_no_frame(client, stage_file, tmp_path):

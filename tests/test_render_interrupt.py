@@ -7,6 +7,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 import OpenImageIO as oiio
@@ -29,8 +30,14 @@ def start_render(tmp_path: Path, *extra: str) -> subprocess.Popen:
 
 
 def interrupt_after_first_frame(process: subprocess.Popen, signum: int) -> tuple[str, str]:
-    """Wait for the first `frame ...` line, send `signum`, return (stdout, stderr)."""
-    first = process.stdout.readline()
+    """Wait for the first `frame ...` line, send `signum`, return (stdout, stderr). A render
+    that prints nothing for 180 s is killed, so the test fails instead of hanging."""
+    watchdog = threading.Timer(180, process.kill)
+    watchdog.start()
+    try:
+        first = process.stdout.readline()
+    finally:
+        watchdog.cancel()
     assert first.startswith("frame "), (first, process.stderr.read() if process.poll() else "")
     process.send_signal(signum)
     try:

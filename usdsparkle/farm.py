@@ -175,9 +175,11 @@ def farm_client(workers: int | None = None, scheduler: str | None = None,
         finally:
             client.close()
         return
+    # The scheduler's HTTP server on any free port: a fixed one (8787) clashes with any other
+    # cluster on the machine and warns.
     cluster = distributed.LocalCluster(
         n_workers=int(workers or 1), threads_per_worker=1, processes=True,
-        dashboard_address=None, silence_logs=logging.ERROR)
+        dashboard_address=":0", silence_logs=logging.ERROR)
     try:
         client = distributed.Client(cluster)
         try:
