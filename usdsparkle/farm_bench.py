@@ -2,10 +2,15 @@
 each worker pays before its first frame.
 
     LP_NUM_THREADS=1 python -m usdsparkle.farm_bench samples/paper/animated.usda \\
-        --frames 1:24 --resolution 480x270 --repeats 2 -o docs/benchmarks_farm.md
+        --frames 1:24 --resolution 320x180 --repeats 2 -o docs/benchmarks_farm.md
 
-Each configuration (in-process serial, a LocalCluster of 1 worker, one of 2 workers) runs
-`repeats` times, interleaved (serial, 1, 2, serial, 1, 2, ...), each into a fresh folder.
+Each configuration (serial in one process without Dask, a LocalCluster of 1 worker, one of 2
+workers) runs `repeats` times, interleaved (serial, 1, 2, serial, 1, 2, ...), each into a fresh
+folder, once with Mesa's on-disk shader cache off (MESA_SHADER_CACHE_DISABLE=true: every
+process compiles its shaders, as on a fresh machine) and once with it on (a machine that has
+rendered the scene before). The serial render runs in a child process so it gets its own
+environment too.
+
 Measured per run: the cluster start (worker processes up), each worker's set-up (opening the
 stage, creating the renderer's GL context: `FrameDone.setup_ms`), its first frame against its
 later ones (the difference is mostly shader compilation), the wall time from submitting the
@@ -17,10 +22,13 @@ scaling shows on a small machine.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
 import shutil
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -31,6 +39,25 @@ from .framespec import parse_frame_spec
 
 def _frames(out_dir: Path, times: list[float]) -> list[tuple[float, str]]:
     return [(t, str(out_dir / f"f.{int(t):04d}.exr")) for t in times]
+
+
+def _cache_env(cache: str) -> dict[str, str]:
+    """The environment for a run with Mesa's shader cache on or off."""
+    env = dict(os.environ)
+    env.pop("MESA_SHADER_CACHE_DISABLE", None)
+    if cache == "off":
+        env["MESA_SHADER_CACHE_DISABLE"] = "true"
+    return env
+
+
+def run_serial_child(args, out_dir: Path, cache: str) -> dict:
+    """run_serial in a fresh process with the shader cache setting (a GL context reads it
+    when it is created, once per process)."""
+    command = [sys.executable, "-m", "usdsparkle.farm_bench", args.scene, "--frames",
+               args.frames, "--resolution", args.resolution, "--serial-child", str(out_dir)]
+    done = subprocess.run(command, env=_cache_env(cache), capture_output=True, text=True,
+                          check=True)
+    return json.loads(done.stdout.strip().splitlines()[-1])
 
 
 def run_serial(job: RenderJob, times: list[float], out_dir: Path) -> dict:
@@ -50,8 +77,21 @@ def run_serial(job: RenderJob, times: list[float], out_dir: Path) -> dict:
                      for i, (t, m) in enumerate(zip(times, ms))], cluster_s=0.0)
 
 
-def run_cluster(job: RenderJob, times: list[float], out_dir: Path, workers: int) -> dict:
-    """A LocalCluster of `workers` processes rendering one frame per task."""
+def run_cluster(job: RenderJob, times: list[float], out_dir: Path, workers: int,
+                cache: str = "on") -> dict:
+    """A LocalCluster of `workers` processes rendering one frame per task (the worker
+    processes inherit this process's environment, with the shader cache setting)."""
+    saved = dict(os.environ)
+    os.environ.clear()
+    os.environ.update(_cache_env(cache))
+    try:
+        return _run_cluster(job, times, out_dir, workers)
+    finally:
+        os.environ.clear()
+        os.environ.update(saved)
+
+
+def _run_cluster(job: RenderJob, times: list[float], out_dir: Path, workers: int) -> dict:
     from .farm import farm_client, run_on_cluster
 
     start = time.perf_counter()
@@ -98,7 +138,7 @@ def _summary(label: str, workers: int, times, first_submit: float, stamps: list[
 
 
 def markdown(results: list[dict], args, command: str) -> str:
-    """The report: one row per run, then per-worker start-up costs, then the medians."""
+    """The report: one row per run, the medians per configuration, each worker's start-up."""
     lines = [
         "# Farm rendering: frames per second for 1 and 2 Dask workers",
         "",
@@ -106,59 +146,78 @@ def markdown(results: list[dict], args, command: str) -> str:
         "",
         f"Machine: {platform.machine()}, {os.cpu_count()} CPU cores, Mesa llvmpipe through "
         f"EGL (no GPU), LP_NUM_THREADS={os.environ.get('LP_NUM_THREADS', 'unset')} in every "
-        "worker. **The machine was shared with other engineers' work while this ran**: "
-        "compare the rows of this one interleaved run with each other, not with other reports.",
+        "worker. **The machine was shared with other engineers' work while this ran** (the "
+        "load average column: above 2, the two cores were already busy before the run "
+        "started): compare the rows of this one interleaved run with each other, not with "
+        "other reports.",
         "",
         f"Scene `{args.scene}`, frames `{args.frames}` ({results[0]['frames']} frames), "
-        f"{args.resolution}, EXR output, one frame per task, configurations interleaved "
-        f"{args.repeats} times.",
+        f"{args.resolution}, float EXR output, one frame per task, each configuration "
+        f"{args.repeats} times, interleaved. Shader cache off: MESA_SHADER_CACHE_DISABLE=true, "
+        "every process compiles its shaders (a fresh machine); on: Mesa's on-disk cache, "
+        "already filled by the previous runs (a machine that has rendered the scene before).",
         "",
-        "| run | configuration | cluster start s | wall s (submit to last frame) | frames/s | "
-        "steady frames/s (after every worker's first frame) |",
-        "|---|---|---|---|---|---|",
+        "| run | shader cache | configuration | load average at start (1 min) | cluster start s "
+        "| wall s (submit to last frame) | frames/s | steady frames/s (after every worker's "
+        "first frame) |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for i, r in enumerate(results, 1):
-        lines.append(f"| {i} | {r['label']} | {r['cluster_s']:.2f} | {r['wall_s']:.2f} | "
-                     f"{r['fps']:.3f} | {r['steady_fps']:.3f} |")
-    lines += ["", "Medians over the repeats:", "",
-              "| configuration | frames/s | steady frames/s | ratio to 1 worker (steady) |",
-              "|---|---|---|---|"]
-    labels = list(dict.fromkeys(r["label"] for r in results))
-    med = {lab: (statistics.median(r["fps"] for r in results if r["label"] == lab),
-                 statistics.median(r["steady_fps"] for r in results if r["label"] == lab))
-           for lab in labels}
-    one = med.get("1 worker", (float("nan"),) * 2)[1]
-    for lab in labels:
-        lines.append(f"| {lab} | {med[lab][0]:.3f} | {med[lab][1]:.3f} | "
-                     f"{med[lab][1] / one:.2f}x |")
-    lines += ["", "Start-up cost of each worker (set-up = opening the stage and creating the "
-              "renderer and its GL context; first frame minus the median of its later frames "
-              "is mostly shader compilation and the first uploads):", "",
-              "| run | configuration | worker | frames | set-up ms | first frame ms | "
-              "median later frame ms |", "|---|---|---|---|---|---|---|"]
+        lines.append(f"| {i} | {r['cache']} | {r['label']} | {r['load']:.1f} | "
+                     f"{r['cluster_s']:.2f} | {r['wall_s']:.2f} | {r['fps']:.3f} | "
+                     f"{r['steady_fps']:.3f} |")
+    med = _medians(results)
+    lines += ["", "Medians over the repeats (ratios to 1 worker with the same shader cache "
+              "setting):", "",
+              "| shader cache | configuration | frames/s | steady frames/s | frames/s ratio | "
+              "steady ratio |", "|---|---|---|---|---|---|"]
+    for (cache, label), (fps, steady) in med.items():
+        one = med.get((cache, "1 worker"), (float("nan"),) * 2)
+        lines.append(f"| {cache} | {label} | {fps:.3f} | {steady:.3f} | {fps / one[0]:.2f}x | "
+                     f"{steady / one[1]:.2f}x |")
+    lines += ["", "Start-up cost of each worker (set-up: opening the stage and creating the "
+              "renderer and its GL context; first frame against the median of its later "
+              "frames: the excess is shader compilation, with the cache off, and the first "
+              "uploads):", "",
+              "| run | shader cache | configuration | worker | frames | set-up ms | "
+              "first frame ms | median later frame ms |", "|---|---|---|---|---|---|---|---|"]
     for i, r in enumerate(results, 1):
         for w in r["per_worker"]:
-            lines.append(f"| {i} | {r['label']} | {w['worker']} | {w['frames']} | "
-                         f"{w['setup_ms']:.0f} | {w['first_ms']:.0f} | {w['median_ms']:.0f} |")
+            lines.append(f"| {i} | {r['cache']} | {r['label']} | {w['worker']} | {w['frames']} "
+                         f"| {w['setup_ms']:.0f} | {w['first_ms']:.0f} | "
+                         f"{w['median_ms']:.0f} |")
     lines += ["", _reading(results, med), "", MODEL]
     return "\n".join(lines) + "\n"
+
+
+def _medians(results: list[dict]) -> dict:
+    keys = list(dict.fromkeys((r["cache"], r["label"]) for r in results))
+    return {k: (statistics.median(r["fps"] for r in results if (r["cache"], r["label"]) == k),
+                statistics.median(r["steady_fps"] for r in results
+                                  if (r["cache"], r["label"]) == k)) for k in keys}
 
 
 def _reading(results: list[dict], med: dict) -> str:
     """What this run's numbers say, computed from them."""
     parts = []
-    if "1 worker" in med and "2 workers" in med:
-        parts.append(f"Once warm, 2 workers drew {med['2 workers'][1] / med['1 worker'][1]:.2f}x "
-                     "the frames per second of 1 worker (median of the steady rates); over "
-                     f"the whole range, start-up included, {med['2 workers'][0] / med['1 worker'][0]:.2f}x.")
-    starts = [w["setup_ms"] + w["first_ms"] - w["median_ms"] for r in results if r["workers"]
-              and r["label"] != "serial (no Dask)" for w in r["per_worker"]
+    for cache in dict.fromkeys(r["cache"] for r in results):
+        one, two = med.get((cache, "1 worker")), med.get((cache, "2 workers"))
+        if one and two:
+            parts.append(f"Shader cache {cache}: 2 workers drew {two[1] / one[1]:.2f}x the "
+                         "frames per second of 1 worker once warm (median steady rates), "
+                         f"{two[0] / one[0]:.2f}x over the whole range with start-up.")
+        starts = [w["setup_ms"] + w["first_ms"] - w["median_ms"] for r in results
+                  if r["cache"] == cache for w in r["per_worker"]
+                  if w["median_ms"] == w["median_ms"]]
+        if starts:
+            parts.append(f"A process paid {min(starts) / 1000:.1f} to {max(starts) / 1000:.1f} s "
+                         "before drawing at its steady rate (set-up plus the first frame's "
+                         "excess over its later ones).")
+    steady = [w["median_ms"] for r in results for w in r["per_worker"]
               if w["median_ms"] == w["median_ms"]]
-    if starts:
-        parts.append(f"A worker paid {min(starts) / 1000:.1f} to {max(starts) / 1000:.1f} s "
-                     "before it drew at its steady rate (set-up plus the first frame's excess "
-                     "over its later ones), against a steady frame of "
-                     f"{statistics.median(w['median_ms'] for r in results for w in r['per_worker'] if w['median_ms'] == w['median_ms']) / 1000:.2f} s.")
+    if steady:
+        parts.append(f"A steady frame took {min(steady) / 1000:.2f} to "
+                     f"{max(steady) / 1000:.2f} s (median per worker and run).")
     return " ".join(parts)
 
 
@@ -196,36 +255,45 @@ def main(argv: list[str] | None = None) -> None:
                                      description=__doc__.split("\n\n")[0])
     parser.add_argument("scene")
     parser.add_argument("--frames", default="1:24")
-    parser.add_argument("--resolution", default="480x270")
+    parser.add_argument("--resolution", default="320x180")
     parser.add_argument("--repeats", type=int, default=2)
     parser.add_argument("--workers", default="1,2", help="comma-separated cluster sizes")
+    parser.add_argument("--shader-cache", default="off,on",
+                        help="comma-separated: off (MESA_SHADER_CACHE_DISABLE=true), on")
     parser.add_argument("-o", "--output", help="write the markdown report here")
+    parser.add_argument("--serial-child", metavar="DIR", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     width, height = (int(v) for v in args.resolution.lower().split("x"))
     scene = str(Path(args.scene).resolve())
     job = RenderJob(scene=scene, scene_mtime_ns=scene_mtime_ns(scene), width=width,
                     height=height)
     times = parse_frame_spec(args.frames)
+    if args.serial_child:  # one serial run in this process; its summary as JSON
+        print(json.dumps(run_serial(job, times, Path(args.serial_child))))
+        return
     sizes = [int(n) for n in args.workers.split(",")]
     results = []
     root = Path(tempfile.mkdtemp(prefix="usdsparkle-farm-bench-"))
     try:
-        for repeat in range(args.repeats):
-            for config in ["serial", *sizes]:
-                out = root / f"{config}-{repeat}"
-                out.mkdir()
-                r = run_serial(job, times, out) if config == "serial" else \
-                    run_cluster(job, times, out, config)
-                print(f"{r['label']}: {r['fps']:.3f} frames/s, steady {r['steady_fps']:.3f}",
-                      flush=True)
-                results.append(r)
-                shutil.rmtree(out)
+        for cache in args.shader_cache.split(","):
+            for repeat in range(args.repeats):
+                for config in ["serial", *sizes]:
+                    out = root / f"{cache}-{config}-{repeat}"
+                    out.mkdir()
+                    load = os.getloadavg()[0]
+                    r = run_serial_child(args, out, cache) if config == "serial" else \
+                        run_cluster(job, times, out, config, cache)
+                    r["cache"], r["load"] = cache, load
+                    print(f"cache {cache}, {r['label']}: {r['fps']:.3f} frames/s, steady "
+                          f"{r['steady_fps']:.3f}", flush=True)
+                    results.append(r)
+                    shutil.rmtree(out)
     finally:
         shutil.rmtree(root, ignore_errors=True)
-    command = "LP_NUM_THREADS={} python -m usdsparkle.farm_bench {} --frames {} " \
-              "--resolution {} --repeats {} --workers {}".format(
-                  os.environ.get("LP_NUM_THREADS", "unset"), args.scene, args.frames,
-                  args.resolution, args.repeats, args.workers)
+    command = ("LP_NUM_THREADS={} python -m usdsparkle.farm_bench {} --frames {} "
+               "--resolution {} --repeats {} --workers {} --shader-cache {}").format(
+                   os.environ.get("LP_NUM_THREADS", "unset"), args.scene, args.frames,
+                   args.resolution, args.repeats, args.workers, args.shader_cache)
     text = markdown(results, args, command)
     if args.output:
         Path(args.output).write_text(text)
