@@ -106,6 +106,18 @@ def test_resume_keeps_farm_frames_of_the_same_settings_and_redoes_the_others(
     assert oiio.ImageInput.open(str(tmp_path / "out" / "f.0004.exr")).spec().width == 32
 
 
+def test_a_scene_edited_since_the_render_started_is_refused(client, stage_file, tmp_path):
+    """A worker that opens the scene checks its modification time against the job's, so a
+    range never mixes two versions of the file."""
+    job = RenderJob(scene=str(stage_file), scene_mtime_ns=stage_file.stat().st_mtime_ns - 1,
+                    width=16, height=9)
+    frames = [(1.0, str(tmp_path / "f.1.exr")), (2.0, str(tmp_path / "f.2.exr"))]
+    done, failed = farm.run_on_cluster(client, job, frames, chunk_size=2, retries=0)
+    assert done == [] and [f.time for f in failed] == [1.0, 2.0]
+    assert all("changed after the render started" in f.error for f in failed)
+    assert not list(tmp_path.glob("f.*"))
+
+
 def test_a_worker_killed_mid_range_loses_no_frame(client, stage_file, tmp_path):
     job = RenderJob(scene=str(stage_file), scene_mtime_ns=stage_file.stat().st_mtime_ns,
                     width=40, height=24)
