@@ -32,13 +32,48 @@ def _matrices(values) -> np.ndarray:
     return np.array([np.array(m, dtype=np.float64) for m in values]).reshape(-1, 4, 4)
 
 
+def _cofactor(m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(N, 3, 3) cofactor matrices (det(M) inv(M)^T) and the (N,) determinants."""
+    e = [[m[:, i, j] for j in range(3)] for i in range(3)]
+    cof = np.empty_like(m)
+    for i in range(3):  # row i of the cofactor matrix: the cross product of the other rows
+        j, k = (i + 1) % 3, (i + 2) % 3
+        cof[:, i, 0] = e[j][1] * e[k][2] - e[j][2] * e[k][1]
+        cof[:, i, 1] = e[j][2] * e[k][0] - e[j][0] * e[k][2]
+        cof[:, i, 2] = e[j][0] * e[k][1] - e[j][1] * e[k][0]
+    det = e[0][0] * cof[:, 0, 0] + e[0][1] * cof[:, 0, 1] + e[0][2] * cof[:, 0, 2]
+    return cof, det
+
+
+def cofactors(m: np.ndarray) -> np.ndarray:
+    """(N, 3, 3) cofactor matrices times the sign of each determinant: det(M) inv(M)^T made
+    positive, defined for singular matrices too (a joint scaled to zero) where the inverse is
+    not. Normals carried by it keep their side and only lose their length."""
+    cof, det = _cofactor(m)
+    return cof * np.where(det < 0, -1.0, 1.0)[:, None, None]
+
+
+POLAR_ITERATIONS = 12  # scaled Newton converges quadratically; most maps stop far earlier
+
+
 def rotation_quaternions(linear: np.ndarray) -> np.ndarray:
     """(N, 4) unit quaternions (x, y, z, w) of the rotations nearest (N, 3, 3) column-
-    convention linear maps (polar decomposition through the SVD, reflections removed)."""
-    u, _, vt = np.linalg.svd(linear)
-    flip = np.linalg.det(u @ vt) < 0
-    u[flip, :, -1] *= -1.0
-    r = u @ vt
+    convention linear maps: the polar factor by the scaled Newton iteration
+    R <- (g R + inv(R)^T / g) / 2, g = |det R|^(-1/3) (Higham), reflections removed; a
+    singular or non-finite map gives the identity. About 20x cheaper than an SVD per point."""
+    r = np.array(linear, dtype=np.float64, copy=True)
+    _, det = _cofactor(r)
+    usable = np.isfinite(r).all(axis=(1, 2)) & np.isfinite(det) & (np.abs(det) > 1e-30)
+    r[~usable] = np.eye(3)
+    r[_cofactor(r)[1] < 0] *= -1.0  # the polar factor of -A is minus A's: a rotation again
+    for _ in range(POLAR_ITERATIONS):  # skinning blends are near rotations: 2-3 suffice
+        cof, det = _cofactor(r)
+        g = np.abs(det) ** (-1.0 / 3.0)
+        step = 0.5 * (g[:, None, None] * r + cof / (g * det)[:, None, None])
+        converged = float(np.max(np.abs(step - r))) < 1e-12
+        r = step
+        if converged:
+            break
     trace = r[:, 0, 0] + r[:, 1, 1] + r[:, 2, 2]
     q = np.empty((len(r), 4))
     # The largest of w, x, y, z picks the stable formula for each matrix.
@@ -79,7 +114,9 @@ class Deformation:
     per-point 3x3 matrices (row-vector convention) that carry its normals."""
 
     points: np.ndarray  # (N, 3) float64
-    normal_matrices: np.ndarray  # (N, 3, 3) float64
+    # (N, 3, 3) float64, row vectors: n' ~ n M (renormalised after; zero for a joint scaled
+    # to nothing, whose triangles are degenerate anyway)
+    normal_matrices: np.ndarray
     # (N, 4) unit quaternions (x, y, z, w): directions at the deformed point -> rest pose
     rest_rotations: np.ndarray | None = None
     warnings: list[str] = field(default_factory=list)
@@ -160,6 +197,12 @@ class SkinnedMesh:
         if self._blend is not None:
             points = self._apply_blend_shapes(points, tc)
         xforms = _matrices(self.skel_query.ComputeSkinningTransforms(tc))
+        bad_joints = ~np.isfinite(xforms).all(axis=(1, 2))
+        if bad_joints.any():
+            warnings.append(f"{self.skeleton_prim.GetPath()}: {int(bad_joints.sum())} joint "
+                            f"transforms are NaN or infinite at time {tc.GetValue():g}; those "
+                            f"joints hold their bind pose")
+            xforms[bad_joints] = np.eye(4)
         if self._joint_map is not None:
             xforms = xforms[self._joint_map]
         indices, weights = self.skinning_query.ComputeJointInfluences(tc)
@@ -172,7 +215,12 @@ class SkinnedMesh:
         if len(indices) != n or not len(xforms):
             warnings.append(f"{self.path}: {len(indices)} joint influences for {n} points; "
                             f"drawn unskinned")
-            return Deformation(points, np.broadcast_to(np.eye(3), (n, 3, 3)), warnings)
+            return Deformation(points, np.broadcast_to(np.eye(3), (n, 3, 3)), None, warnings)
+        bad_weights = ~np.isfinite(weights)
+        if bad_weights.any():
+            warnings.append(f"{self.path}: {int(bad_weights.sum())} joint weights are NaN or "
+                            f"infinite; ignored")
+            weights = np.where(bad_weights, 0.0, weights)
         bad = (indices < 0) | (indices >= len(xforms))
         if bad.any():
             warnings.append(f"{self.path}: {int(bad.sum())} joint indices outside the "
@@ -190,6 +238,10 @@ class SkinnedMesh:
                               .ComputeLocalToWorldTransform(tc), dtype=np.float64)
         mesh_world = np.array(UsdGeom.Xformable(self.prim).ComputeLocalToWorldTransform(tc),
                               dtype=np.float64)
+        if not (np.isfinite(skel_world).all() and np.isfinite(mesh_world).all()):
+            warnings.append(f"{self.path}: its or its skeleton's transform is NaN or infinite; "
+                            f"drawn unskinned")
+            return Deformation(points, np.broadcast_to(np.eye(3), (n, 3, 3)), None, warnings)
         try:
             to_local = skel_world @ np.linalg.inv(mesh_world)
         except np.linalg.LinAlgError:
@@ -198,10 +250,7 @@ class SkinnedMesh:
         full = bind[None] @ blend @ to_local[None]
         skinned = np.einsum("ni,nij->nj", np.c_[points, np.ones(n)], full)[:, :3]
         linear = full[:, :3, :3]
-        try:
-            normal_matrices = np.transpose(np.linalg.inv(linear), (0, 2, 1))
-        except np.linalg.LinAlgError:
-            normal_matrices = np.transpose(np.linalg.pinv(linear), (0, 2, 1))
+        normal_matrices = cofactors(linear)  # the inverse transpose up to a positive factor
         # Column convention: deformed = A rest with A = linear^T; back to rest: R(A)^T.
         rest = rotation_quaternions(np.transpose(linear, (0, 2, 1)))
         rest[:, :3] *= -1.0  # the conjugate quaternion: the inverse rotation
