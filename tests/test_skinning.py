@@ -334,3 +334,46 @@ def test_rest_rotations_undo_the_skinning_rotation():
                      2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
                     1).reshape(-1, 3, 3)
     np.testing.assert_allclose(back, mats, atol=1e-9)
+    # Sheared and non-uniformly scaled maps: the rotation of their polar decomposition (SVD:
+    # U V^T), as the Newton iteration must find; mirrored ones give -polar, a rotation too.
+    general = rng.normal(size=(200, 3, 3))
+    general[np.linalg.det(general) < 0, :, 0] *= -1.0  # det > 0
+    u, _, vt = np.linalg.svd(general)
+    x, y, z, w = rotation_quaternions(general).T
+    back = np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
+                     2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+                     2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+                    1).reshape(-1, 3, 3)
+    well = np.linalg.cond(general) < 1e3
+    np.testing.assert_allclose(back[well], (u @ vt)[well], atol=1e-6)
+    assert np.isfinite(rotation_quaternions(np.zeros((3, 3, 3)))).all()  # singular: identity
+    mirrored = rotation_quaternions(-general)
+    np.testing.assert_allclose(np.abs(np.sum(mirrored * rotation_quaternions(general), 1))[well],
+                               1.0, atol=1e-6)  # -(-polar) = polar: the same rotation
+
+
+def test_degenerate_skinning_input_gives_finite_geometry_and_warnings(tmp_path):
+    """A joint scaled to zero (a common way to hide a part), NaN and infinite weights and a
+    NaN joint transform: the loader warns, never raises, and every array it hands out is
+    finite."""
+    source = tmp_path / "bar.usda"
+    skinned_bar_stage(source)
+    stage = Usd.Stage.Open(str(source))
+    anim = UsdSkel.Animation(stage.GetPrimAtPath("/Char/Skel/Anim"))
+    scales = anim.GetScalesAttr()
+    scales.Set(Vt.Vec3hArray([Gf.Vec3h(1, 1, 1), Gf.Vec3h(0, 0, 0)]), 5)
+    scales.Set(Vt.Vec3hArray([Gf.Vec3h(1, 1, 1), Gf.Vec3h(float("nan"), 1, 1)]), 8)
+    binding = UsdSkel.BindingAPI(stage.GetPrimAtPath("/Char/Bar"))
+    weights = list(binding.GetJointWeightsPrimvar().Get())
+    weights[0], weights[5] = float("nan"), float("inf")
+    binding.GetJointWeightsPrimvar().Set(weights)
+    stage.GetRootLayer().Save()
+    scene = StageScene(str(source))
+    for frame in (5, 8):
+        items = [m for m in scene.frame(frame).meshes if m.prim_path == "/Char/Bar"]
+        for item in items:
+            for array in (item.positions, item.normals, item.tangents, item.rest_positions,
+                          item.rest_rotations):
+                assert array is None or np.isfinite(array).all()
+    assert any("joint weights are NaN or infinite" in w for w in scene.warnings)
+    assert any("joint transforms are NaN or infinite" in w for w in scene.warnings)
