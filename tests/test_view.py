@@ -220,12 +220,12 @@ def test_time_sampled_input_is_edited_at_the_current_time(session):
 @pytest.mark.gl
 def test_sparkle_edit_keeps_gpu_geometry_and_changes_the_image(session):
     first = session.converge().copy()
-    uploads = session.fast.meshes.uploads
+    uploads = session.still.meshes.uploads
     source = session.scene_source
     session.set_input(CAR_PAINT, "intensity", 4.0)
     after = session.converge()
     assert session.scene_source is source          # no rebuild for a value change
-    assert session.fast.meshes.uploads == uploads  # no geometry uploaded again
+    assert session.still.meshes.uploads == uploads  # no geometry uploaded again
     assert not np.array_equal(first, after)
 
 

@@ -179,7 +179,9 @@ class Renderer:
 
     def __init__(self, width: int, height: int, ssaa: int = 1, method_override: str | None = None,
                  uber: bool = False, noise: str = "runtime",
-                 sparkle_skip_below: float = SPARKLE_SKIP_BELOW):
+                 sparkle_skip_below: float = SPARKLE_SKIP_BELOW, share: "Renderer | None" = None):
+        """`share`: use that renderer's programs, GPU geometry and textures instead of making
+        new ones (the viewer draws interaction frames and still strips at other sizes)."""
         if width < 1 or height < 1 or ssaa < 1:
             raise ValueError(f"bad render size {width}x{height} ssaa {ssaa}")
         if noise not in NOISE_MODES:
@@ -193,9 +195,13 @@ class Renderer:
         self.sparkle_skip_below = float(sparkle_skip_below)
         self.check_uniforms = os.environ.get(CHECK_UNIFORMS_ENV) == "1"
         self.ctx = gl_context()
-        self.programs = ProgramCache(self.ctx)
-        self.meshes = GpuMeshCache(self.ctx)
-        self.textures = TextureCache(self.ctx)
+        self._owner = share
+        if share is None:
+            self.programs = ProgramCache(self.ctx)
+            self.meshes = GpuMeshCache(self.ctx)
+            self.textures = TextureCache(self.ctx)
+        else:
+            self.programs, self.meshes, self.textures = share.programs, share.meshes, share.textures
         self.stats = RenderStats()
         self._framebuffers: dict[bool, tuple[moderngl.Framebuffer, list[moderngl.Texture]]] = {}
         self._noise_texture: moderngl.Texture | None = None
@@ -272,6 +278,8 @@ class Renderer:
                 if obj is not None:
                     obj.release()
         self._framebuffers.clear()
+        if self._owner is not None:
+            return  # the caches are the owner's to release
         self.meshes.release()
         self.textures.release()
         self.programs.release()
@@ -306,6 +314,8 @@ class Renderer:
         return found
 
     def _noise(self) -> moderngl.Texture:
+        if self._owner is not None:
+            return self._owner._noise()
         if self._noise_texture is None:
             data = noise_texture_data()
             tex = self.ctx.texture3d((RESOLUTION,) * 3, 1, data.tobytes(), dtype="f2")
@@ -317,6 +327,8 @@ class Renderer:
     def _dictionary(self) -> moderngl.Texture:
         """The chermain2020 dictionary (usdsparkle/peers/dictionary.py) as an R32F texture,
         read with texelFetch (the shader interpolates itself, like the reference)."""
+        if self._owner is not None:
+            return self._owner._dictionary()
         if self._dictionary_texture is None:
             from ..peers.dictionary import dictionary
             table = dictionary()

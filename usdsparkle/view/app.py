@@ -61,6 +61,7 @@ class ViewerWindow:
         self.session: ViewerSession | None = None
         self._display = {}
         self._texture: moderngl.Texture | None = None
+        self._textures: dict[tuple[int, int], moderngl.Texture] = {}
         self._buttons = set()
         self._playing = False
         self._last_tick = _time.perf_counter()
@@ -68,7 +69,7 @@ class ViewerWindow:
         self._status = ""
         self._material_index = 0
         self._camera_index = 0
-        self._shown_version = None
+        self._presented_frames = -1
         self.wnd.key_event_func = self._on_key
         self.wnd.mouse_drag_event_func = self._on_drag
         self.wnd.mouse_press_event_func = self._on_press
@@ -79,9 +80,6 @@ class ViewerWindow:
 
     def attach(self, session: ViewerSession) -> None:
         self.session = session
-        w, h = self.viewport_size
-        self._texture = self.ctx.texture((w, h), 4, dtype="f4")
-        self._vao = None
         if session.messages:
             self._status = session.messages[-1]
 
@@ -139,6 +137,15 @@ class ViewerWindow:
             self._status = f"not saved: {exc}"
 
     # -- frames ----------------------------------------------------------------------------
+    def _texture_of(self, width: int, height: int) -> moderngl.Texture:
+        """The display texture of that size (interaction frames are smaller; linear filtering
+        enlarges them)."""
+        tex = self._textures.get((width, height))
+        if tex is None:
+            tex = self._textures[(width, height)] = self.ctx.texture((width, height), 4, dtype="f4")
+            tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
+        return tex
+
     def _program(self, aov: str):
         kind = "normal" if aov == "normal" else ("depth" if aov == "depth" else "color")
         if kind not in self._display:
@@ -152,13 +159,19 @@ class ViewerWindow:
     def present(self) -> None:
         """Show the session's current image with the UI and swap buffers (events are polled)."""
         s = self.session
-        image = s.image()
-        data = np.ascontiguousarray(image[::-1], np.float32)
-        if data.shape[2] == 1:
-            data = np.repeat(data, 4, axis=2)
-        elif data.shape[2] == 3:
-            data = np.concatenate([data, np.ones_like(data[..., :1])], axis=2)
-        self._texture.write(data.tobytes())
+        start = _time.perf_counter()
+        if s.stats.frames == 0:
+            s.draw()
+        image = s.preview if s.preview is not None else s.image()
+        fresh = s.stats.frames != self._presented_frames
+        if fresh:  # a new image: upload it (a converged still view is not uploaded again)
+            data = np.ascontiguousarray(image[::-1], np.float32)
+            if data.shape[2] == 1:
+                data = np.repeat(data, 4, axis=2)
+            elif data.shape[2] == 3:
+                data = np.concatenate([data, np.ones_like(data[..., :1])], axis=2)
+            self._texture = self._texture_of(data.shape[1], data.shape[0])
+            self._texture.write(data.tobytes())
         self.wnd.use()
         self.ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE | moderngl.BLEND)
         self.wnd.fbo.clear(0.1, 0.1, 0.1, 1.0)
@@ -175,6 +188,9 @@ class ViewerWindow:
         self.wnd.fbo.viewport = (0, 0, *self.wnd.buffer_size)
         self._ui()
         self.wnd.swap_buffers()
+        if fresh:
+            s.add_present_ms((_time.perf_counter() - start) * 1000.0)
+            self._presented_frames = s.stats.frames
 
     def tick(self) -> None:
         """One interactive frame: live link, playback, refinement, then present."""
@@ -211,12 +227,13 @@ class ViewerWindow:
         imgui.set_next_window_size((PANEL_WIDTH, h))
         imgui.begin("usdsparkle", flags=imgui.WindowFlags_.no_move | imgui.WindowFlags_.no_resize
                     | imgui.WindowFlags_.no_collapse)
-        stats = s.fast.stats
+        stats = s.last_renderer.stats
         imgui.text(f"{s.path}{' *' if s.dirty else ''}")
         imgui.text(f"frame {s.stats.frame_ms[-1] if s.stats.frame_ms else 0:.0f} ms  "
                    f"samples {s.samples_per_pixel:.1f}/{s.ssaa * s.ssaa}")
         imgui.text(f"triangles {stats.triangles}  draws {stats.draw_calls}  "
                    f"lights {stats.lights_after_culling}")
+        imgui.text(f"interaction frames at 1/{s.interaction_divisor} size")
         self._camera_ui()
         self._time_ui()
         changed, index = imgui.combo("AOV", AOVS.index(s.aov), list(AOVS))

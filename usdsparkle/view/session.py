@@ -37,6 +37,10 @@ from ..scene.errors import SceneError
 from .freecam import FreeCamera
 
 DEFAULT_SSAA = 4
+# Interaction frames are drawn at 1/d of the viewport's width and height, d adapted after each
+# one so that they stay within the budget (15 frames per second, with room for the display).
+INTERACTION_DIVISORS = (1, 2, 3, 4, 6, 8)
+INTERACTION_BUDGET_MS = 50.0
 AOVS = ("beauty", "sparkle", "normal", "depth")
 
 
@@ -69,17 +73,21 @@ class Edit:
 class FrameStats:
     frames: int = 0
     frame_ms: list[float] = field(default_factory=list)
+    interaction_ms: list[float] = field(default_factory=list)  # 1-sample frames
+    refine_ms: list[float] = field(default_factory=list)       # K x K strips
     edit_to_frame_ms: list[float] = field(default_factory=list)
     uploads_first_frame: int | None = None
     uploads: int = 0
 
 
 class ViewerSession:
-    """See the module docstring. `layer`: the edit target (default: the root layer)."""
+    """See the module docstring. `layer`: the edit target (default: the root layer).
+    `interactive_divisor`: draw interaction frames at 1/d size (None: adapt d to the budget)."""
 
     def __init__(self, path: str, *, camera: str | None = None, layer: Sdf.Layer | None = None,
                  resolution: tuple[int, int] = (960, 540), time: float | None = None,
-                 ssaa: int = DEFAULT_SSAA, stage: Usd.Stage | None = None):
+                 ssaa: int = DEFAULT_SSAA, stage: Usd.Stage | None = None,
+                 interactive_divisor: int | None = None):
         self.path = str(path)
         self._camera_arg = camera
         self.scene_source = StageScene(stage if stage is not None else self.path, camera=camera)
@@ -91,11 +99,13 @@ class ViewerSession:
         self.time = self.scene_source.frame_range[0] if time is None else float(time)
         self.aov = "beauty"
         self.exposure = 0.0
-        # Two renderers, one set of GPU caches: 1 sample per pixel while moving, K x K when still.
-        self.fast = Renderer(self.width, self.height, ssaa=1)
+        # Renderers that share one set of GPU caches (programs, geometry, textures): the still
+        # one draws the K x K strips; the interaction ones 1 sample per pixel at 1/d size.
         self.still = Renderer(self.width, self.height, ssaa=self.ssaa)
-        self.still.programs, self.still.meshes, self.still.textures = (
-            self.fast.programs, self.fast.meshes, self.fast.textures)
+        self._interaction: dict[int, Renderer] = {}
+        self.interaction_divisor = 1 if interactive_divisor is None else interactive_divisor
+        self._adapt = interactive_divisor is None
+        self.last_renderer = self.still
         self.free: FreeCamera | None = None
         self.undo_stack: list[Edit] = []
         self.redo_stack: list[Edit] = []
@@ -104,6 +114,7 @@ class ViewerSession:
         self.stats = FrameStats()
         self._scene = None
         self._image: np.ndarray | None = None
+        self._preview: np.ndarray | None = None
         self._strips_done: int | None = None  # None: the next frame is a 1-sample frame
         self._pending_edit: float | None = None
         self._rebuild = False
@@ -364,33 +375,87 @@ class ViewerSession:
         done = self._strips_done / self.strip_count
         return 1.0 + done * (self.ssaa * self.ssaa - 1)
 
+    def _interaction_renderer(self) -> Renderer:
+        d = self.interaction_divisor
+        found = self._interaction.get(d)
+        if found is None:
+            found = Renderer(max(1, self.width // d), max(1, self.height // d), ssaa=1,
+                             share=self.still)
+            self._interaction[d] = found
+        return found
+
+    def _adapt_divisor(self, ms: float) -> None:
+        if not self._adapt:
+            return
+        i = INTERACTION_DIVISORS.index(self.interaction_divisor)
+        if ms > INTERACTION_BUDGET_MS and i + 1 < len(INTERACTION_DIVISORS):
+            self.interaction_divisor = INTERACTION_DIVISORS[i + 1]
+        elif ms < INTERACTION_BUDGET_MS / 4 and i > 0:
+            self.interaction_divisor = INTERACTION_DIVISORS[i - 1]
+
+    def _upscale(self, small: np.ndarray) -> np.ndarray:
+        """Nearest-neighbour enlargement of an interaction frame to the viewport size."""
+        h, w = small.shape[:2]
+        if (w, h) == (self.width, self.height):
+            return small.copy()
+        rows = (np.arange(self.height) * h) // self.height
+        cols = (np.arange(self.width) * w) // self.width
+        return small[rows][:, cols]
+
     def draw(self) -> np.ndarray:
         """Make the next frame; returns the image of the current AOV, (H, W, C) float32.
-        After a change: one sample per pixel; then one strip of the K x K image per call;
-        once converged nothing is drawn again until the next change."""
+        After a change: one sample per pixel (at 1/d size); then one strip of the K x K image
+        per call; once converged nothing is drawn again until the next change."""
         if self._strips_done is not None and self._strips_done >= self.strip_count:
-            return self._image
+            return self.image()
         start = _time.perf_counter()
         scene = self.scene()
-        if self._strips_done is None or self._image is None:
-            self._image = self.fast.render(scene, aovs=(self.aov,))[self.aov].copy()
-            self._strips_done = self.strip_count if self.ssaa == 1 else 0
+        if self._strips_done is None or (self._image is None and self._preview is None):
+            renderer = self._interaction_renderer()
+            self._preview = renderer.render(scene, aovs=(self.aov,))[self.aov]
+            self._image = None  # made from the preview when first needed (image())
+            self._strips_done = 0
+            interaction = True
         else:
+            renderer = self.still
+            image = self.image()
             y0, y1 = self._strip_rows(self._strips_done)
-            self._image[y0:y1] = self.still.render_rows(scene, y0, y1, aovs=(self.aov,))[self.aov]
+            image[y0:y1] = renderer.render_rows(scene, y0, y1, aovs=(self.aov,))[self.aov]
             self._strips_done += 1
+            self._preview = None
+            interaction = False
+        self.last_renderer = renderer
         end = _time.perf_counter()
+        ms = (end - start) * 1000.0
+        if interaction:
+            self._adapt_divisor(ms)
         st = self.stats
         st.frames += 1
-        st.frame_ms.append((end - start) * 1000.0)
-        uploads = self.fast.meshes.uploads + self.fast.textures.uploads
+        st.frame_ms.append(ms)
+        (st.interaction_ms if interaction else st.refine_ms).append(ms)
+        uploads = self.still.meshes.uploads + self.still.textures.uploads
         if st.uploads_first_frame is None:
             st.uploads_first_frame = uploads
         st.uploads = uploads - st.uploads_first_frame
         if self._pending_edit is not None:
             st.edit_to_frame_ms.append((end - self._pending_edit) * 1000.0)
             self._pending_edit = None
-        return self._image
+        return self._image if self._image is not None else self._preview
+
+    @property
+    def preview(self) -> np.ndarray | None:
+        """The last interaction frame at its own (1/d) size while it is what is shown (the
+        window enlarges it on the GPU); None once refinement has started."""
+        return self._preview if self._image is None else None
+
+    def add_present_ms(self, ms: float) -> None:
+        """Count the window's display time of the last frame into its frame time."""
+        st = self.stats
+        if st.frame_ms:
+            st.frame_ms[-1] += ms
+            last = st.interaction_ms if self._strips_done == 0 else st.refine_ms
+            if last:
+                last[-1] += ms
 
     def _strip_rows(self, index: int) -> tuple[int, int]:
         n = self.strip_count
@@ -406,7 +471,13 @@ class ViewerSession:
         return image
 
     def image(self) -> np.ndarray:
-        return self._image if self._image is not None else self.draw()
+        """The viewport image at full size (an interaction frame enlarged, nearest pixel)."""
+        if self._image is None:
+            if self._preview is None:
+                self.draw()
+            if self._image is None:
+                self._image = self._upscale(self._preview)
+        return self._image
 
     def screenshot(self, path: str | os.PathLike) -> None:
         """Write the viewport image (no UI) with render's writer and metadata (EXR: linear
@@ -426,11 +497,18 @@ class ViewerSession:
                     world_to_camera=np.linalg.inv(scene.camera.camera_to_world))
 
     def stats_json(self) -> dict:
-        ms = np.asarray(self.stats.frame_ms or [0.0])
+        """The `--stats` report (docs/viewer.md)."""
+        def summary(values):
+            ms = np.asarray(values or [0.0])
+            return {"mean": float(ms.mean()), "p95": float(np.percentile(ms, 95)),
+                    "max": float(ms.max()), "count": len(values)}
+
         return {
             "frames": self.stats.frames,
-            "frame_ms": {"mean": float(ms.mean()), "p95": float(np.percentile(ms, 95)),
-                         "max": float(ms.max())},
+            "frame_ms": summary(self.stats.frame_ms),
+            "interaction_frame_ms": summary(self.stats.interaction_ms),
+            "refine_frame_ms": summary(self.stats.refine_ms),
+            "interaction_divisor": self.interaction_divisor,
             "edit_to_frame_ms": [float(x) for x in self.stats.edit_to_frame_ms],
             "gpu_uploads_after_first_frame": int(self.stats.uploads),
             "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
@@ -440,4 +518,6 @@ class ViewerSession:
         if self._listener is not None:
             self._listener.Revoke()
             self._listener = None
-        self.fast.release()
+        for renderer in self._interaction.values():
+            renderer.release()
+        self.still.release()
