@@ -89,7 +89,8 @@ def view(scene: str, camera: str | None, layer_arg: str | None, resolution: str,
         else:
             try:
                 check_steps(session, steps)
-                run_steps(session, steps, present=window.present)
+                run_steps(session, steps, present=window.present,
+                          window_screenshot=window.window_screenshot)
             except StepError as exc:
                 raise ProblemsFound(f"--script {script_path}: {exc}") from None
         if stats_path is not None:

@@ -6,6 +6,7 @@ out vec4 f_color;
 uniform sampler2D u_image;
 uniform float u_exposureScale;
 uniform float u_depthMax;
+uniform float u_dividerX;  // compare split: window x of the divider line (< 0: none)
 
 vec3 srgbEncode(vec3 c) {
     c = clamp(c, 0.0, 1.0);
@@ -21,4 +22,5 @@ void main() {
 #else
     f_color = vec4(srgbEncode(texel.rgb * u_exposureScale), 1.0);
 #endif
+    if (u_dividerX >= 0.0 && abs(gl_FragCoord.x - u_dividerX) < 1.0) f_color = vec4(1.0);
 }

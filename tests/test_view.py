@@ -245,3 +245,71 @@ def test_external_edit_on_disk_is_reloaded_keeping_the_camera(session, showroom)
     assert attr.Get() == 3
     np.testing.assert_array_equal(session.scene().camera.camera_to_world, camera)
     assert not np.array_equal(session.converge(), before)
+
+
+@needs_extra
+@needs_xvfb
+@pytest.mark.gl
+def test_window_shows_the_viewport_image(tmp_path):
+    """The window's own pixels, read back from its framebuffer, are the viewport screenshot."""
+    import OpenImageIO as oiio
+    viewport, window = tmp_path / "viewport.png", tmp_path / "window.png"
+    steps = [{"converge": True}, {"screenshot": str(viewport)},
+             {"window_screenshot": str(window)}]
+    result = _cli("view", str(SHOWROOM), "--resolution", "160x90", "--ssaa", "2",
+                  "--script", str(_script(tmp_path, steps)))
+    assert result.returncode == 0, result.stderr
+    shown = oiio.ImageBuf(str(window)).get_pixels(oiio.UINT8).astype(int)
+    wanted = oiio.ImageBuf(str(viewport)).get_pixels(oiio.UINT8).astype(int)
+    assert shown.shape[0] == 90 and shown.shape[1] > 160  # the panel is right of the view
+    opaque = wanted[..., 3] == 255  # PNG colour of partly covered pixels is un-premultiplied
+    assert opaque.mean() > 0.5
+    difference = np.abs(shown[:, :160, :3] - wanted[..., :3]).max(axis=-1)
+    assert difference[opaque].max() <= 1  # 8-bit rounding of the same sRGB curve
+
+
+@pytest.mark.gl
+def test_pick_names_prim_material_method_and_variant(session):
+    session.draw()
+    picked = session.pick(48, 27)
+    assert picked.prim_path == "/World/Car/Body" and picked.material == CAR_PAINT
+    assert picked.method == "multigrid" and "quality=footprint" in picked.variant
+    lo, hi = picked.bounds
+    assert np.all(hi > lo)
+    session.frame_box(picked.bounds)
+    assert session.free is not None
+    np.testing.assert_allclose(session.free.centre, 0.5 * (lo + hi))
+
+
+@pytest.mark.gl
+def test_compare_split_draws_the_other_method_right_of_the_divider(session):
+    from usdsparkle.render import Renderer
+    from usdsparkle.view.session import EditError
+    session.set_compare("method", "none", divider=0.5)
+    split = session.converge().copy()
+    scene = session.scene()
+    authored = Renderer(96, 54, ssaa=2).render(scene)["beauty"]
+    plain = Renderer(96, 54, ssaa=2).render(session._compared(scene))["beauty"]
+    np.testing.assert_array_equal(split[:, :48], authored[:, :48])
+    np.testing.assert_array_equal(split[:, 48:], plain[:, 48:])
+    assert not np.array_equal(authored[:, 48:], plain[:, 48:])  # the sparkle is there
+    with pytest.raises(EditError, match="choose from"):
+        session.set_compare("quality", "sharp")
+
+
+@pytest.mark.gl
+def test_interaction_frames_shrink_while_over_budget_and_grow_back(showroom):
+    from usdsparkle.view.session import INTERACTION_BUDGET_MS, ViewerSession
+    s = ViewerSession(str(showroom), resolution=(96, 54), ssaa=2)
+    try:
+        s._adapt_divisor(INTERACTION_BUDGET_MS * 2)
+        s._adapt_divisor(INTERACTION_BUDGET_MS * 2)
+        assert s.interaction_divisor == 3
+        s.orbit(5, 0)
+        s.draw()
+        assert s.preview.shape[:2] == (54 // 3, 96 // 3)
+        assert s.image().shape[:2] == (54, 96)  # shown enlarged
+        s._adapt_divisor(INTERACTION_BUDGET_MS / 10)
+        assert s.interaction_divisor == 2
+    finally:
+        s.close()

@@ -294,6 +294,11 @@ class Renderer:
         """The keys the scene's draws would use (no drawing)."""
         return [d.key for d in self._prepare(scene, aovs_on=False)]
 
+    def variant_key_of(self, scene: Scene, index: int) -> VariantKey | None:
+        """The key scene.meshes[index] is drawn with (None: it is not drawn)."""
+        item = scene.meshes[index]
+        return next((d.key for d in self._prepare(scene, aovs_on=False) if d.item is item), None)
+
     # ---------------------------------------------------------------- frame setup
     @staticmethod
     def _check_aovs(aovs) -> tuple[str, ...]:

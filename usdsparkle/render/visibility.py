@@ -35,8 +35,10 @@ def _program(ctx: moderngl.Context) -> CompiledProgram:
     return _PROGRAM[id(ctx)]
 
 
-def render_visibility(scene: Scene, width: int, height: int, ssaa: int = 1) -> dict[str, np.ndarray]:
-    """Per-sample ids, barycentrics and positions (see the module doc)."""
+def render_visibility(scene: Scene, width: int, height: int, ssaa: int = 1,
+                      meshes: GpuMeshCache | None = None) -> dict[str, np.ndarray]:
+    """Per-sample ids, barycentrics and positions (see the module doc). `meshes`: a GPU
+    geometry cache to draw from (a renderer's; the viewer's picking), else a temporary one."""
     ctx = gl_context()
     program = _program(ctx).program
     w, h = width * ssaa, height * ssaa
@@ -45,7 +47,9 @@ def render_visibility(scene: Scene, width: int, height: int, ssaa: int = 1) -> d
     pos = ctx.texture((w, h), 4, dtype="f4")
     depth = ctx.depth_renderbuffer((w, h))
     fbo = ctx.framebuffer(color_attachments=[ids, bary, pos], depth_attachment=depth)
-    meshes = GpuMeshCache(ctx)
+    own_meshes = meshes is None
+    meshes = GpuMeshCache(ctx) if own_meshes else meshes
+    meshes.begin_frame()
     try:
         fbo.use()
         fbo.viewport = (0, 0, w, h)
@@ -84,7 +88,8 @@ def render_visibility(scene: Scene, width: int, height: int, ssaa: int = 1) -> d
     finally:
         for obj in (fbo, ids, bary, pos, depth):
             obj.release()
-        meshes.release()
+        if own_meshes:
+            meshes.release()
     hit = id_data[..., 3] == 1
     return {
         "item": np.where(hit, id_data[..., 0], -1).astype(np.int32),

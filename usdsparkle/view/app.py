@@ -16,12 +16,13 @@ import time as _time
 import moderngl
 import numpy as np
 
-from ..params import PARAMETERS
+from ..params import METHODS, PARAMETERS, QUALITIES
 from ..render.context import adopt_context
 from ..render.variants import compile_program
 from .session import AOVS, EditError, ViewerSession
 
 PANEL_WIDTH = 380
+DIVIDER_GRAB_PIXELS = 4
 TUMBLE_DEGREES_PER_PIXEL = 0.25
 DOLLY_PER_PIXEL = 0.005      # right drag: distance x exp(-0.005 per pixel)
 DOLLY_PER_WHEEL_STEP = 0.9
@@ -70,6 +71,8 @@ class ViewerWindow:
         self._material_index = 0
         self._camera_index = 0
         self._presented_frames = -1
+        self._press_at, self._dragged, self._moving_divider = (0, 0), False, False
+        self._picked = None
         self.wnd.key_event_func = self._on_key
         self.wnd.mouse_drag_event_func = self._on_drag
         self.wnd.mouse_press_event_func = self._on_press
@@ -91,15 +94,32 @@ class ViewerWindow:
         self.gui.mouse_press_event(x, y, button)
         if self._in_viewport(x) and not self.imgui.get_io().want_capture_mouse:
             self._buttons.add(button)
+            self._press_at, self._dragged = (x, y), False
+            s = self.session
+            near_divider = s.compare is not None and \
+                abs(x - s.divider * self.viewport_size[0]) <= DIVIDER_GRAB_PIXELS
+            self._moving_divider = near_divider and button == self.wnd.mouse.left
 
     def _on_release(self, x, y, button):
         self.gui.mouse_release_event(x, y, button)
+        clicked = button in self._buttons and not self._dragged
         self._buttons.discard(button)
+        if clicked and button == self.wnd.mouse.left and not self._moving_divider:
+            self._pick(int(x), int(y))
+        self._moving_divider = False
+
+    def _pick(self, x: int, y: int) -> None:
+        self._picked = self.session.pick(x, y)
+        self._status = "" if self._picked is not None else f"pixel {x}, {y}: background"
 
     def _on_drag(self, x, y, dx, dy):
         self.gui.mouse_drag_event(x, y, dx, dy)
         mouse = self.wnd.mouse
-        if mouse.left in self._buttons:
+        self._dragged = self._dragged or bool(dx or dy)
+        if self._moving_divider:
+            s = self.session
+            s.set_compare(*s.compare, divider=x / self.viewport_size[0])
+        elif mouse.left in self._buttons:
             self.session.orbit(dx * TUMBLE_DEGREES_PER_PIXEL, dy * TUMBLE_DEGREES_PER_PIXEL)
         elif mouse.middle in self._buttons:
             self.session.pan(dx, dy)
@@ -143,7 +163,8 @@ class ViewerWindow:
         tex = self._textures.get((width, height))
         if tex is None:
             tex = self._textures[(width, height)] = self.ctx.texture((width, height), 4, dtype="f4")
-            tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
+            full = (width, height) == self.viewport_size  # shown 1:1, texel for pixel
+            tex.filter = (moderngl.NEAREST,) * 2 if full else (moderngl.LINEAR,) * 2
         return tex
 
     def _program(self, aov: str):
@@ -184,6 +205,8 @@ class ViewerWindow:
             program["u_exposureScale"].value = 2.0 ** s.exposure
         if "u_depthMax" in program:
             program["u_depthMax"].value = float(max(image[..., 0].max(), 1e-6))
+        if "u_dividerX" in program:
+            program["u_dividerX"].value = (s.divider * w) if s.compare is not None else -1.0
         vao.render(moderngl.TRIANGLES, vertices=3)
         self.wnd.fbo.viewport = (0, 0, *self.wnd.buffer_size)
         self._ui()
@@ -191,6 +214,23 @@ class ViewerWindow:
         if fresh:
             s.add_present_ms((_time.perf_counter() - start) * 1000.0)
             self._presented_frames = s.stats.frames
+
+    def window_screenshot(self, path) -> None:
+        """Write what the window shows (viewport and panel) as an 8-bit sRGB PNG."""
+        import OpenImageIO as oiio
+
+        from ..atomic import atomic_path
+
+        w, h = self.wnd.buffer_size
+        data = np.frombuffer(self.wnd.fbo.read(viewport=(0, 0, w, h), components=3),
+                             np.uint8).reshape(h, w, 3)[::-1]
+        spec = oiio.ImageSpec(w, h, 3, oiio.UINT8)
+        with atomic_path(path) as tmp:
+            out = oiio.ImageOutput.create(str(tmp))
+            if out is None or not out.open(str(tmp), spec) or not out.write_image(
+                    np.ascontiguousarray(data)):
+                raise OSError(f"{path}: cannot write the window image ({oiio.geterror()})")
+            out.close()
 
     def tick(self) -> None:
         """One interactive frame: live link, playback, refinement, then present."""
@@ -242,6 +282,8 @@ class ViewerWindow:
         changed, exposure = imgui.slider_float("exposure", s.exposure, -8.0, 8.0)
         if changed:
             s.exposure = exposure
+        self._compare_ui()
+        self._pick_ui()
         imgui.separator()
         self._material_ui()
         if self._status:
@@ -250,6 +292,32 @@ class ViewerWindow:
         imgui.end()
         imgui.render()
         self.gui.render(imgui.get_draw_data())
+
+    def _compare_ui(self) -> None:
+        imgui, s = self.imgui, self.session
+        kinds = ["off", "method", "quality"]
+        current = 0 if s.compare is None else kinds.index(s.compare[0])
+        changed, index = imgui.combo("compare", current, kinds)
+        if changed:
+            kind = None if index == 0 else kinds[index]
+            value = None if kind is None else (METHODS if kind == "method" else QUALITIES)[0]
+            s.set_compare(kind, value, s.divider)
+        if s.compare is not None:
+            choices = list(METHODS if s.compare[0] == "method" else QUALITIES)
+            changed, index = imgui.combo("right side", choices.index(s.compare[1]), choices)
+            if changed:
+                s.set_compare(s.compare[0], choices[index], s.divider)
+            imgui.text_wrapped("left: as authored; drag the divider in the view")
+
+    def _pick_ui(self) -> None:
+        imgui, p = self.imgui, self._picked
+        if p is None:
+            imgui.text("click the view to pick a prim")
+            return
+        imgui.text_wrapped(f"prim {p.prim_path}\nmaterial {p.material or '(none)'}\n"
+                           f"method {p.method}\nvariant {p.variant}")
+        if imgui.button("frame picked"):
+            self.session.frame_box(p.bounds)
 
     def _camera_ui(self) -> None:
         imgui, s = self.imgui, self.session

@@ -11,6 +11,7 @@ Each step is an object with one key:
   {"save": true}       write the edit layer (atomically, as `usdsparkle author` does)
   {"converge": true}   draw until the K x K image is complete
   {"screenshot": PATH} write the viewport (no UI) as EXR or PNG, as `usdsparkle render` does
+  {"window_screenshot": PATH}  write the whole window, panel included, as an sRGB PNG
   {"quit": true}       stop here
 
 `parse_script` checks the form of every step first (ScriptError: exit 2, with the step's index);
@@ -28,7 +29,7 @@ from ..render.imagefile import IMAGE_EXTENSIONS
 from .session import EditError, ViewerSession
 
 STEP_KINDS = ("wait", "set", "time", "orbit", "dolly", "undo", "redo", "save", "converge",
-              "screenshot", "quit")
+              "screenshot", "window_screenshot", "quit")
 
 
 class ScriptError(ValueError):
@@ -73,6 +74,9 @@ def _check_step(index: int, step: Any) -> tuple[str, Any]:
         if not (isinstance(arg, dict) and set(arg) == {"material", "input", "value"}
                 and isinstance(arg["material"], str) and isinstance(arg["input"], str)):
             bad = 'an object {"material": PATH, "input": NAME, "value": V}'
+    elif kind == "window_screenshot" and not (isinstance(arg, str)
+                                              and Path(arg).suffix.lower() == ".png"):
+        bad = "a .png path"
     if bad:
         raise ScriptError(f"{where} ({kind}): expected {bad}, got {json.dumps(arg)[:80]}")
     return kind, arg
@@ -110,8 +114,10 @@ def check_steps(session: ViewerSession, steps: list[tuple[str, Any]]) -> None:
 
 
 def run_steps(session: ViewerSession, steps: list[tuple[str, Any]],
-              present: Callable[[], None] | None = None) -> None:
-    """Run the steps. `present` is called after each drawn frame (the window shows it)."""
+              present: Callable[[], None] | None = None,
+              window_screenshot: Callable[[str], None] | None = None) -> None:
+    """Run the steps. `present` is called after each drawn frame (the window shows it);
+    `window_screenshot(path)` writes the window (needed by that step)."""
     def frame():
         session.draw()
         if present is not None:
@@ -142,6 +148,12 @@ def run_steps(session: ViewerSession, steps: list[tuple[str, Any]],
                     frame()
             elif kind == "screenshot":
                 session.screenshot(arg)
+            elif kind == "window_screenshot":
+                if window_screenshot is None:
+                    raise StepError(f"step {index} ({kind}): no window to capture")
+                if present is not None:
+                    present()
+                window_screenshot(arg)
             elif kind == "quit":
                 return
         except EditError as exc:

@@ -28,7 +28,7 @@ from pxr import Sdf, Tf, Usd, UsdGeom, UsdShade
 
 from ..atomic import save_layer_atomically
 from ..material import author_sparkle_input, authoring_clashes, has_sparkle
-from ..params import SPEC_BY_NAME, parse_value
+from ..params import METHODS, QUALITIES, SPEC_BY_NAME, parse_value
 from ..render import Renderer
 from ..batch import RenderJob, aov_pixels, frame_metadata, scene_mtime_ns
 from ..render.imagefile import write_image
@@ -70,6 +70,18 @@ class Edit:
 
 
 @dataclass
+class Pick:
+    """What a viewport pixel shows: the prim, its bound material, that material's sparkle
+    method and the shader variant the prim is drawn with."""
+
+    prim_path: str
+    material: str | None
+    method: str
+    variant: str
+    bounds: tuple[np.ndarray, np.ndarray]   # world box of the picked prim, metres
+
+
+@dataclass
 class FrameStats:
     frames: int = 0
     frame_ms: list[float] = field(default_factory=list)
@@ -98,6 +110,8 @@ class ViewerSession:
         self.ssaa = int(ssaa)
         self.time = self.scene_source.frame_range[0] if time is None else float(time)
         self.aov = "beauty"
+        self.compare: tuple[str, str] | None = None
+        self.divider = 0.5
         self.exposure = 0.0
         # Renderers that share one set of GPU caches (programs, geometry, textures): the still
         # one draws the K x K strips; the interaction ones 1 sample per pixel at 1/d size.
@@ -296,6 +310,64 @@ class ViewerSession:
     def _time_code(self) -> Usd.TimeCode:
         return Usd.TimeCode(self.time)
 
+    # -- compare and picking ---------------------------------------------------------------
+    def set_compare(self, kind: str | None, value: str | None = None,
+                    divider: float = 0.5) -> None:
+        """Split view: the right of `divider` (a fraction of the width) draws every sparkle
+        material with method (kind "method") or quality mode (kind "quality") `value`; the left
+        as authored. kind None: no split."""
+        if kind is not None:
+            choices = {"method": METHODS, "quality": QUALITIES}.get(kind)
+            if choices is None:
+                raise EditError(f"compare {kind!r}: choose method or quality")
+            if value not in choices:
+                raise EditError(f"compare {kind} {value!r}: choose from {', '.join(choices)}")
+        self.compare = None if kind is None else (kind, value)
+        self.divider = min(max(float(divider), 0.0), 1.0)
+        self._moved()
+
+    def _compared(self, scene):
+        """The scene with every sparkle material switched to the compare setting."""
+        kind, value = self.compare
+        field_name = "method" if kind == "method" else "quality"
+        materials = {path: (replace(m, sparkle=m.sparkle.replace(**{field_name: value}))
+                            if m.sparkle is not None else m)
+                     for path, m in scene.materials.items()}
+        return replace(scene, materials=materials)
+
+    def _split(self, render, scene) -> np.ndarray:
+        """render(scene) as authored, its columns right of the divider from the compare scene."""
+        left = render(scene)
+        if self.compare is None:
+            return left
+        right = render(self._compared(scene))
+        column = int(round(self.divider * left.shape[1]))
+        out = left.copy()
+        out[:, column:] = right[:, column:]
+        return out
+
+    def pick(self, x: int, y: int) -> Pick | None:
+        """What viewport pixel (x, y) (0, 0 = top left) shows; None for the background."""
+        scene = self.scene()
+        if not (0 <= x < self.width and 0 <= y < self.height):
+            return None
+        from ..render.renderer import effective_method
+        from ..render.visibility import render_visibility
+        ids = render_visibility(scene, self.width, self.height, 1, meshes=self.still.meshes)
+        index = int(ids["item"][y, x])
+        if index < 0:
+            return None
+        item = scene.meshes[index]
+        material = scene.materials.get(item.material_path) if item.material_path else None
+        key = self.still.variant_key_of(scene, index)
+        return Pick(item.prim_path, item.material_path, effective_method(material, None),
+                    key.label() if key is not None else "not drawn", _world_box(item))
+
+    def frame_box(self, bounds: tuple[np.ndarray, np.ndarray]) -> None:
+        """Frame a box (e.g. the picked prim's) with the free camera."""
+        self._free_camera().frame(*bounds)
+        self._moved()
+
     # -- stage changes ---------------------------------------------------------------------
     def _on_objects_changed(self, notice, sender) -> None:
         """A value on a material or light: read the frame again (GPU geometry and textures
@@ -412,7 +484,8 @@ class ViewerSession:
         scene = self.scene()
         if self._strips_done is None or (self._image is None and self._preview is None):
             renderer = self._interaction_renderer()
-            self._preview = renderer.render(scene, aovs=(self.aov,))[self.aov]
+            self._preview = self._split(
+                lambda sc: renderer.render(sc, aovs=(self.aov,))[self.aov], scene)
             self._image = None  # made from the preview when first needed (image())
             self._strips_done = 0
             interaction = True
@@ -420,7 +493,8 @@ class ViewerSession:
             renderer = self.still
             image = self.image()
             y0, y1 = self._strip_rows(self._strips_done)
-            image[y0:y1] = renderer.render_rows(scene, y0, y1, aovs=(self.aov,))[self.aov]
+            image[y0:y1] = self._split(
+                lambda sc: renderer.render_rows(sc, y0, y1, aovs=(self.aov,))[self.aov], scene)
             self._strips_done += 1
             self._preview = None
             interaction = False
@@ -521,3 +595,19 @@ class ViewerSession:
         for renderer in self._interaction.values():
             renderer.release()
         self.still.release()
+
+
+def _world_box(item) -> tuple[np.ndarray, np.ndarray]:
+    """World bounds of a MeshItem (all its instances), metres."""
+    p = np.asarray(item.positions, float).reshape(-1, 3)
+    if not len(p):
+        origin = np.asarray(item.local_to_world, float)[:3, 3]
+        return origin, origin
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    corners = np.array([[x, y, z, 1.0] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                        for z in (lo[2], hi[2])])
+    inst = (np.eye(4)[None] if item.instance_transforms is None
+            else np.asarray(item.instance_transforms, float).reshape(-1, 4, 4))
+    world = np.asarray(item.local_to_world, float)[None] @ inst
+    pts = (world @ corners.T).transpose(0, 2, 1)[..., :3].reshape(-1, 3)
+    return pts.min(axis=0), pts.max(axis=0)
