@@ -305,11 +305,35 @@ def test_interaction_frames_shrink_while_over_budget_and_grow_back(showroom):
         s._adapt_divisor(INTERACTION_BUDGET_MS * 2)
         s._adapt_divisor(INTERACTION_BUDGET_MS * 2)
         assert s.interaction_divisor == 3
-        s.orbit(5, 0)
-        s.draw()
-        assert s.preview.shape[:2] == (54 // 3, 96 // 3)
-        assert s.image().shape[:2] == (54, 96)  # shown enlarged
         s._adapt_divisor(INTERACTION_BUDGET_MS / 10)
         assert s.interaction_divisor == 2
     finally:
         s.close()
+    fixed = ViewerSession(str(showroom), resolution=(96, 54), ssaa=2, interactive_divisor=3)
+    try:
+        fixed.orbit(5, 0)
+        fixed.draw()
+        assert fixed.preview.shape[:2] == (54 // 3, 96 // 3)
+        assert fixed.image().shape[:2] == (54, 96)  # shown enlarged
+        fixed.draw()  # refinement starts: the full-size image replaces the preview
+        assert fixed.preview is None and fixed.interaction_divisor == 3
+    finally:
+        fixed.close()
+
+
+def test_free_camera_starts_where_the_stage_camera_is():
+    from usdsparkle.scene import StageScene
+    from usdsparkle.view.freecam import FreeCamera
+    frame = StageScene(str(SHOWROOM)).frame()
+    free = FreeCamera.from_camera(frame.camera, frame.up_axis, frame.bounds_min, frame.bounds_max)
+    # Equal up to the stage camera's float32 roll (the free camera has none).
+    np.testing.assert_allclose(free.camera().camera_to_world, frame.camera.camera_to_world,
+                               atol=1e-6)
+    before = free.camera().position
+    free.orbit(90.0, 0.0)  # a quarter turn about the up axis keeps height and distance
+    after = free.camera().position
+    assert after[1] == pytest.approx(before[1])
+    assert np.linalg.norm(after - free.centre) == pytest.approx(free.distance)
+    assert np.dot(after - free.centre, before - free.centre) == pytest.approx(0.0, abs=1e-6)
+    free.dolly(0.5)
+    assert np.linalg.norm(free.camera().position - free.centre) == pytest.approx(free.distance)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import time as _time
+from pathlib import Path
 
 import moderngl
 import numpy as np
@@ -268,7 +269,11 @@ class ViewerWindow:
         imgui.begin("usdsparkle", flags=imgui.WindowFlags_.no_move | imgui.WindowFlags_.no_resize
                     | imgui.WindowFlags_.no_collapse)
         stats = s.last_renderer.stats
-        imgui.text(f"{s.path}{' *' if s.dirty else ''}")
+        imgui.text(f"{Path(s.path).name}{' *' if s.dirty else ''}  (edits: "
+                   f"{Path(s.layer.realPath or s.layer.identifier).name})")
+        if imgui.is_item_hovered():
+            imgui.set_tooltip(f"{s.path}\nedit target {s.layer.identifier}"
+                              + ("\n* unsaved edits (Ctrl+S saves)" if s.dirty else ""))
         imgui.text(f"frame {s.stats.frame_ms[-1] if s.stats.frame_ms else 0:.0f} ms  "
                    f"samples {s.samples_per_pixel:.1f}/{s.ssaa * s.ssaa}")
         imgui.text(f"triangles {stats.triangles}  draws {stats.draw_calls}  "

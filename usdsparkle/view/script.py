@@ -119,6 +119,7 @@ def run_steps(session: ViewerSession, steps: list[tuple[str, Any]],
     """Run the steps. `present` is called after each drawn frame (the window shows it);
     `window_screenshot(path)` writes the window (needed by that step)."""
     def frame():
+        session.poll_files()  # the live link works in scripted sessions too
         session.draw()
         if present is not None:
             present()
