@@ -334,6 +334,8 @@ def test_free_camera_starts_where_the_stage_camera_is():
     after = free.camera().position
     assert after[1] == pytest.approx(before[1])
     assert np.linalg.norm(after - free.centre) == pytest.approx(free.distance)
-    assert np.dot(after - free.centre, before - free.centre) == pytest.approx(0.0, abs=1e-6)
+    horizontal = np.array([1.0, 0.0, 1.0])  # Y up: the offsets' ground-plane parts turn 90 degrees
+    assert np.dot((after - free.centre) * horizontal, (before - free.centre) * horizontal) == \
+        pytest.approx(0.0, abs=1e-6)
     free.dolly(0.5)
     assert np.linalg.norm(free.camera().position - free.centre) == pytest.approx(free.distance)
