@@ -16,23 +16,36 @@
 #endif
 #define SPARKLE_LEVELS 96          // levels z = 0 .. 95 cover camera distances up to ~1e10 m
 
-uniform float u_spScale;           // p_s
-uniform float u_spViewInfluence;   // p_v
-uniform float u_spJitter;          // p_n
-uniform float u_spNoiseRatio;      // p_d / p_s
-uniform float u_spTau;             // size * p_s^2 / 75000
-uniform float u_spPeak;
-uniform float u_spFalloff;
-uniform float u_spColorVariation;
-uniform float u_spFadeDistance;
-uniform vec3 u_spRs[SPARKLE_MAX_SEEDS];    // r_s = pcg3d(seed, s, 0) / 2^32 - 0.5 (CPU)
-uniform uint u_spSeed;
-uniform float u_spPow13[SPARKLE_LEVELS];   // 1.3^z, computed in float64 on the CPU
+// SPARKLE_PARAMETER is `uniform` here; the MaterialX node build (mtlx/sparkle_bsdf.glsl)
+// defines it empty, making these globals that its node inputs fill.
+#ifndef SPARKLE_PARAMETER
+#define SPARKLE_PARAMETER uniform
+#endif
+#ifndef SPARKLE_POW13_TABLE
+#define SPARKLE_POW13_TABLE 1
+#endif
+SPARKLE_PARAMETER float u_spScale;           // p_s
+SPARKLE_PARAMETER float u_spViewInfluence;   // p_v
+SPARKLE_PARAMETER float u_spJitter;          // p_n
+SPARKLE_PARAMETER float u_spNoiseRatio;      // p_d / p_s
+SPARKLE_PARAMETER float u_spTau;             // size * p_s^2 / 75000
+SPARKLE_PARAMETER float u_spPeak;
+SPARKLE_PARAMETER float u_spFalloff;
+SPARKLE_PARAMETER float u_spColorVariation;
+SPARKLE_PARAMETER float u_spFadeDistance;
+SPARKLE_PARAMETER vec3 u_spRs[SPARKLE_MAX_SEEDS];    // r_s = pcg3d(seed, s, 0) / 2^32 - 0.5 (CPU)
+SPARKLE_PARAMETER uint u_spSeed;
+#if SPARKLE_POW13_TABLE
+SPARKLE_PARAMETER float u_spPow13[SPARKLE_LEVELS];   // 1.3^z, computed in float64 on the CPU
+float sparklePow13(int z) { return u_spPow13[z]; }
+#else
+float sparklePow13(int z) { return pow(1.3, float(z)); }  // the MaterialX node: no CPU table
+#endif
 // Ward (eq 11), log-space: log k_s (-1e4 for k_s = 0), 1/a_x, 1/a_y, log(4 pi a_x a_y).
-uniform float u_spLogKs;
-uniform float u_spInvAx;
-uniform float u_spInvAy;
-uniform float u_spLog4PiAxAy;
+SPARKLE_PARAMETER float u_spLogKs;
+SPARKLE_PARAMETER float u_spInvAx;
+SPARKLE_PARAMETER float u_spInvAy;
+SPARKLE_PARAMETER float u_spLog4PiAxAy;
 
 #if WITH_WORLD_SPACE
 // World sparkle space: the grid coordinate k * P_world needs more digits than float32 has
@@ -159,7 +172,7 @@ vec3 flakeTerm(vec3 cellFrac, float jitter, vec3 t, vec3 tScaled, uvec3 cellHash
 vec3 sparkleIntensity(vec3 P, vec3 viewDir, vec3 N, vec3 rel, float dist) {
     // Level (eq 2). 10 zeta = 1.3^z - 2, so k_i = p_s l_i = p_s (1.2 + 5 i) / (1.3^z - 2).
     int z = clamp(int(floor(log2(0.3 * dist + 3.0) / 0.37851162325)), 0, SPARKLE_LEVELS - 1);
-    float tenZeta = u_spPow13[z] - 2.0;
+    float tenZeta = sparklePow13(z) - 2.0;
     // Remapped view vector (eq 3).
     vec3 v = (0.1 * tenZeta) * viewDir;
     v = sign(v) * fract(abs(v));

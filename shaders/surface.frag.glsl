@@ -294,7 +294,13 @@ void main() {
 #endif
     color += sparkle;
 
+#if SPARKLE_ONLY
+    // Over a MaterialX surface (render/mtlx_draw.py): added onto the beauty the MaterialX
+    // program drew, so only the sparkle goes in (alpha stays that of the surface).
+    o_beauty = vec4(sparkle * alpha, 0.0);
+#else
     o_beauty = vec4(color * alpha + specular, alpha);  // premultiplied
+#endif
 #if WITH_AOVS
     o_sparkle = vec4(sparkle * alpha, alpha);
     o_normal = vec4(N * alpha, alpha);

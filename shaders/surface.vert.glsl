@@ -64,6 +64,10 @@ flat out vec3 v_objPixelY;
 flat out vec3 v_objToCamera;
 #endif
 
+// The MaterialX vertex stage (mtlx/mtlx.vert.glsl) computes gl_Position by the same
+// expression, so the additive sparkle pass over a MaterialX surface meets its depth exactly.
+invariant gl_Position;
+
 void main() {
     vec4 rel = in_camrelModel * vec4(in_position, 1.0);
     mat3 linear = mat3(in_camrelModel);

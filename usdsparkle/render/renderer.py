@@ -31,6 +31,9 @@ from .camera import clip_range, projection, view_rotation
 from .context import gl_context
 from .gpu_mesh import GpuMesh, GpuMeshCache
 from .lights import cull_lights, default_camera_light, pack_lights, strongest_lights
+from .mtlx_draw import (EnvironmentMaps, MtlxProgram, MtlxPrograms, bind_images, light_data,
+                        set_lights)
+from .mtlx_draw import MAX_MTLX_LIGHTS
 from .noise_texture import RESOLUTION, noise_texture_data
 from . import primvars
 from .pcg import seed_vectors
@@ -87,6 +90,8 @@ class _Draw:
     sort_distance: float
     bounds: tuple[np.ndarray, np.ndarray]  # world box (lo, hi), metres
     primvar_layout: tuple[tuple[str, str], ...] = ()  # (input, primvar) fed per vertex
+    mtlx: MtlxProgram | None = None    # MaterialX surface program; `key` is then the additive
+    mtlx_pass: bool = False            # sparkle/AOV pass drawn after it (when mtlx_pass)
 
 
 # Debug check (the test suite turns it on through this variable, tests/conftest.py): after a
@@ -123,8 +128,11 @@ def _write(program: moderngl.Program, name: str, value, dtype: str = "f4") -> No
     uniform.write(arr[:n].tobytes())
 
 
-def shading_label(material: MaterialData) -> str:
+def shading_label(material: MaterialData, mtlx: MtlxProgram | None) -> str:
     """How a material is drawn, for `render`'s once-per-material line."""
+    if mtlx is not None:
+        return (f"{material.shading} ({material.mtlx_shader}), MaterialXGenGlsl program "
+                f"{mtlx.surface.digest[:10]}")
     if material.mtlx_shader is not None:
         return f"{material.shading} ({material.mtlx_shader}), through its UsdPreviewSurface mapping"
     return material.shading
@@ -179,9 +187,12 @@ class Renderer:
 
     def __init__(self, width: int, height: int, ssaa: int = 1, method_override: str | None = None,
                  uber: bool = False, noise: str = "runtime",
-                 sparkle_skip_below: float = SPARKLE_SKIP_BELOW, share: "Renderer | None" = None):
+                 sparkle_skip_below: float = SPARKLE_SKIP_BELOW, share: "Renderer | None" = None,
+                 materialx: bool = True):
         """`share`: use that renderer's programs, GPU geometry and textures instead of making
-        new ones (the viewer draws interaction frames and still strips at other sizes)."""
+        new ones (the viewer draws interaction frames and still strips at other sizes).
+        `materialx`: draw MaterialX materials with MaterialXGenGlsl programs (else through
+        their UsdPreviewSurface mapping)."""
         if width < 1 or height < 1 or ssaa < 1:
             raise ValueError(f"bad render size {width}x{height} ssaa {ssaa}")
         if noise not in NOISE_MODES:
@@ -200,8 +211,15 @@ class Renderer:
             self.programs = ProgramCache(self.ctx)
             self.meshes = GpuMeshCache(self.ctx)
             self.textures = TextureCache(self.ctx)
+            self.mtlx_programs = MtlxPrograms(self.ctx)
+            self.environment = EnvironmentMaps(self.ctx)
         else:
             self.programs, self.meshes, self.textures = share.programs, share.meshes, share.textures
+            self.mtlx_programs, self.environment = share.mtlx_programs, share.environment
+        # MaterialX materials: MaterialXGenGlsl programs (not in the uber mode, which draws
+        # every material with one program), else their UsdPreviewSurface mapping.
+        self.materialx = bool(materialx) and not self.uber
+        self._beauty_only: dict[int, moderngl.Framebuffer] = {}
         self.stats = RenderStats()
         self._framebuffers: dict[bool, tuple[moderngl.Framebuffer, list[moderngl.Texture]]] = {}
         self._noise_texture: moderngl.Texture | None = None
@@ -278,8 +296,13 @@ class Renderer:
                 if obj is not None:
                     obj.release()
         self._framebuffers.clear()
+        for fbo in self._beauty_only.values():
+            fbo.release()
+        self._beauty_only.clear()
         if self._owner is not None:
             return  # the caches are the owner's to release
+        self.mtlx_programs.release()
+        self.environment.release()
         self.meshes.release()
         self.textures.release()
         self.programs.release()
@@ -424,7 +447,13 @@ class Renderer:
                                 f"only the {limit} strongest are used")
                 culled = strongest_lights(culled, lo, hi, limit)
             counts, packed = pack_lights(culled, cam)
-            cutout = float(values["opacityThreshold"]) > 0.0
+            mtlx = self._mtlx_program(material, warnings)
+            if mtlx is not None:  # the MaterialX program shades; the variant adds the sparkle
+                textures = {}
+                if sum(counts) - counts[-1] > MAX_MTLX_LIGHTS:
+                    warnings.append(f"{item.prim_path}: MaterialX shading uses the first "
+                                    f"{MAX_MTLX_LIGHTS} of its {sum(counts)} lights")
+            cutout = float(values["opacityThreshold"]) > 0.0 and mtlx is None
             rest = bool(sparkle is not None and item.rest_positions is not None
                         and item.rest_rotations is not None
                         and (sparkle.space == "object" or self.uber))
@@ -433,8 +462,8 @@ class Renderer:
                                 f"also keep the sparkle on the rest pose; it follows the skin "
                                 f"only as the deformed mesh")
                 rest = False
-            blended = not cutout and ("opacity" in textures or "opacity" in fed
-                                      or float(values["opacity"]) < 1.0)
+            blended = mtlx is None and not cutout and ("opacity" in textures or "opacity" in fed
+                                                       or float(values["opacity"]) < 1.0)
             key = VariantKey(
                 lights=counts,
                 textures=tuple(n for n in TEXTURE_INPUTS if n in textures and n != "normal"),
@@ -444,18 +473,66 @@ class Renderer:
                 primvars=fed,
                 # Object-space sparkle on a skinned mesh: the grid on the rest pose.
                 rest_positions=rest,
-                noise=self.noise, cutout=cutout, aovs=aovs_on,
+                noise=self.noise, cutout=cutout, aovs=aovs_on, sparkle_only=mtlx is not None,
                 **sparkle_variant_fields(sparkle, method) if sparkle else {},
             )
             if key.sparkle and not key.jitter:
                 key = VariantKey(**{**key.__dict__, "noise": "runtime"})
             centre = 0.5 * (lo + hi)
             draws.append(_Draw(item, mesh, key, material, sparkle, packed, values, textures,
-                               blended, float(np.linalg.norm(centre - cam)), (lo, hi), layout))
+                               blended, float(np.linalg.norm(centre - cam)), (lo, hi), layout,
+                               mtlx=mtlx, mtlx_pass=mtlx is not None and (aovs_on or key.sparkle)))
         opaque = [d for d in draws if not d.blended]
         blended = sorted((d for d in draws if d.blended), key=lambda d: -d.sort_distance)
         self.stats.warnings = warnings
         return opaque + blended
+
+    def _mtlx_program(self, material: MaterialData | None, warnings: list[str]
+                      ) -> MtlxProgram | None:
+        """The MaterialX program of a material (None: not MaterialX, or it failed: the
+        UsdPreviewSurface mapping is drawn, with a warning)."""
+        if not self.materialx or material is None or material.mtlx is None:
+            return None
+        from ..mtlx.from_usd import MtlxNetworkError
+        from .preprocess import ShaderCompileError
+        try:
+            return self.mtlx_programs.get(material.mtlx)
+        except (MtlxNetworkError, ShaderCompileError) as exc:
+            warnings.append(f"{material.path}: {exc}; drawn through its UsdPreviewSurface "
+                            "mapping")
+            return None
+
+    def _draw_mtlx(self, d: _Draw, frame: dict, fbo: moderngl.Framebuffer) -> None:
+        """The MaterialX surface of a draw, into the beauty target only (its program writes
+        one colour output); depth is written for the sparkle pass that may follow."""
+        target = self._beauty_only.get(id(fbo))
+        if target is None:
+            target = self.ctx.framebuffer(color_attachments=[fbo.color_attachments[0]],
+                                          depth_attachment=fbo.depth_attachment)
+            self._beauty_only[id(fbo)] = target
+        target.use()
+        target.viewport = (0, 0, *self.sample_size)
+        ctx = self.ctx
+        program = d.mtlx.program
+        _write(program, "u_projection", frame["proj"].T)
+        _write(program, "u_viewRotation", frame["view"].T)
+        _write(program, "u_centre", d.mesh.centre)
+        entries, dome = light_data(d.key.lights, d.lights)
+        set_lights(program, entries)
+        self.environment.bind(program, dome)
+        bind_images(d.mtlx, d.material.mtlx, self.textures, self.environment,
+                    self.stats.warnings, d.material.path)
+        ctx.disable(moderngl.BLEND)
+        target.depth_mask = True
+        if d.item.double_sided:
+            ctx.disable(moderngl.CULL_FACE)
+        else:
+            ctx.enable(moderngl.CULL_FACE)
+            ctx.cull_face = "back"
+        ctx.front_face = "cw" if d.mesh.mirrored else "ccw"
+        vao = d.mesh.vertex_array(program, tangents=True, uvs=True, colors=False)
+        vao.render(moderngl.TRIANGLES, instances=d.mesh.instance_count)
+        fbo.use()
 
     # ---------------------------------------------------------------- drawing
     def _draw_frame(self, scene: Scene, aovs: tuple[str, ...], fbo: moderngl.Framebuffer,
@@ -485,6 +562,13 @@ class Renderer:
         ctx.enable(moderngl.DEPTH_TEST)
         ctx.blend_func = moderngl.ONE, moderngl.ONE_MINUS_SRC_ALPHA
         for d in draws:
+            if d.mtlx is not None:
+                self._draw_mtlx(d, frame, fbo)
+                stats.shading[d.material.path] = shading_label(d.material, d.mtlx)
+                if not d.mtlx_pass:
+                    stats.draw_calls += 1
+                    stats.triangles += d.item.triangle_count
+                    continue
             compiled = self.programs.get(d.key.as_uber() if self.uber else d.key)
             program = compiled.program
             _written[program.glo] = set()
@@ -502,6 +586,11 @@ class Renderer:
             else:
                 ctx.disable(moderngl.BLEND)
                 fbo.depth_mask = True
+            if d.mtlx is not None:  # sparkle and AOVs added over the MaterialX surface
+                ctx.enable(moderngl.BLEND)
+                ctx.blend_func = moderngl.ONE, moderngl.ONE
+                ctx.depth_func = "<="
+                fbo.depth_mask = False
             if d.item.double_sided:
                 ctx.disable(moderngl.CULL_FACE)
             else:
@@ -513,6 +602,9 @@ class Renderer:
                                       primvar_layout=d.primvar_layout,
                                       rest=d.key.rest_positions)
             vao.render(moderngl.TRIANGLES, instances=d.mesh.instance_count)
+            if d.mtlx is not None:
+                ctx.blend_func = moderngl.ONE, moderngl.ONE_MINUS_SRC_ALPHA
+                ctx.depth_func = "<"
             stats.draw_calls += 1
             stats.triangles += d.item.triangle_count
             n_lights = len(d.lights) // 3
@@ -523,7 +615,7 @@ class Renderer:
             if d.key not in stats.variant_keys:
                 stats.variant_keys.append(d.key)
             if d.material is not None:
-                stats.shading[d.material.path] = shading_label(d.material)
+                stats.shading[d.material.path] = shading_label(d.material, d.mtlx)
         ctx.disable(moderngl.BLEND)
         ctx.disable(moderngl.CULL_FACE)
         ctx.front_face = "ccw"

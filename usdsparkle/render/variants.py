@@ -61,6 +61,7 @@ class VariantKey:
     noise: str = "runtime"                        # runtime | texture (only with jitter)
     cutout: bool = False                          # opacityThreshold > 0: discard
     aovs: bool = False                            # sparkle/normal/depth targets written
+    sparkle_only: bool = False                    # additive sparkle + AOV pass over MaterialX
     uber: bool = False
 
     @property
@@ -103,6 +104,7 @@ class VariantKey:
             "PV_SLOTS": slot_count(self.primvars),
             "WITH_TANGENTS": int(self.tangents),
             "WITH_AOVS": int(self.aovs),
+            "SPARKLE_ONLY": int(self.sparkle_only and not self.uber),
             "WITH_GLINTS": int(self.glints),
             "GLINT_DELIOT": int(self.method in ("deliot2023", "hybrid")),
             "HYBRID": int(self.method == "hybrid"),

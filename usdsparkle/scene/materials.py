@@ -155,6 +155,9 @@ class MaterialReader:
                                 mtlx_shader=str(mtlx.GetPath()))
             uv_names: list[str] = []
             if read_mtlx_material(data, mtlx, tc, warnings, uv_names):
+                data.mtlx = self._mtlx_network(mtlx, tc, warnings)
+                if data.mtlx is not None and "st" not in uv_names:
+                    uv_names.append("st")  # MaterialX's default texcoord is the st set
                 return data, tuple(uv_names), warnings
             warnings.append(f"{path}: MaterialX surface {mtlx.GetPath()} ({shader_id(mtlx)}) "
                             "is not supported; falling back")
@@ -185,6 +188,17 @@ class MaterialReader:
             warnings.append(f"{path}: displacement is not supported; ignored")
             data.textures.pop("displacement", None)
         return data, tuple(uv_names), warnings
+
+    @staticmethod
+    def _mtlx_network(shader: UsdShade.Shader, tc: Usd.TimeCode, warnings: list[str]):
+        """The MaterialX network the renderer generates GLSL from; None (the mapping is drawn)
+        when a node is not in the MaterialX libraries."""
+        from ..mtlx.from_usd import MtlxNetworkError, network_document
+        try:
+            return network_document(shader, tc)
+        except MtlxNetworkError as exc:
+            warnings.append(f"{exc}; drawn through its UsdPreviewSurface mapping")
+            return None
 
     def _sparkle(self, prim: Usd.Prim, tc: Usd.TimeCode) -> SparkleParams | None:
         if not has_sparkle(prim):

@@ -91,6 +91,8 @@ def nodedef_default(node_id: str, name: str):
 
 
 def _plain(value):
+    if isinstance(value, str):
+        return value
     if isinstance(value, (bool, int, float)):
         return float(value) if not isinstance(value, bool) else int(value)
     if hasattr(value, "asTuple"):

@@ -11,6 +11,7 @@ Conventions, fixed for every producer and consumer:
 """
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -78,6 +79,20 @@ class TextureRef:
 
 
 @dataclass
+class MtlxNetwork:
+    """A MaterialX network ready for MaterialXGenGlsl (usdsparkle/mtlx/from_usd.py)."""
+
+    document: str                       # canonical MaterialX XML (nodes n0, n1, ...; no files)
+    surface_nodedef: str                # e.g. ND_standard_surface_surfaceshader
+    textures: dict[str, "TextureRef"] = field(default_factory=dict)  # sampler -> image file
+
+    @property
+    def digest(self) -> str:
+        """Hash of the network: equal for identical networks (the program cache key)."""
+        return hashlib.sha1(self.document.encode()).hexdigest()
+
+
+@dataclass
 class MaterialData:
     """A UsdPreviewSurface (or its displayColor fallback) with optional sparkle params."""
 
@@ -98,6 +113,7 @@ class MaterialData:
     # `inputs`/`textures` hold its UsdPreviewSurface mapping (scene/mtlx_materials.py).
     shading: str = "UsdPreviewSurface"
     mtlx_shader: str | None = None
+    mtlx: MtlxNetwork | None = None  # the network the renderer generates GLSL from
 
 
 @dataclass

@@ -1,0 +1,172 @@
+"""Drawing MaterialX materials: programs from MaterialXGenGlsl, the renderer's lights packed
+into MaterialX's LightData, the dome as MaterialX's environment maps, image samplers bound.
+
+A MaterialX draw renders the surface into the beauty target only; the sparkle of a
+SparkleMaterialAPI material (and the sparkle/normal/depth AOVs) come from a second, additive
+pass of the renderer's own surface program in its `sparkle_only` variant, so the sparkle
+pixels are those of the UsdPreviewSurface path (renderer.py).
+"""
+from __future__ import annotations
+
+import moderngl
+import numpy as np
+
+from ..mtlx.from_usd import MtlxNetwork, MtlxNetworkError
+from ..mtlx.glsl import LIGHT_TYPES, MAX_MTLX_LIGHTS, GeneratedSurface, generate_surface
+from .preprocess import ShaderCompileError, preprocess
+from .textures import TextureCache, TextureReadError
+from .variants import LIGHT_GROUPS
+from ..resources import shaders_dir
+
+MTLX_TEXTURE_UNIT0 = 0   # image samplers use units 0.. ; the environment maps the last two
+ENV_RADIANCE_UNIT = 12
+ENV_IRRADIANCE_UNIT = 13
+_GROUP_TYPE = {"sphere": LIGHT_TYPES["sphere"], "distant": LIGHT_TYPES["distant"],
+               "rect": LIGHT_TYPES["area"], "disk": LIGHT_TYPES["area"]}
+
+
+class MtlxProgram:
+    """A linked MaterialX program and the generated surface it came from."""
+
+    def __init__(self, program: moderngl.Program, surface: GeneratedSurface):
+        self.program = program
+        self.surface = surface
+
+
+class MtlxPrograms:
+    """Programs per network hash (identical networks share one), failures remembered."""
+
+    def __init__(self, ctx: moderngl.Context):
+        self.ctx = ctx
+        self._programs: dict[str, MtlxProgram | Exception] = {}
+        self.compile_count = 0
+
+    def get(self, network: MtlxNetwork) -> MtlxProgram:
+        """The program of `network`; raises MtlxNetworkError or ShaderCompileError (each
+        only once per network: later calls raise the remembered error)."""
+        found = self._programs.get(network.digest)
+        if found is None:
+            try:
+                found = self._compile(network)
+            except (MtlxNetworkError, ShaderCompileError) as exc:
+                found = exc
+            self._programs[network.digest] = found
+        if isinstance(found, Exception):
+            raise found
+        return found
+
+    def _compile(self, network: MtlxNetwork) -> MtlxProgram:
+        surface = generate_surface(network)
+        vertex = preprocess("mtlx/mtlx.vert.glsl", surface.vertex_defines(), shaders_dir())
+        try:
+            program = self.ctx.program(vertex_shader=vertex.text, fragment_shader=surface.pixel)
+        except moderngl.Error as exc:
+            first = " ".join(str(exc).split())[:400]
+            raise ShaderCompileError(f"MaterialX program for {network.surface_nodedef} did "
+                                     f"not compile: {first}") from None
+        self.compile_count += 1
+        return MtlxProgram(program, surface)
+
+    def __len__(self) -> int:
+        return sum(1 for p in self._programs.values() if isinstance(p, MtlxProgram))
+
+    def release(self) -> None:
+        for found in self._programs.values():
+            if isinstance(found, MtlxProgram):
+                found.program.release()
+        self._programs.clear()
+
+
+def _set(program: moderngl.Program, name: str, value, dtype: str = "f4") -> None:
+    uniform = program.get(name, None)
+    if uniform is None:
+        return
+    arr = np.asarray(value, dtype=dtype).ravel()
+    uniform.write(arr[: uniform.array_length * uniform.dimension].tobytes())
+
+
+def light_data(counts: tuple[int, ...], packed: np.ndarray) -> tuple[list[dict], np.ndarray]:
+    """The renderer's packed lights (lights.py) as MaterialX LightData entries (at most
+    MAX_MTLX_LIGHTS, in the packed order) and the summed radiance of the dome lights."""
+    entries: list[dict] = []
+    dome = np.zeros(3)
+    index = 0
+    for group, count in zip(LIGHT_GROUPS, counts):
+        for _ in range(count):
+            row0, row1, row2 = packed[3 * index: 3 * index + 3]
+            index += 1
+            if group == "dome":
+                dome += row1[:3]
+                continue
+            entries.append({"type": _GROUP_TYPE[group], "position": row0[:3],
+                            "direction": row2[:3], "color": row1[:3], "intensity": 1.0,
+                            "decay_rate": float(row0[3])})
+    return entries[:MAX_MTLX_LIGHTS], dome
+
+
+def set_lights(program: moderngl.Program, entries: list[dict]) -> None:
+    for i, entry in enumerate(entries):
+        prefix = f"u_lightData[{i}]."
+        _set(program, prefix + "type", entry["type"], "i4")
+        for field in ("position", "direction", "color"):
+            _set(program, prefix + field, entry[field])
+        _set(program, prefix + "intensity", entry["intensity"])
+        _set(program, prefix + "decay_rate", entry["decay_rate"])
+    _set(program, "u_numActiveLightSources", len(entries), "i4")
+    _set(program, "u_viewPosition", (0.0, 0.0, 0.0))  # positions are camera-relative
+
+
+class EnvironmentMaps:
+    """MaterialX's prefiltered environment maps for a uniform dome: 1x1 textures holding the
+    dome's radiance (a constant environment prefilters to itself; its irradiance map, which
+    MaterialX stores as radiance convolved with the cosine lobe over pi, is the same constant)."""
+
+    def __init__(self, ctx: moderngl.Context):
+        self.ctx = ctx
+        self._textures: dict[tuple, moderngl.Texture] = {}
+
+    def constant(self, radiance) -> moderngl.Texture:
+        key = tuple(float(c) for c in radiance)
+        tex = self._textures.get(key)
+        if tex is None:
+            data = np.array([*key, 1.0], np.float32)
+            tex = self.ctx.texture((1, 1), 4, data.tobytes(), dtype="f4")
+            tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+            self._textures[key] = tex
+        return tex
+
+    def bind(self, program: moderngl.Program, dome_radiance) -> None:
+        tex = self.constant(dome_radiance)
+        for name, unit in (("u_envRadiance", ENV_RADIANCE_UNIT),
+                           ("u_envIrradiance", ENV_IRRADIANCE_UNIT)):
+            uniform = program.get(name, None)
+            if uniform is not None:
+                tex.use(unit)
+                uniform.value = unit
+        _set(program, "u_envLightIntensity", 1.0)
+        _set(program, "u_envRadianceMips", 1, "i4")
+        _set(program, "u_envMatrix", np.eye(4))
+
+    def release(self) -> None:
+        for tex in self._textures.values():
+            tex.release()
+        self._textures.clear()
+
+
+def bind_images(program: MtlxProgram, network: MtlxNetwork, textures: TextureCache,
+                fallbacks: EnvironmentMaps, warnings: list[str], material: str) -> None:
+    """Bind each image sampler of the network; an unreadable file binds a 1x1 texture of the
+    image node's default (what MaterialX gives for a missing image)."""
+    for unit, sampler in enumerate(program.surface.samplers, start=MTLX_TEXTURE_UNIT0):
+        uniform = program.program.get(sampler, None)
+        ref = network.textures.get(sampler)
+        if uniform is None or ref is None:
+            continue
+        try:
+            gpu = textures.get(ref)
+            textures.sampler(gpu, ref.wrap_s, ref.wrap_t).use(unit)
+        except TextureReadError as exc:
+            warnings.append(f"{material}: MaterialX image unreadable ({exc}); using the image "
+                            "node's default")
+            fallbacks.constant(ref.fallback[:3]).use(unit)
+        uniform.value = unit
