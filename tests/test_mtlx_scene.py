@@ -101,6 +101,18 @@ def test_referenced_mtlx_materials_compose_and_bind(tmp_path):
     assert file_attr.GetMetadata("colorSpace") == "srgb_texture"
 
 
+def test_a_second_scene_on_the_same_stage_reuses_the_composed_documents(tmp_path):
+    (tmp_path / "looks.mtlx").write_text(STANDARD_SURFACE)
+    stage = Usd.Stage.Open(str(_stage_file(tmp_path, "looks.mtlx", "Red")))
+    first = StageScene(stage)
+    second = StageScene(stage)
+    assert first.mtlx.layers.keys() == second.mtlx.layers.keys()
+    assert list(first.mtlx.layers.values()) == list(second.mtlx.layers.values())
+    refs = stage.GetSessionLayer().GetPrimAtPath("/MaterialX").referenceList
+    assert len(refs.GetAddedOrExplicitItems()) == 1
+    assert "/MaterialX/Materials/Red" in second.frame().materials
+
+
 def test_mtlx_image_node_becomes_a_texture(tmp_path):
     (tmp_path / "looks.mtlx").write_text(STANDARD_SURFACE)
     _write_png(tmp_path / "albedo.png", (200, 40, 40))

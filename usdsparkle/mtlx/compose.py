@@ -73,13 +73,32 @@ def compose_mtlx_references(stage: Usd.Stage) -> MtlxComposition:
     session = stage.GetSessionLayer()
     with Sdf.ChangeBlock():
         for prim_path, resolved, target in dict.fromkeys(wanted):
+            if _already_composed(session, prim_path, resolved, result):
+                continue  # a second StageScene on the same stage: reuse, do not stack
             layer = _layer_for(resolved, result)
             if layer is None:
                 continue
             spec = Sdf.CreatePrimInLayer(session, prim_path)
             spec.specifier = Sdf.SpecifierOver
             spec.referenceList.Prepend(Sdf.Reference(layer.identifier, target))
+            composed = dict(spec.customData.get(_MARK, {}))
+            composed[resolved] = layer.identifier
+            spec.SetInfo("customData", {**dict(spec.customData), _MARK: composed})
     return result
+
+
+_MARK = "usdsparkle:mtlx"  # session prim customData: .mtlx path -> its anonymous layer
+
+
+def _already_composed(session: Sdf.Layer, prim_path: Sdf.Path, resolved: str,
+                      result: MtlxComposition) -> bool:
+    spec = session.GetPrimAtPath(prim_path)
+    identifier = dict(spec.customData.get(_MARK, {})).get(resolved) if spec else None
+    layer = Sdf.Layer.Find(identifier) if identifier else None
+    if layer is None:
+        return False
+    result.layers[resolved] = layer
+    return True
 
 
 def _layer_for(resolved: str, result: MtlxComposition) -> Sdf.Layer | None:

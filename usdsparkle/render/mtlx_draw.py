@@ -104,6 +104,19 @@ def light_data(counts: tuple[int, ...], packed: np.ndarray) -> tuple[list[dict],
     return entries[:MAX_MTLX_LIGHTS], dome
 
 
+def object_from_world(item) -> np.ndarray:
+    """(4, 4) world-to-object linear map of a MeshItem's first instance (no translation)."""
+    world = np.asarray(item.local_to_world, np.float64)
+    if item.instance_transforms is not None and len(item.instance_transforms):
+        world = world @ np.asarray(item.instance_transforms[0], np.float64)
+    out = np.eye(4)
+    try:
+        out[:3, :3] = np.linalg.inv(world[:3, :3])
+    except np.linalg.LinAlgError:
+        out[:3, :3] = np.linalg.pinv(world[:3, :3])
+    return out
+
+
 def set_lights(program: moderngl.Program, entries: list[dict]) -> None:
     for i, entry in enumerate(entries):
         prefix = f"u_lightData[{i}]."

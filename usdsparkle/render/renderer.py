@@ -31,9 +31,8 @@ from .camera import clip_range, projection, view_rotation
 from .context import gl_context
 from .gpu_mesh import GpuMesh, GpuMeshCache
 from .lights import cull_lights, default_camera_light, pack_lights, strongest_lights
-from .mtlx_draw import (EnvironmentMaps, MtlxProgram, MtlxPrograms, bind_images, light_data,
-                        set_lights)
-from .mtlx_draw import MAX_MTLX_LIGHTS
+from .mtlx_draw import (MAX_MTLX_LIGHTS, EnvironmentMaps, MtlxProgram, MtlxPrograms, bind_images,
+                        light_data, object_from_world, set_lights)
 from .noise_texture import RESOLUTION, noise_texture_data
 from . import primvars
 from .pcg import seed_vectors
@@ -517,6 +516,9 @@ class Renderer:
         _write(program, "u_projection", frame["proj"].T)
         _write(program, "u_viewRotation", frame["view"].T)
         _write(program, "u_centre", d.mesh.centre)
+        # MaterialX's object-space view direction multiplies P - C by this matrix: the
+        # world-to-object linear map (of the first instance; instances share the network).
+        _write(program, "u_worldInverseTransposeMatrix", object_from_world(d.item).T)
         entries, dome = light_data(d.key.lights, d.lights)
         set_lights(program, entries)
         self.environment.bind(program, dome)

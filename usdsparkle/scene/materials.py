@@ -154,10 +154,13 @@ class MaterialReader:
                                 shading=f"MaterialX {shader_id(mtlx)}",
                                 mtlx_shader=str(mtlx.GetPath()))
             uv_names: list[str] = []
-            if read_mtlx_material(data, mtlx, tc, warnings, uv_names):
-                data.mtlx = self._mtlx_network(mtlx, tc, warnings)
-                if data.mtlx is not None and "st" not in uv_names:
+            mapped = read_mtlx_material(data, mtlx, tc, warnings, uv_names)
+            data.mtlx = self._mtlx_network(mtlx, tc, warnings)
+            if data.mtlx is not None:  # drawn by its MaterialXGenGlsl program
+                if "st" not in uv_names:
                     uv_names.append("st")  # MaterialX's default texcoord is the st set
+                return data, tuple(uv_names), warnings
+            if mapped:
                 return data, tuple(uv_names), warnings
             warnings.append(f"{path}: MaterialX surface {mtlx.GetPath()} ({shader_id(mtlx)}) "
                             "is not supported; falling back")
