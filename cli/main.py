@@ -22,8 +22,15 @@ def cli() -> None:
 
 
 @cli.command("plugin-path")
-def plugin_path() -> None:
+@click.option("--materialx", is_flag=True,
+              help="Print the folder of the sparkle's MaterialX node library instead (for "
+                   "PXR_MTLX_PLUGIN_SEARCH_PATHS and MaterialXView --library).")
+def plugin_path(materialx: bool) -> None:
     """Print the value for PXR_PLUGINPATH_NAME so other USD tools load the sparkle schema."""
+    if materialx:
+        from usdsparkle.mtlx.library import nodelib_dir
+        click.echo(str(nodelib_dir()))
+        return
     click.echo(usdsparkle.plugin.pluginpath_env())
 
 

@@ -27,7 +27,11 @@ def test_wheel_contents(wheel):
     names = set(zipfile.ZipFile(wheel).namelist())
     for required in ("usdsparkle/__init__.py", "usdsparkle/schemas/schema.usda",
                      "usdsparkle/schemas/generatedSchema.usda", "usdsparkle/schemas/plugInfo.json",
-                     "usdsparkle/validation/plugInfo.json", "usdsparkle_cli/main.py"):
+                     "usdsparkle/validation/plugInfo.json", "usdsparkle_cli/main.py",
+                     # the MaterialX node library (issue 16)
+                     "usdsparkle/mtlx/nodelib/usdsparkle_defs.mtlx",
+                     "usdsparkle/mtlx/nodelib/genglsl/usdsparkle_genglsl_impl.mtlx",
+                     "usdsparkle/mtlx/nodelib/genglsl/usdsparkle_sparkle_bsdf.glsl"):
         assert required in names, f"{required} missing from {wheel.name}"
     shaders_in_repo = {p.relative_to(REPO / "shaders").as_posix()
                        for p in (REPO / "shaders").rglob("*.glsl")}

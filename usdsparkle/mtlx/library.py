@@ -32,7 +32,7 @@ def standard_library() -> mx.Document:
     """The standard libraries plus the sparkle node library, as one library document."""
     lib = mx.createDocument()
     mx.loadLibraries(mx.getDefaultDataLibraryFolders(), mx.getDefaultDataSearchPath(), lib)
-    for file in sorted(NODELIB_DIR.glob("*.mtlx")):
+    for file in sorted(NODELIB_DIR.rglob("*.mtlx")):
         mx.loadLibrary(mx.FilePath(str(file)), lib)
     return lib
 
