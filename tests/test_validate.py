@@ -136,6 +136,9 @@ BAD_SCENES = {
                                        '            int[] faceVertexIndices = []'),
     "SparkleStageUnits": dict(header='upAxis = "Y"'),
     "SparkleMaterialUnbound": dict(binding=""),
+    "MaterialXNetworks": dict(extra='def Shader "Odd"\n        {\n'
+                                    '            uniform token info:id = "ND_no_such_node_float"\n'
+                                    '        }'),
 }
 
 

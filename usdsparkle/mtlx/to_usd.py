@@ -82,10 +82,26 @@ def nodedef_name(node: mx.Node) -> str:
     return f"ND_{node.getCategory()}_{node.getType()}"
 
 
+def resolve_filename(port: mx.ValueElement, source: str) -> str:
+    """The absolute path a filename input names: relative to the document `source`'s folder,
+    with the active fileprefix, or without it where only the plain value exists (module doc)."""
+    value = port.getValueString()
+    if not value:
+        return ""
+    folder = Path(source).resolve().parent
+    prefix = port.getActiveFilePrefix() if hasattr(port, "getActiveFilePrefix") else ""
+    candidates = [prefix + value, value] if prefix else [value]
+    for candidate in candidates:
+        full = candidate if os.path.isabs(candidate) else str(folder / candidate)
+        if os.path.exists(full):
+            return os.path.normpath(full)
+    first = candidates[0]
+    return os.path.normpath(first if os.path.isabs(first) else str(folder / first))
+
+
 class _Writer:
     def __init__(self, doc: mx.Document, source: str, layer: Sdf.Layer):
         self.doc, self.source, self.layer = doc, source, layer
-        self.folder = Path(source).resolve().parent
         self.warnings: list[str] = []
 
     # -- prims ---------------------------------------------------------------------------
@@ -105,17 +121,7 @@ class _Writer:
 
     # -- values --------------------------------------------------------------------------
     def filename(self, port: mx.ValueElement) -> str:
-        value = port.getValueString()
-        if not value:
-            return ""
-        prefix = port.getActiveFilePrefix() if hasattr(port, "getActiveFilePrefix") else ""
-        candidates = [prefix + value, value] if prefix else [value]
-        for candidate in candidates:
-            full = candidate if os.path.isabs(candidate) else str(self.folder / candidate)
-            if os.path.exists(full):
-                return os.path.normpath(full)
-        first = candidates[0]
-        return os.path.normpath(first if os.path.isabs(first) else str(self.folder / first))
+        return resolve_filename(port, self.source)
 
     def write_input(self, prim: Sdf.PrimSpec, port: mx.Input, scope: Sdf.Path,
                     graph_path: Sdf.Path | None) -> None:

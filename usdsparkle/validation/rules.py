@@ -8,7 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable
 
-from . import geometry_rules, sparkle_rules, stage_rules
+from . import geometry_rules, mtlx_rules, sparkle_rules, stage_rules
 from .problems import PLUGIN_NAME, rule_name
 
 KEYWORD = "UsdSparkleValidators"
@@ -64,6 +64,11 @@ RULES: tuple[Rule, ...] = (
     Rule("SparkleMaterialUnbound", "stage",
          "Every sparkle material is the target of some material binding on the stage (warning).",
          stage_rules.check_material_unbound),
+    Rule("MaterialXNetworks", "stage",
+         "MaterialX networks can be drawn as authored: referenced .mtlx files parse, every "
+         "node has a nodedef in the MaterialX libraries, every image file exists and is not "
+         "empty (.mtlx documents and UsdShade networks with ND_ shader ids).",
+         mtlx_rules.check_materialx_networks),
 )
 
 RULE_BY_NAME = {rule.name: rule for rule in RULES}
