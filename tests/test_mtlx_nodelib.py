@@ -18,8 +18,9 @@ EXAMPLE = REPO / "docs/examples/sparkle_over_standard_surface.mtlx"
 
 
 def test_committed_node_library_is_what_the_build_writes():
-    assert nodelib_build.stale_files() == [], \
-        "run python -m usdsparkle.mtlx.nodelib_build and commit usdsparkle/mtlx/nodelib"
+    assert nodelib_build.stale_files() == [], (
+        "the shaders or params.py changed: run python -m usdsparkle.mtlx.nodelib_build and "
+        "commit usdsparkle/mtlx/nodelib")
 
 
 def test_nodedef_inputs_are_the_schema_inputs_with_the_same_defaults():
@@ -39,8 +40,8 @@ def test_nodedef_inputs_are_the_schema_inputs_with_the_same_defaults():
             assert value == pytest.approx(expected), port.getName()
     names = {p.getName() for p in inputs}
     left_out = {s.name for s in PARAMETERS} - names
-    assert left_out == {s.name for s in PARAMETERS
-                        if ":" in s.name or s.name in nodelib_build.NODE_EXCLUDED}
+    assert left_out == {s.name for s in PARAMETERS if nodelib_build.node_excluded(s)}
+    assert {s.usd_type for s in PARAMETERS if s.name in names} <= {"float", "int", "color3f"}
 
 
 def test_plugin_path_materialx_prints_the_library_folder(cli_runner):

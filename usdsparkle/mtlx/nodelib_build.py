@@ -9,8 +9,8 @@ no project includes).
 
 The node (`usdsparkle_sparkle`, nodedef ND_usdsparkle_sparkle_bsdf, output BSDF) draws the
 multigrid method in object space with the paper's quality; the schema inputs that select other
-methods, spaces or quality modes, and the peer methods' inputs, are not on it
-(NODE_EXCLUDED). It is implemented by a nodegraph that feeds an inner source-code node the
+methods, spaces, quality modes or the grazing stretch (token inputs), and the peer methods'
+inputs, are not on it (`node_excluded`). It is implemented by a nodegraph that feeds an inner source-code node the
 object-space position, normal and view direction and the world tangent.
 """
 from __future__ import annotations
@@ -26,7 +26,11 @@ from .library import NODELIB_DIR
 
 NODEDEF = "ND_usdsparkle_sparkle_bsdf"
 NODE = "usdsparkle_sparkle"
-NODE_EXCLUDED = ("quality", "space", "method")  # and every namespaced (peer method) input
+# Not on the node: the token inputs (they select code paths: method, quality, space, ...; the
+# node is the multigrid method in object space, paper quality, with the grazing stretch) and
+# the namespaced inputs of the peer methods.
+def node_excluded(spec) -> bool:
+    return spec.usd_type == "token" or ":" in spec.name
 _MX_TYPES = {"float": "float", "int": "integer", "color3f": "color3"}
 # Defines of the genglsl build: parameters as globals, switches as runtime values.
 BUILD_DEFINES = {
@@ -35,6 +39,7 @@ BUILD_DEFINES = {
     "WITH_QUALITY": 0, "GRID_COUNT": "sp_gridCount", "SEED_COUNT": "sp_seedCount",
     "ANISOTROPIC": "sp_anisotropic", "JITTER": "sp_jitterOn",
     "COLOR_VARIATION": "sp_colorVariationOn", "FADE": "sp_fadeOn", "SPACE_WORLD": 0,
+    "STRETCH": 1, "WANG_VIEW": 0,
 }
 GEOMETRY_INPUTS = (("position", "position", "object"), ("normal", "normal", "object"),
                    ("tangent", "tangent", "world"), ("viewObject", "viewdirection", "object"))
@@ -48,7 +53,7 @@ def node_inputs():
     """The schema inputs the node has, as (name, MaterialX type, default text)."""
     out = []
     for spec in PARAMETERS:
-        if ":" in spec.name or spec.name in NODE_EXCLUDED:
+        if node_excluded(spec):
             continue
         default = spec.default
         if spec.usd_type == "color3f":
@@ -149,9 +154,18 @@ def built_files() -> dict[str, str]:
     }
 
 
+def _code(text: str) -> list[str]:
+    """The lines that matter: without // comments, trailing spaces and blank lines (a comment
+    edit in a shader file does not make the committed library stale)."""
+    lines = (line.split("//", 1)[0].rstrip() for line in text.splitlines())
+    return [line for line in lines if line]
+
+
 def stale_files(folder: Path = NODELIB_DIR) -> list[str]:
+    """Files of the committed library that differ in code from what the build writes."""
     return [name for name, text in built_files().items()
-            if not (folder / name).is_file() or (folder / name).read_text() != text]
+            if not (folder / name).is_file()
+            or _code((folder / name).read_text()) != _code(text)]
 
 
 def main(argv: list[str] | None = None) -> int:

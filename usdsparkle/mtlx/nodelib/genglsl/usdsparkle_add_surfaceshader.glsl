@@ -15,6 +15,8 @@
 #define COLOR_VARIATION sp_colorVariationOn
 #define FADE sp_fadeOn
 #define SPACE_WORLD 0
+#define STRETCH 1
+#define WANG_VIEW 0
 // usdsparkle_add (surfaceshader): the sum of two surface shaders' radiance, the transparency of
 // the base. Layers an additive surface (the sparkle's `surface`) over any surface shader,
 // e.g. a standard_surface, which MaterialX's `layer` cannot take (it layers BSDFs).

@@ -16,6 +16,8 @@
 #define COLOR_VARIATION sp_colorVariationOn
 #define FADE sp_fadeOn
 #define SPACE_WORLD 0
+#define STRETCH 1
+#define WANG_VIEW 0
 // Entry file of the genglsl implementation of ND_usdsparkle_sparkle_bsdf, the sparkle as a
 // MaterialX BSDF node. `python -m usdsparkle.mtlx.nodelib_build` runs it through the project's
 // preprocessor into usdsparkle/mtlx/nodelib/genglsl/usdsparkle_sparkle_bsdf.glsl (committed;
@@ -129,7 +131,9 @@ float perlin3(vec3 q) {
 // I_total depends on P, C and N only: it is computed once per pixel and reused for every light.
 //
 // Value macros (literals in a specialised variant, uniforms in the uber shader):
-//   GRID_COUNT, SEED_COUNT, ANISOTROPIC, JITTER, COLOR_VARIATION, FADE, SPACE_WORLD.
+//   GRID_COUNT, SEED_COUNT, ANISOTROPIC, JITTER, COLOR_VARIATION, FADE, SPACE_WORLD,
+//   STRETCH (eq 8's grazing stretch on), WANG_VIEW (wang2016's view term p_v normalize(v),
+//   without the per-seed r_s of eq 4, as Wang & Bowles have it).
 // Block switches (always literals): WITH_NOISE, WITH_COLOR_VARIATION, WITH_WORLD_SPACE.
 
 #define SPARKLE_MAX_SEEDS 16
@@ -281,12 +285,12 @@ vec3 sparkleIntensity(vec3 P, vec3 viewDir, vec3 N, vec3 rel, float dist) {
     float VN = dot(viewDir, N);
     vec3 t = viewDir - VN * N;
     float tt = dot(t, t);
-    vec3 tScaled = tt > 1e-12 ? t * ((abs(VN) - 1.0) / tt) : vec3(0.0);
+    vec3 tScaled = (STRETCH != 0 && tt > 1e-12) ? t * ((abs(VN) - 1.0) / tt) : vec3(0.0);
 
     // The view term of eq 4 depends on the seed only, not on the grid instance: once per seed.
     vec3 viewTerms[SEED_COUNT_MAX];
     for (int s = 0; s < SEED_COUNT; ++s) {
-        vec3 w = v + u_spRs[s];
+        vec3 w = WANG_VIEW != 0 ? v : v + u_spRs[s];
         float ww = dot(w, w);
         viewTerms[s] = ww > 1e-30 ? u_spViewInfluence * w * inversesqrt(ww) : vec3(0.0);
     }
