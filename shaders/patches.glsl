@@ -14,7 +14,7 @@ uniform uint u_ptSeed;             // material seed
 struct PatchSet {
     float weight[PATCH_SLOTS];     // LOD weight x bilinear weight
     float logArea[PATCH_SLOTS];    // ln(patch area in m^2)
-    uvec3 hash[PATCH_SLOTS];       // pcg3d of (patch i, patch j, level seed)
+    uvec3 hash[PATCH_SLOTS];       // pcg3d of the corner's multilevel index (ptCoherentKey)
 };
 #endif
 
@@ -35,6 +35,18 @@ bool patchLightGeometry(vec3 N, vec3 V, vec3 L, out float NL, out float NV, out 
 #if GLINT_ZIRR
 float ptWrap(float i) { return i - PATCH_WRAP * floor(i / PATCH_WRAP); }
 
+// The multilevel index of a patch corner (Zirr & Kaplanyan's coherent indices): the corner
+// (i, j) of level l is the corner (i / 2^k, j / 2^k) of level l + k, k = the common trailing
+// zero bits, so every level that has this corner draws the same random numbers there and a
+// zoom does not cross-fade unrelated patterns. (0, 0) is the same point at every level.
+uvec3 ptCoherentKey(uvec2 id, float level) {
+    int kx = id.x == 0u ? 24 : findLSB(id.x);
+    int ky = id.y == 0u ? 24 : findLSB(id.y);
+    int k = min(kx, ky);
+    if (k >= 24) return uvec3(0u, 0u, 255u);
+    return uvec3(id >> uint(k), uint(int(level) + 64 + k));
+}
+
 // Patches around st (metres) for a footprint dsx, dsy (metres per output pixel); `salt`
 // separates the methods' random streams.
 PatchSet patchSetup(vec2 st, vec2 dsx, vec2 dsy, uint salt) {
@@ -48,7 +60,6 @@ PatchSet patchSetup(vec2 st, vec2 dsx, vec2 dsy, uint salt) {
     for (int l = 0; l < 2; ++l) {
         float level = lod0 + float(l);
         float wl = l == 0 ? 1.0 - lodF : lodF;
-        uint levelSeed = pcg3d(uvec3(uint(int(level) + 64), salt, u_ptSeed)).x;
         vec2 uv = st / exp2(level) - 0.5;
         vec2 base = floor(uv);
         vec2 f = uv - base;
@@ -59,7 +70,9 @@ PatchSet patchSetup(vec2 st, vec2 dsx, vec2 dsy, uint salt) {
             uvec2 id = (uvec2(wrapped) + uvec2(cx, cy)) & uvec2(0xFFFFFFu);
             ps.weight[slot] = wl * (cx == 1 ? f.x : 1.0 - f.x) * (cy == 1 ? f.y : 1.0 - f.y);
             ps.logArea[slot] = 1.38629436112 * level;  // ln(4^level)
-            ps.hash[slot] = pcg3d(uvec3(id, levelSeed));
+            uvec3 key = ptCoherentKey(id, level);
+            uint levelSeed = pcg3d(uvec3(key.z, salt, u_ptSeed)).x;
+            ps.hash[slot] = pcg3d(uvec3(key.xy, levelSeed));
         }
     }
     return ps;

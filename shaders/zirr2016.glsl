@@ -7,6 +7,9 @@
 
 #define ZIRR_POISSON_BELOW 6.0     // Poisson inverse CDF below this mean, normal above
 #define ZIRR_POISSON_TERMS 24
+#define ZIRR_Q 0.9                 // probabilities quantised to powers of 0.9
+#define ZIRR_LOG_Q -0.105360515658
+#define ZIRR_INV_LOG_Q -9.49122158102
 
 uniform float u_zrLogDensity;      // ln(microdetails per m^2)
 uniform float u_zrMicroAlpha;      // alpha_mu
@@ -47,6 +50,18 @@ float zirrCount(float lambda, float u, float g, float cap) {
     return min(k, cap);
 }
 
+// The count at probability p, interpolated between the two neighbouring powers of 0.9 with
+// the same random numbers (Zirr & Kaplanyan quantise p "for stability"): continuous in p, so
+// a half vector that moves, or float32 rounding of p, no longer flips a count by one detail.
+// E[X] = n p still (the count's mean is linear in lambda).
+float zirrCountSmooth(float n, float p, float u, float g, float cap) {
+    float k = floor(log(max(p, 1e-30)) * ZIRR_INV_LOG_Q);
+    float pHi = exp(k * ZIRR_LOG_Q);          // 0.9^k >= p
+    float pLo = pHi * ZIRR_Q;
+    float t = clamp((p - pLo) / (pHi - pLo), 0.0, 1.0);
+    return mix(zirrCount(n * pLo, u, g, cap), zirrCount(n * pHi, u, g, cap), t);
+}
+
 // (N.L) Vis D_glint of one delta light.
 float zirrLight(ZirrPixel zp, vec3 N, vec3 T, vec3 B, vec3 V, vec3 L) {
     float NL, NV, hz;
@@ -55,23 +70,25 @@ float zirrLight(ZirrPixel zp, vec3 N, vec3 T, vec3 B, vec3 V, vec3 L) {
     vec2 slope = vec2(dot(H, T), dot(H, B)) / hz;
     vec2 z = slope / vec2(u_zrAx, u_zrAy);
     float p = u_zrPeakRatio * exp(-dot(z, z));  // P(a detail reflects into h)
-    vec2 bin = slope / u_zrMicroAlpha;
-    vec2 base = floor(bin);
-    vec2 f = bin - base;
-    ivec2 ib = ivec2(base);
+    vec2 bin0 = slope / u_zrMicroAlpha;
     float total = 0.0;
     for (int s = 0; s < PATCH_SLOTS; ++s) {
         float w = zp.patches.weight[s];
         if (w <= 0.0) continue;
+        // Each patch's half-vector bins are jittered by its own phase (the authors' cones are
+        // jittered per cell): one lattice for all patches made the contrast pulse.
+        vec2 bin = bin0 + vec2(hashUnit24(zp.patches.hash[s].y), hashUnit24(zp.patches.hash[s].z));
+        vec2 base = floor(bin);
+        vec2 f = bin - base;
+        ivec2 ib = ivec2(base);
         float n = zp.count[s];
-        float lambda = n * p;
         float cap = max(n, 1.0);
         float sum = 0.0;
         for (int c = 0; c < 4; ++c) {
             int cx = c & 1, cy = c >> 1;
             float wc = (cx == 1 ? f.x : 1.0 - f.x) * (cy == 1 ? f.y : 1.0 - f.y);
             uvec3 h = pcg3d(uvec3(uvec2(ib + ivec2(cx, cy)), zp.patches.hash[s].x));
-            sum += wc * zirrCount(lambda, hashUnit24(h.x), hashGaussian(h.y, h.z), cap);
+            sum += wc * zirrCountSmooth(n, p, hashUnit24(h.x), hashGaussian(h.y, h.z), cap);
         }
         total += w * sum / n;
     }

@@ -214,3 +214,65 @@ def test_deliot_authors_preset_authors_their_defaults(cli_runner, tmp_path):
     bad = cli_runner.invoke(cli, ["author", str(target), "--material", "/Looks/Glint",
                                   "--preset", "nonesuch"])
     assert bad.exit_code == 2 and "unknown preset" in bad.output and "Traceback" not in bad.output
+
+
+# ---------------------------------------------------------------- zirr2016
+@pytest.fixture(scope="module")
+def zirr_surface():
+    from usdsparkle.reference.zirr2016 import zirr_patches
+    params = SparkleParams(method="zirr2016")
+    rng = np.random.default_rng(16)
+    st = rng.uniform(-200.0, 200.0, (20000, 2))
+    dsx = np.broadcast_to([0.03, 0.0], st.shape)  # ~37 microdetails per patch
+    dsy = np.broadcast_to([0.0, 0.03], st.shape)
+    return params, zirr_patches(st, dsx, dsy, params)
+
+
+def _zirr_contrast(zp, slope, params):
+    from usdsparkle.reference.zirr2016 import glint_ndf
+    n = zp.count.shape[0]
+    D = glint_ndf(zp, np.broadcast_to(slope, (n, 2)), np.full(n, 0.95), params)
+    return float(D.std() / D.mean())
+
+
+def test_zirr_surface_contrast_is_steady_as_the_half_vector_moves(zirr_surface):
+    """Each patch jitters its half-vector bins by its own phase (the authors jitter their
+    cones per cell): the surface-wide relative spread of D stays within 10% as h crosses a
+    bin; with one lattice for every patch it pulsed (checked below)."""
+    import dataclasses
+    params, zp = zirr_surface
+    mu = params.zirr_micro_roughness
+    # From the lobe's peak across one bin (mu wide): p changes by less than 4% over it.
+    sweep = [np.array([f, 0.0]) * mu for f in (0.0, 0.25, 0.5, 0.75)]
+    contrast = [_zirr_contrast(zp, s, params) for s in sweep]
+    assert max(contrast) / min(contrast) < 1.10, contrast
+    hashes = zp.patches.hash.copy()
+    hashes[..., 1:] = 0  # phase 0 for every patch: one shared lattice
+    shared = dataclasses.replace(zp, patches=dataclasses.replace(zp.patches, hash=hashes))
+    pulsing = [_zirr_contrast(shared, s, params) for s in sweep]
+    assert max(pulsing) / min(pulsing) > 1.3, pulsing
+
+
+def test_zirr_levels_share_the_random_numbers_of_shared_corners():
+    """Coherent indices across levels: the corner (2i, 2j) of level l is the corner (i, j) of
+    level l + 1, so both draw the same numbers there; unrelated corners do not."""
+    from usdsparkle.reference.patches import coherent_key
+    fine = coherent_key(np.array([[4, 6], [0, 0], [5, 6]]), np.array([-3.0, -3.0, -3.0]))
+    coarse = coherent_key(np.array([[2, 3], [0, 0], [5, 6]]), np.array([-2.0, 7.0, -2.0]))
+    assert (fine[0] == coarse[0]).all() and (fine[1] == coarse[1]).all()
+    assert not (fine[2] == coarse[2]).all()
+
+
+def test_zirr_count_is_continuous_in_the_probability():
+    """The count is interpolated between the powers of 0.9 around p with the same random
+    numbers (the authors' quantised probabilities): as p sweeps, a patch's count moves by
+    small steps, never by a whole detail at once, and its mean stays n p."""
+    from usdsparkle.reference.zirr2016 import count, count_smooth
+    rng = np.random.default_rng(3)
+    u, g = rng.uniform(size=(4000, 1)), rng.standard_normal((4000, 1))
+    n = np.full((4000, 1), 40.0)
+    p = np.linspace(0.05, 0.3, 2001)[None, :]
+    smooth = count_smooth(n, p, u, g, n)
+    assert np.abs(np.diff(smooth, axis=1)).max() < 0.1
+    assert np.abs(np.diff(count(n * p, u, g, n), axis=1)).max() >= 1.0  # the plain count jumps
+    np.testing.assert_allclose(smooth.mean(axis=0), 40.0 * p[0], rtol=0.06)

@@ -41,6 +41,21 @@ class PatchSet:
         return PatchSet(self.weight[mask], self.log_area[mask], self.hash[mask])
 
 
+def coherent_key(ids: np.ndarray, level: np.ndarray) -> np.ndarray:
+    """(S, 3) multilevel index of patch corners `ids` (S, 2) (24-bit) of `level` (S,):
+    (i >> k, j >> k, level + 64 + k) with k the common trailing zero bits, and (0, 0, 255)
+    for the corner (0, 0), the same point at every level (Zirr & Kaplanyan's coherent
+    indices: the levels that share a corner share its random numbers)."""
+    ids = ids.astype(np.int64)
+    low = ids & -ids  # lowest set bit (0 for 0)
+    tz = np.where(ids == 0, 24, np.round(np.log2(np.maximum(low, 1))).astype(np.int64))
+    k = np.minimum(tz[:, 0], tz[:, 1])
+    zero = k >= 24
+    k = np.where(zero, 0, k)
+    out = np.stack([ids[:, 0] >> k, ids[:, 1] >> k, level.astype(np.int64) + 64 + k], axis=-1)
+    return np.where(zero[:, None], np.array([0, 0, 255]), out)
+
+
 def patch_set(st: np.ndarray, dsx: np.ndarray, dsy: np.ndarray, salt: int, seed: int
               ) -> PatchSet:
     """The 8 patch slots (module docstring) of points st (S, 2) with footprint dsx, dsy."""
@@ -57,8 +72,6 @@ def patch_set(st: np.ndarray, dsx: np.ndarray, dsy: np.ndarray, salt: int, seed:
     for lv in (0, 1):
         level = lod0 + lv
         w_level = 1.0 - lod_f if lv == 0 else lod_f
-        level_seed = pcg3d(np.stack([level + 64, np.full(n, salt), np.full(n, seed)],
-                                    axis=-1).astype(np.int64))[:, 0]
         uv = st / np.exp2(level)[:, None] - 0.5
         base = np.floor(uv)
         f = uv - base
@@ -70,7 +83,10 @@ def patch_set(st: np.ndarray, dsx: np.ndarray, dsy: np.ndarray, salt: int, seed:
             weight[:, slot] = (w_level * (f[:, 0] if cx else 1.0 - f[:, 0])
                                * (f[:, 1] if cy else 1.0 - f[:, 1]))
             log_area[:, slot] = LN4 * level
-            hashes[:, slot] = pcg3d(np.stack([ids[:, 0], ids[:, 1],
+            key = coherent_key(ids, level)
+            level_seed = pcg3d(np.stack([key[:, 2], np.full(n, salt), np.full(n, seed)],
+                                        axis=-1).astype(np.int64))[:, 0]
+            hashes[:, slot] = pcg3d(np.stack([key[:, 0], key[:, 1],
                                               level_seed.astype(np.int64)], axis=-1))
     return PatchSet(weight, log_area, hashes)
 

@@ -10,12 +10,14 @@ random number is a pcg3d hash, so both draw the same counts. Summary:
    glints converge to.
 2. A detail reflects into the half vector h (slope s) with probability
    p = pi alpha_mu^2 P_t(s) = alpha_mu^2 / (alpha_tx alpha_ty) exp(-z.z), z = s / alpha_t.
-3. Patches of the multiscale lattice (`reference.patches`, salt 1) hold N = area x
-   exp(logDensity) details (ln N clamped to [-80, 80]).
-4. Per patch and per half-vector bin corner ((s / alpha_mu) lattice, bilinear weights), the
-   count X of reflecting details: Poisson(N p) by its inverse CDF at u (mean below 6, at most
+3. Patches of the multiscale lattice (`reference.patches`, salt 1, coherent multilevel
+   indices) hold N = area x exp(logDensity) details (ln N clamped to [-80, 80]).
+4. Per patch and per half-vector bin corner ((s / alpha_mu) lattice shifted by the patch's
+   phase (unit24(hash.y), unit24(hash.z)), bilinear weights), the count X of reflecting details: Poisson(N p) by its inverse CDF at u (mean below 6, at most
    24 terms), else floor(N p + sqrt(N p) g + 1/2) clamped at 0; X <= max(N, 1).
-   u = unit24(h.x), g = Box-Muller(h.y, h.z), h = pcg3d(bin corner, patch hash.x).
+   u = unit24(h.x), g = Box-Muller(h.y, h.z), h = pcg3d(bin corner, patch hash.x); the count
+   is interpolated between p's neighbouring powers of 0.9 with the same u, g (`count_smooth`,
+   the authors' quantised probabilities), so it is continuous in p.
 5. D_glint = sum_patches w (sum_corners w_c X) / N / (pi alpha_mu^2 (h.N)^4): each reflecting
    detail adds its micro-lobe's peak, so E[D_glint] = D_t(h), the smooth biscale lobe.
    Radiance = color intensity sum_l E_l G2 / (4 N.V) D_glint over point and distant lights
@@ -78,26 +80,42 @@ def count(lam: np.ndarray, u: np.ndarray, g: np.ndarray, cap: np.ndarray) -> np.
     return np.minimum(np.where(lam < POISSON_BELOW, k, normal), cap)
 
 
+Q = 0.9  # probabilities quantised to powers of Q (count_smooth)
+
+
+def count_smooth(n: np.ndarray, p: np.ndarray, u: np.ndarray, g: np.ndarray, cap: np.ndarray
+                 ) -> np.ndarray:
+    """The count at probability p interpolated between the neighbouring powers of 0.9 with the
+    same random numbers (the authors' quantised probabilities): continuous in p, mean n p."""
+    k = np.floor(np.log(np.maximum(p, 1e-30)) / np.log(Q))
+    p_hi = np.exp(k * np.log(Q))
+    p_lo = p_hi * Q
+    t = np.clip((p - p_lo) / (p_hi - p_lo), 0.0, 1.0)
+    return (1.0 - t) * count(n * p_lo, u, g, cap) + t * count(n * p_hi, u, g, cap)
+
+
 def glint_ndf(zp: ZirrPatches, slope: np.ndarray, hz: np.ndarray, params: SparkleParams
               ) -> np.ndarray:
     """D_glint (S,) of step 5 at half-vector slopes (S, 2) with h.N = hz (> MIN_COS_H)."""
     mu, atx, aty = lobe_alphas(params)
     z2 = (slope[:, 0] / atx) ** 2 + (slope[:, 1] / aty) ** 2
     p = (mu * mu / (atx * aty)) * np.exp(-z2)
-    bins = slope / mu
+    phase = np.stack([unit24(zp.patches.hash[..., 1]), unit24(zp.patches.hash[..., 2])], -1)
+    bins = (slope / mu)[:, None, :] + phase  # (S, SLOTS, 2): each patch's jittered bins
     base = np.floor(bins)
     f = bins - base
     ib = base.astype(np.int64)
-    lam = zp.count * p[:, None]
+    prob = np.broadcast_to(p[:, None], zp.count.shape)
     cap = np.maximum(zp.count, 1.0)
     sums = np.zeros_like(zp.count)
     for c in range(4):
         cx, cy = c & 1, c >> 1
-        wc = (f[:, 0] if cx else 1.0 - f[:, 0]) * (f[:, 1] if cy else 1.0 - f[:, 1])
-        ids = np.stack(np.broadcast_arrays((ib[:, 0] + cx)[:, None], (ib[:, 1] + cy)[:, None],
-                                           zp.patches.hash[..., 0].astype(np.int64)), axis=-1)
+        wc = (f[..., 0] if cx else 1.0 - f[..., 0]) * (f[..., 1] if cy else 1.0 - f[..., 1])
+        ids = np.stack([ib[..., 0] + cx, ib[..., 1] + cy,
+                        zp.patches.hash[..., 0].astype(np.int64)], axis=-1)
         h = pcg3d(ids)
-        sums += wc[:, None] * count(lam, unit24(h[..., 0]), gaussian(h[..., 1], h[..., 2]), cap)
+        sums += wc * count_smooth(zp.count, prob, unit24(h[..., 0]),
+                                  gaussian(h[..., 1], h[..., 2]), cap)
     total = np.sum(zp.patches.weight * sums / zp.count, axis=1)
     return total / (np.pi * mu * mu * hz ** 4)
 
