@@ -12,6 +12,8 @@
 #define ZIRR_INV_LOG_Q -9.49122158102
 
 uniform float u_zrLogDensity;      // ln(microdetails per m^2)
+uniform float u_zrVariation;       // glint-size variation v (0: off)
+uniform float u_zrDynamicRange;    // cap of X / (m N) at this times p (0: no cap)
 uniform float u_zrMicroAlpha;      // alpha_mu
 uniform float u_zrAx;              // alpha_t x = sqrt(roughnessX^2 + alpha_mu^2)
 uniform float u_zrAy;
@@ -82,15 +84,27 @@ float zirrLight(ZirrPixel zp, vec3 N, vec3 T, vec3 B, vec3 V, vec3 L) {
         vec2 f = bin - base;
         ivec2 ib = ivec2(base);
         float n = zp.count[s];
-        float cap = max(n, 1.0);
         float sum = 0.0;
         for (int c = 0; c < 4; ++c) {
             int cx = c & 1, cy = c >> 1;
             float wc = (cx == 1 ? f.x : 1.0 - f.x) * (cy == 1 ? f.y : 1.0 - f.y);
             uvec3 h = pcg3d(uvec3(uvec2(ib + ivec2(cx, cy)), zp.patches.hash[s].x));
-            sum += wc * zirrCountSmooth(n, p, hashUnit24(h.x), hashGaussian(h.y, h.z), cap);
+            // Glint-size variation (the authors' code): this bin's count multiplier m.
+            float m = 1.0;
+            if (u_zrVariation > 0.0) {
+                uvec3 hm = pcg3d(h);
+                m = 1.0 + u_zrVariation * 0.70710678118 * hashGaussian(hm.x, hm.y);
+                if (m <= 0.0) m = fract(m) / (1.0 - m);
+                m = max(m, 1e-12);
+            }
+            float expected = n * m;
+            float drawn = max(expected, min(1.0, n));
+            float ratio = zirrCountSmooth(drawn, p, hashUnit24(h.x), hashGaussian(h.y, h.z),
+                                          max(drawn, 1.0)) / expected;
+            if (u_zrDynamicRange > 0.0) ratio = min(ratio, u_zrDynamicRange * p);
+            sum += wc * ratio;
         }
-        total += w * sum / n;
+        total += w * sum;
     }
     float hz2 = hz * hz;
     float D = total * u_zrInvPeakArea / (hz2 * hz2);

@@ -276,3 +276,36 @@ def test_zirr_count_is_continuous_in_the_probability():
     assert np.abs(np.diff(smooth, axis=1)).max() < 0.1
     assert np.abs(np.diff(count(n * p, u, g, n), axis=1)).max() >= 1.0  # the plain count jumps
     np.testing.assert_allclose(smooth.mean(axis=0), 40.0 * p[0], rtol=0.06)
+
+
+def test_zirr_size_variation_spreads_the_glints_and_the_dynamic_range_caps_them(zirr_surface):
+    """The authors' glint-size variation: each bin scales its count by 1 + v g / sqrt 2, so
+    glints differ in brightness (a wider spread of D over the surface); the dynamic range caps
+    the count ratio at R p."""
+    params, zp = zirr_surface
+    slope = np.array([0.03, 0.01])
+    base = _zirr_contrast(zp, slope, params)
+    varied = params.replace(zirr_size_variation=100.0)
+    assert _zirr_contrast(zp, slope, varied) > 2.0 * base
+    from usdsparkle.reference.zirr2016 import glint_ndf
+    n = zp.count.shape[0]
+    args = (zp, np.broadcast_to(slope, (n, 2)), np.full(n, 0.95))
+    free = glint_ndf(*args, varied)
+    capped = glint_ndf(*args, varied.replace(zirr_dynamic_range=20.0))
+    assert capped.max() < free.max() and np.all(capped <= free + 1e-12)
+
+
+def test_zirr_authors_preset_renders_alike_on_both_backends():
+    from usdsparkle.params import SPEC_BY_NAME
+    from usdsparkle.presets import preset_values
+    from usdsparkle.reference.image import reference_sparkle
+    from usdsparkle.render.renderer import Renderer
+    from usdsparkle.render.testscenes import sparkle_quad_scene
+    values = {SPEC_BY_NAME[k].field: v for k, v in preset_values("zirr2016-authors").items()}
+    params = SparkleParams(**values)
+    assert params.zirr_size_variation == 100.0 and params.zirr_micro_roughness == 0.0144
+    scene = sparkle_quad_scene(params)
+    gl = Renderer(48, 48).render(scene, aovs=("sparkle",))["sparkle"]
+    ref = reference_sparkle(scene, 48, 48)
+    assert ref.max() > 0
+    assert np.abs(gl - ref).sum() / np.abs(ref).sum() < 1e-3

@@ -183,6 +183,16 @@ PARAMETERS: tuple[ParamSpec, ...] = (
               "zirr2016: natural log of the microdetails per square metre of surface. Low "
               "values give few, isolated glints; high values converge to the smooth biscale "
               "lobe.", minimum=0.0, maximum=50.0),
+    ParamSpec("zirr:sizeVariation", "zirr_size_variation", "float", 0.0,
+              "zirr2016: glint-size variation v, as the authors' code: each patch and "
+              "half-vector bin scales its microdetail count by m = 1 + v g / sqrt(2) (g a "
+              "normal draw; m <= 0 is folded into (0, 1)), so glints differ in brightness. "
+              "0: every glint alike; the authors' default 100 gives their snow look "
+              "(usdsparkle author --preset zirr2016-authors).", minimum=0.0, maximum=1.0e4),
+    ParamSpec("zirr:dynamicRange", "zirr_dynamic_range", "float", 0.0,
+              "zirr2016: cap of a glint's count ratio X / (m N) at dynamicRange x p, dimming "
+              "the rarest, brightest glints (the authors' default 5e4). 0: no cap.",
+              minimum=0.0),
     ParamSpec("chermain:logMicrofacetDensity", "chermain_log_microfacet_density", "float", 11.0,
               "chermain2020: natural log of the microfacets per square metre of surface; it "
               "picks the level of the multiscale dictionary of 1D slope distributions. High "
@@ -247,6 +257,8 @@ class SparkleParams:
     hybrid_transition_distance: float = 5.0
     zirr_micro_roughness: float = 0.1
     zirr_log_microdetail_density: float = 11.0
+    zirr_size_variation: float = 0.0
+    zirr_dynamic_range: float = 0.0
     chermain_log_microfacet_density: float = 11.0
     chermain_microfacet_relative_area: float = 1.0
     chermain_density_randomization: float = 2.0

@@ -70,6 +70,8 @@ def zirr_uniforms(params: SparkleParams) -> dict[str, tuple]:
         math.hypot(max(float(params.roughness_y), MIN_ROUGHNESS), mu)
     return {
         "u_zrLogDensity": (float(params.zirr_log_microdetail_density), "f4"),
+        "u_zrVariation": (float(params.zirr_size_variation), "f4"),
+        "u_zrDynamicRange": (float(params.zirr_dynamic_range), "f4"),
         "u_zrMicroAlpha": (mu, "f4"),
         "u_zrAx": (atx, "f4"),
         "u_zrAy": (aty, "f4"),

@@ -17,7 +17,10 @@ random number is a pcg3d hash, so both draw the same counts. Summary:
    24 terms), else floor(N p + sqrt(N p) g + 1/2) clamped at 0; X <= max(N, 1).
    u = unit24(h.x), g = Box-Muller(h.y, h.z), h = pcg3d(bin corner, patch hash.x); the count
    is interpolated between p's neighbouring powers of 0.9 with the same u, g (`count_smooth`,
-   the authors' quantised probabilities), so it is continuous in p.
+   the authors' quantised probabilities), so it is continuous in p. With `zirr:sizeVariation`
+   v > 0 the bin draws its count multiplier m = 1 + v g' / sqrt 2 (g' = Box-Muller of
+   pcg3d(h).xy; m <= 0 folded to fract(m) / (1 - m)): X is drawn from max(m N, min(1, N))
+   details and divided by m N; `zirr:dynamicRange` R > 0 caps that ratio at R p.
 5. D_glint = sum_patches w (sum_corners w_c X) / N / (pi alpha_mu^2 (h.N)^4): each reflecting
    detail adds its micro-lobe's peak, so E[D_glint] = D_t(h), the smooth biscale lobe.
    Radiance = color intensity sum_l E_l G2 / (4 N.V) D_glint over point and distant lights
@@ -106,7 +109,8 @@ def glint_ndf(zp: ZirrPatches, slope: np.ndarray, hz: np.ndarray, params: Sparkl
     f = bins - base
     ib = base.astype(np.int64)
     prob = np.broadcast_to(p[:, None], zp.count.shape)
-    cap = np.maximum(zp.count, 1.0)
+    variation = float(params.zirr_size_variation)
+    dynamic_range = float(params.zirr_dynamic_range)
     sums = np.zeros_like(zp.count)
     for c in range(4):
         cx, cy = c & 1, c >> 1
@@ -114,9 +118,20 @@ def glint_ndf(zp: ZirrPatches, slope: np.ndarray, hz: np.ndarray, params: Sparkl
         ids = np.stack([ib[..., 0] + cx, ib[..., 1] + cy,
                         zp.patches.hash[..., 0].astype(np.int64)], axis=-1)
         h = pcg3d(ids)
-        sums += wc * count_smooth(zp.count, prob, unit24(h[..., 0]),
-                                  gaussian(h[..., 1], h[..., 2]), cap)
-    total = np.sum(zp.patches.weight * sums / zp.count, axis=1)
+        m = np.ones_like(zp.count)
+        if variation > 0.0:  # glint-size variation: this bin's count multiplier
+            hm = pcg3d(h.astype(np.int64))
+            m = 1.0 + variation * np.sqrt(0.5) * gaussian(hm[..., 0], hm[..., 1])
+            m = np.where(m <= 0.0, (m - np.floor(m)) / (1.0 - m), m)
+            m = np.maximum(m, 1e-12)
+        expected = zp.count * m
+        drawn = np.maximum(expected, np.minimum(1.0, zp.count))
+        ratio = count_smooth(drawn, prob, unit24(h[..., 0]), gaussian(h[..., 1], h[..., 2]),
+                             np.maximum(drawn, 1.0)) / expected
+        if dynamic_range > 0.0:
+            ratio = np.minimum(ratio, dynamic_range * prob)
+        sums += wc * ratio
+    total = np.sum(zp.patches.weight * sums, axis=1)
     return total / (np.pi * mu * mu * hz ** 4)
 
 
