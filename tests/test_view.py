@@ -339,3 +339,87 @@ def test_free_camera_starts_where_the_stage_camera_is():
         pytest.approx(0.0, abs=1e-6)
     free.dolly(0.5)
     assert np.linalg.norm(free.camera().position - free.centre) == pytest.approx(free.distance)
+
+
+ANIMATED = '''#usda 1.0
+(
+    metersPerUnit = 1
+    upAxis = "Y"
+    startTimeCode = 1
+    endTimeCode = 10
+    timeCodesPerSecond = 24
+    subLayers = [@looks.usda@]
+)
+def Camera "main_cam" {
+    double3 xformOp:translate = (0, 0, 4)
+    uniform token[] xformOpOrder = ["xformOp:translate"]
+}
+def Camera "side_cam" {
+    double3 xformOp:translate = (4, 0, 0)
+    float3 xformOp:rotateXYZ = (0, 90, 0)
+    uniform token[] xformOpOrder = ["xformOp:translate", "xformOp:rotateXYZ"]
+}
+def Sphere "ball" (prepend apiSchemas = ["MaterialBindingAPI"]) {
+    double radius = 1
+    double3 xformOp:translate.timeSamples = {1: (-1, 0, 0), 10: (1, 0, 0)}
+    uniform token[] xformOpOrder = ["xformOp:translate"]
+    rel material:binding = </Mat>
+}
+def SphereLight "key" {
+    float inputs:intensity = 30
+    float inputs:radius = 0.1
+    double3 xformOp:translate = (2, 2, 3)
+    uniform token[] xformOpOrder = ["xformOp:translate"]
+}
+'''
+LOOKS = '''#usda 1.0
+def Material "Mat" (prepend apiSchemas = ["SparkleMaterialAPI"]) {
+    token outputs:surface.connect = </Mat/PS.outputs:surface>
+    def Shader "PS" {
+        uniform token info:id = "UsdPreviewSurface"
+        color3f inputs:diffuseColor = (0.5, 0.1, 0.1)
+        token outputs:surface
+    }
+}
+'''
+
+
+@pytest.fixture
+def animated(tmp_path) -> Path:
+    (tmp_path / "looks.usda").write_text(LOOKS)
+    (tmp_path / "shot.usda").write_text(ANIMATED)
+    return tmp_path / "shot.usda"
+
+
+@needs_extra
+@needs_xvfb
+@pytest.mark.gl
+def test_layer_option_edits_the_sublayer_only(animated, tmp_path):
+    root_before = animated.read_bytes()
+    steps = [{"set": {"material": "/Mat", "input": "intensity", "value": 2.5}}, {"save": True}]
+    result = _cli("view", str(animated), "--layer", "looks.usda", "--resolution", "64x36",
+                  "--script", str(_script(tmp_path, steps)))
+    assert result.returncode == 0, result.stderr
+    assert animated.read_bytes() == root_before
+    looks = Sdf.Layer.OpenAsAnonymous(str(tmp_path / "looks.usda"))
+    assert looks.GetAttributeAtPath("/Mat.inputs:sparkle:intensity").default == 2.5
+    bad = _cli("view", str(animated), "--layer", "nope.usda", "--resolution", "64x36",
+               "--script", str(_script(tmp_path, [{"wait": 1}])))
+    assert bad.returncode == 2 and "not in the layer stack" in bad.stderr
+
+
+@pytest.mark.gl
+def test_timeline_and_stage_cameras(animated):
+    from usdsparkle.view.session import ViewerSession
+    s = ViewerSession(str(animated), resolution=(64, 36), ssaa=1)
+    try:
+        assert s.cameras() == ["/main_cam", "/side_cam"]
+        first = s.converge().copy()
+        s.set_time(10.0)
+        moved = s.converge().copy()
+        assert s.scene().time == 10.0 and not np.array_equal(first, moved)  # the ball moved
+        s.use_stage_camera("/side_cam")
+        assert s.scene().camera.prim_path == "/side_cam"
+        assert not np.array_equal(s.converge(), moved)
+    finally:
+        s.close()
