@@ -37,6 +37,25 @@ def parse_ssaa_list(text: str) -> tuple[int, ...]:
     return levels
 
 
+def _cutoff(value: float | None, option: str) -> float | None:
+    import math
+    if value is not None and not (math.isfinite(value) and value >= 0.0):
+        raise InputError(f"{option} {value!r}: expected a number >= 0")
+    return value
+
+
+def parse_cutoffs(text: str) -> tuple[float, ...]:
+    import math
+    try:
+        values = tuple(float(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        values = (-1.0,)
+    if any(not (math.isfinite(v) and v >= 0.0) for v in values):
+        raise InputError(f"--light-study {text!r}: expected comma-separated numbers >= 0, "
+                         "e.g. 0.001,0.01")
+    return values
+
+
 def _patterns(text: str) -> tuple[str, ...]:
     return tuple(p.strip() for p in text.split(",") if p.strip()) or ("*",)
 
@@ -124,6 +143,17 @@ def _default_methods() -> str:
 @click.option("--materials", type=click.IntRange(0), default=0, show_default=True,
               help="Also time a generated stage of this many distinct sparkle materials "
               "against the same stage with one material, shader compile apart (0: off).")
+@click.option("--materials-resolution", default="480x270", show_default=True,
+              help="WIDTHxHEIGHT of the --materials study.")
+@click.option("--light-cutoff", type=float, default=None,
+              help="Light culling of every renderer: a light is left out where its irradiance "
+              "is below this fraction of the brightest light's (0: no culling; default: "
+              "the renderer's, docs/benchmarks.md).")
+@click.option("--light-study", "light_study_text", default="",
+              help="Comma-separated light cutoffs to time and measure against the uncut "
+              "render (beauty error), e.g. 0.001,0.003,0.01; empty: no study.")
+@click.option("--light-scenes", default="*", show_default=True,
+              help="Comma-separated file-name patterns: scenes that get the light study.")
 @click.option("--json", "json_path", type=click.Path(dir_okay=False),
               help="Write the results as JSON.")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False),
@@ -133,7 +163,8 @@ def _default_methods() -> str:
 def bench(scenes, frame_spec, max_frames, resolution, methods_text, warmup, repeat, settle, uber,
           error, error_resolution, reference_ssaa, error_ssaa, error_scenes, temporal, temporal_frames,
           temporal_resolution, temporal_reference_ssaa, temporal_scenes, camera, sparkle_all, materials,
-          json_path, plot_path, markdown_path) -> None:
+          materials_resolution, light_cutoff, light_study_text, light_scenes, json_path, plot_path,
+          markdown_path) -> None:
     """Benchmark the sparkle methods on one or more USD SCENES.
 
     Times every frame per method (interleaved A B A B), measures each quality config's error
@@ -155,7 +186,10 @@ def bench(scenes, frame_spec, max_frames, resolution, methods_text, warmup, repe
         temporal_resolution=parse_resolution(temporal_resolution),
         temporal_reference_ssaa=temporal_reference_ssaa,
         temporal_scenes=_patterns(temporal_scenes), camera=camera, sparkle_all=sparkle_all,
-        materials=materials, command=_command_line(tuple(scenes)))
+        materials=materials, materials_resolution=parse_resolution(materials_resolution),
+        light_cutoff=_cutoff(light_cutoff, "--light-cutoff"),
+        light_study=parse_cutoffs(light_study_text), light_scenes=_patterns(light_scenes),
+        command=_command_line(tuple(scenes)))
     if not scenes and not materials:
         raise InputError("no SCENES given (and no --materials study): nothing to benchmark")
     if error and reference_ssaa <= max(options.error_ssaa):

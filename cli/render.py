@@ -1,6 +1,7 @@
 """`usdsparkle render`: render USD frames with the sparkle preview renderer (usdrecord style)."""
 from __future__ import annotations
 
+import math
 import re
 import sys
 from pathlib import Path
@@ -122,6 +123,10 @@ def frame_names(output: str, times: list[float]) -> list[str]:
               show_default=True, help="Perlin noise evaluated at run time or from a 3D texture.")
 @click.option("--exposure", type=float, default=0.0, show_default=True,
               help="Exposure in stops applied to beauty and sparkle before writing.")
+@click.option("--light-cutoff", type=float, default=None,
+              help="Light culling: a light is left out where its irradiance is below this "
+              "fraction of the brightest light's (0: every light everywhere; default: "
+              "the renderer's, see README's performance section).")
 @click.option("--half", is_flag=True, help="EXR: write half floats instead of float.")
 @click.option("--resume", is_flag=True, help="Keep frames whose file exists and was rendered "
               "with the same scene file (and modification time), camera and settings; render "
@@ -137,8 +142,8 @@ def frame_names(output: str, times: list[float]) -> list[str]:
               help="Farm: times a failed task is retried before its frames are reported.")
 def render(scene: str, output: str, frame_spec: str | None, camera: str | None, resolution: str,
            purposes: str, method: str | None, aov: str, ssaa: int, backend: str, noise: str,
-           exposure: float, half: bool, resume: bool, workers: int | None,
-           scheduler: str | None, chunk_size: int, retries: int,
+           exposure: float, light_cutoff: float | None, half: bool, resume: bool,
+           workers: int | None, scheduler: str | None, chunk_size: int, retries: int,
            settings_prim: str | None) -> None:
     """Render SCENE to OUTPUT with the real-time sparkle preview renderer.
 
@@ -150,6 +155,8 @@ def render(scene: str, output: str, frame_spec: str | None, camera: str | None, 
 
     Exit codes: 0 ok, 1 rendering failed, 2 bad usage or unreadable scene.
     """
+    if light_cutoff is not None and not (math.isfinite(light_cutoff) and light_cutoff >= 0.0):
+        raise InputError(f"--light-cutoff {light_cutoff!r}: expected a number >= 0")
     if workers and scheduler:
         raise InputError("--workers and --scheduler: give one (a local cluster of N workers, "
                          "or an existing scheduler)")
@@ -199,7 +206,8 @@ def render(scene: str, output: str, frame_spec: str | None, camera: str | None, 
                     width=width, height=height, ssaa=ssaa, method=method, aovs=aovs,
                     backend=backend, noise=noise, exposure=exposure, half=half,
                     purposes=purpose_list, camera=camera,
-                    pixel_aspect=rs.pixel_aspect if rs and rs.pixel_aspect else 1.0)
+                    pixel_aspect=rs.pixel_aspect if rs and rs.pixel_aspect else 1.0,
+                    light_cutoff=light_cutoff)
     todo = list(zip(times, frame_names(output, times)))
     if resume:
         from usdsparkle.resume import plan

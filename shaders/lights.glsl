@@ -4,7 +4,9 @@
 //   [0] xyz: camera-relative position (metres), w: lower bound of d^2 (r^2, or A/pi)
 //   [1] rgb: Le * pi r^2 (sphere, point), Le * A (rect, disk), Le * solid-angle factor
 //            (distant), Le (dome)
-//   [2] xyz: the light's emitting axis (its -Z), world space, unit
+//   [2] xyz: the light's emitting axis (its -Z), world space, unit; w: reach^2 (metres^2),
+//       beyond which the light's irradiance is below the renderer's light cutoff (float max:
+//       no limit; usdsparkle/render/lights.py light_reaches)
 uniform vec4 u_lights[LIGHT_SLOTS * 3];
 
 #define SPHERE_BEGIN 0
@@ -12,6 +14,13 @@ uniform vec4 u_lights[LIGHT_SLOTS * 3];
 #define RECT_BEGIN (DISTANT_BEGIN + N_DISTANT)
 #define DISK_BEGIN (RECT_BEGIN + N_RECT)
 #define DOME_BEGIN (DISK_BEGIN + N_DISK)
+
+// Per-pixel light culling: a local light (sphere, point, rect, disk) farther from P than its
+// reach adds less than the cutoff's share of the brightest light's irradiance: skipped.
+bool lightOutOfReach(int i, vec3 P) {
+    vec3 d = u_lights[3 * i].xyz - P;
+    return dot(d, d) > u_lights[3 * i + 2].w;
+}
 
 // SphereLight (and treatAsPoint / point): E = Le pi r^2 / max(d^2, r^2).
 void sphereLight(int i, vec3 P, out vec3 L, out vec3 E) {

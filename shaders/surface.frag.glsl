@@ -222,6 +222,7 @@ void main() {
     vec3 specular = vec3(0.0);       // reflection: not covered (UsdPreviewSurface opacity)
     vec3 wardSum = vec3(0.0);  // sum over lights of s * E_light (eq 11)
     for (int i = SPHERE_BEGIN; i < SPHERE_BEGIN + N_SPHERE; ++i) {
+        if (lightOutOfReach(i, v_rel)) continue;
         vec3 L, E;
         sphereLight(i, v_rel, L, E);
         shadeLight(surf, N, V, L, E, color, specular);
@@ -244,6 +245,7 @@ void main() {
 #endif
     }
     for (int i = RECT_BEGIN; i < DISK_BEGIN + N_DISK; ++i) {  // rect and disk: same formula
+        if (lightOutOfReach(i, v_rel)) continue;
         vec3 L, E;
         areaLight(i, v_rel, L, E);
         shadeLight(surf, N, V, L, E, color, specular);

@@ -35,6 +35,7 @@ class RenderJob:
     purposes: tuple[str, ...] = ("proxy",)
     camera: str | None = None
     pixel_aspect: float = 1.0    # pixel width / height (RenderSettings pixelAspectRatio)
+    light_cutoff: float | None = None  # None: the renderer's default (render/lights.py)
 
     def scene_key(self) -> tuple:
         """What an opened stage depends on: the file (and its modification time), purposes and
@@ -43,14 +44,20 @@ class RenderJob:
 
     def renderer_key(self) -> tuple:
         """What a Renderer (GL context objects, compiled programs, GPU caches) depends on."""
-        return (self.width, self.height, min(self.ssaa, 8), self.method, self.noise)
+        return (self.width, self.height, min(self.ssaa, 8), self.method, self.noise,
+                self.light_cutoff)
 
     def settings(self, stage_purposes: tuple[str, ...]) -> dict:
         """The `usdsparkle:renderSettings` metadata written into each image."""
         return {"resolution": [self.width, self.height], "ssaa": self.ssaa,
                 "method": self.method, "aov": ",".join(self.aovs), "backend": self.backend,
                 "noise": self.noise, "exposure": self.exposure, "half": self.half,
-                "pixelAspect": self.pixel_aspect, "purposes": list(stage_purposes)}
+                "pixelAspect": self.pixel_aspect, "purposes": list(stage_purposes),
+                "light_cutoff": self.effective_light_cutoff()}
+
+    def effective_light_cutoff(self) -> float:
+        from .render.lights import LIGHT_CUTOFF
+        return LIGHT_CUTOFF if self.light_cutoff is None else float(self.light_cutoff)
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -128,7 +135,7 @@ def make_renderer(job: RenderJob):
     from .render import Renderer
 
     return Renderer(job.width, job.height, ssaa=min(job.ssaa, 8), method_override=job.method,
-                    noise=job.noise)
+                    noise=job.noise, light_cutoff=job.effective_light_cutoff())
 
 
 def aov_pixels(images: dict, aov: str, exposure: float) -> np.ndarray:

@@ -40,10 +40,17 @@ class BenchOptions:
     camera: str | None = None
     sparkle_all: bool = False                # every surface gets the paper's sparkle
     materials: int = 0                       # >0: the N-material vs 1-material study
+    materials_resolution: tuple[int, int] = (480, 270)
+    light_cutoff: float | None = None        # every renderer's light cutoff (None: default)
+    light_study: tuple[float, ...] = ()      # cutoffs of the light-culling study (): off
+    light_scenes: tuple[str, ...] = ("*",)
     command: str = ""                        # the command line, quoted in the report
 
     def wants_error(self, scene_path: str) -> bool:
         return self.error and _matches(scene_path, self.error_scenes)
+
+    def wants_light_study(self, scene_path: str) -> bool:
+        return bool(self.light_study) and _matches(scene_path, self.light_scenes)
 
     def wants_temporal(self, scene_path: str) -> bool:
         return self.temporal and _matches(scene_path, self.temporal_scenes)
@@ -61,6 +68,9 @@ class BenchOptions:
             "error_scenes": list(self.error_scenes),
             "temporal_scenes": list(self.temporal_scenes), "sparkle_all": self.sparkle_all,
             "materials": self.materials,
+            "materials_resolution": list(self.materials_resolution),
+            "light_cutoff": self.light_cutoff,
+            "light_study": list(self.light_study), "light_scenes": list(self.light_scenes),
         }
 
 

@@ -5,21 +5,26 @@ from ..render.renderer import Renderer
 
 
 class RendererPool:
-    """One Renderer per (size, ssaa, method, noise, uber, tag), made on first use; `release()`
-    frees them all (moderngl does not free GL objects on garbage collection)."""
+    """One Renderer per (size, ssaa, method, noise, uber, light cutoff, tag), made on first
+    use; `release()` frees them all (moderngl does not free GL objects on garbage collection).
+    `light_cutoff`: the pool's default cutoff (None: the Renderer's)."""
 
-    def __init__(self) -> None:
+    def __init__(self, light_cutoff: float | None = None) -> None:
         self._renderers: dict[tuple, Renderer] = {}
+        self.light_cutoff = light_cutoff
 
     def get(self, width: int, height: int, *, ssaa: int = 1, method: str | None = None,
-            noise: str = "runtime", uber: bool = False, tag: str = "") -> Renderer:
+            noise: str = "runtime", uber: bool = False, tag: str = "",
+            light_cutoff: float | None = None) -> Renderer:
         """The pool's renderer for these settings; `tag` keeps apart renderers whose stats
         must not mix (two timing variants with the same settings)."""
-        key = (width, height, ssaa, method, noise, uber, tag)
+        cutoff = light_cutoff if light_cutoff is not None else self.light_cutoff
+        key = (width, height, ssaa, method, noise, uber, cutoff, tag)
         found = self._renderers.get(key)
         if found is None:
+            extra = {} if cutoff is None else {"light_cutoff": cutoff}
             found = Renderer(width, height, ssaa=ssaa, method_override=method, uber=uber,
-                             noise=noise)
+                             noise=noise, **extra)
             self._renderers[key] = found
         return found
 

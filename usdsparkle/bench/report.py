@@ -50,6 +50,33 @@ def frame_time_section(scenes: Sequence[dict]) -> list[str]:
                            "median ms", "renders timed", "shader variants", "compile ms"], rows)
 
 
+def light_culling_section(scenes: Sequence[dict]) -> list[str]:
+    """Per scene with a light study: frame time and beauty error of each light cutoff."""
+    studied = [s for s in scenes if s.get("light_culling")]
+    if not studied:
+        return []
+    lines = ["## Light culling", "",
+             "A light is left out of a draw whose bounds it cannot reach, and per pixel "
+             "beyond its reach: the distance where its irradiance falls below the cutoff "
+             "times the brightest irradiance a light gives a drawn box's centre "
+             "(`usdsparkle/render/lights.py`). Each cut render is compared with the uncut "
+             "one (cutoff 0) of the same method, GL against GL at the timing resolution: "
+             "relative L1 = sum |cut - uncut| / sum |uncut| of the beauty RGB. Frame times "
+             "are medians of interleaved renders, speed-up = uncut / cut.", ""]
+    for s in studied:
+        study = s["light_culling"]
+        lines += [f"### {s['name']} ({study['lights']} lights, {_res(study['resolution'])}, "
+                  f"time code {study['time_code']:g})", ""]
+        rows = [[e["method"], f"{e['cutoff']:g}", str(e["lights_after_culling"]),
+                 str(e["programs"]), _ms(e["frame_ms"]), _x(e["speedup"]),
+                 f"{100 * e['relative_l1']:.3f}%", f"{100 * e['relative_rmse']:.3f}%",
+                 f"{100 * e['max_relative']:.2f}%"]
+                for e in study["entries"]]
+        lines += _table(["method", "cutoff", "light-draw pairs", "programs", "frame ms",
+                         "speed-up", "rel. L1", "rel. RMSE", "max / peak"], rows)
+    return lines
+
+
 def materials_section(report: dict) -> list[str]:
     """The N-material stage against the 1-material stage (usdsparkle.bench.materials)."""
     m = report.get("materials")
@@ -252,6 +279,7 @@ def markdown_report(report: dict, plot: str | None = None, title: str = "Benchma
     lines += targets_section(report)
     lines += error_section(scenes, plot)
     lines += temporal_section(scenes)
+    lines += light_culling_section(scenes)
     lines += materials_section(report)
     notes = [f"- {s['name']}: {n}" for s in scenes for n in s.get("notes", [])]
     if notes:

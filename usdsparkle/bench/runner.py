@@ -137,14 +137,14 @@ def _error_vs_time(frame: Scene, options: BenchOptions, progress: Progress) -> d
                   + len(configs) * (_renders_per_frame(options)))
     progress.note("reference images")
     cache = ReferenceCache(frame, ew, eh, options.reference_ssaa, tick=progress.tick)
-    with RendererPool() as pool:
+    with RendererPool(options.light_cutoff) as pool:
         entries = measure_errors(frame, configs, pool, cache, use_flip, tick=progress.tick)
     progress.tick(1)
     progress.note("timing quality configs")
     w, h = options.resolution
     for ssaa in sorted({c.ssaa for c in configs}):
         group = [(i, c) for i, c in enumerate(configs) if c.ssaa == ssaa]
-        with RendererPool() as pool:
+        with RendererPool(options.light_cutoff) as pool:
             variants = [TimingVariant(
                 f"{i}", pool.get(w, h, ssaa=ssaa, method=c.method, noise=c.renderer_noise),
                 prepare=lambda scene, c=c: with_sparkle_params(scene, **c.param_changes()))
@@ -204,7 +204,7 @@ def _temporal(stage: StageScene, first: Scene, options: BenchOptions, progress: 
     progress.plan(len(methods) * len(frames))
     progress.note("temporal")
     tw, th = options.temporal_resolution
-    with RendererPool() as pool:
+    with RendererPool(options.light_cutoff) as pool:
         return measure_temporal(frames, source, methods, pool, tw, th,
                                 options.temporal_reference_ssaa, tick=progress.tick)
 
@@ -230,7 +230,7 @@ def bench_scene(path: str, options: BenchOptions, progress: Progress | None = No
         "device": device["description"], "frames": times, "load_ms": load_ms,
     }
     progress.note(f"{Path(path).name}: timing")
-    with RendererPool() as pool:
+    with RendererPool(options.light_cutoff) as pool:
         variants = _timing_variants(pool, options, sparkle)
         progress.plan(len(frames) * len(variants) * (_renders_per_frame(options)))
         time_variants(frames, variants, options.warmup, options.repeat, tick=progress.tick,
@@ -269,6 +269,14 @@ def bench_scene(path: str, options: BenchOptions, progress: Progress | None = No
         study = _error_vs_time(first, options, progress)
         result["error_vs_time"] = study.pop("entries")
         result["error_study"] = study
+    result["light_culling"] = None
+    if options.wants_light_study(path) and len(first.lights) > 1:
+        from .lightcull import light_cull_study
+        progress.note(f"{Path(path).name}: light culling")
+        methods = [m for m in options.methods if m in ("none", "multigrid")] or ["none"]
+        result["light_culling"] = light_cull_study(
+            first, methods, options.light_study, options.resolution, options.warmup,
+            options.repeat, options.settle, tick=progress.tick)
     if sparkle and options.wants_temporal(path) and any(m != "none" for m in options.methods):
         progress.note(f"{Path(path).name}: temporal")
         result["temporal"] = _temporal(stage, first, options, progress)
@@ -303,7 +311,7 @@ def paired_light_ratios(paths: Sequence[str], options: BenchOptions,
             scenes[key] = with_default_sparkle(scene) if options.sparkle_all else scene
         progress.note(f"{stem}: 3 lights / 1 light")
         progress.plan(2 * len(options.methods) * (_renders_per_frame(options)))
-        with RendererPool() as pool:
+        with RendererPool(options.light_cutoff) as pool:
             variants = [TimingVariant(f"{method}:{key}",
                                       pool.get(w, h, method=method, tag=key),
                                       prepare=lambda _, s=scene: s)
@@ -346,7 +354,7 @@ def bench_scenes(paths: Sequence[str], options: BenchOptions,
     if options.materials:
         from .materials import materials_study
         progress.note(f"{options.materials} materials against 1")
-        report["materials"] = materials_study(options.materials, options.resolution,
+        report["materials"] = materials_study(options.materials, options.materials_resolution,
                                               repeat=options.repeat, settle=options.settle)
     return report
 

@@ -32,19 +32,83 @@ def default_camera_light(scene: Scene) -> LightData:
     return scene_default_light(scene.camera.camera_to_world)
 
 
+# Light culling by bounded contribution (issue 17): a light is left out wherever its
+# irradiance is below LIGHT_CUTOFF times E_ref (light_reaches). The default is the largest
+# cutoff of the bench's light study (docs/benchmarks.md) whose beauty error on the animated
+# sample stays far below LIGHT_CUTOFF_MAX_ERROR (relative L1 against the uncut render) for
+# base shading and multigrid alike; tests/test_light_culling.py checks that bound.
+LIGHT_CUTOFF = 0.001
+LIGHT_CUTOFF_MAX_ERROR = 0.005
+NO_REACH = float("inf")
+
+
+def light_power(light: LightData) -> float:
+    """The far-field numerator of the light's irradiance, brightest channel: E = power / d^2
+    for sphere/point (Le pi r^2), rect and disk (Le A, times the emitter cosine <= 1)."""
+    le = float(np.max(light.radiance))
+    if light.kind in ("point", "sphere"):
+        return le * math.pi * float(light.radius) ** 2
+    if light.kind == "rect":
+        return le * float(light.width) * float(light.height)
+    if light.kind == "disk":
+        return le * math.pi * float(light.radius) ** 2
+    return math.inf
+
+
+def _floor_d2(light: LightData) -> float:
+    if light.kind in ("point", "sphere"):
+        return float(light.radius) ** 2
+    area = (float(light.width) * float(light.height) if light.kind == "rect"
+            else math.pi * float(light.radius) ** 2)
+    return area / math.pi
+
+
+def light_reaches(lights: list[LightData], boxes: list[tuple[np.ndarray, np.ndarray]],
+                  cutoff: float) -> list[float]:
+    """Per light, the distance beyond which its irradiance is below `cutoff` x E_ref (issue 17).
+
+    E_ref is the brightest irradiance a single light gives at the centre of a drawn box: a
+    local light's far-field power / max(d^2, its floor), a distant light's E, a dome's Le pi.
+    A box centre stands for the surface the box holds; the box's nearest point would let a
+    light that touches a surface set E_ref. Distant and dome lights, and every light when
+    cutoff <= 0 (or nothing is drawn), reach everywhere."""
+    if cutoff <= 0.0 or not boxes:
+        return [NO_REACH] * len(lights)
+    centres = np.array([0.5 * (np.asarray(lo, float) + np.asarray(hi, float))
+                        for lo, hi in boxes])
+    e_ref = 0.0
+    for light in lights:
+        if light.kind == "distant":
+            theta = math.radians(float(light.angle))
+            factor = 2.0 * math.pi * (1.0 - math.cos(theta / 2.0)) if theta > 0 else 1.0
+            e_ref = max(e_ref, float(np.max(light.radiance)) * factor)
+        elif light.kind == "dome":
+            e_ref = max(e_ref, float(np.max(light.radiance)) * math.pi)
+        else:
+            d2 = float(np.min(np.sum((centres - np.asarray(light.position, float)) ** 2, -1)))
+            e_ref = max(e_ref, light_power(light) / max(d2, _floor_d2(light), 1e-12))
+    if not e_ref > 0.0 or not math.isfinite(e_ref):
+        return [NO_REACH] * len(lights)
+    return [NO_REACH if light.kind in ("distant", "dome")
+            else math.sqrt(light_power(light) / (cutoff * e_ref)) for light in lights]
+
+
 def aabb_distance(point: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
     """Distance from `point` to the box [lo, hi] (0 inside)."""
     d = np.maximum(np.maximum(lo - point, 0.0), point - hi)
     return float(np.sqrt(np.dot(d, d)))
 
 
-def cull_lights(lights: list[LightData], lo: np.ndarray, hi: np.ndarray) -> list[LightData]:
-    """The lights whose `range` reaches the world box [lo, hi] (distant and dome always do)."""
+def cull_lights(lights: list[LightData], lo: np.ndarray, hi: np.ndarray,
+                reaches: list[float] | None = None) -> list[LightData]:
+    """The lights whose `range` (and reach, one per light from light_reaches) reaches the
+    world box [lo, hi] (distant and dome always do)."""
     kept = []
-    for light in lights:
-        if light.kind in ("distant", "dome") or not math.isfinite(light.range):
+    for k, light in enumerate(lights):
+        reach = min(light.range, reaches[k]) if reaches is not None else light.range
+        if light.kind in ("distant", "dome") or not math.isfinite(reach):
             kept.append(light)
-        elif aabb_distance(np.asarray(light.position, float), lo, hi) <= light.range:
+        elif aabb_distance(np.asarray(light.position, float), lo, hi) <= reach:
             kept.append(light)
     return kept
 
@@ -73,15 +137,24 @@ def _unit(v) -> np.ndarray:
     return v / n if n > 0 else np.array([0.0, 0.0, -1.0])
 
 
-def pack_lights(lights: list[LightData], camera_position: np.ndarray
+# reach^2 of a light that reaches everywhere (float32 max: no distance^2 exceeds it)
+_UNBOUNDED_REACH2 = float(np.finfo(np.float32).max)
+
+
+def pack_lights(lights: list[LightData], camera_position: np.ndarray,
+                reaches: list[float] | None = None
                 ) -> tuple[tuple[int, int, int, int, int], np.ndarray]:
-    """Sort by shader group and pack; returns (count per LIGHT_GROUPS, (n*3, 4) float32)."""
-    by_group: dict[str, list[LightData]] = {g: [] for g in LIGHT_GROUPS}
-    for light in lights:
-        by_group[light_group(light)].append(light)
+    """Sort by shader group and pack; returns (count per LIGHT_GROUPS, (n*3, 4) float32).
+    `reaches` (metres, one per light) sets each light's reach^2 in row 2's w, which the shader
+    tests per pixel; without them every light reaches everywhere."""
+    by_group: dict[str, list[tuple[LightData, float]]] = {g: [] for g in LIGHT_GROUPS}
+    for k, light in enumerate(lights):
+        by_group[light_group(light)].append((light, NO_REACH if reaches is None else reaches[k]))
     rows = []
     for group in LIGHT_GROUPS:
-        for light in by_group[group]:
+        for light, reach in by_group[group]:
+            reach2 = min(reach * reach, _UNBOUNDED_REACH2) if math.isfinite(reach) \
+                else _UNBOUNDED_REACH2
             le = np.asarray(light.radiance, dtype=np.float64)
             rel = np.asarray(light.position, dtype=np.float64) - camera_position
             axis = _unit(light.direction)
@@ -100,7 +173,31 @@ def pack_lights(lights: list[LightData], camera_position: np.ndarray
                 power = le * (2.0 * math.pi * (1.0 - math.cos(theta / 2.0)) if theta > 0 else 1.0)
             else:  # dome
                 power = le
-            rows += [[*rel, floor_d2], [*power, 0.0], [*axis, 0.0]]
+            rows += [[*rel, floor_d2], [*power, 0.0], [*axis, reach2]]
     counts = tuple(len(by_group[g]) for g in LIGHT_GROUPS)
     data = np.asarray(rows, dtype=np.float32).reshape(-1, 4) if rows else np.zeros((0, 4), np.float32)
     return counts, data
+
+
+def padded_counts(counts: tuple[int, ...], limits: tuple[int, ...]) -> tuple[int, ...]:
+    """Per light group, the count rounded up to a power of two but not past the group's
+    `limits` (its count in the scene), so that culled draws share a few shader variants
+    (counts are #define literals) instead of one per distinct count."""
+    out = []
+    for n, limit in zip(counts, limits):
+        out.append(0 if n == 0 else min(1 << (n - 1).bit_length(), max(limit, n)))
+    return tuple(out)
+
+
+def pad_lights(counts: tuple[int, ...], packed: np.ndarray, target: tuple[int, ...]
+               ) -> np.ndarray:
+    """`packed` (pack_lights) with null lights appended to each group up to `target`: no
+    power, reach^2 -1, so the shader's reach test skips them."""
+    null = np.array([[0.0, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, -1.0]],
+                    np.float32)
+    parts, start = [], 0
+    for n, m in zip(counts, target):
+        parts.append(packed[3 * start:3 * (start + n)])
+        parts += [null] * (m - n)
+        start += n
+    return np.concatenate(parts) if parts else packed

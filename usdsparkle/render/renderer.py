@@ -30,7 +30,8 @@ from ..scene.types import MaterialData, MeshItem, Scene
 from .camera import clip_range, projection, view_rotation
 from .context import gl_context
 from .gpu_mesh import GpuMesh, GpuMeshCache
-from .lights import cull_lights, default_camera_light, pack_lights, strongest_lights
+from .lights import (LIGHT_CUTOFF, cull_lights, default_camera_light, light_group,
+                     light_reaches, pack_lights, pad_lights, padded_counts, strongest_lights)
 from .mtlx_draw import (MAX_MTLX_LIGHTS, EnvironmentMaps, MtlxProgram, MtlxPrograms, bind_images,
                         light_data, object_from_world, set_lights)
 from .noise_texture import RESOLUTION, noise_texture_data
@@ -38,7 +39,8 @@ from . import primvars
 from .pcg import seed_vectors
 from .textures import (CHANNEL_CODES, WRAP_CODES, TextureCache, TextureReadError, resolve_wrap,
                        transform_rows)
-from .variants import (MAX_LIGHTS, TEXTURE_INPUTS, UBER_LIGHT_SLOTS, ProgramCache, VariantKey)
+from .variants import (LIGHT_GROUPS, MAX_LIGHTS, TEXTURE_INPUTS, UBER_LIGHT_SLOTS, ProgramCache,
+                       VariantKey)
 
 AOVS = ("beauty", "sparkle", "normal", "depth")
 NOISE_MODES = ("runtime", "texture")
@@ -91,6 +93,7 @@ class _Draw:
     primvar_layout: tuple[tuple[str, str], ...] = ()  # (input, primvar) fed per vertex
     mtlx: MtlxProgram | None = None    # MaterialX surface program; `key` is then the additive
     mtlx_pass: bool = False            # sparkle/AOV pass drawn after it (when mtlx_pass)
+    light_count: int = 0               # lights in `lights` (the rest is null padding)
 
 
 # Debug check (the test suite turns it on through this variable, tests/conftest.py): after a
@@ -187,11 +190,12 @@ class Renderer:
     def __init__(self, width: int, height: int, ssaa: int = 1, method_override: str | None = None,
                  uber: bool = False, noise: str = "runtime",
                  sparkle_skip_below: float = SPARKLE_SKIP_BELOW, share: "Renderer | None" = None,
-                 materialx: bool = True):
+                 materialx: bool = True, light_cutoff: float = LIGHT_CUTOFF):
         """`share`: use that renderer's programs, GPU geometry and textures instead of making
         new ones (the viewer draws interaction frames and still strips at other sizes).
         `materialx`: draw MaterialX materials with MaterialXGenGlsl programs (else through
-        their UsdPreviewSurface mapping)."""
+        their UsdPreviewSurface mapping).
+        `light_cutoff`: light culling by bounded contribution (render/lights.py); 0: none."""
         if width < 1 or height < 1 or ssaa < 1:
             raise ValueError(f"bad render size {width}x{height} ssaa {ssaa}")
         if noise not in NOISE_MODES:
@@ -204,6 +208,9 @@ class Renderer:
         self.noise = noise
         self.sparkle_skip_below = float(sparkle_skip_below)
         self.check_uniforms = os.environ.get(CHECK_UNIFORMS_ENV) == "1"
+        if not light_cutoff >= 0.0:
+            raise ValueError(f"light cutoff must be >= 0, got {light_cutoff!r}")
+        self.light_cutoff = float(light_cutoff)  # 0: no light is culled by its contribution
         self.ctx = gl_context()
         self._owner = share
         if share is None:
@@ -428,30 +435,43 @@ class Renderer:
         cam = scene.camera.position
         draws = []
         self.meshes.begin_frame()
+        boxes = {}
         for item in scene.meshes:
             if len(item.indices) == 0:
                 continue
             mesh = self.meshes.get(item)
-            lo, hi = mesh.update_instances(item, scene.camera)
+            boxes[id(item)] = (mesh, *mesh.update_instances(item, scene.camera))
+        reaches = light_reaches(lights, [b[1:] for b in boxes.values()], self.light_cutoff)
+        reach_of = {id(light): r for light, r in zip(lights, reaches)}
+        in_scene = tuple(sum(light_group(x) == g for x in lights) for g in LIGHT_GROUPS)
+        for item in scene.meshes:
+            if id(item) not in boxes:
+                continue
+            mesh, lo, hi = boxes[id(item)]
             material = scene.materials.get(item.material_path) if item.material_path else None
             values, textures = self._material_inputs(item, material, warnings)
             layout = self._primvar_inputs(item, material, values) if material else ()
             fed = tuple(name for name, _ in layout)
             method = effective_method(material, self.method_override)
             sparkle = material.sparkle if method != "none" else None
-            culled = cull_lights(lights, lo, hi)
+            culled = cull_lights(lights, lo, hi, reaches)
             limit = UBER_LIGHT_SLOTS if self.uber else MAX_LIGHTS
             if len(culled) > limit:
                 warnings.append(f"{item.prim_path}: {len(culled)} lights reach it, "
                                 f"only the {limit} strongest are used")
                 culled = strongest_lights(culled, lo, hi, limit)
-            counts, packed = pack_lights(culled, cam)
+            counts, packed = pack_lights(culled, cam, [reach_of[id(x)] for x in culled])
             mtlx = self._mtlx_program(material, warnings)
             if mtlx is not None:  # the MaterialX program shades; the variant adds the sparkle
                 textures = {}
                 if sum(counts) - counts[-1] > MAX_MTLX_LIGHTS:
                     warnings.append(f"{item.prim_path}: MaterialX shading uses the first "
                                     f"{MAX_MTLX_LIGHTS} of its {sum(counts)} lights")
+            target = padded_counts(counts, in_scene)
+            if (self.light_cutoff > 0.0 and not self.uber and mtlx is None
+                    and sum(target) <= limit):
+                # culled draws: counts padded to powers of two share a few programs
+                packed, counts = pad_lights(counts, packed, target), target
             cutout = float(values["opacityThreshold"]) > 0.0 and mtlx is None
             rest = bool(sparkle is not None and item.rest_positions is not None
                         and item.rest_rotations is not None
@@ -480,7 +500,8 @@ class Renderer:
             centre = 0.5 * (lo + hi)
             draws.append(_Draw(item, mesh, key, material, sparkle, packed, values, textures,
                                blended, float(np.linalg.norm(centre - cam)), (lo, hi), layout,
-                               mtlx=mtlx, mtlx_pass=mtlx is not None and (aovs_on or key.sparkle)))
+                               mtlx=mtlx, mtlx_pass=mtlx is not None and (aovs_on or key.sparkle),
+                               light_count=len(culled)))
         opaque = [d for d in draws if not d.blended]
         blended = sorted((d for d in draws if d.blended), key=lambda d: -d.sort_distance)
         self.stats.warnings = warnings
@@ -609,7 +630,7 @@ class Renderer:
                 ctx.depth_func = "<"
             stats.draw_calls += 1
             stats.triangles += d.item.triangle_count
-            n_lights = len(d.lights) // 3
+            n_lights = d.light_count
             stats.lights_per_draw.append(n_lights)
             stats.lights_after_culling += n_lights
             if d.key.sparkle and d.material is not None:

@@ -1,0 +1,168 @@
+"""Light culling by bounded contribution: each light's reach, culling per draw by bounds and
+per pixel by reach, and the beauty error of the default cutoff on the animated sample."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from usdsparkle.render.lights import (LIGHT_CUTOFF, LIGHT_CUTOFF_MAX_ERROR, light_power,
+                                      light_reaches, pack_lights)
+from usdsparkle.render.renderer import Renderer
+from usdsparkle.render.testscenes import quad, scene_with, sparkle_material, translate
+from usdsparkle.scene.types import LightData
+from usdsparkle.stability import relative_l1
+
+REPO = Path(__file__).resolve().parents[1]
+ANIMATED = REPO / "samples" / "paper" / "animated.usda"
+
+
+def _sphere(path, le, position, radius=0.05):
+    return LightData(path, "sphere", (le, le, le), position=position, radius=radius)
+
+
+def test_reach_is_where_the_irradiance_falls_to_the_cutoff_of_the_brightest():
+    box = (np.array([-0.5, -0.5, 0.0]), np.array([0.5, 0.5, 0.0]))  # centre at the origin
+    bright = _sphere("/A", 100.0, (0.0, 0.0, 1.0))       # E at the centre: P / 1
+    dim = _sphere("/B", 1.0, (5.0, 0.0, 0.0))
+    sun = LightData("/Sun", "distant", (0.01, 0.01, 0.01), angle=1.0)
+    reaches = light_reaches([bright, dim, sun], [box], 0.01)
+    e_ref = light_power(bright) / 1.0
+    for light, reach in zip((bright, dim), reaches):
+        assert reach == pytest.approx(math.sqrt(light_power(light) / (0.01 * e_ref)))
+        # at its reach, the light's far-field irradiance is the cutoff's share of E_ref
+        assert light_power(light) / reach ** 2 == pytest.approx(0.01 * e_ref)
+    assert math.isinf(reaches[2])
+    assert all(math.isinf(r) for r in light_reaches([bright, dim], [box], 0.0))
+
+
+def test_pack_lights_puts_each_reach_squared_in_the_axis_row():
+    lights = [_sphere("/A", 1.0, (0.0, 0.0, 1.0)), _sphere("/B", 1.0, (0.0, 0.0, 2.0))]
+    _, packed = pack_lights(lights, np.zeros(3), [3.0, math.inf])
+    assert packed[2, 3] == pytest.approx(9.0)
+    assert packed[5, 3] == np.finfo(np.float32).max
+    _, uncut = pack_lights(lights, np.zeros(3))
+    assert uncut[2, 3] == uncut[5, 3] == np.finfo(np.float32).max
+
+
+def _two_quads_two_lights():
+    """Two 6 m quads 40 m apart, each with a light 1 m in front of its centre."""
+    left, right = quad(size=6.0, prim_path="/L"), quad(size=6.0, prim_path="/R")
+    left.local_to_world = translate((-20.0, 0.0, 0.0))
+    right.local_to_world = translate((20.0, 0.0, 0.0))
+    lights = [_sphere("/LL", 30.0, (-20.0, 0.0, 1.0)), _sphere("/LR", 30.0, (20.0, 0.0, 1.0))]
+    return scene_with([left, right], [sparkle_material(sparkle=None)], lights,
+                      eye=(0.0, 0.0, 30.0), focal_length=0.015)
+
+
+def test_a_light_that_cannot_reach_a_draw_is_culled_from_it():
+    scene = _two_quads_two_lights()
+    uncut = Renderer(128, 72, light_cutoff=0.0)
+    cut = Renderer(128, 72, light_cutoff=0.01)  # reach 10 m: each light keeps its own quad
+    try:
+        a, b = uncut.render(scene)["beauty"], cut.render(scene)["beauty"]
+        assert (a[..., 3] > 0).sum() > 40
+        assert uncut.stats.lights_per_draw == [2, 2]
+        assert cut.stats.lights_per_draw == [1, 1]
+        assert relative_l1(b[..., :3], a[..., :3]) < 1e-3  # the far light adds ~1/1600
+        assert not np.array_equal(a, b)
+    finally:
+        uncut.release()
+        cut.release()
+
+
+def test_pixels_beyond_a_lights_reach_do_not_get_it():
+    # One 12 m quad under three equal lights 0.3 m above it at x = -5, 0, 5. The middle one
+    # sets E_ref (P / 0.09 at the quad's centre), so at cutoff 0.005 each reaches
+    # 0.3 sqrt(200) = 4.2 m: the quad's far left sees light A alone, and its pixels there are
+    # exactly those of the quad lit by A alone.
+    lights = [_sphere("/A", 30.0, (-5.0, 0.0, 0.3)), _sphere("/C", 30.0, (0.0, 0.0, 0.3)),
+              _sphere("/B", 30.0, (5.0, 0.0, 0.3))]
+    box = (np.array([-6.0, -6.0, 0.0]), np.array([6.0, 6.0, 0.0]))
+    reaches = light_reaches(lights, [box], 0.005)
+    assert reaches == pytest.approx([0.3 * math.sqrt(200.0)] * 3)
+    material = [sparkle_material(sparkle=None)]
+    view = dict(eye=(0.0, 0.0, 12.0), focal_length=0.03)
+    all_three = scene_with([quad(size=12.0, prim_path="/Floor")], material, lights, **view)
+    only_a = scene_with([quad(size=12.0, prim_path="/Floor")], material, [lights[0]], **view)
+    cut, alone = Renderer(96, 54, light_cutoff=0.005), Renderer(96, 54, light_cutoff=0.0)
+    try:
+        image = cut.render(all_three)["beauty"]
+        assert cut.stats.lights_per_draw == [3]  # all three reach the quad's bounds
+        ref = alone.render(only_a)["beauty"]
+    finally:
+        cut.release()
+        alone.release()
+    # Pixel centres' x on the quad (the vertical aperture spans 54 rows: 1.2 x 12 m).
+    pixel = 0.036 / 0.03 * 12.0 / 54.0
+    x = ((np.arange(96) + 0.5 - 48.0) * pixel)[None, :]
+    y = ((27.0 - np.arange(54) - 0.5) * pixel)[:, None]
+    covered = ref[..., 3] > 0
+    # more than 4.2 m from C and from B, well within A's reach
+    far_left = covered & (x < -4.6) & ((x + 5.0) ** 2 + y ** 2 < 3.5 ** 2)
+    assert far_left.sum() > 100
+    np.testing.assert_array_equal(image[far_left], ref[far_left])
+    middle = covered & (np.abs(x) < 0.5) & (np.abs(y) < 0.5)  # C's patch: there when cut
+    assert middle.sum() > 10
+    assert np.all(image[middle][:, :3] > ref[middle][:, :3])
+
+
+@pytest.mark.skipif(not ANIMATED.is_file(), reason="samples/paper/animated.usda not generated")
+def test_default_cutoff_on_the_animated_scene_stays_within_its_stated_error():
+    from usdsparkle.scene import StageScene
+
+    stage = StageScene(str(ANIMATED))
+    frame = stage.frame(stage.frame_range[0])
+    uncut = Renderer(160, 90, light_cutoff=0.0)
+    cut = Renderer(160, 90)
+    try:
+        assert cut.light_cutoff == LIGHT_CUTOFF > 0.0
+        a = uncut.render(frame)["beauty"]
+        b = cut.render(frame)["beauty"]
+    finally:
+        uncut.release()
+        cut.release()
+    assert np.all(np.isfinite(b))
+    assert not np.array_equal(a, b)  # the cut is active: some pixels lose far lights
+    assert relative_l1(b[..., :3], a[..., :3]) <= LIGHT_CUTOFF_MAX_ERROR
+
+
+def test_bench_light_study_reports_time_and_error_per_cutoff(tmp_path):
+    import json
+
+    from click.testing import CliRunner
+
+    from usdsparkle_cli.main import cli
+
+    out, md = tmp_path / "b.json", tmp_path / "b.md"
+    scene = REPO / "samples" / "paper" / "plane_3light.usda"
+    result = CliRunner().invoke(cli, [
+        "bench", str(scene), "--methods", "none", "--resolution", "48x27", "--repeat", "1",
+        "--no-error", "--no-temporal", "--light-study", "0.01,0.3", "--light-cutoff", "0",
+        "--json", str(out), "--markdown", str(md)])
+    assert result.exit_code == 0, result.output
+    study = json.loads(out.read_text())["light_culling"]
+    assert [e["cutoff"] for e in study["entries"]] == [0.0, 0.01, 0.3]
+    uncut = study["entries"][0]
+    assert uncut["relative_l1"] == 0.0 and uncut["speedup"] == pytest.approx(1.0)
+    assert all(e["frame_ms"] > 0 for e in study["entries"])
+    assert "## Light culling" in md.read_text()
+    bad = CliRunner().invoke(cli, ["bench", str(scene), "--light-study", "0.01,-1"])
+    assert bad.exit_code == 2 and "--light-study" in bad.output
+
+
+def test_render_light_cutoff_is_an_input_and_bad_values_are_usage_errors(tmp_path):
+    from click.testing import CliRunner
+
+    from usdsparkle_cli.main import cli
+
+    scene = str(REPO / "samples" / "paper" / "plane_3light.usda")
+    out = tmp_path / "f.exr"
+    bad = CliRunner().invoke(cli, ["render", scene, "-o", str(out), "--light-cutoff", "-0.1"])
+    assert bad.exit_code == 2 and "--light-cutoff" in bad.output and not out.exists()
+    ok = CliRunner().invoke(cli, ["render", scene, "-o", str(out), "--resolution", "32x18",
+                                  "--light-cutoff", "0"])
+    assert ok.exit_code == 0, ok.output
+    assert out.exists()

@@ -1,0 +1,65 @@
+"""Light culling against its error: frame time and beauty error of each light cutoff.
+
+For one frame, every (method, cutoff) pair gets its own renderer; they are timed interleaved
+(A B A B, each after its settling renders) and each cut render is compared with the uncut
+render (cutoff 0) of the same method at the same resolution: GL against GL, so the error is
+that of the cut alone. The relative error is `stability.relative_l1` of the beauty's RGB:
+sum |cut - uncut| / sum |uncut|.
+"""
+from __future__ import annotations
+
+from typing import Callable, Sequence
+
+import numpy as np
+
+from ..scene.types import Scene
+from ..stability import relative_l1
+from .pool import RendererPool
+from .stats import frame_time_stats
+from .timing import TimingVariant, time_variants
+
+DEFAULT_STUDY_CUTOFFS = (0.0, 1e-3, 3e-3, 1e-2, 3e-2)
+
+
+def relative_error(image: np.ndarray, reference: np.ndarray) -> dict:
+    """Relative L1 and RMSE of `image` against `reference` (beauty RGB), and the largest
+    absolute difference over the reference's largest value."""
+    a = np.asarray(image, np.float64)[..., :3]
+    b = np.asarray(reference, np.float64)[..., :3]
+    mean = float(b.mean())
+    diff = a - b
+    scale = mean if mean > 0 else 1.0
+    return {"relative_l1": relative_l1(a, b),
+            "relative_rmse": float(np.sqrt((diff ** 2).mean()) / scale),
+            "max_relative": float(np.abs(diff).max() / (float(b.max()) or 1.0))}
+
+
+def light_cull_study(frame: Scene, methods: Sequence[str], cutoffs: Sequence[float],
+                     resolution: tuple[int, int], warmup: int = 1, repeat: int = 3,
+                     settle: int = 1, tick: Callable[[int], None] = lambda n: None) -> dict:
+    """Time and measure each cutoff (0 is added: the uncut render) per method (module doc)."""
+    cutoffs = sorted({0.0, *(float(c) for c in cutoffs)})
+    w, h = resolution
+    entries = []
+    with RendererPool() as pool:
+        variants = [TimingVariant(f"{m}@{c:g}", pool.get(w, h, method=m, light_cutoff=c))
+                    for m in methods for c in cutoffs]
+        images = {v.name: v.renderer.render(frame)["beauty"] for v in variants}
+        time_variants([frame], variants, warmup, repeat, tick=tick, settle=settle)
+        medians = {v.name: frame_time_stats(v.times_ms)["median"] for v in variants}
+        for method in methods:
+            uncut = f"{method}@0"
+            for c in cutoffs:
+                name = f"{method}@{c:g}"
+                v = next(x for x in variants if x.name == name)
+                entries.append({
+                    "method": method, "cutoff": c,
+                    "frame_ms": medians[name],
+                    "frame_ms_stats": frame_time_stats(v.times_ms),
+                    "speedup": medians[uncut] / medians[name] if medians[name] else None,
+                    "lights_after_culling": v.renderer.stats.lights_after_culling,
+                    "programs": len(v.renderer.programs),
+                    **relative_error(images[name], images[uncut]),
+                })
+    return {"resolution": [w, h], "time_code": frame.time, "lights": len(frame.lights),
+            "cutoffs": cutoffs, "entries": entries}
