@@ -3,7 +3,9 @@
 //   QUALITY_FOOTPRINT: each (level, seed, instance) term is alpha' X + (1 - alpha') E, X the
 //     paper's flake intensity, E its expected value over the pixel footprint (a table
 //     computed on the CPU, usdsparkle/reference/footprint.py), alpha' the point-sample weight
-//     from the footprint area in cells; X is not evaluated where alpha' = 0.
+//     from the footprint area in cells; X (its noise and cell) is not evaluated where
+//     alpha' = 0 and QUALITY_SKIP_ZERO_WEIGHT is 1 (always, but for the bench's measure of
+//     what the skip saves): alpha' X is then 0 exactly, so the skip changes no pixel.
 //   QUALITY_SMOOTHLOD: levels z0 = floor(x) and z0 + 1 blended by w = fract(x),
 //     x = log2(0.3 dist + 3) / log2 1.3, instead of eq 2's floor alone.
 // Value macros (literals, or uniforms in the uber shader): QUALITY_FOOTPRINT, QUALITY_SMOOTHLOD.
@@ -103,7 +105,7 @@ vec3 spLevel(int z, vec3 P, vec3 viewDir,
                 }
                 term = vec3((1.0 - alpha) * u_spPeak * max(mean, 0.0));
             }
-            if (alpha <= 0.0) { total += term; continue; }
+            if (QUALITY_SKIP_ZERO_WEIGHT != 0 && alpha <= 0.0) { total += term; continue; }
             vec3 q;
             uvec3 cellHash;
 #if WITH_WORLD_SPACE

@@ -15,14 +15,16 @@ class RendererPool:
 
     def get(self, width: int, height: int, *, ssaa: int = 1, method: str | None = None,
             noise: str = "runtime", uber: bool = False, tag: str = "",
-            light_cutoff: float | None = None) -> Renderer:
+            light_cutoff: float | None = None, zero_weight_skip: bool = True) -> Renderer:
         """The pool's renderer for these settings; `tag` keeps apart renderers whose stats
         must not mix (two timing variants with the same settings)."""
         cutoff = light_cutoff if light_cutoff is not None else self.light_cutoff
-        key = (width, height, ssaa, method, noise, uber, cutoff, tag)
+        key = (width, height, ssaa, method, noise, uber, cutoff, zero_weight_skip, tag)
         found = self._renderers.get(key)
         if found is None:
             extra = {} if cutoff is None else {"light_cutoff": cutoff}
+            if not zero_weight_skip:
+                extra["zero_weight_skip"] = False
             found = Renderer(width, height, ssaa=ssaa, method_override=method, uber=uber,
                              noise=noise, **extra)
             self._renderers[key] = found

@@ -15,8 +15,8 @@ from .device import device_info
 from .errors import ReferenceCache, flip_available, measure_errors
 from .options import BenchOptions
 from .pool import RendererPool
-from .quality import (QualityConfig, authored_params, configs_for, has_sparkle,
-                      with_default_sparkle, with_sparkle_params)
+from .quality import (QualityConfig, authored_params, configs_for, default_quality,
+                      has_sparkle, with_default_sparkle, with_sparkle_params)
 from .stats import frame_time_stats, pareto_front, ratio
 from .temporal import DOLLY_STEP, camera_is_animated, dolly, measure_temporal
 from .timing import TimingVariant, time_variants
@@ -31,6 +31,10 @@ TARGETS = (
     ("3light/1light", "plane_3light / plane_1light (multigrid)", 1.1, 1.72),
     ("uber/specialised", "uber / specialised (multigrid)", None, None),
     ("noise_texture/noise_runtime", "texture noise / runtime Perlin (multigrid)", None, None),
+    # issue 17: the default quality mode against the paper's, and what its exact skip saves
+    ("default/paper", f"quality {default_quality()} / paper (multigrid)", 0.8, None),
+    ("default/wang2016", f"multigrid (quality {default_quality()}) / wang2016", None, 1.33),
+    ("skip/no_skip", "zero-weight skip on / off (multigrid, default quality)", None, None),
 )
 
 
@@ -91,6 +95,14 @@ def _timing_variants(pool: RendererPool, options: BenchOptions, sparkle: bool
             prepare=lambda scene: with_sparkle_params(scene, jitter=0.0)))
         variants.append(TimingVariant("multigrid:noise=texture",
                                       pool.get(w, h, method="multigrid", noise="texture")))
+        # the default quality mode against the paper mode, and without its exact skip
+        default = default_quality()
+        if default != "paper":
+            for quality, skip in (("paper", True), (default, True), (default, False)):
+                name = f"multigrid:quality={quality}" + ("" if skip else ":skip=off")
+                variants.append(TimingVariant(
+                    name, pool.get(w, h, method="multigrid", tag=name, zero_weight_skip=skip),
+                    prepare=lambda scene, q=quality: with_sparkle_params(scene, quality=q)))
     if options.uber:
         variants += [TimingVariant(f"{m}:uber", pool.get(w, h, method=m, uber=True))
                      for m in options.methods]
@@ -111,6 +123,12 @@ def scene_ratios(methods: dict, variants: dict) -> dict:
         "noise_texture/noise_runtime": ratio(mean(variants, "multigrid:noise=texture"),
                                              mean(methods, "multigrid")),
         "uber/specialised": ratio(mean(variants, "multigrid:uber"), mean(methods, "multigrid")),
+        "default/paper": ratio(mean(variants, f"multigrid:quality={default_quality()}"),
+                               mean(variants, "multigrid:quality=paper")),
+        "default/wang2016": ratio(mean(variants, f"multigrid:quality={default_quality()}"),
+                                  mean(methods, "wang2016")),
+        "skip/no_skip": ratio(mean(variants, f"multigrid:quality={default_quality()}"),
+                              mean(variants, f"multigrid:quality={default_quality()}:skip=off")),
     }
     for name in methods:
         out[f"uber/specialised:{name}"] = ratio(mean(variants, f"{name}:uber"),

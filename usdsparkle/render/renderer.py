@@ -190,12 +190,14 @@ class Renderer:
     def __init__(self, width: int, height: int, ssaa: int = 1, method_override: str | None = None,
                  uber: bool = False, noise: str = "runtime",
                  sparkle_skip_below: float = SPARKLE_SKIP_BELOW, share: "Renderer | None" = None,
-                 materialx: bool = True, light_cutoff: float = LIGHT_CUTOFF):
+                 materialx: bool = True, light_cutoff: float = LIGHT_CUTOFF,
+                 zero_weight_skip: bool = True):
         """`share`: use that renderer's programs, GPU geometry and textures instead of making
         new ones (the viewer draws interaction frames and still strips at other sizes).
         `materialx`: draw MaterialX materials with MaterialXGenGlsl programs (else through
         their UsdPreviewSurface mapping).
-        `light_cutoff`: light culling by bounded contribution (render/lights.py); 0: none."""
+        `light_cutoff`: light culling by bounded contribution (render/lights.py); 0: none.
+        `zero_weight_skip`: False only to measure the footprint modes' exact skip."""
         if width < 1 or height < 1 or ssaa < 1:
             raise ValueError(f"bad render size {width}x{height} ssaa {ssaa}")
         if noise not in NOISE_MODES:
@@ -211,6 +213,8 @@ class Renderer:
         if not light_cutoff >= 0.0:
             raise ValueError(f"light cutoff must be >= 0, got {light_cutoff!r}")
         self.light_cutoff = float(light_cutoff)  # 0: no light is culled by its contribution
+        # False only to measure the footprint modes' exact skip (X where alpha' = 0)
+        self.zero_weight_skip = bool(zero_weight_skip)
         self.ctx = gl_context()
         self._owner = share
         if share is None:
@@ -497,6 +501,8 @@ class Renderer:
             )
             if key.sparkle and not key.jitter:
                 key = VariantKey(**{**key.__dict__, "noise": "runtime"})
+            if not self.zero_weight_skip and key.quality in ("footprint", "filtered"):
+                key = VariantKey(**{**key.__dict__, "zero_weight_skip": False})
             centre = 0.5 * (lo + hi)
             draws.append(_Draw(item, mesh, key, material, sparkle, packed, values, textures,
                                blended, float(np.linalg.norm(centre - cam)), (lo, hi), layout,

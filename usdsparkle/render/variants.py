@@ -54,6 +54,7 @@ class VariantKey:
     stretch: bool = True                          # eq 8's grazing stretch (grazingStretch)
     wang_view: bool = False                       # wang2016's view term p_v normalize(v), no r_s
     unlit: bool = False                           # wang2016 unlit: sparkle whatever the lights
+    zero_weight_skip: bool = True                 # footprint modes: X skipped where alpha' = 0
     uvs: bool = False                             # UVs uploaded (some texture needs them)
     vertex_colors: bool = False                   # displayColor drives the diffuse colour
     primvars: tuple[str, ...] = ()                # inputs fed per vertex by primvar readers
@@ -119,6 +120,7 @@ class VariantKey:
             d[f"PV_{name.upper()}"] = at.get(name, -1)
         if self.uber:
             d["LIGHT_SLOTS"] = UBER_LIGHT_SLOTS
+            d["QUALITY_SKIP_ZERO_WEIGHT"] = 1
             d.update({
                 "SPARKLE": "u_sparkleOn", "GRID_COUNT": "u_gridCount", "SEED_COUNT": "u_seedCount",
                 "N_SPHERE": "u_nSphere", "N_DISTANT": "u_nDistant", "N_RECT": "u_nRect",
@@ -145,6 +147,7 @@ class VariantKey:
             "UNLIT": int(self.unlit),
             "QUALITY_FOOTPRINT": int(self.quality in ("footprint", "filtered")),
             "QUALITY_SMOOTHLOD": int(self.quality in ("smoothlod", "filtered")),
+            "QUALITY_SKIP_ZERO_WEIGHT": int(self.zero_weight_skip),
         })
         for name in TEXTURE_INPUTS:
             d[f"USE_TEX_{name.upper()}"] = int(name in self.textures
