@@ -114,6 +114,30 @@ def test_framing_camera_sees_a_flat_asset(up, corners):
     assert np.median(image[covered][:, :3]) > 0.02
 
 
+@pytest.mark.parametrize("up", ["Y", "Z"])
+@pytest.mark.parametrize("width, height", [(96, 54), (64, 64)], ids=["wide", "square"])
+def test_framing_camera_leaves_a_margin_round_the_box(up, width, height):
+    """The framing camera fills the view with the box but keeps its corners off the frame's
+    edge (usdview's frame-all margin): no covered pixel in the outer rows and columns, and the
+    box still spans most of the image's height. (Portrait images are not covered: the renderer
+    keeps the vertical aperture, so their horizontal field shrinks with the aspect.)"""
+    from usdsparkle.scene.cameras import FRAMING_FIT
+    stage = new_stage(up=up)
+    UsdGeom.Cube.Define(stage, "/Box").CreateSizeAttr(2.0)
+    scene = load_scene(stage)
+    assert scene.camera.prim_path is None
+    renderer = Renderer(width, height)
+    try:
+        covered = renderer.render(scene)["beauty"][..., 3] > 0
+    finally:
+        renderer.release()
+    border = 2  # pixels: at fit 1.1 the margin is ~4.5% of the image on each side
+    assert not covered[:border].any() and not covered[-border:].any()
+    assert not covered[:, :border].any() and not covered[:, -border:].any()
+    ys, xs = np.nonzero(covered)
+    assert (np.ptp(ys) + 1) / height > 0.8 / FRAMING_FIT
+
+
 # -- texture alpha and opacity -----------------------------------------------------------------
 
 def _write_png(path, rgb, alpha):

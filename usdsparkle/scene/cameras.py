@@ -17,6 +17,10 @@ FRAMING_FOCAL_LENGTH = 0.050  # metres (usdrecord's 50 mm default camera)
 FRAMING_APERTURE = (0.036, 0.024)  # metres
 FRAMING_AZIMUTH = 35.0  # degrees from the front axis towards +X
 FRAMING_ELEVATION = 25.0  # degrees above the horizon
+# The box fills the view to 1 / FRAMING_FIT of the narrower half-angle, leaving a margin round
+# it as usdview's "frame all" does (stageView.resetCam's frameFit = 1.1); without it the
+# box's nearest corners touched the frame's edge.
+FRAMING_FIT = 1.1
 
 
 def rigid(m: np.ndarray) -> np.ndarray:
@@ -75,9 +79,11 @@ def framing_camera(bounds_min, bounds_max, up_axis: str) -> CameraData:
     down the front axis, which shows a ground plane edge-on: nothing at all.)
 
     The distance is the smallest at which every corner of the box lies inside the narrower
-    half-angle in both image directions, so the box stays in view whatever the image's
-    aspect ratio conforms the aperture to: a corner at lateral offsets (x, y) and depth z
-    towards the camera needs distance >= z + max(|x|, |y|) / tan(half-angle).
+    half-angle, shrunk by FRAMING_FIT for a margin, in both image directions, so the box stays
+    in view in any image at least as wide as it is tall (the renderer keeps the vertical
+    aperture, so a portrait image narrows the horizontal field below it): a corner at lateral
+    offsets (x, y) and depth z towards the camera needs distance >= z + max(|x|, |y|) / t,
+    with t = tan(half-angle) / FRAMING_FIT.
     """
     lo, hi = np.asarray(bounds_min, dtype=np.float64), np.asarray(bounds_max, dtype=np.float64)
     if not np.all(hi >= lo):
@@ -85,7 +91,7 @@ def framing_camera(bounds_min, bounds_max, up_axis: str) -> CameraData:
     centre = 0.5 * (lo + hi)
     half = np.maximum(0.5 * (hi - lo), 1e-4 * max(float(np.max(hi - lo)), 1e-3))
     right, up, back = framing_view_axes(up_axis)  # the camera looks along -back
-    tan_half = 0.5 * min(FRAMING_APERTURE) / FRAMING_FOCAL_LENGTH
+    tan_half = 0.5 * min(FRAMING_APERTURE) / FRAMING_FOCAL_LENGTH / FRAMING_FIT
     signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
     corners = signs * half  # relative to the centre
     x, y, z = corners @ right, corners @ up, corners @ back
