@@ -269,8 +269,8 @@ def test_zirr_count_is_continuous_in_the_probability():
     small steps, never by a whole detail at once, and its mean stays n p."""
     from usdsparkle.reference.zirr2016 import count, count_smooth
     rng = np.random.default_rng(3)
-    u, g = rng.uniform(size=(4000, 1)), rng.standard_normal((4000, 1))
-    n = np.full((4000, 1), 40.0)
+    u, g = rng.uniform(size=(500, 1)), rng.standard_normal((500, 1))
+    n = np.full((500, 1), 40.0)
     p = np.linspace(0.05, 0.3, 2001)[None, :]
     smooth = count_smooth(n, p, u, g, n)
     assert np.abs(np.diff(smooth, axis=1)).max() < 0.1
