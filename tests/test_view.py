@@ -423,3 +423,71 @@ def test_timeline_and_stage_cameras(animated):
         assert not np.array_equal(s.converge(), moved)
     finally:
         s.close()
+
+
+_INPUT_DRIVER = '''
+import sys
+import usdsparkle
+from moderngl_window.context.base.keys import KeyModifiers
+from usdsparkle.view.app import TUMBLE_DEGREES_PER_PIXEL, ViewerWindow
+from usdsparkle.view.session import ViewerSession
+
+path, material = sys.argv[1], sys.argv[2]
+window = ViewerWindow(96, 54)
+session = ViewerSession(path, resolution=(96, 54), ssaa=1)
+window.attach(session)
+keys, mouse = window.wnd.keys, window.wnd.mouse
+attr = session.stage.GetAttributeAtPath(material + ".inputs:sparkle:scale")
+
+def key(k, ctrl=False, shift=False):
+    mods = KeyModifiers()
+    mods.ctrl, mods.shift = ctrl, shift
+    window._on_key(k, keys.ACTION_PRESS, mods)
+    window.tick()
+
+window.tick()
+session.set_input(material, "scale", 100)
+key(keys.Z, ctrl=True)
+assert attr.Get() == 150, attr.Get()
+key(keys.Z, ctrl=True, shift=True)
+assert attr.Get() == 100, attr.Get()
+key(keys.S, ctrl=True)
+assert not session.dirty
+window._on_press(10, 10, mouse.left)
+window._on_drag(30, 10, 20, 0)
+window._on_release(30, 10, mouse.left)
+start_yaw = session.free.yaw
+window.tick()
+window._on_press(10, 10, mouse.left)
+window._on_drag(14, 10, 4, 0)
+window._on_release(14, 10, mouse.left)
+turned = (start_yaw - session.free.yaw) % 360.0
+assert abs(turned - 4 * TUMBLE_DEGREES_PER_PIXEL) < 1e-9, turned
+distance = session.free.distance
+window._on_scroll(0, 1)
+assert session.free.distance < distance
+key(keys.F)
+window._on_press(48, 27, mouse.left)
+window._on_release(48, 27, mouse.left)  # a click without a drag picks
+assert window._picked is not None, "nothing picked"
+assert window._picked.prim_path == session.pick(48, 27).prim_path
+window.tick()
+window.close()
+print("driven")
+'''
+
+
+@needs_extra
+@needs_xvfb
+@pytest.mark.gl
+def test_keys_and_mouse_drive_the_session(showroom, tmp_path):
+    """The window's key and mouse handlers (what GLFW calls) undo, redo, save, tumble, dolly,
+    frame and pick through the session."""
+    driver = tmp_path / "driver.py"
+    driver.write_text(_INPUT_DRIVER)
+    result = subprocess.run([XVFB, "-a", "-s", "-screen 0 1280x800x24", sys.executable,
+                             str(driver), str(showroom), CAR_PAINT],
+                            capture_output=True, text=True, timeout=300, cwd=REPO)
+    assert result.returncode == 0 and "driven" in result.stdout, result.stderr
+    saved = Sdf.Layer.OpenAsAnonymous(str(showroom))
+    assert saved.GetAttributeAtPath(f"{CAR_PAINT}.inputs:sparkle:scale").default == 100
