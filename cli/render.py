@@ -11,7 +11,9 @@ import click
 from usdsparkle.batch import RenderJob, frame_metadata, scene_mtime_ns
 from usdsparkle.params import METHODS
 
+from . import render_checks
 from .errors import InputError, ProblemsFound
+from .outputs import ensure_parent
 
 AOV_CHOICES = ("beauty", "sparkle", "normal", "depth")
 EXTENSIONS = (".exr", ".png")
@@ -140,11 +142,13 @@ def frame_names(output: str, times: list[float]) -> list[str]:
               help="Frames per farm task.")
 @click.option("--retries", type=click.IntRange(0), default=2, show_default=True,
               help="Farm: times a failed task is retried before its frames are reported.")
+@click.option("--mkdir", is_flag=True,
+              help="Create the output folder when it does not exist (otherwise exit 2).")
 def render(scene: str, output: str, frame_spec: str | None, camera: str | None, resolution: str,
            purposes: str, method: str | None, aov: str, ssaa: int, backend: str, noise: str,
            exposure: float, light_cutoff: float | None, half: bool, resume: bool,
            workers: int | None, scheduler: str | None, chunk_size: int, retries: int,
-           settings_prim: str | None) -> None:
+           settings_prim: str | None, mkdir: bool) -> None:
     """Render SCENE to OUTPUT with the real-time sparkle preview renderer.
 
     Follows usdrecord: --frames FrameSpec, # in OUTPUT for the frame number, the primary
@@ -153,7 +157,8 @@ def render(scene: str, output: str, frame_spec: str | None, camera: str | None, 
     With --workers or --scheduler the frames are rendered on a Dask cluster
     (usdsparkle.farm); each worker writes the frames it rendered.
 
-    Exit codes: 0 ok, 1 rendering failed, 2 bad usage or unreadable scene.
+    Exit codes: 0 ok, 1 rendering failed (a frame whose image would hold NaN or Inf is not
+    written), 2 bad usage or unreadable scene.
     """
     if light_cutoff is not None and not (math.isfinite(light_cutoff) and light_cutoff >= 0.0):
         raise InputError(f"--light-cutoff {light_cutoff!r}: expected a number >= 0")
@@ -163,6 +168,7 @@ def render(scene: str, output: str, frame_spec: str | None, camera: str | None, 
     if output:
         check_extension(output)
     size = parse_resolution(resolution) if resolution else None
+    render_checks.check_exposure(exposure)
     aovs = parse_aovs(aov) if aov else None
     if aovs and output:
         check_aovs(aovs, backend, output)
@@ -216,6 +222,8 @@ def render(scene: str, output: str, frame_spec: str | None, camera: str | None, 
                                                       stage_scene.purposes, t))
         click.echo(resumed.summary(), err=True)
         todo = resumed.todo
+    for path in {Path(p).parent: p for _, p in reversed(todo)}.values():
+        ensure_parent(path, "-o", mkdir)
     for message in stage_scene.mtlx.warnings:  # unreadable .mtlx: file and line
         click.echo(f"warning: {message}", err=True)
     if workers or scheduler:
@@ -236,6 +244,8 @@ def _render_here(job: RenderJob, stage_scene, todo: list) -> tuple[list, list]:
         renderer = make_renderer(job)
     except GLUnavailable as exc:
         raise ProblemsFound(str(exc)) from None
+    render_checks.check_size(renderer.ctx, job.width, job.height, min(job.ssaa, 8),
+                             1 if job.aovs == ("beauty",) else 4)
     done, failed = [], []
     with _FrameLog(len(todo)) as log:
         for time, path in todo:

@@ -62,7 +62,8 @@ def run(cli_runner, *args):
 
 def test_frames_with_padding_and_exr_metadata(cli_runner, stage_file, tmp_path):
     out = tmp_path / "out" / "img.###.exr"
-    result = run(cli_runner, stage_file, "-o", out, "--frames", "1:3x2", "--resolution", "40x24")
+    result = run(cli_runner, stage_file, "-o", out, "--frames", "1:3x2", "--resolution", "40x24",
+                 "--mkdir")
     assert result.exit_code == 0, result.output
     files = sorted(p.name for p in (tmp_path / "out").iterdir())
     assert files == ["img.001.exr", "img.003.exr"]  # no temporary files left

@@ -1,6 +1,7 @@
 """Apply SparkleMaterialAPI to a UsdShade.Material and read its parameters back at a time code."""
 from __future__ import annotations
 
+import difflib
 from typing import Any, Mapping
 
 from pxr import Gf, Sdf, Usd, UsdShade
@@ -152,22 +153,57 @@ def read_sparkle_values(prim: Usd.Prim, time: Usd.TimeCode | float = Usd.TimeCod
             out[spec.field] = _from_usd(spec, value)
         except (TypeError, ValueError):
             raise SparkleParamError(str(prim.GetPath()), spec.attr_name,
-                                    f"value {value!r} is not a {spec.usd_type}") from None
+                                    f"value {value!r} is not a {spec.usd_type}"
+                                    f"{_time_text(time)}") from None
     return out
+
+
+def _time_text(time: Usd.TimeCode | float) -> str:
+    tc = time if isinstance(time, Usd.TimeCode) else Usd.TimeCode(time)
+    return "" if tc.IsDefault() else f" at time {tc.GetValue():g}"
+
+
+def sparkle_value_problems(prim: Usd.Prim, values: Mapping[str, Any],
+                           time: Usd.TimeCode | float = Usd.TimeCode.Default()
+                           ) -> list[tuple[str, str]]:
+    """(attribute name, why) for every sparkle value of `values` (read_sparkle_values) that the
+    model cannot use, each with its time; empty when all are valid."""
+    when = _time_text(time)
+    return [(SPEC_BY_FIELD[field].attr_name, f"{why}{when}")
+            for field, value in values.items()
+            if (why := SPEC_BY_FIELD[field].check(value)) is not None]
+
+
+def unknown_sparkle_inputs(prim: Usd.Prim) -> list[tuple[str, str]]:
+    """(attribute name, message) for each authored `inputs:sparkle:*` attribute that is not a
+    schema input (a misspelling such as inputs:sparkle:sclae): the renderer ignores it and the
+    fallback applies. The loader warns and validate reports with these words."""
+    found = []
+    for attr in prim.GetAuthoredAttributes():
+        name = attr.GetName()
+        if not name.startswith("inputs:sparkle:") or name[len("inputs:sparkle:"):] in SPEC_BY_NAME:
+            continue
+        short = name[len("inputs:sparkle:"):]
+        close = difflib.get_close_matches(short, list(SPEC_BY_NAME), n=1, cutoff=0.6)
+        hint = f" (did you mean inputs:sparkle:{close[0]}?)" if close else ""
+        found.append((name, f"{prim.GetPath()}: {name} is not a sparkle input{hint}; the "
+                            f"renderer ignores it and uses the schema fallback"))
+    return found
 
 
 def read_sparkle_params(prim: Usd.Prim | UsdShade.Material,
                         time: Usd.TimeCode | float = Usd.TimeCode.Default()) -> SparkleParams:
     """The material's SparkleParams at `time` (time-sampled inputs are read per time).
 
-    Raises SparkleParamError naming the prim and attribute when a value is out of range.
+    Raises SparkleParamError naming the prim and every attribute whose value is out of range
+    (the first one in `attr_name`), with the time.
     """
     prim = prim.GetPrim() if isinstance(prim, UsdShade.Material) else prim
     values = read_sparkle_values(prim, time)
-    for field, value in values.items():
-        spec = SPEC_BY_FIELD[field]
-        why = spec.check(value)
-        if why is not None:
-            layer = prim.GetStage().GetRootLayer().identifier if prim.GetStage() else None
-            raise SparkleParamError(str(prim.GetPath()), spec.attr_name, why, layer)
+    problems = sparkle_value_problems(prim, values, time)
+    if problems:
+        layer = prim.GetStage().GetRootLayer().identifier if prim.GetStage() else None
+        first_attr, first_why = problems[0]
+        more = "".join(f"; {prim.GetPath()}.{attr}: {why}" for attr, why in problems[1:])
+        raise SparkleParamError(str(prim.GetPath()), first_attr, first_why + more, layer)
     return SparkleParams(**values)

@@ -294,6 +294,31 @@ assert all(SPEC_BY_FIELD[f.name].default == f.default for f in dataclasses.field
 assert [f.name for f in dataclasses.fields(SparkleParams)] == [p.field for p in PARAMETERS]
 
 
+# A material's sparkle radiance bound (below) above this leaves less than 1e8 of float32
+# headroom for the lights' irradiance and the Ward term: the shader's products overflow.
+SPARKLE_BOUND_LIMIT = FLOAT32_MAX * 1e-8
+
+
+def sparkle_bound(params: SparkleParams) -> float:
+    """Largest sparkle radiance factor before lighting: peak x grid instances x seeds x
+    (1 + colorVariation) x max(color) x intensity (the shader's u_spBound)."""
+    color = max(float(c) for c in params.color) * float(params.intensity)
+    return (float(params.peak) * params.grid_count * params.seed_count
+            * (1.0 + float(params.color_variation)) * color)
+
+
+def sparkle_overflow(path: str, params: SparkleParams) -> str | None:
+    """Why a material's sparkle values overflow float32 in the shader (None when they fit):
+    the words the loader warns with, validate reports and render names for a NaN image."""
+    bound = sparkle_bound(params)
+    if math.isfinite(bound) and bound <= SPARKLE_BOUND_LIMIT:
+        return None
+    return (f"{path}: sparkle radiance bound peak x gridCount x seedCount x (1 + "
+            f"colorVariation) x color x intensity = {bound:.3g} is above "
+            f"{SPARKLE_BOUND_LIMIT:.3g}: the shader's float32 products overflow to Inf/NaN. "
+            f"Lower inputs:sparkle:intensity (or peak, color)")
+
+
 def parse_value(spec: ParamSpec, text: str) -> Any:
     """Parse a command-line value (`80`, `0.3`, `1,0.9,0.8`, `world`) for one input.
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 from pxr import Gf, Usd, UsdGeom
 
+from .errors import SceneError
 from .types import CameraData
 
 LENS_UNIT = Gf.Camera.FOCAL_LENGTH_UNIT  # 0.1 scene units
@@ -36,7 +37,65 @@ def rigid(m: np.ndarray) -> np.ndarray:
     return out
 
 
+def _number(value) -> str:
+    return "unset" if value is None else f"{float(value):g}"
+
+
+def _time_text(tc: Usd.TimeCode) -> str:
+    return "" if tc.IsDefault() else f" at time {tc.GetValue():g}"
+
+
+def camera_problems(prim: Usd.Prim, world: np.ndarray, tc: Usd.TimeCode
+                    ) -> list[tuple[str, str]]:
+    """(attribute, why) for each value of the camera that no image can be made from: a focal
+    length or aperture that is not a positive finite number (a projection divides by them),
+    a clipping range that is not 0 < near < far, a transform that is not finite or scales an
+    axis to zero (the view matrix cannot be inverted). The loader refuses such a camera and
+    the validator reports each of these with the same words."""
+    cam = UsdGeom.Camera(prim)
+    when = _time_text(tc)
+    found = []
+    perspective = str(cam.GetProjectionAttr().Get(tc)) != "orthographic"
+    names = (["focalLength"] if perspective else []) + ["horizontalAperture",
+                                                       "verticalAperture"]
+    for name in names:
+        value = prim.GetAttribute(name).Get(tc)
+        if value is None or not np.isfinite(value) or value <= 0:
+            found.append((name, f"{name} is {_number(value)}{when}: a camera needs a positive, finite "
+                                f"{name} (the projection divides by it)"))
+    for name in ("horizontalApertureOffset", "verticalApertureOffset"):
+        value = prim.GetAttribute(name).Get(tc)
+        if value is not None and not np.isfinite(value):
+            found.append((name, f"{name} is {_number(value)}{when}: it must be finite"))
+    clip = cam.GetClippingRangeAttr().Get(tc)
+    if clip is not None:
+        near, far = float(clip[0]), float(clip[1])
+        if not (np.isfinite(near) and np.isfinite(far) and 0.0 < near < far):
+            found.append(("clippingRange", f"clippingRange is ({near:g}, {far:g}){when}: it "
+                                           f"must be finite with 0 < near < far"))
+    m = np.asarray(world, dtype=np.float64)
+    axes = np.linalg.norm(m[:3, :3], axis=0) if np.isfinite(m).all() else None
+    if axes is None or not (axes > 1e-12 * max(1.0, float(axes.max()))).all() \
+            or abs(np.linalg.det(m[:3, :3])) <= 1e-30 * float(np.prod(axes)):
+        ops = UsdGeom.Xformable(prim).GetOrderedXformOps()
+        scale_op = next((op for op in ops if op.GetOpType() == UsdGeom.XformOp.TypeScale), None)
+        attr = scale_op.GetAttr().GetName() if scale_op else "xformOpOrder"
+        found.append((attr, f"the camera's world transform{when} is not finite or has a zero "
+                            f"scale (axis lengths {', '.join(f'{a:g}' for a in (axes if axes is not None else []))}): "
+                            f"no view can be computed; check the scale of the camera and its "
+                            f"ancestors"))
+    return found
+
+
 def read_camera(prim: Usd.Prim, world: np.ndarray, tc: Usd.TimeCode, mpu: float) -> CameraData:
+    """The camera at `tc` in metres; raises SceneError naming the camera and the attribute
+    when `camera_problems` finds a value no image can be made from."""
+    problems = camera_problems(prim, world, tc)
+    if problems:
+        attribute, why = problems[0]
+        more = "; ".join(w for _, w in problems[1:])
+        raise SceneError(why + (f"; also {more}" if more else ""), prim=str(prim.GetPath()),
+                         attribute=attribute)
     cam = UsdGeom.Camera(prim)
     lens = LENS_UNIT * mpu
 

@@ -18,8 +18,13 @@ class SceneError(Exception):
         self.file = file
         self.prim = prim
         self.attribute = attribute
+        self.reason = message
         where = [part for part in (file, _prim_and_attr(prim, attribute)) if part]
         super().__init__(": ".join(where + [message]))
+
+    def with_file(self, file: str) -> "SceneError":
+        """The same error, naming `file` (for errors raised where the file is not known)."""
+        return SceneError(self.reason, file=file, prim=self.prim, attribute=self.attribute)
 
 
 def _prim_and_attr(prim: str | None, attribute: str | None) -> str | None:

@@ -95,6 +95,25 @@ def choose_uv_names(available: list[str], requested: tuple[str, ...]) -> tuple[s
     return tuple(names)
 
 
+def array_shape_problem(prim_path: str, arrays) -> str | None:
+    """Why one of the mesh's `(name, value, width)` arrays cannot be read (None when all can):
+    a value authored as a single element (`point3f points = (0, 0, 0)`, as in usd-wg's
+    points_types and normals_types tests) or with the wrong number of components. width 3 is
+    an array of 3-vectors, 0 an array of integers."""
+    for name, value, width in arrays:
+        if value is None:
+            continue
+        array = np.asarray(value)
+        expected = "an array of 3-vectors" if width == 3 else "an integer array"
+        if width == 3 and not (array.ndim == 2 and array.shape[1] == 3):
+            kind = "a single value" if array.ndim < 2 else f"{array.shape[1]}-component"
+            return f"{prim_path}: {name} is {kind}, not {expected} ({array.size} numbers)"
+        if width == 0 and array.ndim != 1:
+            return (f"{prim_path}: {name} is a single value, not {expected}" if array.ndim == 0
+                    else f"{prim_path}: {name} is not {expected}")
+    return None
+
+
 class MeshReader:
     """UsdGeomMesh -> SurfaceArrays, one per face group (group 0: faces in no
     `materialBind` GeomSubset; group i: the faces of `subsets[i - 1]`)."""
@@ -149,17 +168,26 @@ class MeshReader:
         points = m.GetPointsAttr().Get(tc)
         counts = m.GetFaceVertexCountsAttr().Get(tc)
         indices = m.GetFaceVertexIndicesAttr().Get(tc)
-        if not points or not counts or not indices:
+        shape_problem = array_shape_problem(self.path, (("points", points, 3),
+                                                        ("faceVertexCounts", counts, 0),
+                                                        ("faceVertexIndices", indices, 0)))
+        if shape_problem:
+            return [], [shape_problem + "; mesh skipped"]
+        if not len(points) or not len(counts) or not len(indices):
             return [], []
         points = np.asarray(points, dtype=np.float64)
         holes = np.asarray(m.GetHoleIndicesAttr().Get(tc) or [], dtype=np.int64)
         normals = read_primvar(self.api, "normals", tc)
+        normals_warning = None
         if normals is None and m.GetNormalsAttr().HasValue():
             value = m.GetNormalsAttr().Get(tc)
-            if value:
+            bad_normals = array_shape_problem(self.path, (("normals", value, 3),))
+            if bad_normals:
+                normals_warning = bad_normals + "; ignored, normals computed from the faces"
+            elif len(value):
                 normals = Primvar("normals", np.asarray(value, dtype=np.float64),
                                   str(m.GetNormalsInterpolation()))
-        warnings: list[str] = []
+        warnings: list[str] = [normals_warning] if normals_warning else []
         rest_points = rest_rotations = None
         if self.skin is not None:
             rest_points = points * self.mpu

@@ -42,11 +42,43 @@ def _unit(v: np.ndarray) -> tuple[float, float, float]:
     return tuple(float(c) for c in (v / n if n > 0 else np.array([0.0, 0.0, -1.0])))
 
 
+FLOAT32_MAX = 3.4028234663852886e38  # the renderer's radiance is float32
+
+
+def exp2(stops: float) -> float:
+    """2^stops without Python's OverflowError: inf above 2^1023, nan for nan."""
+    if stops != stops:
+        return math.nan
+    if stops > 1023.0:
+        return math.inf
+    return 2.0 ** max(stops, -1100.0)
+
+
+def emission_problem(path: str, light: UsdLux.LightAPI, tc: Usd.TimeCode, le: np.ndarray
+                     ) -> str | None:
+    """Why a light's emission cannot be drawn (None when it can): intensity x 2^exposure x
+    color must be a finite float32. An infinite or overflowing light turns every
+    pixel it reaches into Inf or NaN; the loader warns with these words, validate reports
+    them, and render refuses to write the image."""
+    if np.isfinite(le).all() and float(np.max(np.abs(le))) <= FLOAT32_MAX:
+        return None
+    when = "" if tc.IsDefault() else f" at time {tc.GetValue():g}"
+    intensity = light.GetIntensityAttr().Get(tc)
+    exposure = light.GetExposureAttr().Get(tc)
+    color = tuple(light.GetColorAttr().Get(tc) or ())
+    return (f"{path}: emission inputs:intensity {float(intensity):g} x 2^inputs:exposure "
+            f"{float(exposure):g} x inputs:color {tuple(float(c) for c in color)}{when} is "
+            f"not a finite 32-bit float (largest component "
+            f"{float(np.max(np.abs(le))):g}): every pixel this light reaches becomes Inf or "
+            f"NaN. Fix inputs:intensity or inputs:exposure")
+
+
 def _emission(light: UsdLux.LightAPI, tc: Usd.TimeCode) -> np.ndarray:
     intensity = float(light.GetIntensityAttr().Get(tc))
     exposure = float(light.GetExposureAttr().Get(tc))
     rgb = np.asarray(light.GetColorAttr().Get(tc), dtype=np.float64)
-    le = intensity * 2.0 ** exposure * rgb
+    with np.errstate(all="ignore"):  # inf x 0 and overflows: emission_problem reports them
+        le = intensity * exp2(exposure) * rgb
     if light.GetEnableColorTemperatureAttr().Get(tc):
         # UsdLux's own blackbody table, the colour Storm and usdview use.
         le = le * np.asarray(UsdLux.BlackbodyTemperatureAsRgb(
@@ -73,6 +105,9 @@ def read_light(prim: Usd.Prim, world: np.ndarray, tc: Usd.TimeCode, mpu: float
         return None, [f"{path}: {kind or prim.GetTypeName()} lights are not supported; skipped"]
     light = UsdLux.LightAPI(prim)
     le = _emission(light, tc)
+    problem = emission_problem(path, light, tc, le)
+    if problem is not None:
+        warnings.append(problem)
     normalize = bool(light.GetNormalizeAttr().Get(tc))
     scale = _axis_lengths(world)
     position = tuple(float(c) for c in world[:3, 3])

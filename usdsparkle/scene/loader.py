@@ -144,12 +144,17 @@ class StageScene:
             return not any(i in invisible for i in chain)
 
         material_cache: dict[str, tuple[MaterialData | None, tuple[str, ...]]] = {}
+        material_errors: list[SceneError] = []
 
         def material(path: str | None):
             if path is None:
                 return None, ()
             if path not in material_cache:
-                data, uvs, more = self._materials.read(self._stage.GetPrimAtPath(path), tc)
+                try:
+                    data, uvs, more = self._materials.read(self._stage.GetPrimAtPath(path), tc)
+                except SceneError as exc:  # every invalid material of the frame is reported
+                    material_errors.append(exc)
+                    data, uvs, more = None, (), []
                 warnings.extend(more)
                 material_cache[path] = (data, uvs)
             return material_cache[path]
@@ -187,6 +192,11 @@ class StageScene:
                 if len(transforms):
                     emit(g, world(inst.prim), transforms)
 
+        if material_errors:
+            first = material_errors[0]
+            rest = "".join(f"; {_without_file(e)}" for e in material_errors[1:])
+            raise SceneError(first.reason + rest, file=first.file, prim=first.prim,
+                             attribute=first.attribute)
         materials = {}
         for path, (data, _) in material_cache.items():
             if data is not None and any(m.material_path == path for m in meshes):
@@ -202,7 +212,10 @@ class StageScene:
 
         lo, hi = _bounds(meshes)
         if self._camera_prim is not None:
-            camera = read_camera(self._camera_prim, world(self._camera_prim), tc, mpu)
+            try:
+                camera = read_camera(self._camera_prim, world(self._camera_prim), tc, mpu)
+            except SceneError as exc:
+                raise exc.with_file(self.source) from None
         else:
             camera = framing_camera(lo, hi, self.up_axis)
         if not lights:
@@ -415,6 +428,12 @@ def _primvars_of(primvars: dict[str, np.ndarray], data: MaterialData | None
 def load_scene(stage_or_path, time: float | None = None, **kw) -> Scene:
     """The Scene of a stage or file at one time code (None: the start time code)."""
     return StageScene(stage_or_path, **kw).frame(time)
+
+
+def _without_file(error: SceneError) -> str:
+    """`prim.attribute: reason` of a SceneError (its file is named once, by the first)."""
+    where = f"{error.prim}.{error.attribute}" if error.prim and error.attribute else error.prim
+    return f"{where}: {error.reason}" if where else error.reason
 
 
 def _listing(cameras: list[Usd.Prim]) -> str:

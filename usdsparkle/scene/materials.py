@@ -19,8 +19,9 @@ from pathlib import Path
 
 from pxr import Ar, Sdf, Usd, UsdShade
 
-from ..material import SparkleParamError, has_sparkle, read_sparkle_params
-from ..params import SparkleParams
+from ..material import (SparkleParamError, has_sparkle, read_sparkle_params,
+                        unknown_sparkle_inputs)
+from ..params import SparkleParams, sparkle_overflow
 from .errors import SceneError
 from .images import open_texture
 from .mtlx_materials import mtlx_surface, read_mtlx_material, shader_id
@@ -148,6 +149,10 @@ class MaterialReader:
         warnings: list[str] = []
         path = str(prim.GetPath())
         sparkle = self._sparkle(prim, tc)
+        overflow = sparkle_overflow(path, sparkle) if sparkle is not None else None
+        if overflow:
+            warnings.append(overflow)
+        warnings.extend(message for _, message in unknown_sparkle_inputs(prim))
         mtlx = mtlx_surface(UsdShade.Material(prim))
         if mtlx is not None:  # fallback order: MaterialX, UsdPreviewSurface, displayColor
             data = MaterialData(path=path, inputs=dict(PREVIEW_INPUTS), sparkle=sparkle,
@@ -207,13 +212,14 @@ class MaterialReader:
         if not has_sparkle(prim):
             return None
         try:
-            return read_sparkle_params(prim, tc)
+            params = read_sparkle_params(prim, tc)
         except SparkleParamError as exc:
             prefix = (f"{exc.layer}: " if exc.layer else "") + f"{exc.prim_path}.{exc.attr_name}: "
             text = str(exc)
             raise SceneError(text[len(prefix):] if text.startswith(prefix) else text,
                              file=exc.layer or self.source, prim=exc.prim_path,
                              attribute=exc.attr_name) from None
+        return params
 
     def _connected(self, data: MaterialData, name: str, output: Usd.Attribute,
                    tc: Usd.TimeCode, uv_names: list[str], warnings: list[str]) -> None:
