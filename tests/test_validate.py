@@ -139,6 +139,13 @@ BAD_SCENES = {
     "MaterialXNetworks": dict(extra='def Shader "Odd"\n        {\n'
                                     '            uniform token info:id = "ND_no_such_node_float"\n'
                                     '        }'),
+    "SparkleUnknownInput": dict(material="float inputs:sparkle:sclae = 80"),
+    # A light whose emission overflows float32: render would write Inf pixels.
+    "RenderReadiness": dict(extra='def SphereLight "Key" {\n'
+                                  '            float inputs:intensity = 1e30\n'
+                                  '            float inputs:exposure = 100\n'
+                                  '            float inputs:radius = 0.1\n'
+                                  '        }'),
 }
 
 

@@ -38,7 +38,7 @@ from .noise_texture import RESOLUTION, noise_texture_data
 from . import primvars
 from .pcg import seed_vectors
 from .textures import (CHANNEL_CODES, WRAP_CODES, TextureCache, TextureReadError, resolve_wrap,
-                       transform_rows)
+                       transform_rows, unreadable_texture_message)
 from .variants import (LIGHT_GROUPS, MAX_LIGHTS, TEXTURE_INPUTS, UBER_LIGHT_SLOTS, ProgramCache,
                        VariantKey)
 
@@ -416,8 +416,7 @@ class Renderer:
                 try:
                     gpu = self.textures.get(ref)
                 except TextureReadError as exc:
-                    warnings.append(f"{material.path}: {name} texture unreadable ({exc}); "
-                                    "using its fallback")
+                    warnings.append(unreadable_texture_message(material.path, name, exc))
             if gpu is None:
                 if name != "normal" and name in values:
                     fb = ref.fallback

@@ -56,6 +56,24 @@ def _expand_rgba(pixels: np.ndarray) -> np.ndarray:
     return pixels[..., :4]
 
 
+def unreadable_texture_message(material_path: str, input_name: str, why) -> str:
+    """The words the renderer warns with when a texture cannot be read, and validate reports."""
+    return f"{material_path}: {input_name} texture unreadable ({why}); using its fallback"
+
+
+def texture_read_problem(path: str) -> str | None:
+    """Why OpenImageIO cannot read the pixels of `path` as load_texture does (None when it
+    can); for validate, which has no GL context to upload to."""
+    buf = oiio.ImageBuf(path)
+    if buf.has_error:
+        return f"{path}: {buf.geterror()}"
+    eight_bit = buf.spec().format.basetype in (oiio.UINT8, oiio.INT8)
+    pixels = buf.get_pixels(oiio.UINT8 if eight_bit else oiio.FLOAT)
+    if pixels is None or buf.has_error:
+        return f"{path}: {buf.geterror() or 'no pixels'}"
+    return None
+
+
 def load_texture(ctx: moderngl.Context, path: str, color_space: str) -> GpuTexture:
     """Read `path` with OpenImageIO and upload it with mipmaps (trilinear, anisotropic)."""
     buf = open_texture(path)

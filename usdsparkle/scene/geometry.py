@@ -173,7 +173,8 @@ class MeshReader:
                                                         ("faceVertexIndices", indices, 0)))
         if shape_problem:
             return [], [shape_problem + "; mesh skipped"]
-        if not len(points) or not len(counts) or not len(indices):
+        if points is None or counts is None or indices is None or not len(points) \
+                or not len(counts) or not len(indices):
             return [], []
         points = np.asarray(points, dtype=np.float64)
         holes = np.asarray(m.GetHoleIndicesAttr().Get(tc) or [], dtype=np.int64)

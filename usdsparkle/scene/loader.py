@@ -23,7 +23,7 @@ from .lights import default_camera_light, light_kind_of, read_light
 from .materials import MaterialReader
 from .skinning import SkelBindings
 from .types import LightData, MaterialData, MeshItem, Scene
-from .xforms import instance_transforms, to_column
+from .xforms import instance_transforms, instancer_problem, to_column
 
 PURPOSES = ("default", "render", "proxy", "guide")
 DEFAULT_PURPOSES = ("default", "proxy")  # usdrecord's default
@@ -128,8 +128,14 @@ class StageScene:
         """The camera prim used (None: the framing camera)."""
         return None if self._camera_prim is None else str(self._camera_prim.GetPath())
 
-    def frame(self, time: float | None = None) -> Scene:
-        """The scene at time code `time` (None: the stage's start time code)."""
+    def frame(self, time: float | None = None, errors: list[SceneError] | None = None
+              ) -> Scene:
+        """The scene at time code `time` (None: the stage's start time code).
+
+        Raises SceneError for a value no image can be made from (a camera, sparkle values).
+        With an `errors` list, those errors are appended to it instead and the frame is still
+        built (the framing camera, the material left out), so a validator sees everything
+        the frame would drop as well."""
         t = self.frame_range[0] if time is None else float(time)
         tc = Usd.TimeCode(t)
         warnings: list[str] = list(self._init_warnings)
@@ -192,7 +198,9 @@ class StageScene:
                 if len(transforms):
                     emit(g, world(inst.prim), transforms)
 
-        if material_errors:
+        if material_errors and errors is not None:
+            errors.extend(material_errors)
+        elif material_errors:
             first = material_errors[0]
             rest = "".join(f"; {_without_file(e)}" for e in material_errors[1:])
             raise SceneError(first.reason + rest, file=first.file, prim=first.prim,
@@ -215,7 +223,10 @@ class StageScene:
             try:
                 camera = read_camera(self._camera_prim, world(self._camera_prim), tc, mpu)
             except SceneError as exc:
-                raise exc.with_file(self.source) from None
+                if errors is None:
+                    raise exc.with_file(self.source) from None
+                errors.append(exc.with_file(self.source))
+                camera = framing_camera(lo, hi, self.up_axis)
         else:
             camera = framing_camera(lo, hi, self.up_axis)
         if not lights:
@@ -391,12 +402,12 @@ class StageScene:
     def _instanced(self, inst: _Instancer, tc, world, shown, depth, warnings):
         """(gprim, (K, 4, 4) gprim-to-instancer transforms) for the visible instances."""
         schema = UsdGeom.PointInstancer(inst.prim)
-        transforms, proto_index = instance_transforms(schema, tc, self.meters_per_unit)
         count = len(inst.prototypes)
-        bad = (proto_index < 0) | (proto_index >= count)
-        if bad.any():
-            warnings.append(f"{inst.prim.GetPath()}: {np.count_nonzero(bad)} instances have "
-                            f"protoIndices outside the {count} prototypes; skipped")
+        problem = instancer_problem(schema, tc, count)
+        if problem is not None:
+            warnings.append(problem)
+            return []
+        transforms, proto_index = instance_transforms(schema, tc, self.meters_per_unit)
         out = []
         for j, proto in enumerate(inst.prototypes):
             if not proto.root:

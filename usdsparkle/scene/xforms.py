@@ -23,6 +23,32 @@ def to_column_array(matrices, mpu: float) -> np.ndarray:
     return m
 
 
+def instancer_problem(instancer: UsdGeom.PointInstancer, tc: Usd.TimeCode,
+                      prototype_count: int) -> str | None:
+    """Why a PointInstancer cannot be drawn at `tc` (None when it can): protoIndices outside
+    the prototypes, or positions, orientations, scales, velocities shorter or longer than
+    protoIndices. USD would print a warning and give no transforms; the loader skips the
+    instancer with these words instead, and validate reports them."""
+    path = instancer.GetPath()
+    when = "" if tc.IsDefault() else f" at time {tc.GetValue():g}"
+    proto = np.asarray(instancer.GetProtoIndicesAttr().Get(tc) or [], dtype=np.int64)
+    bad = (proto < 0) | (proto >= prototype_count)
+    if bad.any():
+        return (f"{path}: {int(np.count_nonzero(bad))} of {len(proto)} protoIndices{when} are "
+                f"outside the {prototype_count} prototypes (first: {int(proto[bad][0])}); "
+                f"instancer skipped")
+    for attr in (instancer.GetPositionsAttr(), instancer.GetOrientationsAttr(),
+                 instancer.GetScalesAttr(), instancer.GetVelocitiesAttr(),
+                 instancer.GetAngularVelocitiesAttr()):
+        if not attr or not attr.HasValue():
+            continue
+        value = attr.Get(tc)
+        if value is not None and len(value) != len(proto):
+            return (f"{path}: {attr.GetName()} has {len(value)} entries{when} but protoIndices "
+                    f"has {len(proto)}; instancer skipped")
+    return None
+
+
 def instance_transforms(instancer: UsdGeom.PointInstancer, tc: Usd.TimeCode, mpu: float
                         ) -> tuple[np.ndarray, np.ndarray]:
     """Visible instances of a PointInstancer at `tc`: (K, 4, 4) prototype-root-to-instancer

@@ -8,7 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable
 
-from . import geometry_rules, mtlx_rules, sparkle_rules, stage_rules
+from . import geometry_rules, mtlx_rules, render_rules, sparkle_rules, stage_rules
 from .problems import PLUGIN_NAME, rule_name
 
 KEYWORD = "UsdSparkleValidators"
@@ -61,6 +61,16 @@ RULES: tuple[Rule, ...] = (
     Rule("SparkleStageUnits", "stage",
          "A stage with sparkle materials authors metersPerUnit: the sparkle LOD assumes metres.",
          stage_rules.check_stage_units),
+    Rule("SparkleUnknownInput", "prim",
+         "Every authored inputs:sparkle:* attribute is a schema input; a misspelled one (e.g. "
+         "inputs:sparkle:sclae) is ignored by the renderer.",
+         sparkle_rules.check_unknown_inputs, (SPARKLE_API_TYPE,)),
+    Rule("RenderReadiness", "stage",
+         "What usdsparkle render would drop, repair, refuse or turn into NaN/Inf pixels, in the "
+         "renderer's words: skipped meshes and instancers, NaN points or normals, unreadable "
+         "textures, unusable cameras, lights and sparkle values that overflow (renderer and "
+         "host limits are info).",
+         render_rules.check_render_readiness, ()),
     Rule("SparkleMaterialUnbound", "stage",
          "Every sparkle material is the target of some material binding on the stage (warning).",
          stage_rules.check_material_unbound),

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable, Sequence
@@ -30,6 +31,7 @@ class FileReport:
     path: str
     problems: list[Problem] = field(default_factory=list)
     rules: list[str] = field(default_factory=list)
+    seconds: float = 0.0  # wall time spent validating the file (JUnit's time attribute)
 
     def count(self, severity: str) -> int:
         return sum(1 for p in self.problems if p.severity == severity)
@@ -110,12 +112,26 @@ def _prim_rules(prim: Usd.Prim) -> Iterable[Rule]:
             yield rule
 
 
+INTERNAL_ERROR = "usdsparkle.validation:InternalError"
+
+
+def internal_error(what: str, exc: BaseException, prim: str | None = None) -> Problem:
+    """A crash inside usdsparkle's own checking, reported as a problem of the file (so the
+    run goes on and the report is still written) instead of a traceback."""
+    return Problem(INTERNAL_ERROR, ERROR,
+                   f"internal error in {what}: {type(exc).__name__}: {exc}. This is a bug in "
+                   f"usdsparkle, not necessarily in the file; the other rules still ran. "
+                   f"Please report it with the file.", prim)
+
+
 def _run_rule(rule: Rule, target, time_range, where: str | None) -> list[Problem]:
     try:
         return list(rule.function(target, time_range))
     except Tf.ErrorException as exc:
         return [Problem(rule.name, ERROR, f"could not be checked: USD failed to read the data "
                         f"({_tf_message(exc)}). The file may be corrupt.", where)]
+    except Exception as exc:  # noqa: BLE001 - one rule's crash must not end the run
+        return [internal_error(rule.name, exc, where)]
 
 
 def sparkle_problems(stage: Usd.Stage,
@@ -175,6 +191,26 @@ def rule_names() -> list[str]:
             + [name for name in USD_VALIDATORS if registry.HasValidator(name)])
 
 
+_RANK = {ERROR: 0, WARNING: 1, INFO: 2}
+
+
+def _drop_repeated_render_findings(problems: list[Problem]) -> list[Problem]:
+    """A RenderReadiness finding on a prim (and attribute) that another rule already reports
+    at the same or a higher severity says nothing new: keep the other rule's problem."""
+    from .render_rules import RENDER_READINESS
+    others = [p for p in problems if p.rule != RENDER_READINESS]
+    kept = [p for p in problems if p.rule != RENDER_READINESS]
+    for p in problems:
+        if p.rule != RENDER_READINESS:
+            continue
+        covered = any(o.prim == p.prim and (o.attribute == p.attribute or p.attribute is None)
+                      and _RANK[o.severity] <= _RANK[p.severity] for o in others
+                      if p.prim is not None)
+        if not covered:
+            kept.append(p)
+    return kept
+
+
 def _sort_key(problem: Problem) -> tuple:
     severity = {ERROR: 0, WARNING: 1, INFO: 2}[problem.severity]
     return (problem.prim or "", problem.attribute or "",
@@ -182,7 +218,18 @@ def _sort_key(problem: Problem) -> tuple:
 
 
 def validate_file(path: Path) -> FileReport:
-    """Validate one file: every problem found, each with its layer (root layer by default)."""
+    """Validate one file: every problem found, each with its layer (root layer by default).
+    A crash outside the rules becomes an InternalError problem of this file."""
+    started = time.perf_counter()
+    try:
+        report = _validate_file(path)
+    except Exception as exc:  # noqa: BLE001 - the other files are still validated
+        report = FileReport(str(path), [internal_error("validate", exc)], [INTERNAL_ERROR])
+    report.seconds = time.perf_counter() - started
+    return report
+
+
+def _validate_file(path: Path) -> FileReport:
     report = FileReport(str(path))
     stage, unreadable = open_stage(path)
     if stage is None:
@@ -190,7 +237,7 @@ def validate_file(path: Path) -> FileReport:
         report.rules = [READABLE_LAYER]
         return report
     root = stage.GetRootLayer().identifier
-    problems = usd_problems(stage) + sparkle_problems(stage)
+    problems = _drop_repeated_render_findings(usd_problems(stage) + sparkle_problems(stage))
     report.problems = sorted((p.with_layer_default(root) for p in problems), key=_sort_key)
     report.rules = rule_names()
     return report

@@ -25,6 +25,7 @@ INPUT_TYPE = rule_name("SparkleInputType")
 FLAKES_COVER_EVERYTHING = rule_name("SparkleFlakesCoverEverything")
 INVISIBLE = rule_name("SparkleInvisible")
 ON_NON_MATERIAL = rule_name("SparkleOnNonMaterial")
+UNKNOWN_INPUT = rule_name("SparkleUnknownInput")
 
 TAU_DIVISOR = 75000.0  # tau = size * scale^2 / 75000 (eq 10)
 # "Nothing can sparkle": fewer than one sparkling pixel expected in a 4K UHD frame filled with
@@ -55,6 +56,7 @@ _RANGE_CONSEQUENCE = {
     "fadeDistance": "a negative fade distance brightens flakes with distance",
     "space": "the renderer knows only these sparkle spaces",
     "method": "the renderer implements only these methods",
+    "quality": "the renderer implements only these multigrid quality modes",
     "deliot:screenSpaceScale": "the Deliot grid cells are s/2 pixel footprints wide: s must be "
                                "positive",
     "deliot:logMicrofacetDensity": "the Deliot per-cell log density is clamped to [0, 50] (the "
@@ -225,7 +227,8 @@ def check_input_ranges(prim: Usd.Prim, time_range: UsdValidation.ValidationTimeR
             why = spec.check(value)
             if why is None:
                 continue
-            message = (f"{spec.name} {why}: {_RANGE_CONSEQUENCE[name]}; the "
+            consequence = _RANGE_CONSEQUENCE.get(name, "the model cannot use it")
+            message = (f"{spec.name} {why}: {consequence}; the "
                        f"renderer refuses the material (read_sparkle_params raises). Fix: "
                        f"author a value {spec.range_text()} (schema fallback "
                        f"{spec.default!r}).")
@@ -381,3 +384,16 @@ def check_on_material(prim: Usd.Prim, time_range: UsdValidation.ValidationTimeRa
                f"(usdsparkle author FILE --material /Looks/Name).")
     return [Problem(ON_NON_MATERIAL, ERROR, message, str(prim.GetPath()), None, None,
                     api_schema_layer(prim, SCHEMA_NAME))]
+
+
+def check_unknown_inputs(prim: Usd.Prim, time_range: UsdValidation.ValidationTimeRange
+                         ) -> list[Problem]:
+    """An authored inputs:sparkle:* attribute that is not a schema input is a misspelling:
+    the renderer ignores it and the fallback applies (the loader warns with the same words)."""
+    from ..material import unknown_sparkle_inputs
+    problems = []
+    for attr_name, message in unknown_sparkle_inputs(prim):
+        text = message.split(": ", 1)[1]
+        problems.append(Problem(UNKNOWN_INPUT, ERROR, text, str(prim.GetPath()), attr_name, None,
+                                declaring_layer(prim.GetAttribute(attr_name))))
+    return problems

@@ -1,0 +1,175 @@
+"""The one rule between render and validate: what the renderer would drop, repair, refuse or
+turn into a non-finite pixel, validate reports, in the renderer's own words.
+
+`check_render_readiness` does not keep a second copy of the renderer's checks: it runs the
+loader (`StageScene.frame`, in its collect-errors mode) at a few time codes and turns every
+warning and error of those frames into a Problem, with the prim and attribute the message
+names. It adds what the loader leaves to the GPU side: each texture is read with the
+renderer's reader, and each camera on the stage (not only the one a render would pick) is
+checked with the loader's camera check.
+
+Severity: an asset problem (a mesh skipped, NaN repaired, a light that overflows) is an error;
+what is lossy but intended often (zero-area triangles dropped, a material without a preview
+surface) a warning; what only this renderer or this host cannot do (BasisCurves not drawn, a
+CylinderLight approximated, a .mtlx reference usd-core cannot compose) is info.
+"""
+from __future__ import annotations
+
+import re
+
+from pxr import Usd, UsdGeom, UsdValidation
+
+from .problems import ERROR, INFO, WARNING, Problem, rule_name
+
+RENDER_READINESS = rule_name("RenderReadiness")
+
+# At most this many time codes are loaded: the start and end of the authored range and
+# evenly spaced frames between them (the sparkle rules check every time sample themselves).
+MAX_TIMES = 6
+
+# Phrases of loader/renderer messages about what this renderer or host cannot do.
+LIMITATION_PHRASES = (
+    "drawn with their mean radius", "its first value used", "RectLight texture ignored",
+    "approximated by a sphere light", "nested deeper than", "prims are not drawn",
+    "is not supported", "not supported; fallback used", "strongest are used",
+    "lights are not supported", ".mtlx", "drawn with displayColor",
+)
+# Phrases of messages that are not findings: a material without any surface shader is drawn
+# on displayColor by design (a sparkle-only material).
+IGNORED_PHRASES = ("material has no surface shader",)
+# Phrases of messages about lossy but common authoring (not an error).
+WARNING_PHRASES = (
+    "degenerate (zero-area) triangles dropped", "faces with fewer than 3 vertices dropped",
+    "emits no light", "texture for",
+)
+
+
+_AT_TIME = re.compile(r" at time [-+0-9.eE]+")
+
+
+def severity_of(message: str) -> str:
+    """INFO for a renderer or host limit, WARNING for common lossy authoring, else ERROR."""
+    if any(p in message for p in LIMITATION_PHRASES):
+        return INFO
+    if any(p in message for p in WARNING_PHRASES):
+        return WARNING
+    return ERROR
+
+
+def check_times(stage: Usd.Stage, time_range: UsdValidation.ValidationTimeRange) -> list[float]:
+    """The time codes whose frames are loaded (see MAX_TIMES)."""
+    interval = time_range.GetInterval()
+    if not interval.IsEmpty() and interval.GetMin() == interval.GetMax():
+        return [float(interval.GetMin())]
+    start, end = float(stage.GetStartTimeCode()), float(stage.GetEndTimeCode())
+    if not stage.HasAuthoredTimeCodeRange() or end <= start:
+        return [start]
+    steps = min(MAX_TIMES - 1, max(1, int(end - start)))
+    return sorted({start + (end - start) * i / steps for i in range(steps + 1)})
+
+
+def _split(message: str) -> tuple[str | None, str]:
+    """(prim path, rest) of a loader message `"/Prim: text"` or `"/Prim.attr: text"`."""
+    head, sep, rest = message.partition(": ")
+    if sep and head.startswith("/") and " " not in head:
+        return head, rest
+    return None, message
+
+
+def _locate(stage: Usd.Stage, head: str | None, text: str) -> tuple[str | None, str | None]:
+    """(prim, attribute) a message is about: its prim prefix, and the first of the prim's
+    property names the text mentions (or the property in the prefix)."""
+    if head is None:
+        return None, None
+    prim_path, _, prop = head.partition(".")
+    prim = stage.GetPrimAtPath(prim_path)
+    if prop:
+        return prim_path, prop
+    if not prim:
+        return prim_path, None
+    best = None
+    for name in prim.GetPropertyNames():
+        m = re.search(rf"(?<![\w:]){re.escape(name)}(?![\w:])", text)
+        if m and (best is None or m.start() < best[0]):
+            best = (m.start(), name)
+    return prim_path, best[1] if best else None
+
+
+def _texture_problems(frame) -> list[str]:
+    from ..render.textures import texture_read_problem, unreadable_texture_message
+    from ..render.variants import TEXTURE_INPUTS
+    found = []
+    for path, material in frame.materials.items():
+        for name, ref in material.textures.items():
+            if name not in TEXTURE_INPUTS:
+                continue
+            why = texture_read_problem(ref.file)
+            if why is not None:
+                found.append(unreadable_texture_message(path, name, why))
+    return found
+
+
+def check_render_readiness(stage: Usd.Stage, time_range: UsdValidation.ValidationTimeRange
+                           ) -> list[Problem]:
+    """Every warning and error of the frames render would make of `stage` (see module doc)."""
+    from ..scene.errors import LOG
+
+    disabled, LOG.disabled = LOG.disabled, True  # the findings are returned, not logged
+    try:
+        return _render_readiness(stage, time_range)
+    finally:
+        LOG.disabled = disabled
+
+
+def _render_readiness(stage: Usd.Stage, time_range) -> list[Problem]:
+    from ..scene import SceneError, StageScene
+    from ..scene.cameras import camera_problems
+
+    try:
+        scene = StageScene(stage)
+    except SceneError as exc:
+        return [Problem(RENDER_READINESS, ERROR, f"render refuses the stage: {exc.reason}",
+                        exc.prim, exc.attribute)]
+    problems: list[Problem] = []
+    seen: set[str] = set()
+
+    def add(message: str, time: float | None, severity: str | None = None,
+            prim: str | None = None, attribute: str | None = None) -> None:
+        key = _AT_TIME.sub("", message)  # a finding that lasts is reported at its first time
+        if key in seen or message.startswith("composition error:") or any(
+                p in message for p in IGNORED_PHRASES):
+            return  # composition errors come from USD's own composition validator
+        seen.add(key)
+        head, text = _split(message)
+        found_prim, found_attr = _locate(stage, head, text)
+        problems.append(Problem(RENDER_READINESS, severity or severity_of(message),
+                                text if found_prim or prim else message, prim or found_prim,
+                                attribute or found_attr, time))
+
+    times = check_times(stage, time_range)
+    cameras = [p for p in stage.Traverse() if p.IsA(UsdGeom.Camera)]
+    for index, t in enumerate(times):
+        shown_time = None if index == 0 else t
+        errors: list[SceneError] = []
+        frame = scene.frame(t, errors=errors)
+        for error in errors:
+            where = (f"{error.prim}.{error.attribute}" if error.attribute else error.prim)
+            add(f"{where}: {error.reason}" if where else error.reason, shown_time, ERROR,
+                error.prim, error.attribute)
+        for message in frame.warnings:
+            add(message, shown_time)
+        for message in _texture_problems(frame):
+            add(message, shown_time)
+        tc = Usd.TimeCode(t)
+        xf = UsdGeom.XformCache(tc)
+        for camera in cameras:
+            world = _column(xf.GetLocalToWorldTransform(camera))
+            for attribute, why in camera_problems(camera, world, tc):
+                add(f"{camera.GetPath()}.{attribute}: {why}", shown_time, ERROR,
+                    str(camera.GetPath()), attribute)
+    return problems
+
+
+def _column(matrix) -> "np.ndarray":
+    import numpy as np
+    return np.array(matrix, dtype=np.float64).T
