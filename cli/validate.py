@@ -8,10 +8,13 @@ import click
 from usdsparkle.atomic import atomic_path
 from usdsparkle.validation.report import FORMATTERS, summarize
 from usdsparkle.validation.rules import READABLE_LAYER, READABLE_LAYER_DOC, RULES
-from usdsparkle.validation.runner import USD_EXTENSIONS, collect_files, validate_file
+from usdsparkle.validation.ignores import IgnoreConfigError, load_ignores
+from usdsparkle.validation.runner import (HOST_LIMIT, INTERNAL_ERROR, USD_EXTENSIONS,
+                                          collect_files, rule_names, validate_file)
 from usdsparkle.validation.usd_rules import usd_validator_docs
 
 from .errors import EXIT_OK, EXIT_PROBLEMS, InputError
+from .outputs import ensure_parent
 
 
 def _dump_rules() -> str:
@@ -39,9 +42,17 @@ def _write(text: str, output: Path | None) -> None:
               help="Write the report to this file (atomically) instead of stdout.")
 @click.option("--strict", is_flag=True, help="Warnings fail too (exit 1).")
 @click.option("--dump-rules", is_flag=True, help="List the rules (name and doc) and exit.")
+@click.option("--variants/--no-variants", default=True, show_default=True,
+              help="Also check every unselected variant of every variant set (as usdchecker).")
+@click.option("--ignore", "ignore_rules", multiple=True, metavar="RULE",
+              help="Skip this rule's problems (full or short name; repeatable).")
+@click.option("--config", type=click.Path(dir_okay=False, path_type=Path),
+              help="TOML file of rule ignores: ignore = [...] and [[ignore_in]] files/rules.")
+@click.option("--mkdir", is_flag=True, help="Create the folder of -o when it does not exist.")
 @click.pass_context
 def validate(ctx: click.Context, paths: tuple[Path, ...], fmt: str, output: Path | None,
-             strict: bool, dump_rules: bool) -> None:
+             strict: bool, dump_rules: bool, variants: bool, ignore_rules: tuple[str, ...],
+             config: Path | None, mkdir: bool) -> None:
     """Validate USD files (directories are walked for .usd, .usda, .usdc, .usdz).
 
     Runs the sparkle rules (value ranges at every time sample, types, flake size, materials
@@ -50,18 +61,32 @@ def validate(ctx: click.Context, paths: tuple[Path, ...], fmt: str, output: Path
     reported with file, prim, attribute, time, layer and rule.
 
     Exit codes: 0 no problems or warnings only, 1 problems found (warnings too with --strict;
-    an unreadable file is a problem), 2 bad usage.
+    an unreadable file is a problem), 2 bad usage (an unknown --ignore rule, a bad --config,
+    a missing -o folder without --mkdir).
     """
     if dump_rules:
         click.echo(_dump_rules(), nl=False)
         ctx.exit(EXIT_OK)
     if not paths:
         raise click.UsageError("give at least one USD file or directory to validate")
+    try:
+        ignores = load_ignores(config, ignore_rules)
+    except IgnoreConfigError as exc:
+        raise InputError(f"--config {exc}") from None
+    unknown = ignores.unknown(rule_names() + [INTERNAL_ERROR, HOST_LIMIT])
+    if unknown:
+        raise InputError(f"--ignore: unknown rule(s) {', '.join(unknown)} (see --dump-rules)")
+    if output is not None:
+        ensure_parent(output, "-o", mkdir)
     files, empty_dirs = collect_files(paths)
     if not files:
         raise InputError("no USD files (" + ", ".join(USD_EXTENSIONS) + ") found in "
                          + ", ".join(str(d) for d in empty_dirs))
-    reports = [validate_file(f) for f in files]
+    reports = [validate_file(f, variants) for f in files]
+    for report in reports:
+        kept = [p for p in report.problems if not ignores.ignored(report.path, p)]
+        report.ignored = len(report.problems) - len(kept)
+        report.problems = kept
     summary = summarize(reports, strict)
     _write(FORMATTERS[fmt](reports, summary), output)
     if output is not None:

@@ -419,6 +419,9 @@ def test_output_file_is_written(tmp_path):
     path = write(tmp_path, scene("float inputs:sparkle:scale = -1"))
     target = tmp_path / "reports" / "validate.xml"
     result = run("--format", "junit", "-o", str(target), str(path))
+    assert result.exit_code == 2 and "--mkdir" in result.output
+    assert not target.parent.exists()  # no folder created without --mkdir
+    result = run("--format", "junit", "-o", str(target), "--mkdir", str(path))
     assert result.exit_code == 1
     assert result.output.startswith("Failed!")
     assert ET.parse(target).getroot().tag == "testsuites"

@@ -2,13 +2,14 @@
 from __future__ import annotations
 
 import json
+import re
 import xml.etree.ElementTree as ET
 from collections import Counter
 from dataclasses import dataclass
 from typing import Sequence
 
 from .problems import ERROR, INFO, WARNING, Problem
-from .runner import FileReport
+from .runner import INTERNAL_ERROR, FileReport
 
 SUCCESS = "success"
 SUCCESS_WITH_WARNINGS = "success_with_warnings"
@@ -111,6 +112,9 @@ def format_text(reports: Sequence[FileReport], summary: Summary) -> str:
     lines = [problem_line(r.path, p) for r in reports for p in r.problems if p.severity != INFO]
     if summary.info_note():
         lines.append(summary.info_note())
+    ignored = sum(getattr(r, "ignored", 0) for r in reports)
+    if ignored:
+        lines.append(f"({ignored} problem(s) ignored by --ignore or --config)")
     lines.append(summary.line())
     return "\n".join(lines) + "\n"
 
@@ -135,19 +139,29 @@ def format_junit(reports: Sequence[FileReport], summary: Summary) -> str:
     <system-out> too.
     """
     root = ET.Element("testsuites", name="usdsparkle validate")
-    total_tests = total_failures = 0
+    total_tests = total_failures = total_errors = 0
+    total_time = 0.0
     for report in reports:
-        suite = ET.SubElement(root, "testsuite", name=report.path)
+        suite = ET.SubElement(root, "testsuite", name=report.path, file=report.path,
+                              time=f"{report.seconds:.3f}")
+        total_time += report.seconds
+        classname = junit_classname(report.path)
         by_rule: dict[str, list[Problem]] = {rule: [] for rule in report.rules}
         for problem in report.problems:
             by_rule.setdefault(problem.rule, []).append(problem)
-        failures = 0
+        failures = internal = 0
         for rule, problems in by_rule.items():
-            case = ET.SubElement(suite, "testcase", classname=report.path, name=rule)
+            case = ET.SubElement(suite, "testcase", classname=classname, name=rule,
+                                 file=report.path)
             failing = [p for p in problems if p.severity == ERROR
                        or (summary.strict and p.severity == WARNING)]
             passing = [p for p in problems if p not in failing]
-            if failing:
+            if rule == INTERNAL_ERROR and failing:
+                internal += 1  # a crash of the checker: a JUnit <error>, not an asset failure
+                element = ET.SubElement(case, "error", type="internal",
+                                        message=failing[0].message[:200])
+                element.text = "\n".join(problem_line(report.path, p) for p in failing)
+            elif failing:
                 failures += 1
                 errors = sum(1 for p in failing if p.severity == ERROR)
                 kind = "error" if errors else "warning"
@@ -161,14 +175,26 @@ def format_junit(reports: Sequence[FileReport], summary: Summary) -> str:
                 out.text = "\n".join(problem_line(report.path, p) for p in passing)
         suite.set("tests", str(len(by_rule)))
         suite.set("failures", str(failures))
-        suite.set("errors", "0")
+        suite.set("errors", str(internal))
         total_tests += len(by_rule)
         total_failures += failures
+        total_errors += internal
     root.set("tests", str(total_tests))
     root.set("failures", str(total_failures))
-    root.set("errors", "0")
+    root.set("errors", str(total_errors))
+    root.set("time", f"{total_time:.3f}")
     ET.indent(root)
     return ET.tostring(root, encoding="unicode", xml_declaration=True) + "\n"
+
+
+def junit_classname(path: str) -> str:
+    """A dotted class name for a file, as CI systems group JUnit cases by package and class:
+    `assets/cars/paint.usda` -> `assets.cars.paint_usda` (folders are packages, the file is the
+    class; dots inside names become underscores)."""
+    from pathlib import PurePath
+    parts = [p for p in PurePath(path).parts if p not in ("/", ".", "..")]
+    clean = [re.sub(r"[^A-Za-z0-9_-]", "_", p) for p in parts]
+    return ".".join(clean) or "usd"
 
 
 FORMATTERS = {"text": format_text, "json": format_json, "junit": format_junit}

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import re
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -32,6 +33,7 @@ class FileReport:
     problems: list[Problem] = field(default_factory=list)
     rules: list[str] = field(default_factory=list)
     seconds: float = 0.0  # wall time spent validating the file (JUnit's time attribute)
+    ignored: int = 0  # problems left out by --ignore / the config file
 
     def count(self, severity: str) -> int:
         return sum(1 for p in self.problems if p.severity == severity)
@@ -193,6 +195,44 @@ def rule_names() -> list[str]:
 
 _RANK = {ERROR: 0, WARNING: 1, INFO: 2}
 
+HOST_LIMIT = "usdsparkle.validation:HostLimit"
+_MTLX_ARC = re.compile(r"@([^@]+\.mtlx)@ for (?:reference|payload) introduced by @[^@]+@<([^>]+)>")
+_TARGET = re.compile(r"targets an invalid material <([^>]+)>")
+
+
+def _host_limits(problems: list[Problem]) -> list[Problem]:
+    """Problems caused by what this USD build lacks, not by the asset: usd-core has no UsdMtlx
+    file-format plugin, so each `.mtlx` reference fails to compose and bindings to the
+    materials it would bring are dangling. They become one info line per file saying so."""
+    from .usd_rules import _has_materialx
+    if _has_materialx():
+        return problems
+    arcs: dict[str, set[str]] = {}  # prim holding the arcs -> the .mtlx files
+    for p in problems:
+        m = _MTLX_ARC.search(p.message)
+        if m and "Cannot determine file format" in p.message:
+            arcs.setdefault(m.group(2), set()).add(m.group(1))
+    if not arcs:
+        return problems
+
+    def caused(p: Problem) -> bool:
+        if p.rule == "usdValidation:CompositionErrorTest":
+            m = _MTLX_ARC.search(p.message)
+            return bool(m) and m.group(2) in arcs
+        m = _TARGET.search(p.message)
+        return bool(m) and any(m.group(1) == a or m.group(1).startswith(a + "/") for a in arcs)
+
+    kept = [p for p in problems if not caused(p)]
+    hidden = len(problems) - len(kept)
+    files = sorted(set().union(*arcs.values()))
+    note = Problem(HOST_LIMIT, INFO,
+                   f"this host's USD (usd-core) has no MaterialX file-format plugin (UsdMtlx), "
+                   f"so {len(files)} .mtlx reference(s) cannot be composed here "
+                   f"({', '.join(Path(f).name for f in files[:3])}"
+                   f"{', ...' if len(files) > 3 else ''}); {hidden} composition and binding "
+                   f"error(s) that follow from it are not reported as asset problems.")
+    return kept + [note]
+
 
 def _drop_repeated_render_findings(problems: list[Problem]) -> list[Problem]:
     """A RenderReadiness finding on a prim (and attribute) that another rule already reports
@@ -217,19 +257,19 @@ def _sort_key(problem: Problem) -> tuple:
             -1e300 if problem.time is None else problem.time, severity, problem.rule)
 
 
-def validate_file(path: Path) -> FileReport:
+def validate_file(path: Path, variants: bool = True) -> FileReport:
     """Validate one file: every problem found, each with its layer (root layer by default).
     A crash outside the rules becomes an InternalError problem of this file."""
     started = time.perf_counter()
     try:
-        report = _validate_file(path)
+        report = _validate_file(path, variants)
     except Exception as exc:  # noqa: BLE001 - the other files are still validated
         report = FileReport(str(path), [internal_error("validate", exc)], [INTERNAL_ERROR])
     report.seconds = time.perf_counter() - started
     return report
 
 
-def _validate_file(path: Path) -> FileReport:
+def _validate_file(path: Path, variants: bool) -> FileReport:
     report = FileReport(str(path))
     stage, unreadable = open_stage(path)
     if stage is None:
@@ -237,13 +277,71 @@ def _validate_file(path: Path) -> FileReport:
         report.rules = [READABLE_LAYER]
         return report
     root = stage.GetRootLayer().identifier
-    problems = _drop_repeated_render_findings(usd_problems(stage) + sparkle_problems(stage))
+    problems = _host_limits(_drop_repeated_render_findings(usd_problems(stage)
+                                                           + sparkle_problems(stage)))
+    if variants:
+        problems += variant_problems(stage, problems)
     report.problems = sorted((p.with_layer_default(root) for p in problems), key=_sort_key)
     report.rules = rule_names()
     return report
 
 
-def validate_paths(paths: Sequence[Path]) -> list[FileReport]:
+def validate_paths(paths: Sequence[Path], variants: bool = True) -> list[FileReport]:
     """Validate every USD file found under `paths` (see `collect_files`)."""
     files, _ = collect_files(paths)
-    return [validate_file(f) for f in files]
+    return [validate_file(f, variants) for f in files]
+
+
+# Variant selections visited per file beyond the authored ones (each one re-runs our rules).
+MAX_VARIANT_VISITS = 64
+
+
+def _problem_key(problem: Problem) -> tuple:
+    return (problem.rule, problem.prim, problem.attribute, problem.time, problem.message)
+
+
+def variant_problems(stage: Usd.Stage, known: list[Problem]) -> list[Problem]:
+    """Problems that appear only when another variant is selected, as usdchecker's
+    ComplianceChecker visits every variant of every variant set: each unselected variant is
+    selected in turn (in the session layer, one variant set at a time, the others as
+    authored), our rules run again, and each new problem says which selection shows it.
+    At most MAX_VARIANT_VISITS selections; an info note says when more were left out."""
+    seen = {_problem_key(p) for p in known}
+    found: list[Problem] = []
+    visits = 0
+    session = stage.GetSessionLayer()
+    paths = [p.GetPath() for p in stage.Traverse(Usd.PrimDefaultPredicate)
+             if p.HasVariantSets()]
+    for path in paths:
+        prim = stage.GetPrimAtPath(path)  # handles expire when a selection recomposes
+        if not prim or not prim.HasVariantSets():
+            continue
+        sets = prim.GetVariantSets()
+        for set_name in sets.GetNames():
+            vset = sets.GetVariantSet(set_name)
+            current = vset.GetVariantSelection()
+            for name in vset.GetVariantNames():
+                if name == current:
+                    continue
+                if visits >= MAX_VARIANT_VISITS:
+                    return found + [Problem(
+                        "usdsparkle.validation:Variants", INFO,
+                        f"only {MAX_VARIANT_VISITS} variant selections were checked; "
+                        f"{prim.GetPath()} {{{set_name}={name}}} and later ones were not.")]
+                visits += 1
+                with Usd.EditContext(stage, session):
+                    vset.SetVariantSelection(name)
+                try:
+                    problems = _drop_repeated_render_findings(sparkle_problems(stage))
+                finally:
+                    with Usd.EditContext(stage, session):
+                        vset.ClearVariantSelection()
+                where = (f" (only with variant {set_name}={name} selected on "
+                         f"{prim.GetPath()}; the file selects {current or 'none'})")
+                for problem in problems:
+                    key = _problem_key(problem)
+                    if key in seen:
+                        continue
+                    seen.add(key)
+                    found.append(dataclasses.replace(problem, message=problem.message + where))
+    return found
