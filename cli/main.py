@@ -1,6 +1,7 @@
 """Entry point of the `usdsparkle` command: a click group whose subcommands live one per module."""
 from __future__ import annotations
 
+import logging
 import signal
 import sys
 
@@ -12,6 +13,20 @@ from . import author, bench, render, stability, validate, view
 from .errors import Interrupted, raise_on_termination_signals
 
 
+class _WarningEcho(logging.Handler):
+    """Prints the library's warnings (the loader's: a mesh skipped, normals repaired) as
+    `warning: ...` lines on stderr, as the commands print their own."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        click.echo(f"warning: {record.getMessage()}", err=True)
+
+
+def _echo_library_warnings() -> None:
+    logger = logging.getLogger("usdsparkle")
+    if not any(isinstance(h, _WarningEcho) for h in logger.handlers):
+        logger.addHandler(_WarningEcho(logging.WARNING))
+
+
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(usdsparkle.__version__, prog_name="usdsparkle")
 def cli() -> None:
@@ -19,6 +34,7 @@ def cli() -> None:
 
     Exit codes: 0 ok, 1 problems found, 2 bad usage or unreadable input.
     """
+    _echo_library_warnings()
 
 
 @cli.command("plugin-path")

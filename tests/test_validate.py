@@ -279,7 +279,11 @@ def test_zero_radius_sphere_bound_to_sparkle(tmp_path):
             rel material:binding = </World/Looks/Glitter>
         }"""
     _, problems = problems_of(write(tmp_path, scene(extra=extra)))
-    assert [(p["prim"], p["attribute"]) for p in problems] == [("/World/Ball", "radius")]
+    # SparkleGprimShadeable names the attribute; RenderReadiness says what render does.
+    assert sorted((p["rule"], p["prim"], p["attribute"]) for p in problems) == [
+        (P.rule_name("RenderReadiness"), "/World/Ball", None),
+        (P.rule_name("SparkleGprimShadeable"), "/World/Ball", "radius")]
+    assert any("zero size; skipped" in p["message"] for p in problems)
 
 
 def test_face_vector_areas_are_vectorised_fan_sums():

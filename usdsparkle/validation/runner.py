@@ -235,10 +235,13 @@ def _host_limits(problems: list[Problem]) -> list[Problem]:
 
 
 def _drop_repeated_render_findings(problems: list[Problem]) -> list[Problem]:
-    """A RenderReadiness finding on a prim (and attribute) that another rule already reports
-    at the same or a higher severity says nothing new: keep the other rule's problem."""
+    """A RenderReadiness finding on a sparkle input that the sparkle input rules already report
+    (in the same words, with what render does) at the same or a higher severity says nothing
+    new: keep the input rule's problem."""
     from .render_rules import RENDER_READINESS
-    others = [p for p in problems if p.rule != RENDER_READINESS]
+    from .sparkle_rules import INPUT_RANGE, UNKNOWN_INPUT
+    # Rules whose messages already carry the renderer's words (and say what render does).
+    others = [p for p in problems if p.rule in (INPUT_RANGE, UNKNOWN_INPUT)]
     kept = [p for p in problems if p.rule != RENDER_READINESS]
     for p in problems:
         if p.rule != RENDER_READINESS:

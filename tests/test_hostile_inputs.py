@@ -1,0 +1,213 @@
+"""The hostile corpus (tests/hostile_corpus.py: bad/ and clean/, generated here) through
+render, validate and author: the documented exit code, a message naming file, prim, attribute
+and time, no traceback, no partial output, the input byte-identical afterwards; and the one
+rule: whatever render drops, repairs or refuses, validate reports in the same words.
+
+tests/baselines/hostile_validate.txt is the baseline of `validate` over the whole corpus
+(paths relative to the corpus): set USDSPARKLE_UPDATE_BASELINES=1 to rewrite it.
+"""
+from __future__ import annotations
+
+import json
+import os
+import re
+from pathlib import Path
+
+import pytest
+
+from hostile_corpus import CASES, CLEAN, write_corpus
+from usdsparkle_cli.main import cli
+
+BASELINE = Path(__file__).parent / "baselines" / "hostile_validate.txt"
+CASE_BY_NAME = {c.name: c for c in CASES}
+
+
+@pytest.fixture(scope="module")
+def corpus(tmp_path_factory):
+    root = tmp_path_factory.mktemp("corpus")
+    paths = write_corpus(root)
+    snapshot = {p: p.read_bytes() for p in root.rglob("*") if p.is_file()}
+    yield root, paths
+    # Nothing a command did changed or added a file in the corpus.
+    assert {p: p.read_bytes() for p in root.rglob("*") if p.is_file()} == snapshot
+
+
+def invoke(cli_runner, *args):
+    result = cli_runner.invoke(cli, [str(a) for a in args])
+    assert "Traceback" not in result.output, result.output
+    assert not isinstance(result.exception, Exception) or isinstance(result.exception,
+                                                                     SystemExit), result.output
+    return result
+
+
+def render(cli_runner, scene: Path, out_dir: Path, frames: str | None = None):
+    args = ["render", scene, "-o", out_dir / "img.exr", "--resolution", "32x18"]
+    if frames:
+        args += ["--frames", frames]
+    return invoke(cli_runner, *args)
+
+
+def validate_json(cli_runner, scene: Path, *extra) -> tuple[int, list[dict]]:
+    result = invoke(cli_runner, "validate", "--format", "json", *extra, scene)
+    (entry,) = json.loads(result.stdout)["files"]
+    return result.exit_code, entry["problems"]
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("name", sorted(CASE_BY_NAME))
+def test_render_on_bad_input(cli_runner, corpus, tmp_path, name):
+    case = CASE_BY_NAME[name]
+    out = tmp_path / "out"
+    out.mkdir()
+    result = render(cli_runner, corpus[1][f"bad/{name}"], out, case.frames)
+    assert result.exit_code == case.render_exit, result.output
+    assert case.render_says in result.output
+    if case.render_exit:
+        assert not list(out.iterdir()), "a refused render must write nothing"
+        assert case.prim in result.output
+        if case.attribute and case.render_exit == 2:
+            assert case.attribute in result.output
+    if case.render_exit == 1:
+        assert re.search(r"\d+ of \d+ pixels are NaN or Inf", result.output)
+        assert "nothing written" in result.output
+    if case.render_exit == 0:
+        assert [p.name for p in out.iterdir()] == ["img.exr"]  # no temporary left
+
+
+@pytest.mark.parametrize("name", sorted(CASE_BY_NAME))
+def test_validate_reports_every_bad_case(cli_runner, corpus, name):
+    case = CASE_BY_NAME[name]
+    code, problems = validate_json(cli_runner, corpus[1][f"bad/{name}"])
+    assert code == (1 if case.severity == "error" else 0)
+    matching = [p for p in problems if p["prim"] == case.prim
+                and (case.attribute is None or p["attribute"] == case.attribute)
+                and case.validate_says in p["message"] and p["severity"] == case.severity]
+    assert matching, problems
+    if case.time is not None:
+        assert any(p["time"] == case.time for p in matching)
+
+
+@pytest.mark.parametrize("name", sorted(CLEAN))
+def test_clean_files_pass_validate(cli_runner, corpus, name):
+    code, problems = validate_json(cli_runner, corpus[1][f"clean/{name}"])
+    assert code == 0 and [p for p in problems if p["severity"] != "info"] == [], problems
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("name", sorted(CLEAN))
+def test_clean_files_render_without_warnings(cli_runner, corpus, tmp_path, name):
+    result = render(cli_runner, corpus[1][f"clean/{name}"], tmp_path)
+    assert result.exit_code == 0 and "warning" not in result.output, result.output
+
+
+_AT_TIME = re.compile(r" \(?at time [-+0-9.eE]+\)?")
+
+
+def render_findings(output: str, scene: Path) -> list[str]:
+    """What render said it dropped, repaired or refused: the text of each warning and error,
+    without the file, prim and time (validate puts those in fields of its own)."""
+    found = []
+    for line in output.splitlines():
+        if line.startswith("warning: "):
+            text = line[len("warning: "):]
+        elif line.startswith("Error: "):
+            text = line[len("Error: "):].removeprefix(f"{scene}: ")
+        else:
+            continue
+        if "pixels are NaN or Inf" in text or "the image is empty" in text:
+            continue  # about the image, whose cause is a finding of its own
+        for part in re.split(r"; (?=/)", text):  # several refused values in one error
+            part = _AT_TIME.sub("", part)
+            found.append(re.sub(r"^/[^ ]*?: ", "", part))
+    return found
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("name", sorted(CASE_BY_NAME))
+def test_the_one_rule_validate_reports_what_render_does(cli_runner, corpus, tmp_path, name):
+    case = CASE_BY_NAME[name]
+    scene = corpus[1][f"bad/{name}"]
+    result = render(cli_runner, scene, tmp_path, case.frames)
+    findings = render_findings(result.output, scene)
+    if case.render_exit or case.render_says:
+        assert findings, result.output  # every bad case that render notices says so
+    _, problems = validate_json(cli_runner, scene)
+    messages = [_AT_TIME.sub("", p["message"]) for p in problems]
+    for finding in findings:
+        assert any(finding in m for m in messages), (finding, messages)
+
+
+def test_validate_baseline(cli_runner, corpus):
+    root, paths = corpus
+    cwd = os.getcwd()
+    os.chdir(root)
+    try:
+        result = invoke(cli_runner, "validate", *(Path(k) / "scene.usda" for k in sorted(paths)))
+    finally:
+        os.chdir(cwd)
+    text = result.stdout.replace(str(root), "<corpus>")
+    if os.environ.get("USDSPARKLE_UPDATE_BASELINES"):
+        BASELINE.parent.mkdir(exist_ok=True)
+        BASELINE.write_text(text)
+    assert text == BASELINE.read_text(), "validate output changed; see the diff above"
+    assert result.exit_code == 1
+
+
+def test_junit_has_file_time_and_grouped_class_names(cli_runner, corpus, tmp_path):
+    import xml.etree.ElementTree as ET
+    scene = corpus[1]["bad/sparkle_misspelled_input"]
+    result = invoke(cli_runner, "validate", "--format", "junit", scene)
+    root = ET.fromstring(result.stdout)
+    (suite,) = root.iter("testsuite")
+    assert suite.get("file") == str(scene) and float(suite.get("time")) > 0
+    for case in suite.iter("testcase"):
+        assert case.get("file") == str(scene)
+        assert "/" not in case.get("classname") and case.get("classname").endswith("scene_usda")
+    failing = [c for c in suite.iter("testcase") if c.find("failure") is not None]
+    assert [c.get("name") for c in failing] == ["usdsparkle.validation:SparkleUnknownInput"]
+
+
+def test_ignore_and_config(cli_runner, corpus, tmp_path):
+    scene = corpus[1]["bad/sparkle_misspelled_input"]
+    code, problems = validate_json(cli_runner, scene, "--ignore", "SparkleUnknownInput")
+    assert code == 0 and not [p for p in problems if "sclae" in p["message"]]
+    config = tmp_path / "ignores.toml"
+    config.write_text('[[ignore_in]]\nfiles = "*/sparkle_misspelled_input/*"\n'
+                      'rules = ["usdsparkle.validation:SparkleUnknownInput"]\n')
+    assert validate_json(cli_runner, scene, "--config", config)[0] == 0
+    assert validate_json(cli_runner, corpus[1]["bad/sparkle_quality_unknown"], "--config",
+                         config)[0] == 1  # the glob does not match that file
+    for bad_args, words in ((["--ignore", "SparkleTypo"], "unknown rule"),
+                            (["--config", tmp_path / "missing.toml"], "cannot read")):
+        result = invoke(cli_runner, "validate", *bad_args, scene)
+        assert result.exit_code == 2 and words in result.output
+
+
+def test_no_variants_skips_unselected_variants(cli_runner, corpus):
+    scene = corpus[1]["bad/sparkle_in_unselected_variant"]
+    assert validate_json(cli_runner, scene)[0] == 1
+    assert validate_json(cli_runner, scene, "--no-variants")[0] == 0
+
+
+def test_crash_inside_a_rule_is_an_internal_error_and_the_run_goes_on(cli_runner, corpus,
+                                                                     monkeypatch, tmp_path):
+    import dataclasses
+    import xml.etree.ElementTree as ET
+
+    from usdsparkle.validation import rules as rules_module
+    from usdsparkle.validation import runner
+
+    def crash(prim, time_range):
+        raise KeyError("quality")
+    broken = tuple(dataclasses.replace(r, function=crash) if r.short_name == "SparkleInputRange"
+                   else r for r in rules_module.RULES)
+    monkeypatch.setattr(runner, "RULES", broken)
+    report = tmp_path / "report.xml"
+    scenes = [corpus[1]["clean/base"], corpus[1]["bad/sparkle_misspelled_input"]]
+    result = invoke(cli_runner, "validate", "--format", "junit", "-o", report, *scenes)
+    assert result.exit_code == 1
+    root = ET.parse(report).getroot()
+    assert root.get("errors") == "2"  # one JUnit <error> per file: the checker crashed
+    errors = [e for e in root.iter("error") if "SparkleInputRange" in e.get("message")]
+    assert len(errors) == 2 and all("KeyError" in e.text for e in errors)
+    assert "SparkleUnknownInput" in report.read_text()  # the other rules still ran
