@@ -114,8 +114,9 @@ def render_findings(output: str, scene: Path) -> list[str]:
             text = line[len("Error: "):].removeprefix(f"{scene}: ")
         else:
             continue
-        if "pixels are NaN or Inf" in text or "the image is empty" in text:
-            continue  # about the image, whose cause is a finding of its own
+        if any(w in text for w in ("pixels are NaN or Inf", "the image is empty",
+                                   "frames failed")):
+            continue  # about the image or the run, whose cause is a finding of its own
         for part in re.split(r"; (?=/)", text):  # several refused values in one error
             part = _AT_TIME.sub("", part)
             found.append(re.sub(r"^/[^ ]*?: ", "", part))

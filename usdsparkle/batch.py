@@ -182,27 +182,39 @@ def render_frame(job: RenderJob, stage_scene, renderer, time: float, path: str |
 
     Raises FrameError (bad_input for a scene that cannot be read at that time)."""
     from .render.imagefile import ImageWriteError, write_image
+    from .render.imagecheck import image_problem, numpy_warnings_recorded
     from .scene import SceneError
 
     start = _time.perf_counter()
-    try:
-        frame = stage_scene.frame(time)
-    except SceneError as exc:
-        raise FrameError(str(exc), bad_input=True) from None
-    if job.pixel_aspect != 1.0:
-        frame = dataclasses.replace(
-            frame, camera=dataclasses.replace(frame.camera, pixel_aspect=job.pixel_aspect))
-    if job.backend == "reference":
-        from .reference.image import reference_sparkle
-        images = {"sparkle": reference_sparkle(
-            frame, job.width, job.height, job.ssaa, method_override=job.method,
-            noise="texture" if job.noise == "texture" else "perlin").astype(np.float32)}
-    else:
-        images = renderer.render(frame, aovs=job.aovs)
+    numeric: list[str] = []  # raw numpy warnings: their causes are named by prim instead
+    with numpy_warnings_recorded(numeric):
+        try:
+            frame = stage_scene.frame(time)
+        except SceneError as exc:
+            raise FrameError(str(exc), bad_input=True) from None
+        if job.pixel_aspect != 1.0:
+            frame = dataclasses.replace(
+                frame, camera=dataclasses.replace(frame.camera, pixel_aspect=job.pixel_aspect))
+        if job.backend == "reference":
+            from .reference.image import reference_sparkle
+            images = {"sparkle": reference_sparkle(
+                frame, job.width, job.height, job.ssaa, method_override=job.method,
+                noise="texture" if job.noise == "texture" else "perlin").astype(np.float32)}
+        else:
+            images = renderer.render(frame, aovs=job.aovs)
+        pixels, channels = layered_pixels(images, job.aovs, job.exposure)
+        refused, notes = image_problem(
+            pixels, half=job.half, time=time, path=path, frame=frame,
+            aov=job.aovs[0] if len(job.aovs) == 1 else "layers",
+            render_one=None if job.backend == "reference" else
+            (lambda solo: layered_pixels(renderer.render(solo, aovs=job.aovs), job.aovs,
+                                         job.exposure)[0]))
+    if refused:  # an image with NaN/Inf is never written (issue 11)
+        raise FrameError(refused)
+    renderer.stats.warnings.extend(notes)
     world_to_camera = np.linalg.inv(frame.camera.camera_to_world)
     metadata = frame_metadata(job, stage_scene.camera_path, stage_scene.purposes, time)
     try:
-        pixels, channels = layered_pixels(images, job.aovs, job.exposure)
         write_image(path, pixels, half=job.half, metadata=metadata,
                     world_to_camera=world_to_camera, channel_names=channels)
     except (ImageWriteError, OSError) as exc:
