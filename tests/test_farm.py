@@ -52,10 +52,11 @@ def render(cli_runner, *args):
 def test_farm_frames_equal_the_serial_render_bit_for_bit(cli_runner, client, stage_file,
                                                          tmp_path):
     serial = render(cli_runner, stage_file, "-o", tmp_path / "serial" / "f.####.exr",
-                    "--frames", "1:6", *SIZE)
+                    "--frames", "1:6", *SIZE, "--mkdir")
     assert serial.exit_code == 0, serial.output
     result = render(cli_runner, stage_file, "-o", tmp_path / "farm" / "f.####.exr",
-                    "--frames", "1:6", *SIZE, "--scheduler", client.scheduler.address)
+                    "--frames", "1:6", *SIZE, "--scheduler", client.scheduler.address,
+                    "--mkdir")
     assert result.exit_code == 0, result.output
     # One line per finished frame (stdout is not a terminal): frame, file, ms, worker.
     lines = re.findall(r"^frame (\d+) (\S+) ([\d.]+) ms worker (\S+)$", result.output, re.M)
