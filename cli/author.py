@@ -12,6 +12,7 @@ from usdsparkle.material import apply_sparkle
 from usdsparkle.params import PARAMETERS, SPEC_BY_NAME, parse_value
 
 from .errors import InputError
+from .outputs import ensure_parent
 
 _EDITABLE = (".usda", ".usdc", ".usd")
 
@@ -66,6 +67,29 @@ def _edit_layer(stage: Usd.Stage, file: Path, layer_arg: str | None) -> Sdf.Laye
                      "(give the path of the root layer or one of its sublayers)")
 
 
+_MAX_LISTED = 10
+
+
+def _shades_gprims(prim: Usd.Prim) -> bool:
+    """True when `prim` is a gprim or has gprims below it (what a binding can shade)."""
+    return any(p.IsA(UsdGeom.Gprim) for p in Usd.PrimRange(
+        prim, Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)))
+
+
+def _shadowed_below(target: Usd.Prim, material: UsdShade.Material) -> list[tuple[str, str]]:
+    """(gprim, the material it resolves to) for the gprims at or below `target` that do not
+    resolve to `material` after the binding: a binding nearer to them (or a stronger one)
+    wins, so `--bind` on an ancestor does not reach them."""
+    found = []
+    for prim in Usd.PrimRange(target, Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)):
+        if not prim.IsA(UsdGeom.Gprim):
+            continue
+        bound, _ = UsdShade.MaterialBindingAPI(prim).ComputeBoundMaterial()
+        if not bound or bound.GetPath() != material.GetPath():
+            found.append((str(prim.GetPath()), str(bound.GetPath()) if bound else "unbound"))
+    return found
+
+
 @click.command("author")
 @click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--material", "material_path", required=True, metavar="PRIM",
@@ -83,9 +107,10 @@ def _edit_layer(stage: Usd.Stage, file: Path, layer_arg: str | None) -> Sdf.Laye
               help="Write into this sublayer of FILE's layer stack instead of the root layer.")
 @click.option("--time", "time", type=float, default=None,
               help="Author the --set values as time samples at this time code.")
+@click.option("--mkdir", is_flag=True, help="With --create: create FILE's folder when missing.")
 def author(file: Path, material_path: str, create: bool, bind_paths: tuple[str, ...],
            sets: tuple[str, ...], layer_arg: str | None, time: float | None,
-           preset: str | None = None) -> None:
+           preset: str | None = None, mkdir: bool = False) -> None:
     """Create or edit a sparkle material in FILE (its root layer, or --layer).
 
     Every value is checked before anything is written; a refused edit leaves the file
@@ -125,6 +150,10 @@ def author(file: Path, material_path: str, create: bool, bind_paths: tuple[str, 
         if not gprim.IsA(UsdGeom.Imageable):
             raise InputError(f"{file}: --bind {path}: a {gprim.GetTypeName() or 'typeless prim'} "
                              "cannot carry a material binding")
+        if not _shades_gprims(gprim):
+            raise InputError(f"{file}: --bind {path}: a {gprim.GetTypeName() or 'typeless prim'} "
+                             "with no gprim (Mesh, Sphere, ...) at or below it: nothing would "
+                             "be shaded by the material; bind a gprim or an ancestor of gprims")
         targets.append(gprim)
 
     try:
@@ -133,6 +162,10 @@ def author(file: Path, material_path: str, create: bool, bind_paths: tuple[str, 
         raise InputError(f"{file}: {exc}; nothing was written") from None
     for gprim in targets:
         UsdShade.MaterialBindingAPI.Apply(gprim).Bind(material)
+    shadowed = {str(g.GetPath()): _shadowed_below(g, material) for g in targets}
+
+    if not file.exists():
+        ensure_parent(file, "FILE", mkdir)
 
     if file.exists():
         save_layer_atomically(layer)
@@ -141,6 +174,12 @@ def author(file: Path, material_path: str, create: bool, bind_paths: tuple[str, 
         with atomic_path(file) as tmp:
             if not layer.Export(str(tmp)):
                 raise InputError(f"{file}: could not write")
+    for target, below in shadowed.items():
+        if below:
+            listing = ", ".join(f"{p} ({m})" for p, m in below[:_MAX_LISTED])
+            more = f" and {len(below) - _MAX_LISTED} more" if len(below) > _MAX_LISTED else ""
+            click.echo(f"warning: --bind {target}: {len(below)} gprim(s) below keep their own "
+                       f"binding and do not get {material_path}: {listing}{more}", err=True)
     what = ", ".join(f"{k}={v}" for k, v in values.items()) or "fallbacks"
     click.echo(f"{file}: {material_path} has SparkleMaterialAPI ({what})"
                + (f", bound to {', '.join(bind_paths)}" if bind_paths else ""))

@@ -9,6 +9,7 @@ import click
 from usdsparkle.params import METHODS, QUALITIES, SparkleParams
 
 from .errors import InputError, ProblemsFound
+from .outputs import ensure_parent
 
 
 def _materials(spec: str) -> list[tuple[str, SparkleParams]]:
@@ -60,8 +61,10 @@ def _materials(spec: str) -> list[tuple[str, SparkleParams]]:
 @click.option("--method", "methods", multiple=True, type=click.Choice(METHODS),
               help="Run the cases under this sparkle method instead of the material's own; "
                    "repeatable (docs/methods.md).")
+@click.option("--mkdir", is_flag=True, help="Create the folder of --json when it does not exist.")
 def stability(materials: tuple[str, ...], json_path: str | None, resolution: str,
-              qualities: tuple[str, ...] = (), methods: tuple[str, ...] = ()) -> None:
+              qualities: tuple[str, ...] = (), methods: tuple[str, ...] = (),
+              mkdir: bool = False) -> None:
     """Run the stiff and extreme cases on the GL renderer and the float64 reference.
 
     A case passes when no output has a NaN or Inf, the sparkle stays under the model's
@@ -74,6 +77,8 @@ def stability(materials: tuple[str, ...], json_path: str | None, resolution: str
     from .render import parse_resolution
 
     width, height = parse_resolution(resolution)
+    if json_path:
+        ensure_parent(json_path, "--json", mkdir)
     targets = [("paper defaults", SparkleParams())] if not materials else \
         [m for spec in materials for m in _materials(spec)]
     report = []

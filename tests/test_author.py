@@ -198,3 +198,50 @@ def test_values_beyond_float32_are_refused(cli_runner, tmp_path, args, message):
     assert r.exit_code == 2, r.output
     assert message in r.output and "Traceback" not in r.output
     assert target.read_bytes() == before
+
+
+def _shadow_scene(path):
+    path.write_text("""#usda 1.0
+def Xform "World" {
+    def Sphere "Plain" { }
+    def Sphere "Own" (prepend apiSchemas = ["MaterialBindingAPI"]) {
+        rel material:binding = </Looks/Other>
+    }
+    def Camera "cam" { }
+}
+def Scope "Looks" {
+    def Material "Glitter" { }
+    def Material "Other" { }
+}
+""")
+    return path
+
+
+def test_bind_on_ancestor_warns_about_gprims_with_their_own_binding(cli_runner, tmp_path):
+    target = _shadow_scene(tmp_path / "scene.usda")
+    r = cli_runner.invoke(cli, ["author", str(target), "--material", "/Looks/Glitter",
+                                "--bind", "/World"])
+    assert r.exit_code == 0, r.output
+    assert "warning: --bind /World: 1 gprim(s) below keep their own binding" in r.output
+    assert "/World/Own (/Looks/Other)" in r.output and "/World/Plain" not in r.output
+    stage = Usd.Stage.Open(str(target))
+    plain, _ = UsdShade.MaterialBindingAPI(
+        stage.GetPrimAtPath("/World/Plain")).ComputeBoundMaterial()
+    assert plain.GetPath() == Sdf.Path("/Looks/Glitter")
+
+
+def test_bind_without_gprims_is_refused(cli_runner, tmp_path):
+    target = _shadow_scene(tmp_path / "scene.usda")
+    before = target.read_bytes()
+    r = cli_runner.invoke(cli, ["author", str(target), "--material", "/Looks/Glitter",
+                                "--bind", "/World/cam"])
+    assert r.exit_code == 2 and "a Camera with no gprim" in r.output, r.output
+    assert target.read_bytes() == before
+
+
+def test_create_does_not_make_missing_folders_without_mkdir(cli_runner, tmp_path):
+    target = tmp_path / "new" / "looks.usda"
+    args = ["author", str(target), "--material", "/Looks/M", "--create"]
+    r = cli_runner.invoke(cli, args)
+    assert r.exit_code == 2 and "--mkdir" in r.output and not target.parent.exists()
+    assert cli_runner.invoke(cli, args + ["--mkdir"]).exit_code == 0 and target.exists()

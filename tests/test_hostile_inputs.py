@@ -212,3 +212,51 @@ def test_crash_inside_a_rule_is_an_internal_error_and_the_run_goes_on(cli_runner
     errors = [e for e in root.iter("error") if "SparkleInputRange" in e.get("message")]
     assert len(errors) == 2 and all("KeyError" in e.text for e in errors)
     assert "SparkleUnknownInput" in report.read_text()  # the other rules still ran
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("args, code, words", [
+    (["--exposure", "1e6"], 2, "--exposure 1e+06: must be a finite number"),
+    (["--exposure", "nan"], 2, "--exposure nan"),
+    (["--resolution", "20000x20000"], 2, "GL_MAX_"),
+    (["--resolution", "4096x2304", "--ssaa", "8"], 2, "32768x18432 samples"),
+    (["--frames", "inf"], 2, "--frames 'inf': not a frame spec"),
+    (["--frames", "1:"], 2, "--frames '1:': not a frame spec"),
+    (["--frames", "1:1e8"], 2, "more than the maximum"),
+    (["--half", "--exposure", "24"], 1, "half-float maximum"),
+])
+def test_hostile_render_options(cli_runner, corpus, tmp_path, args, code, words):
+    out = tmp_path / "out"
+    out.mkdir()
+    result = invoke(cli_runner, "render", corpus[1]["clean/base"], "-o", out / "img.#.exr",
+                    "--resolution", "32x18", *args)
+    assert result.exit_code == code, result.output
+    assert words in result.output
+    assert not list(out.iterdir())
+
+
+@pytest.mark.gl
+def test_missing_output_folder_needs_mkdir(cli_runner, corpus, tmp_path):
+    target = tmp_path / "a" / "b" / "img.png"
+    scene = corpus[1]["clean/base"]
+    result = invoke(cli_runner, "render", scene, "-o", target, "--resolution", "16x9")
+    assert result.exit_code == 2 and "--mkdir" in result.output
+    assert not (tmp_path / "a").exists()
+    result = invoke(cli_runner, "render", scene, "-o", target, "--resolution", "16x9", "--mkdir")
+    assert result.exit_code == 0 and target.is_file()
+
+
+@pytest.mark.gl
+def test_render_names_every_invalid_sparkle_value_of_the_frame_with_its_time(cli_runner, corpus,
+                                                                            tmp_path):
+    result = render(cli_runner, corpus[1]["bad/sparkle_every_invalid_value"], tmp_path, "2")
+    assert result.exit_code == 2
+    assert "/World/Mat.inputs:sparkle:roughnessX: must be > 0, got -1 at time 2" in result.output
+    assert "/World/Mat.inputs:sparkle:scale: must be > 0, got -3 at time 2" in result.output
+
+
+def test_stability_json_needs_mkdir(cli_runner, tmp_path):
+    target = tmp_path / "missing" / "stability.json"
+    result = invoke(cli_runner, "stability", "--json", target)
+    assert result.exit_code == 2 and "--mkdir" in result.output
+    assert not target.parent.exists()
