@@ -25,7 +25,7 @@ RENDER_READINESS = rule_name("RenderReadiness")
 
 # At most this many time codes are loaded: the start and end of the authored range and
 # evenly spaced frames between them (the sparkle rules check every time sample themselves).
-MAX_TIMES = 6
+MAX_TIMES = 3
 
 # Phrases of loader/renderer messages about what this renderer or host cannot do.
 LIMITATION_PHRASES = (

@@ -137,12 +137,15 @@ def _run_rule(rule: Rule, target, time_range, where: str | None) -> list[Problem
 
 
 def sparkle_problems(stage: Usd.Stage,
-                     time_range: UsdValidation.ValidationTimeRange | None = None
-                     ) -> list[Problem]:
-    """Every problem our rules find on `stage` (prims inside instances included)."""
+                     time_range: UsdValidation.ValidationTimeRange | None = None,
+                     root: Usd.Prim | None = None) -> list[Problem]:
+    """Every problem our rules find on `stage` (prims inside instances included); with
+    `root`, the prim rules run on its subtree only (the stage rules still see the stage)."""
     time_range = time_range or full_time_range()
     problems: list[Problem] = []
-    for prim in stage.Traverse(Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)):
+    predicate = Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)
+    prims = Usd.PrimRange(root, predicate) if root is not None else stage.Traverse(predicate)
+    for prim in prims:
         for rule in _prim_rules(prim):
             problems.extend(_run_rule(rule, prim, time_range, str(prim.GetPath())))
     for rule in RULES:
@@ -295,8 +298,11 @@ def validate_paths(paths: Sequence[Path], variants: bool = True) -> list[FileRep
     return [validate_file(f, variants) for f in files]
 
 
-# Variant selections visited per file beyond the authored ones (each one re-runs our rules).
-MAX_VARIANT_VISITS = 64
+# Variant selections visited per file beyond the authored ones: each one re-runs our rules
+# (the prim rules on the variant set's prim and below, the stage rules and RenderReadiness on
+# the stage), about what validating the file once costs. usd-wg's Teapot/DrawModes.usd has
+# 255 unselected variants; beyond this many an info note says what was left out.
+MAX_VARIANT_VISITS = 8
 
 
 def _problem_key(problem: Problem) -> tuple:
@@ -335,7 +341,8 @@ def variant_problems(stage: Usd.Stage, known: list[Problem]) -> list[Problem]:
                 with Usd.EditContext(stage, session):
                     vset.SetVariantSelection(name)
                 try:
-                    problems = _drop_repeated_render_findings(sparkle_problems(stage))
+                    problems = _drop_repeated_render_findings(
+                        sparkle_problems(stage, root=stage.GetPrimAtPath(path)))
                 finally:
                     with Usd.EditContext(stage, session):
                         vset.ClearVariantSelection()
