@@ -25,7 +25,7 @@ def start_render(tmp_path: Path, *extra: str) -> subprocess.Popen:
     scene.write_text(STAGE.replace("endTimeCode = 3", f"endTimeCode = {FRAMES}"))
     command = [sys.executable, "-m", "usdsparkle_cli.main", "render", str(scene),
                "-o", str(tmp_path / "out" / "f.####.exr"), "--frames", f"1:{FRAMES}",
-               "--resolution", "64x36", *extra]
+               "--resolution", "64x36", "--mkdir", *extra]
     return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 

@@ -14,7 +14,8 @@ pytestmark = pytest.mark.gl
 
 
 def render(cli_runner, *args):
-    result = cli_runner.invoke(cli, ["render", *map(str, args)], catch_exceptions=False)
+    result = cli_runner.invoke(cli, ["render", *map(str, args), "--mkdir"],
+                               catch_exceptions=False)
     assert result.exit_code == 0, result.output
     return result.output
 

@@ -94,7 +94,7 @@ def channels(path) -> tuple[str, ...]:
 
 def test_stage_render_settings_give_size_camera_output_and_layers(cli_runner, settings_stage,
                                                                   tmp_path):
-    result = render(cli_runner, settings_stage, "--frames", "1:2")
+    result = render(cli_runner, settings_stage, "--frames", "1:2", "--mkdir")
     assert result.exit_code == 0, result.output
     out = tmp_path / "out"
     assert sorted(p.name for p in out.iterdir()) == ["shot.0001.exr", "shot.0002.exr"]
