@@ -260,3 +260,25 @@ def test_stability_json_needs_mkdir(cli_runner, tmp_path):
     result = invoke(cli_runner, "stability", "--json", target)
     assert result.exit_code == 2 and "--mkdir" in result.output
     assert not target.parent.exists()
+
+
+@pytest.mark.parametrize("name", sorted(CASE_BY_NAME))
+def test_author_on_bad_input_never_corrupts_the_layer(cli_runner, corpus, tmp_path, name):
+    """author edits a copy of each bad file: it succeeds with a layer USD still opens, or
+    refuses (exit 2) with the file unchanged; never a traceback."""
+    import shutil
+    from pxr import Usd
+    folder = tmp_path / name
+    shutil.copytree(corpus[1][f"bad/{name}"].parent, folder)
+    scene = folder / "scene.usda"
+    before = scene.read_bytes()
+    result = invoke(cli_runner, "author", scene, "--material", "/World/Mat", "--set", "scale=2",
+                    "--bind", "/World/quad")
+    assert result.exit_code in (0, 2), result.output
+    if result.exit_code:
+        assert scene.read_bytes() == before and "/World" in result.output
+    else:
+        stage = Usd.Stage.Open(str(scene))
+        assert stage.GetPrimAtPath("/World/Mat").GetAttribute("inputs:sparkle:scale").Get() == 2
+    assert sorted(p.name for p in folder.iterdir()) == sorted(
+        p.name for p in corpus[1][f"bad/{name}"].parent.iterdir())
