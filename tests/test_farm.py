@@ -94,7 +94,7 @@ def test_resume_keeps_farm_frames_of_the_same_settings_and_redoes_the_others(
     same settings (here by a serial run), redone on the farm with another resolution."""
     out = tmp_path / "out" / "f.####.exr"
     first = render(cli_runner, stage_file, "-o", out, "--frames", "1:4", *SIZE,
-                   "--scheduler", client.scheduler.address)
+                   "--scheduler", client.scheduler.address, "--mkdir")
     assert first.exit_code == 0, first.output
     same = render(cli_runner, stage_file, "-o", out, "--frames", "1:4", *SIZE, "--resume")
     assert same.exit_code == 0 and "resume: kept 4 frames" in same.output, same.output
