@@ -3,6 +3,10 @@ types, values (NaN, Inf, huge), counts and indices mutated, through render, vali
 author. Each must exit 0, 1 or 2 without a traceback, leave no partial output, leave the input
 byte-identical (author: unless it succeeded, and then the layer still opens), and validate
 must report every finding render prints, and an error whenever render refuses (exit 1 or 2).
+
+The examples are derandomized so CI runs the same 25 every time; to search further, drop
+`derandomize` and raise `max_examples` locally (200 random examples found nothing more after
+the string-typed-value fix).
 """
 from __future__ import annotations
 
@@ -84,7 +88,8 @@ def _run(runner: CliRunner, *args):
     return result
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=25, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
 @given(text=mutated_scene())
 def test_mutated_scenes_never_crash_lie_or_corrupt(text):
     runner = CliRunner()
