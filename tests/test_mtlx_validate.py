@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
 from pxr import Sdf, Usd, UsdGeom, UsdShade
 
 from usdsparkle_cli.main import cli
@@ -37,6 +38,11 @@ def _scene(folder: Path, mtlx_text: str) -> Path:
     stage.DefinePrim("/MaterialX", "Scope").GetReferences().AddReference("./looks.mtlx")
     stage.GetRootLayer().Save()
     return folder / "scene.usda"
+
+
+def _report(cli_runner, path: Path) -> list[dict]:
+    result = cli_runner.invoke(cli, ["validate", str(path), "--format", "json"])
+    return json.loads(result.output)["files"]
 
 
 def _problems(cli_runner, path: Path) -> tuple[int, list[dict]]:
@@ -98,3 +104,21 @@ def test_clean_mtlx_scene_has_no_materialx_problem(tmp_path, cli_runner):
     (tmp_path / "tex.png").write_bytes(b"\x89PNG not empty")
     code, problems = _problems(cli_runner, _scene(tmp_path, clean))
     assert problems == []
+
+
+needs_mtlx_test = pytest.mark.skipif(not MTLX_TEST.is_dir(),
+                                     reason=f"shared MaterialXTest assets not found at {MTLX_TEST}")
+
+
+@needs_mtlx_test
+def test_materialxtest_empty_brass_texture_is_reported(cli_runner):
+    """The shared copy of MaterialXTest's brass_color.jpg is an empty file."""
+    code, problems = _problems(cli_runner, MTLX_TEST / "basicTextured.usda")
+    empty = [p for p in problems if "brass_color.jpg" in p["message"]]
+    assert code == 1 and empty, problems
+    assert empty[0]["prim"] == "/MaterialX/Materials/Tiled_Brass"
+    assert empty[0]["attribute"] == "inputs:file" and "empty" in empty[0]["message"]
+    # The .mtlx documents compose for USD's own validators too: the binding resolves.
+    assert not any("targets an invalid material" in p["message"]
+                   for f in _report(cli_runner, MTLX_TEST / "basicTextured.usda")
+                   for p in f["problems"])

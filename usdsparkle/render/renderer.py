@@ -399,14 +399,15 @@ class Renderer:
         return tuple(sorted(layout, key=lambda pair: order.index(pair[0])))
 
     def _material_inputs(self, item: MeshItem, material: MaterialData | None,
-                         warnings: list[str]) -> tuple[dict, dict]:
-        """Preview surface values and usable textures (unusable ones fall back)."""
+                         warnings: list[str], with_textures: bool = True) -> tuple[dict, dict]:
+        """Preview surface values and usable textures (unusable ones fall back).
+        `with_textures` False: values only (a MaterialX program binds its own images)."""
         values = dict(PREVIEW_FALLBACKS)
         textures: dict[str, tuple] = {}
         if material is None:
             return values, textures
         values.update({k: v for k, v in material.inputs.items() if k in values})
-        for name, ref in material.textures.items():
+        for name, ref in (material.textures.items() if with_textures else ()):
             if name not in TEXTURE_INPUTS:
                 continue
             gpu = None
@@ -452,7 +453,9 @@ class Renderer:
                 continue
             mesh, lo, hi = boxes[id(item)]
             material = scene.materials.get(item.material_path) if item.material_path else None
-            values, textures = self._material_inputs(item, material, warnings)
+            mtlx = self._mtlx_program(material, warnings)
+            values, textures = self._material_inputs(item, material, warnings,
+                                                     with_textures=mtlx is None)
             layout = self._primvar_inputs(item, material, values) if material else ()
             fed = tuple(name for name, _ in layout)
             method = effective_method(material, self.method_override)
@@ -464,9 +467,7 @@ class Renderer:
                                 f"only the {limit} strongest are used")
                 culled = strongest_lights(culled, lo, hi, limit)
             counts, packed = pack_lights(culled, cam, [reach_of[id(x)] for x in culled])
-            mtlx = self._mtlx_program(material, warnings)
             if mtlx is not None:  # the MaterialX program shades; the variant adds the sparkle
-                textures = {}
                 if sum(counts) - counts[-1] > MAX_MTLX_LIGHTS:
                     warnings.append(f"{item.prim_path}: MaterialX shading uses the first "
                                     f"{MAX_MTLX_LIGHTS} of its {sum(counts)} lights")

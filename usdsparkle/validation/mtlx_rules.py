@@ -118,7 +118,10 @@ def _network_problems(stage: Usd.Stage) -> list[Problem]:
         node_id = str(shader.GetShaderId() or "")
         if not node_id.startswith("ND_"):
             continue
-        layer = prim.GetPrimStack()[0].layer.identifier if prim.GetPrimStack() else None
+        stack = prim.GetPrimStack()
+        if stack and all(spec.layer.anonymous for spec in stack):
+            continue  # composed from a .mtlx file: checked in the file, above
+        layer = stack[0].layer.identifier if stack else None
         nd = node_def(node_id)
         if nd is None:
             problems.append(Problem(

@@ -100,6 +100,10 @@ def open_stage(path: Path) -> tuple[Usd.Stage | None, Problem | None]:
                              f"{path} cannot be opened as USD ({why or 'unknown format'}): "
                              "it is not a USD file, is truncated or corrupt. Fix or replace "
                              "the file.", layer=str(path))
+    # .mtlx references compose in memory (session layer), so USD's own validators see the
+    # materials they give and the bindings to them (usdsparkle/mtlx/compose.py).
+    from ..mtlx.compose import compose_mtlx_references
+    compose_mtlx_references(stage)
     return stage, None
 
 
