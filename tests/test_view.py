@@ -491,3 +491,21 @@ def test_keys_and_mouse_drive_the_session(showroom, tmp_path):
     assert result.returncode == 0 and "driven" in result.stdout, result.stderr
     saved = Sdf.Layer.OpenAsAnonymous(str(showroom))
     assert saved.GetAttributeAtPath(f"{CAR_PAINT}.inputs:sparkle:scale").default == 100
+
+
+@pytest.mark.gl
+def test_undo_on_a_layer_without_the_prim_leaves_it_as_it_was(animated):
+    """Editing a material defined in a sublayer from the root layer creates an over there;
+    undo removes it again, so the root layer is back to its exact text."""
+    from usdsparkle.view.session import ViewerSession
+    s = ViewerSession(str(animated), resolution=(32, 18), ssaa=1)
+    try:
+        before = s.layer.ExportToString()
+        s.set_input("/Mat", "peak", 12)
+        assert s.layer.GetPrimAtPath("/Mat").specifier == Sdf.SpecifierOver
+        s.undo()
+        assert s.layer.ExportToString() == before
+        s.redo()
+        assert s.layer.GetAttributeAtPath("/Mat.inputs:sparkle:peak").default == 12
+    finally:
+        s.close()

@@ -67,6 +67,7 @@ class Edit:
     time: float | None              # None: the default value
     before: Any = None              # the layer's previous opinion (None: there was none)
     spec_existed: bool = True       # the attribute spec was on the layer before
+    new_prim_specs: tuple[str, ...] = ()  # prim specs the edit created on the layer (overs)
 
 
 @dataclass
@@ -199,6 +200,8 @@ class ViewerSession:
         attr_path = prim.GetPath().AppendProperty(SPEC_BY_NAME[name].attr_name)
         spec = self.layer.GetAttributeAtPath(attr_path)
         edit.spec_existed = spec is not None
+        edit.new_prim_specs = tuple(str(p) for p in prim.GetPath().GetPrefixes()
+                                    if self.layer.GetPrimAtPath(p) is None)
         if spec is not None:
             edit.before = (self.layer.QueryTimeSample(attr_path, edit.time) if edit.time is not None
                            else (spec.default if spec.HasDefaultValue() else None))
@@ -226,6 +229,11 @@ class ViewerSession:
             if not edit.spec_existed and not spec.HasDefaultValue() and \
                     not self.layer.GetNumTimeSamplesForPath(attr_path):
                 spec.owner.RemoveProperty(spec)
+            for path in reversed(edit.new_prim_specs):  # the overs the edit made, if now empty
+                created = self.layer.GetPrimAtPath(path)
+                if created is not None and created.IsInert():
+                    parent = created.nameParent or self.layer.pseudoRoot
+                    del parent.nameChildren[created.name]
         self.redo_stack.append(edit)
         self._edited()
         return edit
