@@ -245,6 +245,8 @@ CASES: tuple[Case, ...] = (
         "float inputs:intensity = 300\n        float inputs:exposure = 1000")),
          1, "2^inputs:exposure 1000", "2^inputs:exposure 1000", "/World/key",
          "inputs:intensity"),
+    Case("light_negative_intensity", scene_text(light=_light("float inputs:intensity = -300")),
+         0, "is negative", "is negative", "/World/key", "inputs:intensity"),
     Case("camera_focal_length_zero", scene_text(camera=_camera(focal="0")),
          2, "focalLength is 0", "focalLength is 0", "/World/main_cam", "focalLength"),
     Case("camera_aperture_zero", scene_text(camera=_camera(h_aperture="0")),

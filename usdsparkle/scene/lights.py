@@ -57,15 +57,21 @@ def exp2(stops: float) -> float:
 def emission_problem(path: str, light: UsdLux.LightAPI, tc: Usd.TimeCode, le: np.ndarray
                      ) -> str | None:
     """Why a light's emission cannot be drawn (None when it can): intensity x 2^exposure x
-    color must be a finite float32. An infinite or overflowing light turns every
+    color must be a finite float32, and not negative. An infinite or overflowing light turns every
     pixel it reaches into Inf or NaN; the loader warns with these words, validate reports
     them, and render refuses to write the image."""
-    if np.isfinite(le).all() and float(np.max(np.abs(le))) <= FLOAT32_MAX:
+    finite = np.isfinite(le).all() and float(np.max(np.abs(le))) <= FLOAT32_MAX
+    if finite and not (le < 0).any():
         return None
     when = "" if tc.IsDefault() else f" at time {tc.GetValue():g}"
     intensity = light.GetIntensityAttr().Get(tc)
     exposure = light.GetExposureAttr().Get(tc)
     color = tuple(light.GetColorAttr().Get(tc) or ())
+    if finite:
+        return (f"{path}: emission inputs:intensity {float(intensity):g} x 2^inputs:exposure "
+                f"{float(exposure):g} x inputs:color {tuple(float(c) for c in color)}{when} is "
+                f"negative: the light subtracts radiance and darkens what it reaches below "
+                f"black. Fix inputs:intensity or inputs:color")
     return (f"{path}: emission inputs:intensity {float(intensity):g} x 2^inputs:exposure "
             f"{float(exposure):g} x inputs:color {tuple(float(c) for c in color)}{when} is "
             f"not a finite 32-bit float (largest component "
