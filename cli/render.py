@@ -193,89 +193,110 @@ def render(scene: str, output: str, frame_spec: str | None, camera: str | None, 
     if times is None:
         times = [stage_scene.frame_range[0]]
     rs = _render_settings(stage_scene, settings_prim)
-    if rs is not None and rs.camera and camera is None:  # --camera overrides the settings'
-        camera = rs.camera
-        try:
-            stage_scene = StageScene(stage_scene.stage, purposes=purpose_list, camera=camera)
-        except SceneError as exc:
-            raise InputError(f"{scene}: {rs.prim}.camera: {exc}") from None
-    output = output or (rs.output if rs else None)
-    if not output:
-        raise InputError("-o/--output: missing (and no RenderSettings prim gives a "
-                         "RenderProduct productName)")
-    check_extension(output)
-    width, height = size or (rs.resolution if rs and rs.resolution else None) or (960, 540)
-    aovs = aovs or (rs.aovs if rs else None) or ("beauty",)
-    check_aovs(aovs, backend, output)
+    products = rs.products if rs is not None else (None,)
+    if output and len(products) > 1:
+        raise InputError(f"-o {output}: {rs.prim} has {len(products)} RenderProducts "
+                         f"({', '.join(p.path for p in products)}) and -o names one file: "
+                         "drop -o to write each product's productName")
+    scenes = {camera: stage_scene}  # one StageScene per camera the products look through
+    work = []                       # (job, its stage scene, its (time, path) frames)
+    for product in products:
+        where = (product.path if product and product.path else None) or (rs.prim if rs else None)
+        target = output or (product.output if product else None)
+        if not target:
+            raise InputError("-o/--output: missing" + (
+                f" (the RenderProduct {where} has no productName)" if where else ""))
+        check_extension(target)
+        width, height = size or (product.resolution if product else None) or (960, 540)
+        target_aovs = aovs or (product.aovs if product else None) or ("beauty",)
+        check_aovs(target_aovs, backend, target)
+        target_camera = camera or (product.camera if product else None)
+        if target_camera not in scenes:
+            try:
+                scenes[target_camera] = StageScene(stage_scene.stage, purposes=purpose_list,
+                                                   camera=target_camera)
+            except SceneError as exc:
+                raise InputError(f"{scene}: {where}.camera: {exc}") from None
+        job = RenderJob(scene=str(Path(scene).resolve()), scene_mtime_ns=scene_modified,
+                        width=width, height=height, ssaa=ssaa, method=method,
+                        aovs=target_aovs, backend=backend, noise=noise, exposure=exposure,
+                        half=half, purposes=purpose_list, camera=target_camera,
+                        pixel_aspect=(product.pixel_aspect if product else None) or 1.0,
+                        light_cutoff=light_cutoff)
+        todo = list(zip(times, frame_names(target, times)))
+        if resume:
+            from usdsparkle.resume import plan
 
-    job = RenderJob(scene=str(Path(scene).resolve()), scene_mtime_ns=scene_modified,
-                    width=width, height=height, ssaa=ssaa, method=method, aovs=aovs,
-                    backend=backend, noise=noise, exposure=exposure, half=half,
-                    purposes=purpose_list, camera=camera,
-                    pixel_aspect=rs.pixel_aspect if rs and rs.pixel_aspect else 1.0,
-                    light_cutoff=light_cutoff)
-    todo = list(zip(times, frame_names(output, times)))
-    if resume:
-        from usdsparkle.resume import plan
-
-        resumed = plan(todo, lambda t: frame_metadata(job, stage_scene.camera_path,
-                                                      stage_scene.purposes, t))
-        click.echo(resumed.summary(), err=True)
-        todo = resumed.todo
-    for path in {Path(p).parent: p for _, p in reversed(todo)}.values():
+            chosen = scenes[target_camera]
+            resumed = plan(todo, lambda t, job=job, chosen=chosen: frame_metadata(
+                job, chosen.camera_path, chosen.purposes, t))
+            click.echo(resumed.summary(where if len(products) > 1 else None), err=True)
+            todo = resumed.todo
+        work.append((job, scenes[target_camera], todo))
+    every_path = [p for _, _, todo in work for _, p in todo]
+    for path in {Path(p).parent: p for p in reversed(every_path)}.values():
         ensure_parent(path, "-o", mkdir)
     for message in stage_scene.mtlx.warnings:  # unreadable .mtlx: file and line
         click.echo(f"warning: {message}", err=True)
+    total = sum(len(todo) for _, _, todo in work)
     if workers or scheduler:
-        todo = [(t, str(Path(p).resolve())) for t, p in todo]
-        done, failed = _render_on_farm(job, todo, workers, scheduler, chunk_size, retries)
+        farm_work = [(job, [(t, str(Path(p).resolve())) for t, p in todo])
+                     for job, _, todo in work]
+        done, failed = _render_on_farm(farm_work, total, workers, scheduler, chunk_size,
+                                       retries)
     else:
-        done, failed = _render_here(job, stage_scene, todo)
-    _report(done, failed, len(todo))
+        done, failed = _render_here(work, total)
+    _report(done, failed, total)
 
 
-def _render_here(job: RenderJob, stage_scene, todo: list) -> tuple[list, list]:
-    """The single in-process render, frame by frame."""
+def _render_here(work: list, total: int) -> tuple[list, list]:
+    """The single in-process render, frame by frame, job after job (one renderer per
+    resolution and settings, shared by the jobs that agree on them)."""
     from usdsparkle.batch import (FrameDone, FrameError, FrameFailed, make_renderer, render_frame,
                                   shading_notes)
     from usdsparkle.render.context import GLUnavailable
 
-    try:
-        renderer = make_renderer(job)
-    except GLUnavailable as exc:
-        raise ProblemsFound(str(exc)) from None
-    render_checks.check_size(renderer.ctx, job.width, job.height, min(job.ssaa, 8),
-                             1 if job.aovs == ("beauty",) else 4)
+    renderers: dict[tuple, object] = {}
     done, failed = [], []
-    with _FrameLog(len(todo)) as log:
-        for time, path in todo:
+    with _FrameLog(total) as log:
+        for job, stage_scene, todo in work:
             try:
-                ms = render_frame(job, stage_scene, renderer, time, path)
-            except FrameError as exc:
-                if exc.bad_input:
-                    raise InputError(str(exc)) from None
-                failed.append(FrameFailed(time, path, str(exc)))
-                log.failed(failed[-1])
-                continue
-            done.append(FrameDone(time, path, ms, "local", tuple(renderer.stats.warnings),
-                                  shading=shading_notes(job, renderer)))
-            log.done(done[-1])
+                if job.renderer_key() not in renderers:
+                    renderers[job.renderer_key()] = make_renderer(job)
+            except GLUnavailable as exc:
+                raise ProblemsFound(str(exc)) from None
+            renderer = renderers[job.renderer_key()]
+            render_checks.check_size(renderer.ctx, job.width, job.height, min(job.ssaa, 8),
+                                     1 if job.aovs == ("beauty",) else 4)
+            for time, path in todo:
+                try:
+                    ms = render_frame(job, stage_scene, renderer, time, path)
+                except FrameError as exc:
+                    if exc.bad_input:
+                        raise InputError(str(exc)) from None
+                    failed.append(FrameFailed(time, path, str(exc)))
+                    log.failed(failed[-1])
+                    continue
+                done.append(FrameDone(time, path, ms, "local", tuple(renderer.stats.warnings),
+                                      shading=shading_notes(job, renderer)))
+                log.done(done[-1])
     return done, failed
 
 
-def _render_on_farm(job: RenderJob, todo: list, workers: int | None, scheduler: str | None,
+def _render_on_farm(work: list, total: int, workers: int | None, scheduler: str | None,
                     chunk_size: int, retries: int) -> tuple[list, list]:
     from usdsparkle import farm
 
     try:
         with farm.farm_client(workers=workers, scheduler=scheduler) as client, \
-                _FrameLog(len(todo)) as log:
-            return farm.run_on_cluster(client, job, todo, chunk_size=chunk_size,
-                                       retries=retries, on_done=log.done, on_failed=log.failed)
+                _FrameLog(total) as log:
+            return farm.run_many_on_cluster(client, work, chunk_size=chunk_size,
+                                            retries=retries, on_done=log.done,
+                                            on_failed=log.failed)
     except farm.FarmUnavailable as exc:
         raise InputError(str(exc)) from None
     finally:
-        farm.remove_stale_temporaries([p for _, p in todo])
+        farm.remove_stale_temporaries([p for _, todo in work for _, p in todo])
 
 
 def _report(done: list, failed: list, total: int) -> None:

@@ -107,6 +107,28 @@ def test_resume_keeps_farm_frames_of_the_same_settings_and_redoes_the_others(
     assert oiio.ImageInput.open(str(tmp_path / "out" / "f.0004.exr")).spec().width == 32
 
 
+def test_every_render_product_on_the_farm_equals_the_serial_render(cli_runner, client,
+                                                                   tmp_path):
+    """Two RenderProducts (own resolution, camera and AOVs) submitted together."""
+    from test_render_settings import RENDER
+
+    outputs = {}
+    for mode, extra in (("serial", ()), ("farm", ("--scheduler", client.scheduler.address))):
+        folder = tmp_path / mode
+        folder.mkdir()
+        scene = folder / "scene.usda"
+        scene.write_text(STAGE + RENDER.replace("{out}", str(folder / "out")))
+        result = render(cli_runner, scene, "--settings", "/Render/Two", "--frames", "1:2",
+                        *extra)
+        assert result.exit_code == 0, result.output
+        outputs[mode] = folder / "out"
+    names = sorted(p.name for p in outputs["farm"].iterdir())
+    assert names == ["other.0001.exr", "other.0002.exr", "shot.0001.exr", "shot.0002.exr"]
+    for name in names:
+        assert pixels(outputs["serial"] / name).tobytes() == \
+            pixels(outputs["farm"] / name).tobytes(), name
+
+
 def test_a_scene_edited_since_the_render_started_is_refused(client, stage_file, tmp_path):
     """A worker that opens the scene checks its modification time against the job's, so a
     range never mixes two versions of the file."""

@@ -41,6 +41,7 @@ def Scope "Render" {
         rel products = </Render/Product>
     }
     def RenderSettings "Two" {
+        uniform int2 resolution = (24, 12)
         rel products = [</Render/Product>, </Render/Other>]
     }
     def RenderSettings "BadVar" {
@@ -51,7 +52,10 @@ def Scope "Render" {
         rel orderedVars = [</Render/Vars/color>, </Render/Vars/sparkle>, </Render/Vars/depth>]
     }
     def RenderProduct "Other" {
-        token productName = "{out}/other.exr"
+        token productName = "{out}/other.####.exr"
+        uniform int2 resolution = (16, 8)
+        rel camera = </side_cam>
+        rel orderedVars = </Render/Vars/normal>
     }
     def RenderProduct "BadProduct" {
         token productName = "{out}/bad.exr"
@@ -66,6 +70,9 @@ def Scope "Render" {
         }
         def RenderVar "depth" {
             uniform string sourceName = "z"
+        }
+        def RenderVar "normal" {
+            uniform string sourceName = "N"
         }
         def RenderVar "motion" {
             uniform string sourceName = "motionVector"
@@ -149,11 +156,35 @@ def test_pixel_aspect_ratio_widens_the_view(cli_runner, settings_stage, tmp_path
     assert abs(2 * wide_w - square_w) <= 2, (wide_w, square_w)
 
 
+def test_every_render_product_is_written_with_its_own_values(cli_runner, settings_stage,
+                                                             tmp_path):
+    """/Render/Two: Product inherits 24x12 and the default camera, Other overrides the
+    resolution (16x8) and the camera, and has its own RenderVar (normal)."""
+    result = render(cli_runner, settings_stage, "--settings", "/Render/Two", "--frames", "1:2")
+    assert result.exit_code == 0, result.output
+    out = tmp_path / "out"
+    assert sorted(p.name for p in out.iterdir()) == [
+        "other.0001.exr", "other.0002.exr", "shot.0001.exr", "shot.0002.exr"]
+    shot = oiio.ImageInput.open(str(out / "shot.0002.exr")).spec()
+    other = oiio.ImageInput.open(str(out / "other.0002.exr")).spec()
+    assert (shot.width, shot.height, other.width, other.height) == (24, 12, 16, 8)
+    assert shot.getattribute("usdsparkle:camera") == "/World/main_cam"
+    assert other.getattribute("usdsparkle:camera") == "/side_cam"
+    assert "sparkle.R" in shot.channelnames and tuple(other.channelnames) == ("R", "G", "B")
+    assert len([line for line in result.output.splitlines() if line.startswith("frame ")]) == 4
+    again = render(cli_runner, settings_stage, "--settings", "/Render/Two", "--frames", "1:2",
+                   "--resume")
+    assert "resume /Render/Product: kept 2 frames" in again.output
+    assert "resume /Render/Other: kept 2 frames" in again.output
+
+
 @pytest.mark.parametrize("args, message", [
     (["--settings", "/Render/Nope"], "/Render/Nope: no such prim; RenderSettings prims on "
                                      "the stage: /Render/Settings"),
     (["--settings", "/World/ball"], "not RenderSettings"),
-    (["--settings", "/Render/Two"], "2 RenderProducts"),
+    (["--settings", "/Render/Two", "-o", "{tmp}/one.exr"], "has 2 RenderProducts "
+                                                           "(/Render/Product, /Render/Other) and "
+                                                           "-o names one file"),
     (["--settings", "/Render/BadVar"], "/Render/Vars/motion.sourceName: 'motionVector' is not "
                                        "an output of this renderer"),
     (["--aov", "beauty,sparkle", "-o", "{tmp}/x.png"], "multi-layer EXR"),

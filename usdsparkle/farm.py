@@ -196,21 +196,30 @@ def chunks(frames: list[Frame], size: int) -> list[list[Frame]]:
     return [frames[i:i + size] for i in range(0, len(frames), size)]
 
 
-def run_on_cluster(client, job: RenderJob, frames: list[Frame], *, chunk_size: int = 1,
-                   retries: int = 2, on_done: Callable[[FrameDone], None] = lambda d: None,
-                   on_failed: Callable[[FrameFailed], None] = lambda f: None
+def run_on_cluster(client, job: RenderJob, frames: list[Frame], **options
                    ) -> tuple[list[FrameDone], list[FrameFailed]]:
-    """Render `frames` of `job` on the cluster behind `client`, chunk_size frames a task,
-    each task retried up to `retries` times. Calls on_done / on_failed as frames come back
-    (in completion order) and returns everything. Outstanding tasks are cancelled when this
-    returns or raises (KeyboardInterrupt included)."""
+    """Render `frames` of `job` on the cluster behind `client` (see run_many_on_cluster)."""
+    return run_many_on_cluster(client, [(job, frames)], **options)
+
+
+def run_many_on_cluster(client, work: list[tuple[RenderJob, list[Frame]]], *,
+                        chunk_size: int = 1, retries: int = 2,
+                        on_done: Callable[[FrameDone], None] = lambda d: None,
+                        on_failed: Callable[[FrameFailed], None] = lambda f: None
+                        ) -> tuple[list[FrameDone], list[FrameFailed]]:
+    """Render the frames of each (job, frames) pair (e.g. one per RenderProduct) on the
+    cluster behind `client`, all submitted at once, chunk_size frames a task, each task
+    retried up to `retries` times. Calls on_done / on_failed as frames come back (in
+    completion order) and returns everything. Outstanding tasks are cancelled when this
+    returns or raises (an interrupt included)."""
     distributed = _distributed()
     run = uuid.uuid4().hex[:8]
     futures = {}
-    for chunk in chunks(frames, chunk_size):
-        key = f"usdsparkle-frames-{chunk[0][0]:.12g}-{chunk[-1][0]:.12g}-{run}"
-        futures[client.submit(render_chunk, job, chunk, key=key, retries=retries,
-                              pure=False)] = chunk
+    for index, (job, frames) in enumerate(work):
+        for chunk in chunks(frames, chunk_size):
+            key = f"usdsparkle-frames-{chunk[0][0]:.12g}-{chunk[-1][0]:.12g}-{index}-{run}"
+            futures[client.submit(render_chunk, job, chunk, key=key, retries=retries,
+                                  pure=False)] = chunk
     done: list[FrameDone] = []
     failed: list[FrameFailed] = []
     try:

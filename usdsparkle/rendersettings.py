@@ -1,12 +1,12 @@
 """UsdRender: what a RenderSettings prim asks of `usdsparkle render`.
 
 A RenderSettings prim (named by `--settings PRIM`, else the stage's `renderSettingsPrimPath`
-metadata) gives the resolution, the pixel aspect ratio, the camera and its RenderProducts. The
-renderer writes one product: its `productName` is the output path pattern (usdrecord `#`
+metadata) gives the resolution, the pixel aspect ratio, the camera and its RenderProducts.
+Every product is written: its `productName` is the output path pattern (usdrecord `#`
 placeholders allowed, relative to the working directory) and its `orderedVars` RenderVars are
 the AOVs, matched by `sourceName` (then by the RenderVar's prim name) against the renderer's
 four: beauty (`color`, `Ci`, `C.*`, `rgba`), sparkle, normal (`N`) and depth (`z`). A value
-authored on the product overrides the settings' own (UsdRender's SettingsBase rule); options on
+authored on a product overrides the settings' own (UsdRender's SettingsBase rule); options on
 the command line override both.
 """
 from __future__ import annotations
@@ -31,16 +31,24 @@ class RenderSettingsError(ValueError):
 
 
 @dataclass(frozen=True)
-class RenderSettingsData:
-    """The values read from one RenderSettings prim and its product (None: not authored)."""
+class ProductData:
+    """One RenderProduct with the settings' values it inherits or overrides (None: authored
+    on neither)."""
 
-    prim: str
+    path: str | None             # the RenderProduct prim (None: the settings have none)
+    output: str | None = None    # productName
+    aovs: tuple[str, ...] | None = None
     resolution: tuple[int, int] | None = None
     pixel_aspect: float | None = None
     camera: str | None = None
-    product: str | None = None
-    output: str | None = None
-    aovs: tuple[str, ...] | None = None
+
+
+@dataclass(frozen=True)
+class RenderSettingsData:
+    """One RenderSettings prim: its products (one without a path when it has none)."""
+
+    prim: str
+    products: tuple[ProductData, ...]
 
 
 def settings_prim_path(stage: Usd.Stage, requested: str | None) -> str | None:
@@ -68,27 +76,24 @@ def read_render_settings(stage: Usd.Stage, prim_path: str, source: str) -> Rende
                                                "not RenderSettings"
         raise RenderSettingsError(f"{where}: {what}{found}")
     settings = UsdRender.Settings(prim)
-    products = settings.GetProductsRel().GetForwardedTargets()
-    if len(products) > 1:
-        raise RenderSettingsError(
-            f"{where}.products: {len(products)} RenderProducts "
-            f"({', '.join(map(str, products))}); usdsparkle render writes one product per run: "
-            "point a RenderSettings prim at the one to render")
     values = _base_values(settings, where)
-    product_path = output = aovs = None
-    if products:
-        product_path = str(products[0])
-        product_prim = stage.GetPrimAtPath(products[0])
+    products = []
+    for target in settings.GetProductsRel().GetForwardedTargets():
+        product_prim = stage.GetPrimAtPath(target)
         if not product_prim or not product_prim.IsA(UsdRender.Product):
-            raise RenderSettingsError(f"{where}.products: {product_path} is not a "
-                                      "RenderProduct prim")
+            raise RenderSettingsError(f"{where}.products: {target} is not a RenderProduct prim")
         product = UsdRender.Product(product_prim)
-        values.update(_base_values(product, f"{source}: {product_path}", authored_only=True))
+        merged = dict(values)
+        merged.update(_base_values(product, f"{source}: {target}", authored_only=True))
         name = product.GetProductNameAttr().Get()
-        output = str(name) if name else None
-        aovs = _aovs(stage, product, source)
-    return RenderSettingsData(prim=prim_path, product=product_path, output=output, aovs=aovs,
-                              **values)
+        products.append(ProductData(path=str(target), output=str(name) if name else None,
+                                    aovs=_aovs(stage, product, source), **merged))
+    outputs = [p.output for p in products if p.output]
+    if len(set(outputs)) != len(outputs):
+        raise RenderSettingsError(f"{where}.products: two RenderProducts have the same "
+                                  "productName; each needs its own file")
+    return RenderSettingsData(prim=prim_path,
+                              products=tuple(products) or (ProductData(path=None, **values),))
 
 
 def _base_values(base: UsdRender.SettingsBase, where: str, authored_only: bool = False) -> dict:

@@ -31,10 +31,12 @@ class ResumePlan:
     kept: list = field(default_factory=list)
     reasons: Counter = field(default_factory=Counter)
 
-    def summary(self) -> str:
+    def summary(self, label: str | None = None) -> str:
         """One line: `resume: kept 4 frames; rendering 22 again (22 other resolution
-        (320x180, now 640x360)); 3 not rendered yet`."""
-        text = f"resume: kept {len(self.kept)} frame{'s' * (len(self.kept) != 1)}"
+        (320x180, now 640x360)); 3 not rendered yet` (`resume LABEL: ...` with a label, e.g.
+        the RenderProduct when there are several)."""
+        head = f"resume {label}" if label else "resume"
+        text = f"{head}: kept {len(self.kept)} frame{'s' * (len(self.kept) != 1)}"
         redo = {r: n for r, n in self.reasons.most_common() if r != _NO_FILE}
         if redo:
             why = "; ".join(f"{n} {reason}" for reason, n in redo.items())
