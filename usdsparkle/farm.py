@@ -17,7 +17,7 @@ what comes back.
   comes back as KilledWorker and its frames are reported failed).
 
 `distributed` is the optional extra `usdsparkle[farm]`; only the client side
-(`farm_client`, `run_on_cluster`) imports it.
+(`farm_client`, `run_on_cluster`, `run_many_on_cluster`) imports it.
 """
 from __future__ import annotations
 
