@@ -119,7 +119,7 @@ def test_every_render_product_on_the_farm_equals_the_serial_render(cli_runner, c
         scene = folder / "scene.usda"
         scene.write_text(STAGE + RENDER.replace("{out}", str(folder / "out")))
         result = render(cli_runner, scene, "--settings", "/Render/Two", "--frames", "1:2",
-                        *extra)
+                        "--mkdir", *extra)
         assert result.exit_code == 0, result.output
         outputs[mode] = folder / "out"
     names = sorted(p.name for p in outputs["farm"].iterdir())

@@ -160,7 +160,8 @@ def test_every_render_product_is_written_with_its_own_values(cli_runner, setting
                                                              tmp_path):
     """/Render/Two: Product inherits 24x12 and the default camera, Other overrides the
     resolution (16x8) and the camera, and has its own RenderVar (normal)."""
-    result = render(cli_runner, settings_stage, "--settings", "/Render/Two", "--frames", "1:2")
+    result = render(cli_runner, settings_stage, "--settings", "/Render/Two", "--frames", "1:2",
+                    "--mkdir")
     assert result.exit_code == 0, result.output
     out = tmp_path / "out"
     assert sorted(p.name for p in out.iterdir()) == [
