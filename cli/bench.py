@@ -12,6 +12,7 @@ import click
 from usdsparkle.params import METHODS
 
 from .errors import InputError, ProblemsFound
+from .outputs import ensure_parent
 from .render import parse_frames, parse_resolution
 
 DEFAULT_METHODS = ("multigrid", "wang2016", "none")
@@ -38,20 +39,21 @@ def parse_ssaa_list(text: str) -> tuple[int, ...]:
 
 
 def _cutoff(value: float | None, option: str) -> float | None:
-    import math
-    if value is not None and not (math.isfinite(value) and value >= 0.0):
-        raise InputError(f"{option} {value!r}: expected a number >= 0")
+    from usdsparkle.render.lights import light_cutoff_problem
+    problem = None if value is None else light_cutoff_problem(value)
+    if problem:
+        raise InputError(f"{option} {value!r}: {problem}")
     return value
 
 
 def parse_cutoffs(text: str) -> tuple[float, ...]:
-    import math
+    from usdsparkle.render.lights import light_cutoff_problem
     try:
         values = tuple(float(v) for v in text.split(",") if v.strip())
     except ValueError:
         values = (-1.0,)
-    if any(not (math.isfinite(v) and v >= 0.0) for v in values):
-        raise InputError(f"--light-study {text!r}: expected comma-separated numbers >= 0, "
+    if any(light_cutoff_problem(v) for v in values):
+        raise InputError(f"--light-study {text!r}: expected comma-separated fractions in [0, 1), "
                          "e.g. 0.001,0.01")
     return values
 
@@ -160,11 +162,13 @@ def _default_methods() -> str:
               help="Write the error-against-time figure (PNG).")
 @click.option("--markdown", "markdown_path", type=click.Path(dir_okay=False),
               help="Write the markdown report.")
+@click.option("--mkdir", is_flag=True,
+              help="Create the folders of --json, --plot and --markdown when they do not exist.")
 def bench(scenes, frame_spec, max_frames, resolution, methods_text, warmup, repeat, settle, uber,
           error, error_resolution, reference_ssaa, error_ssaa, error_scenes, temporal, temporal_frames,
           temporal_resolution, temporal_reference_ssaa, temporal_scenes, camera, sparkle_all, materials,
           materials_resolution, light_cutoff, light_study_text, light_scenes, json_path, plot_path,
-          markdown_path) -> None:
+          markdown_path, mkdir) -> None:
     """Benchmark the sparkle methods on one or more USD SCENES.
 
     Times every frame per method (interleaved A B A B), measures each quality config's error
@@ -196,9 +200,12 @@ def bench(scenes, frame_spec, max_frames, resolution, methods_text, warmup, repe
         raise InputError(f"--reference-ssaa {reference_ssaa}: must exceed every --error-ssaa "
                          f"level ({max(options.error_ssaa)}), or the reference is no better "
                          "converged than the images it measures")
-    for path in (plot_path, markdown_path, json_path):
+    for option, path in (("--plot", plot_path), ("--markdown", markdown_path),
+                         ("--json", json_path)):
         if path and Path(path).is_dir():
             raise InputError(f"{path}: is a folder, expected a file path")
+        if path:
+            ensure_parent(path, option, mkdir)
     if plot_path and Path(plot_path).suffix.lower() != ".png":
         raise InputError(f"--plot {plot_path}: the figure is written as PNG (use a .png path)")
     if plot_path:

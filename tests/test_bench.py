@@ -302,3 +302,20 @@ def test_plot_without_matplotlib_exits_2_with_the_install_line(cli_runner, monke
     assert result.exit_code == 2, result.output
     assert "usdsparkle[bench]" in result.output and "Traceback" not in result.output
     assert not (tmp_path / "p.png").exists()
+
+
+def test_outputs_in_a_missing_folder_need_mkdir(cli_runner, tmp_path):
+    target = tmp_path / "not" / "there" / "bench.json"
+    result = cli_runner.invoke(cli, ["bench", str(PLANE_1), "--json", str(target),
+                                     "--no-error", "--no-temporal"])
+    assert result.exit_code == 2, result.output
+    assert "does not exist" in result.output and "--mkdir" in result.output
+    assert not (tmp_path / "not").exists()
+
+
+def test_atomic_path_never_creates_folders(tmp_path):
+    from usdsparkle.atomic import atomic_path
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        with atomic_path(tmp_path / "missing" / "x.txt") as tmp:
+            tmp.write_text("never")
+    assert not (tmp_path / "missing").exists()

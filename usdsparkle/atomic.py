@@ -6,6 +6,7 @@ previous content stays intact until the rename.
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import tempfile
 from pathlib import Path
@@ -17,9 +18,15 @@ from pxr import Sdf
 @contextlib.contextmanager
 def atomic_path(target: str | os.PathLike) -> Iterator[Path]:
     """Yield a temporary path with the target's extension; rename it onto `target` when the
-    block succeeds, remove it when the block raises."""
+    block succeeds, remove it when the block raises.
+
+    The target's folder must exist: no caller may create folders as a side effect (a typo in an
+    output path would silently grow a tree, even at the filesystem root). The commands create
+    them only when asked (`--mkdir`, cli/outputs.py)."""
     target = Path(target)
-    target.parent.mkdir(parents=True, exist_ok=True)
+    if not target.parent.is_dir():
+        raise FileNotFoundError(errno.ENOENT, f"the folder {target.parent} does not exist",
+                                str(target))
     fd, tmp = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=f".tmp{target.suffix}",
                                dir=target.parent)
     os.close(fd)
