@@ -1,7 +1,6 @@
 """`usdsparkle render`: render USD frames with the sparkle preview renderer (usdrecord style)."""
 from __future__ import annotations
 
-import math
 import re
 import sys
 from pathlib import Path
@@ -160,8 +159,11 @@ def render(scene: str, output: str, frame_spec: str | None, camera: str | None, 
     Exit codes: 0 ok, 1 rendering failed (a frame whose image would hold NaN or Inf is not
     written), 2 bad usage or unreadable scene.
     """
-    if light_cutoff is not None and not (math.isfinite(light_cutoff) and light_cutoff >= 0.0):
-        raise InputError(f"--light-cutoff {light_cutoff!r}: expected a number >= 0")
+    if light_cutoff is not None:
+        from usdsparkle.render.lights import light_cutoff_problem
+        if light_cutoff_problem(light_cutoff):
+            raise InputError(f"--light-cutoff {light_cutoff!r}: "
+                             f"{light_cutoff_problem(light_cutoff)}")
     if workers and scheduler:
         raise InputError("--workers and --scheduler: give one (a local cluster of N workers, "
                          "or an existing scheduler)")

@@ -160,8 +160,9 @@ def test_render_light_cutoff_is_an_input_and_bad_values_are_usage_errors(tmp_pat
 
     scene = str(REPO / "samples" / "paper" / "plane_3light.usda")
     out = tmp_path / "f.exr"
-    bad = CliRunner().invoke(cli, ["render", scene, "-o", str(out), "--light-cutoff", "-0.1"])
-    assert bad.exit_code == 2 and "--light-cutoff" in bad.output and not out.exists()
+    for value in ("-0.1", "1", "2", "nan"):  # 1 or more would cull even the brightest light
+        bad = CliRunner().invoke(cli, ["render", scene, "-o", str(out), "--light-cutoff", value])
+        assert bad.exit_code == 2 and "--light-cutoff" in bad.output and not out.exists(), value
     ok = CliRunner().invoke(cli, ["render", scene, "-o", str(out), "--resolution", "32x18",
                                   "--light-cutoff", "0"])
     assert ok.exit_code == 0, ok.output

@@ -63,6 +63,14 @@ def _floor_d2(light: LightData) -> float:
     return area / math.pi
 
 
+def light_cutoff_problem(cutoff: float) -> str | None:
+    """Why `cutoff` is not a usable light cutoff (None when it is): a fraction of the brightest
+    light's irradiance in [0, 1); 1 or more would cull even the brightest light."""
+    if not (math.isfinite(cutoff) and 0.0 <= cutoff < 1.0):
+        return "expected a fraction in [0, 1) of the brightest light's irradiance (0: no culling)"
+    return None
+
+
 def light_reaches(lights: list[LightData], boxes: list[tuple[np.ndarray, np.ndarray]],
                   cutoff: float) -> list[float]:
     """Per light, the distance beyond which its irradiance is below `cutoff` x E_ref (issue 17).
