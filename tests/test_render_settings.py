@@ -152,6 +152,8 @@ def test_pixel_aspect_ratio_widens_the_view(cli_runner, settings_stage, tmp_path
     square_w, square_h, _ = extent("/Render/Square")
     wide_w, wide_h, spec = extent("/Render/Wide")
     assert '"pixelAspect": 2.0' in spec.getattribute("usdsparkle:renderSettings")
+    # ... and in the standard header attribute compositors read for anamorphic display.
+    assert spec.getattribute("PixelAspectRatio") == pytest.approx(2.0)
     assert 8 <= square_h < 24 and wide_h == square_h
     assert abs(2 * wide_w - square_w) <= 2, (wide_w, square_w)
 

@@ -216,7 +216,8 @@ def render_frame(job: RenderJob, stage_scene, renderer, time: float, path: str |
     metadata = frame_metadata(job, stage_scene.camera_path, stage_scene.purposes, time)
     try:
         write_image(path, pixels, half=job.half, metadata=metadata,
-                    world_to_camera=world_to_camera, channel_names=channels)
+                    world_to_camera=world_to_camera, channel_names=channels,
+                    pixel_aspect=job.pixel_aspect)
     except (ImageWriteError, OSError) as exc:
         raise FrameError(f"{path}: cannot write the image ({exc})") from None
     return (_time.perf_counter() - start) * 1000.0

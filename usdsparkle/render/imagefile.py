@@ -48,11 +48,12 @@ def _buffer(image: np.ndarray, channel_names: tuple[str, ...] | None = None) -> 
 
 def write_image(path: str | os.PathLike, image: np.ndarray, *, half: bool = False,
                 metadata: dict | None = None, world_to_camera: np.ndarray | None = None,
-                channel_names: tuple[str, ...] | None = None) -> None:
+                channel_names: tuple[str, ...] | None = None, pixel_aspect: float = 1.0) -> None:
     """Write (H, W, C) float32 scene-linear pixels as EXR or PNG (by the extension). String
     `metadata` goes into the EXR header or PNG text chunks; the camera matrix into EXR only.
     `channel_names` (EXR only) names the channels, e.g. R G B A sparkle.R ... depth.Z for a
-    multi-layer EXR."""
+    multi-layer EXR. `pixel_aspect` (pixel width / height) goes into the standard
+    PixelAspectRatio attribute, which compositors and viewers read to show anamorphic frames."""
     path = Path(path)
     ext = path.suffix.lower()
     if ext not in IMAGE_EXTENSIONS:
@@ -75,6 +76,8 @@ def write_image(path: str | os.PathLike, image: np.ndarray, *, half: bool = Fals
     for key, value in (metadata or {}).items():  # EXR header attributes, PNG text chunks
         text = value if isinstance(value, str) else json.dumps(value, sort_keys=True)
         buf.specmod().attribute(key, text)
+    if ext == ".exr":
+        buf.specmod().attribute("PixelAspectRatio", float(pixel_aspect))
     if ext == ".exr" and world_to_camera is not None:
         # EXR stores row-vector matrices (the transpose of our column-vector convention).
         m = np.asarray(world_to_camera, dtype=np.float32).T.ravel()
