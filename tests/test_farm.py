@@ -144,6 +144,7 @@ def test_a_scene_edited_since_the_render_started_is_refused(client, stage_file, 
 def test_a_worker_killed_mid_range_loses_no_frame(client, stage_file, tmp_path):
     job = RenderJob(scene=str(stage_file), scene_mtime_ns=stage_file.stat().st_mtime_ns,
                     width=40, height=24)
+    (tmp_path / "out").mkdir()  # the command makes it (with --mkdir); workers never do
     frames = [(float(t), str(tmp_path / "out" / f"f.{t:04d}.exr")) for t in range(1, 13)]
     pids = client.run(os.getpid)
     killed: dict[str, int] = {}
