@@ -7,14 +7,13 @@ from pathlib import Path
 import click
 from pxr import Sdf, Tf, Usd, UsdGeom, UsdShade
 
-from usdsparkle.atomic import save_layer_atomically
+from usdsparkle.atomic import editable_layer_problem, save_layer_atomically
 from usdsparkle.material import apply_sparkle
 from usdsparkle.params import PARAMETERS, SPEC_BY_NAME, parse_value
 
 from .errors import InputError
 from .outputs import ensure_parent
 
-_EDITABLE = (".usda", ".usdc", ".usd")
 
 
 def _parse_sets(pairs: tuple[str, ...]) -> dict:
@@ -35,9 +34,9 @@ def _parse_sets(pairs: tuple[str, ...]) -> dict:
 
 
 def _open_stage(file: Path, create: bool) -> Usd.Stage:
-    if file.suffix not in _EDITABLE:
-        raise InputError(f"{file}: can only edit .usda, .usdc or .usd layers"
-                         + (" (a .usdz package is read-only)" if file.suffix == ".usdz" else ""))
+    problem = editable_layer_problem(file)
+    if problem:
+        raise InputError(f"{file}: {problem}")
     if not file.exists():
         if not create:
             raise InputError(f"{file}: no such file (pass --create to make a new layer)")

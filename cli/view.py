@@ -84,6 +84,7 @@ def view(scene: str, camera: str | None, layer_arg: str | None, resolution: str,
         window.attach(session)
         for message in session.messages:
             click.echo(message, err=True)
+        shown = len(session.messages)
         if steps is None:
             window.run()
         else:
@@ -93,6 +94,9 @@ def view(scene: str, camera: str | None, layer_arg: str | None, resolution: str,
                           window_screenshot=window.window_screenshot)
             except StepError as exc:
                 raise ProblemsFound(f"--script {script_path}: {exc}") from None
+            finally:
+                for message in session.messages[shown:]:  # what the steps had to say
+                    click.echo(message, err=True)
         if stats_path is not None:
             from usdsparkle.atomic import atomic_path
             with atomic_path(stats_path) as tmp:

@@ -172,6 +172,36 @@ def session(showroom):
 
 
 @pytest.mark.gl
+def test_save_without_edits_leaves_the_file_alone(session, showroom):
+    """Saving rewrites the user's layer only when they changed it (QA: a save with no edit
+    re-exported a read-only asset and moved its metadata)."""
+    before, mtime = showroom.read_bytes(), showroom.stat().st_mtime_ns
+    assert session.save() is False
+    assert showroom.read_bytes() == before and showroom.stat().st_mtime_ns == mtime
+    session.set_input(CAR_PAINT, "scale", 90)
+    assert session.save() is True and showroom.read_bytes() != before
+
+
+def test_a_usdz_package_is_refused_before_anything_is_written(tmp_path):
+    from pxr import Usd
+
+    from usdsparkle.atomic import save_layer_atomically
+    package = tmp_path / "asset.usdz"
+    stage = Usd.Stage.CreateInMemory()
+    stage.DefinePrim("/Root", "Xform")
+    stage.GetRootLayer().Export(str(tmp_path / "asset.usda"))
+    from pxr import UsdUtils
+    assert UsdUtils.CreateNewUsdzPackage(str(tmp_path / "asset.usda"), str(package))
+    before = package.read_bytes()
+    layer = Sdf.Layer.FindOrOpen(str(package))
+    layer.GetPrimAtPath("/Root").SetInfo("documentation", "edited")
+    with pytest.raises(OSError, match="usdz package is read-only"):
+        save_layer_atomically(layer)
+    assert package.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == \
+        ["asset.usda", "asset.usdz"]
+
+
+@pytest.mark.gl
 def test_edit_undo_redo_and_refused_value(session, showroom):
     from usdsparkle.view.session import EditError
     attr = session.stage.GetAttributeAtPath(f"{CAR_PAINT}.inputs:sparkle:scale")

@@ -51,12 +51,29 @@ def _umask() -> int:
     return mask
 
 
+EDITABLE_LAYER_SUFFIXES = (".usda", ".usdc", ".usd")
+
+
+def editable_layer_problem(path: str | os.PathLike) -> str | None:
+    """Why the layer file at `path` cannot be edited in place (None when it can): only plain
+    .usda/.usdc/.usd layers are written; a .usdz package is read-only."""
+    suffix = Path(path).suffix.lower()
+    if suffix in EDITABLE_LAYER_SUFFIXES:
+        return None
+    return ("can only edit .usda, .usdc or .usd layers"
+            + (" (a .usdz package is read-only)" if suffix == ".usdz" else ""))
+
+
 def save_layer_atomically(layer: Sdf.Layer) -> None:
     """Save `layer` to its own file through a temporary file and a rename.
 
-    The layer's file format and format arguments (usda/usdc for `.usd`) are kept.
+    The layer's file format and format arguments (usda/usdc for `.usd`) are kept. A layer that
+    cannot be edited in place (editable_layer_problem) raises OSError and nothing is written.
     """
     target = Path(layer.realPath)
+    problem = editable_layer_problem(target) if layer.realPath else "the layer has no file"
+    if problem:
+        raise OSError(f"{layer.realPath or layer.identifier}: {problem}")
     args = dict(layer.GetFileFormatArguments())
     if target.suffix == ".usd" and "format" not in args:
         # A .usd file keeps the encoding it had: crate files start with "PXR-USDC".

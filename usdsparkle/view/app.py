@@ -152,8 +152,9 @@ class ViewerWindow:
 
     def _save(self) -> None:
         try:
-            self.session.save()
-            self._status = f"saved {self.session.layer.realPath}"
+            saved = self.session.save()
+            self._status = (f"saved {self.session.layer.realPath}" if saved
+                            else "nothing to save")
         except OSError as exc:
             self._status = f"not saved: {exc}"
 

@@ -143,7 +143,9 @@ def run_steps(session: ViewerSession, steps: list[tuple[str, Any]],
                     if (session.undo() if kind == "undo" else session.redo()) is None:
                         raise StepError(f"step {index} ({kind}): nothing to {kind}")
             elif kind == "save":
-                session.save()
+                if not session.save():
+                    session.messages.append(f"step {index} (save): nothing to save, "
+                                            f"{session.layer.realPath} left as it is")
             elif kind == "converge":
                 while not session.converged:
                     frame()

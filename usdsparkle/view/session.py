@@ -256,13 +256,19 @@ class ViewerSession:
         self._pending_edit = _time.perf_counter()
         self._moved()
 
-    def save(self) -> None:
-        """Write the edit layer atomically with the writer `usdsparkle author` uses."""
+    def save(self) -> bool:
+        """Write the edit layer atomically with the writer `usdsparkle author` uses; False (and
+        nothing written) when the layer holds no unsaved edit: the user's file is rewritten only
+        when they changed it. A layer that cannot be written in place (a .usdz package) raises
+        OSError before anything is written."""
+        if not self.layer.dirty:
+            return False
         save_layer_atomically(self.layer)
         self.layer.SetPermissionToEdit(True)
         self.dirty = False
         # The file on disk is now ours: not an external change for the live link.
         self._mtimes = self._layer_mtimes()
+        return True
 
     # -- camera and time -------------------------------------------------------------------
     def _free_camera(self) -> FreeCamera:
