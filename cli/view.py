@@ -2,12 +2,15 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import click
 
 from .errors import InputError, ProblemsFound
+from .outputs import ensure_parent
 from .render import parse_resolution
+from .render_checks import check_size
 
 INSTALL_LINE = "pip install 'usdsparkle[view]'"
 
@@ -28,8 +31,10 @@ INSTALL_LINE = "pip install 'usdsparkle[view]'"
               help="JSON list of steps to run instead of waiting for input (see docs/viewer.md).")
 @click.option("--stats", "stats_path", type=click.Path(dir_okay=False),
               help="Write frame times, edit-to-frame times, uploads and peak memory as JSON.")
+@click.option("--mkdir", is_flag=True, help="Create the folder of --stats when it does not exist.")
 def view(scene: str, camera: str | None, layer_arg: str | None, resolution: str,
-         time: float | None, ssaa: int, script_path: str | None, stats_path: str | None) -> None:
+         time: float | None, ssaa: int, script_path: str | None, stats_path: str | None,
+         mkdir: bool = False) -> None:
     """Open SCENE in a window: free camera, timeline, and a panel that edits its sparkle
     materials live and saves them to USD.
 
@@ -43,6 +48,10 @@ def view(scene: str, camera: str | None, layer_arg: str | None, resolution: str,
         raise InputError(f"usdsparkle view needs the viewer extra ({missing}); install it with: "
                          f"{INSTALL_LINE}")
     width, height = parse_resolution(resolution)
+    if time is not None and not math.isfinite(time):
+        raise InputError(f"--time {time}: a time code must be a finite number")
+    if stats_path is not None:
+        ensure_parent(stats_path, "--stats", mkdir)
     steps = None
     if script_path is not None:
         from usdsparkle.view.script import ScriptError, parse_script
@@ -79,6 +88,8 @@ def view(scene: str, camera: str | None, layer_arg: str | None, resolution: str,
         raise InputError(f"cannot open a window: {exc} (is DISPLAY set? "
                          "headless: xvfb-run -a usdsparkle view ...)") from None
     try:
+        # The still view's K x K target must fit the context, as render checks its own.
+        check_size(window.ctx, width, height, ssaa, targets=4)
         session = ViewerSession(scene, camera=camera, layer=layer, resolution=(width, height),
                                 time=time, ssaa=ssaa, stage=stage)
         window.attach(session)

@@ -137,6 +137,36 @@ def test_bad_script_exits_2_naming_the_step(cli_runner, showroom, tmp_path, step
     assert message in result.output
 
 
+@pytest.mark.parametrize("args, message", [
+    (["--time", "nan"], "--time nan: a time code must be a finite number"),
+    (["--stats", "missing-folder/s.json"], "does not exist"),
+])
+def test_bad_options_exit_2_before_a_window_opens(cli_runner, showroom, tmp_path, monkeypatch,
+                                                  args, message):
+    from usdsparkle_cli.main import cli
+    monkeypatch.chdir(tmp_path)
+    result = cli_runner.invoke(cli, ["view", str(showroom), *args])
+    if "the viewer extra" in result.output:
+        pytest.skip("the view extra is not installed")
+    assert result.exit_code == 2, result.output
+    assert message in result.output and not (tmp_path / "missing-folder").exists()
+
+
+@needs_extra
+@needs_xvfb
+@pytest.mark.gl
+def test_limits_and_missing_folders_are_messages_not_tracebacks(showroom, tmp_path):
+    huge = _cli("view", str(showroom), "--resolution", "5000x5000",
+                "--script", str(_script(tmp_path, [{"wait": 1}])))
+    assert huge.returncode == 2 and "GL_MAX" in huge.stderr, huge.stderr
+    assert "Traceback" not in huge.stderr
+    shot = tmp_path / "no" / "such" / "shot.png"
+    missing = _cli("view", str(showroom), "--resolution", "64x36",
+                   "--script", str(_script(tmp_path, [{"screenshot": str(shot)}])))
+    assert missing.returncode == 1 and "does not exist" in missing.stderr, missing.stderr
+    assert not (tmp_path / "no").exists() and "Traceback" not in missing.stderr
+
+
 def test_without_the_extra_exits_2_with_the_install_line(cli_runner, showroom, monkeypatch):
     from usdsparkle.view import app
     from usdsparkle_cli.main import cli
