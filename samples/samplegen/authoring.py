@@ -62,6 +62,7 @@ def new_layer_stage(target: Path) -> Iterator[Usd.Stage]:
     The layer lives at a temporary name beside the target while it is authored, so relative
     references to files already written there resolve, and it replaces `target` atomically.
     """
+    target.parent.mkdir(parents=True, exist_ok=True)  # the generator owns its --out tree
     with atomic_path(target) as tmp:
         layer = Sdf.Layer.CreateNew(str(tmp))
         if layer is None:
@@ -75,6 +76,7 @@ def new_layer_stage(target: Path) -> Iterator[Usd.Stage]:
 
 def save_in_memory_stage(stage: Usd.Stage, target: Path) -> None:
     """Write an in-memory stage's root layer to `target` (format from the extension)."""
+    target.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(target) as tmp:
         if not stage.GetRootLayer().Export(str(tmp)):
             raise OSError(f"could not write {target}")
