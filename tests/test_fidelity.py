@@ -157,7 +157,7 @@ def test_hybrid_parents_have_one_mean(light, view):
     tangential components (sines); the same camera and points are seen once with the band
     beyond them (Deliot alone) and once with it before them (the flakes alone)."""
     from usdsparkle.reference.glints import glint_radiance, hybrid_near_weight
-    from usdsparkle.render.testscenes import look_at
+    from usdsparkle.scene.testscenes import look_at
     from usdsparkle.scene.types import CameraData, LightData
     rng = np.random.default_rng(5)
     n = _unit3([0.2, 1.0, 0.3])
@@ -300,7 +300,7 @@ def test_zirr_authors_preset_renders_alike_on_both_backends():
     from usdsparkle.presets import preset_values
     from usdsparkle.reference.image import reference_sparkle
     from usdsparkle.render.renderer import Renderer
-    from usdsparkle.render.testscenes import sparkle_quad_scene
+    from usdsparkle.scene.testscenes import sparkle_quad_scene
     values = {SPEC_BY_NAME[k].field: v for k, v in preset_values("zirr2016-authors").items()}
     params = SparkleParams(**values)
     assert params.zirr_size_variation == 100.0 and params.zirr_micro_roughness == 0.0144

@@ -22,12 +22,15 @@ LAYERS: dict[str, tuple[int, str]] = {
     "usdsparkle.resources": (0, "core"),
     "usdsparkle.framespec": (0, "core"),
     "usdsparkle.atomic": (0, "core"),
+    "usdsparkle.placeholders": (0, "core"),
+    "usdsparkle.presets": (0, "core"),
     "usdsparkle": (1, "schema"),  # the package itself: registers the schema plugin
     "usdsparkle.plugin": (1, "schema"),
     "usdsparkle.material": (1, "schema"),
     "usdsparkle.schema_gen": (1, "schema"),
     "usdsparkle.scene": (2, "scene"),
     "usdsparkle.mtlx": (2, "scene"),
+    "usdsparkle.rendersettings": (2, "scene"),
     "usdsparkle.peers.methods": (3, "method data"),
     "usdsparkle.peers.dictionary": (3, "method data"),
     "usdsparkle.peers.footprint": (3, "method data"),
@@ -44,6 +47,11 @@ LAYERS: dict[str, tuple[int, str]] = {
     "usdsparkle.batch": (5, "tools"),
     "usdsparkle.farm": (5, "tools"),
     "usdsparkle.view": (5, "tools"),
+    "usdsparkle.farm_bench": (5, "tools"),
+    "usdsparkle.resume": (5, "tools"),
+    "usdsparkle.mtlx.nodelib_build": (5, "tools"),  # builds the node library from shaders/
+    # joins the GL shaders and the reference at chosen points: a tool, though it lives in render/
+    "usdsparkle.render.point_eval": (5, "tools"),
     "usdsparkle_cli": (6, "cli"),
 }
 
@@ -53,6 +61,12 @@ KNOWN_BACK_EDGES: set[tuple[str, str]] = {
     ("usdsparkle.render.renderer", "usdsparkle.reference.footprint"),
     # the reference runs the GL visibility pass itself (only the tools should join them)
     ("usdsparkle.reference.image", "usdsparkle.render.visibility"),
+    # the hybrid's mean flake intensity reads the same table (core, with the item above)
+    ("usdsparkle.peers.uniforms", "usdsparkle.reference.footprint"),
+    # validate's RenderReadiness shares render's texture reader and variant limits; those
+    # checks belong below both (scene), so validation need not import the renderer
+    ("usdsparkle.validation.render_rules", "usdsparkle.render.textures"),
+    ("usdsparkle.validation.render_rules", "usdsparkle.render.variants"),
 }
 
 
@@ -147,3 +161,14 @@ def test_known_back_edges_still_exist():
 ])
 def test_the_contract_catches_a_back_edge(importer, target, expected):
     assert bool(_back_edges({importer: {target}})) == expected
+
+
+def test_stiff_cases_do_not_load_the_gl_stack():
+    """The stiff cases are plain scene arrays: importing them must not pull in moderngl (the
+    test scenes used to live in render/, whose package loads the renderer)."""
+    import subprocess
+    import sys
+    code = ("import sys, usdsparkle.stiff_cases, usdsparkle.scene.testscenes; "
+            "print(sorted(m for m in sys.modules if m.split('.')[0] in ('moderngl', 'glcontext')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]", out.stdout

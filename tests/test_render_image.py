@@ -13,7 +13,7 @@ from imagecompare import assert_images_close, compare_images
 from usdsparkle.params import SparkleParams
 from usdsparkle.render import Renderer, render_visibility
 from usdsparkle.render.noise_texture import PERIOD, RESOLUTION, noise_texture_data, perlin_periodic
-from usdsparkle.render.testscenes import (cube, look_at, quad, scene_with, sparkle_material,
+from usdsparkle.scene.testscenes import (cube, look_at, quad, scene_with, sparkle_material,
                                           sparkle_quad_scene, translate, uv_sphere)
 from usdsparkle.scene.types import LightData, MaterialData, TextureRef
 

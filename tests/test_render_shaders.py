@@ -13,7 +13,7 @@ from usdsparkle.render.context import gl_context
 from usdsparkle.render.noise_texture import PERMUTATION
 from usdsparkle.render.preprocess import (LINE_STRIDE, ShaderCompileError, ShaderSourceError,
                                           preprocess)
-from usdsparkle.render.testscenes import quad, scene_with, sparkle_material, sparkle_quad_scene
+from usdsparkle.scene.testscenes import quad, scene_with, sparkle_material, sparkle_quad_scene
 from usdsparkle.render.variants import compile_program
 from usdsparkle.resources import shaders_dir
 

@@ -11,7 +11,7 @@ import numpy as np
 from usdsparkle.params import SparkleParams
 from usdsparkle.reference import footprint as fp
 from usdsparkle.render.renderer import Renderer
-from usdsparkle.render.testscenes import sparkle_quad_scene
+from usdsparkle.scene.testscenes import sparkle_quad_scene
 
 W, H = 160, 90
 PLANE = Path(__file__).resolve().parents[1] / "samples" / "paper" / "plane_1light.usda"

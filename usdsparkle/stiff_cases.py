@@ -15,7 +15,7 @@ from typing import Callable
 import numpy as np
 
 from .params import SparkleParams
-from .render.testscenes import look_at
+from .scene.testscenes import look_at
 from .scene.types import CameraData, LightData, MaterialData, MeshItem, Scene
 
 MATERIAL = "/Looks/Sparkle"

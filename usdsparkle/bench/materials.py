@@ -23,7 +23,7 @@ from ..material import apply_sparkle
 from ..params import SparkleParams
 from ..reference import footprint
 from ..render.renderer import Renderer
-from ..render.testscenes import look_at
+from ..scene.testscenes import look_at
 from ..scene import StageScene
 
 DISTINCT_SCALES = 100  # the case: 250 materials with 100 distinct scales

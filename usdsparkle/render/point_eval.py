@@ -23,7 +23,7 @@ from ..peers.methods import GLINT_METHODS
 from ..scene.types import CameraData, LightData, MaterialData, MeshItem, Scene
 from .renderer import (DICTIONARY_UNIT, NOISE_UNIT, Renderer, UnwrittenUniformError, _write,
                        _written, sparkle_variant_fields, unwritten_uniforms)
-from .testscenes import look_at
+from ..scene.testscenes import look_at
 from .variants import VariantKey, compile_program
 
 
