@@ -274,9 +274,9 @@ def _render_here(work: list, total: int) -> tuple[list, list]:
                 try:
                     ms = render_frame(job, stage_scene, renderer, time, path)
                 except FrameError as exc:
-                    if exc.bad_input:
-                        raise InputError(str(exc)) from None
-                    failed.append(FrameFailed(time, path, str(exc)))
+                    # Listed, and the other frames still rendered, as on the farm; _report
+                    # exits 2 when every failure is the scene's own (bad input), else 1.
+                    failed.append(FrameFailed(time, path, str(exc), bad_input=exc.bad_input))
                     log.failed(failed[-1])
                     continue
                 done.append(FrameDone(time, path, ms, "local", tuple(renderer.stats.warnings),

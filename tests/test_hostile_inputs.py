@@ -112,6 +112,8 @@ def render_findings(output: str, scene: Path) -> list[str]:
             text = line[len("warning: "):]
         elif line.startswith("Error: "):
             text = line[len("Error: "):].removeprefix(f"{scene}: ")
+        elif line.startswith("failed: frame "):  # a listed frame: "failed: frame T (PATH): ..."
+            text = line.split("): ", 1)[1].removeprefix(f"{scene}: ")
         else:
             continue
         if any(w in text for w in ("pixels are NaN or Inf", "the image is empty",

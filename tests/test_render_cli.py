@@ -115,3 +115,19 @@ def test_bad_input_exits_2_without_output(cli_runner, stage_file, tmp_path, args
     assert result.exit_code == 2
     assert message in result.output and "Traceback" not in result.output
     assert not out_dir.exists() or not any(out_dir.iterdir())
+
+
+def test_a_frame_invalid_at_its_time_is_listed_and_the_others_are_written(cli_runner, tmp_path):
+    """Serial renders treat a bad frame as the farm does: every other frame is written, the bad
+    one listed with its time, exit 2 (the scene's own fault)."""
+    stage = tmp_path / "scene.usda"
+    stage.write_text(STAGE.replace(
+        'token outputs:surface.connect = </World/Mat/PS.outputs:surface>',
+        'token outputs:surface.connect = </World/Mat/PS.outputs:surface>\n'
+        '        float inputs:sparkle:scale.timeSamples = { 1: 75, 2: -5, 3: 75 }'))
+    result = run(cli_runner, stage, "-o", tmp_path / "f.#.png", "--frames", "1:3",
+                 "--resolution", "32x18")
+    assert result.exit_code == 2, result.output
+    assert sorted(p.name for p in tmp_path.glob("f.*.png")) == ["f.1.png", "f.3.png"]
+    assert "frame 2" in result.output and "inputs:sparkle:scale" in result.output
+    assert "1 of 3 frames failed: 2" in result.output
