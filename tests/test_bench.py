@@ -319,3 +319,41 @@ def test_atomic_path_never_creates_folders(tmp_path):
         with atomic_path(tmp_path / "missing" / "x.txt") as tmp:
             tmp.write_text("never")
     assert not (tmp_path / "missing").exists()
+
+
+def test_compile_note_says_where_the_compile_went():
+    """QA F4: without any untimed render the report must not claim a warm-up paid the
+    compile; with one it names the render that did."""
+    from usdsparkle.bench.report import compile_note, frame_time_section
+
+    assert "warm-up render" in compile_note({"warmup": 1, "settle": 0})
+    assert "settling render" in compile_note({"warmup": 0, "settle": 1})
+    none = compile_note({"warmup": 0, "settle": 0})
+    assert "**in** the first timed frame" in none and "paid it" not in none
+    text = "\n".join(frame_time_section([], {"warmup": 0, "settle": 0}))
+    assert "**in** the first timed frame" in text
+
+
+def test_noise_texture_build_is_setup_not_frame_time():
+    """QA F4: the 3D noise texture is built once, counted in `setup_ms` (which time_frame
+    subtracts), not again on later frames; a renderer sharing it counts on its owner."""
+    from usdsparkle.render.renderer import Renderer
+
+    scene = sparkle_quad_scene(SparkleParams())
+    owner = Renderer(16, 9, method_override="multigrid", noise="texture")
+    sharer = Renderer(8, 4, method_override="multigrid", noise="texture", share=owner)
+    try:
+        assert owner.setup_ms == 0.0
+        sharer.time_frame(scene)
+        built = owner.setup_ms
+        assert built > 0.0 and sharer.setup_ms == 0.0
+        owner.time_frame(scene)
+        sharer.time_frame(scene)
+        assert owner.setup_ms == built  # built once
+        runtime = Renderer(16, 9, method_override="multigrid")
+        runtime.time_frame(scene)
+        assert runtime.setup_ms == 0.0  # runtime noise builds nothing
+        runtime.release()
+    finally:
+        sharer.release()
+        owner.release()

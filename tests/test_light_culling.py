@@ -151,6 +151,14 @@ def test_bench_light_study_reports_time_and_error_per_cutoff(tmp_path):
     assert "## Light culling" in md.read_text()
     bad = CliRunner().invoke(cli, ["bench", str(scene), "--light-study", "0.01,-1"])
     assert bad.exit_code == 2 and "--light-study" in bad.output
+    # QA F18: a cutoff of 1 or more (it would cull the brightest light) is refused everywhere
+    for option, value in (("--light-study", "0.01,2"), ("--light-study", "1"),
+                          ("--light-cutoff", "1"), ("--light-cutoff", "2")):
+        bad = CliRunner().invoke(cli, ["bench", str(scene), option, value])
+        assert bad.exit_code == 2 and option in bad.output, (option, value)
+    for value in (1.0, 2.0, -0.5, float("nan")):
+        with pytest.raises(ValueError, match="light cutoff"):
+            Renderer(8, 8, light_cutoff=value)
 
 
 def test_render_light_cutoff_is_an_input_and_bad_values_are_usage_errors(tmp_path):

@@ -27,7 +27,21 @@ def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
     return out + [""]
 
 
-def frame_time_section(scenes: Sequence[dict]) -> list[str]:
+def compile_note(options: dict) -> str:
+    """Where the shader compile went: an untimed render before the first timed one paid it,
+    unless there was none (`--warmup 0 --settle 0`)."""
+    if options.get("warmup", 1) or options.get("settle", 0):
+        payer = "warm-up" if options.get("warmup", 1) else "settling"
+        return ("Shader compile (preprocess, compile, link of every program of the method) is "
+                f"not in the frame times: the {payer} render before the first timed one paid "
+                "it. It is listed apart.")
+    return ("Shader compile (preprocess, compile, link of every program of the method) and "
+            "first-use uploads are **in** the first timed frame of each method: this run had "
+            "no warm-up or settling render (`--warmup 0 --settle 0`). Compile is also listed "
+            "apart.")
+
+
+def frame_time_section(scenes: Sequence[dict], options: dict | None = None) -> list[str]:
     lines = ["## Frame time per method", "",
              "Mean, min, max and p95 over every timed frame (the paper's Table IV columns), "
              "interleaved A B A B across methods, each frame bracketed by `ctx.finish()` and "
@@ -38,16 +52,19 @@ def frame_time_section(scenes: Sequence[dict]) -> list[str]:
             f = e["frame_ms"]
             rows.append([s["name"], method, _ms(f["mean"]), _ms(f["min"]), _ms(f["max"]),
                          _ms(f["p95"]), _ms(f["median"]), str(f["samples"]),
-                         str(e["variants_compiled"]), _ms(e.get("compile_ms"))])
+                         str(e["variants_compiled"]), _ms(e.get("compile_ms")),
+                         _ms(e.get("setup_ms"))])
         for name, e in s.get("variants", {}).items():
             f = e["frame_ms"]
             rows.append([s["name"], name, _ms(f["mean"]), _ms(f["min"]), _ms(f["max"]),
                          _ms(f["p95"]), _ms(f["median"]), str(f["samples"]),
-                         str(e["variants_compiled"]), _ms(e.get("compile_ms"))])
-    lines += ["Shader compile (preprocess, compile, link of every program of the method) is "
-              "not in the frame times: the warm-up render paid it. It is listed apart.", ""]
+                         str(e["variants_compiled"]), _ms(e.get("compile_ms")),
+                         _ms(e.get("setup_ms"))])
+    lines += [compile_note(options or {}) + " The one-off build of the 3D noise texture "
+              "(`noise=texture`) is never in a frame time; it is the setup column.", ""]
     return lines + _table(["scene", "method", "mean ms", "min ms", "max ms", "p95 ms",
-                           "median ms", "renders timed", "shader variants", "compile ms"], rows)
+                           "median ms", "renders timed", "shader variants", "compile ms",
+                           "setup ms"], rows)
 
 
 def light_culling_section(scenes: Sequence[dict]) -> list[str]:
@@ -275,7 +292,7 @@ def markdown_report(report: dict, plot: str | None = None, title: str = "Benchma
              "not milliseconds, with the paper.", ""]
     lines += stats_section(scenes)
     lines += paper_tables_section(scenes)
-    lines += frame_time_section(scenes)
+    lines += frame_time_section(scenes, options)
     lines += targets_section(report)
     lines += error_section(scenes, plot)
     lines += temporal_section(scenes)

@@ -78,9 +78,12 @@ def _method_entry(variant: TimingVariant) -> dict:
         "lights_after_culling": stats.lights_after_culling,
         "sparkle_materials": stats.sparkle_materials,
         "variants_compiled": stats.variants_compiled,
-        # preprocess + compile + link of its programs, all frames: not in frame_ms, whose
-        # warm-up render paid it (llvmpipe may JIT more at a program's first draw)
+        # preprocess + compile + link of its programs, all frames: paid by the first untimed
+        # (warm-up or settling) render when there is one, else inside the first timed frame
+        # (llvmpipe may JIT more at a program's first draw)
         "compile_ms": variant.renderer.programs.compile_ms,
+        # one-off resource builds (the 3D noise texture): never in frame_ms (time_frame)
+        "setup_ms": (variant.renderer._owner or variant.renderer).setup_ms,
         "variants": [key.label() for key in stats.variant_keys],
     }
 

@@ -30,8 +30,9 @@ from ..scene.types import MaterialData, MeshItem, Scene
 from .camera import clip_range, projection, view_rotation
 from .context import gl_context
 from .gpu_mesh import GpuMesh, GpuMeshCache
-from .lights import (LIGHT_CUTOFF, cull_lights, default_camera_light, light_group,
-                     light_reaches, pack_lights, pad_lights, padded_counts, strongest_lights)
+from .lights import (LIGHT_CUTOFF, cull_lights, default_camera_light, light_cutoff_problem,
+                     light_group, light_reaches, pack_lights, pad_lights, padded_counts,
+                     strongest_lights)
 from .mtlx_draw import (MAX_MTLX_LIGHTS, EnvironmentMaps, MtlxProgram, MtlxPrograms, bind_images,
                         light_data, object_from_world, set_lights)
 from .noise_texture import RESOLUTION, noise_texture_data
@@ -210,8 +211,8 @@ class Renderer:
         self.noise = noise
         self.sparkle_skip_below = float(sparkle_skip_below)
         self.check_uniforms = os.environ.get(CHECK_UNIFORMS_ENV) == "1"
-        if not light_cutoff >= 0.0:
-            raise ValueError(f"light cutoff must be >= 0, got {light_cutoff!r}")
+        if light_cutoff_problem(light_cutoff):  # the CLI's check, here for library callers
+            raise ValueError(f"light cutoff {light_cutoff!r}: {light_cutoff_problem(light_cutoff)}")
         self.light_cutoff = float(light_cutoff)  # 0: no light is culled by its contribution
         # False only to measure the footprint modes' exact skip (X where alpha' = 0)
         self.zero_weight_skip = bool(zero_weight_skip)
@@ -234,6 +235,9 @@ class Renderer:
         self._framebuffers: dict[bool, tuple[moderngl.Framebuffer, list[moderngl.Texture]]] = {}
         self._noise_texture: moderngl.Texture | None = None
         self._dictionary_texture: moderngl.Texture | None = None
+        # one-off builds of shared resources (the 3D noise texture) in milliseconds, all
+        # frames: time_frame leaves them out of a frame's time, the bench lists them apart
+        self.setup_ms = 0.0
 
     # ---------------------------------------------------------------- public API
     @property
@@ -288,14 +292,17 @@ class Renderer:
     def time_frame(self, scene: Scene, aovs=("beauty",)) -> float:
         """Draw one frame and return its milliseconds (CPU preparation + GPU work, bracketed
         by ctx.finish(), no read-back). The bench interleaves these calls across renderers;
-        the first call of a renderer includes shader compilation and uploads."""
+        the first call of a renderer includes shader compilation and uploads, but not the
+        one-off build of the 3D noise texture (`setup_ms` counts it apart)."""
         aovs = self._check_aovs(aovs)
         fbo, _ = self._framebuffer(aovs != ("beauty",))
         self.ctx.finish()
+        owner = self._owner or self  # a sharing renderer's noise texture is its owner's
+        setup_before = owner.setup_ms
         start = time.perf_counter()
         self._draw_frame(scene, aovs, fbo)
         self.ctx.finish()
-        return (time.perf_counter() - start) * 1000.0
+        return (time.perf_counter() - start) * 1000.0 - (owner.setup_ms - setup_before)
 
     def release(self) -> None:
         """Free this renderer's GL objects (targets, meshes, textures, programs). moderngl
@@ -355,10 +362,14 @@ class Renderer:
         if self._owner is not None:
             return self._owner._noise()
         if self._noise_texture is None:
+            self.ctx.finish()
+            start = time.perf_counter()
             data = noise_texture_data()
             tex = self.ctx.texture3d((RESOLUTION,) * 3, 1, data.tobytes(), dtype="f2")
             tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
             tex.repeat_x = tex.repeat_y = tex.repeat_z = True
+            self.ctx.finish()
+            self.setup_ms += (time.perf_counter() - start) * 1000.0
             self._noise_texture = tex
         return self._noise_texture
 
