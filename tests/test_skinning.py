@@ -377,3 +377,118 @@ def test_degenerate_skinning_input_gives_finite_geometry_and_warnings(tmp_path):
                 assert array is None or np.isfinite(array).all()
     assert any("joint weights are NaN or infinite" in w for w in scene.warnings)
     assert any("joint transforms are NaN or infinite" in w for w in scene.warnings)
+
+
+def _blend_normals_quad(path, interpolation):
+    """A unit quad in z = 0 with authored normals (0, 0, 1), one joint, and a blend shape
+    'tilt' on point 0 with normalOffsets and two in-betweens (weights 0.5 and -0.5), each
+    with its own point and normal offsets. Frames: blend weight 0, 0.25, 0.5, 0.75, 1 at
+    frames 0-4 with the joint still; frame 5 weight 1 with the joint turned 90 degrees about
+    +Z; frame 6 weight -0.5, joint still."""
+    stage = Usd.Stage.CreateNew(str(path))
+    UsdGeom.SetStageMetersPerUnit(stage, 1.0)
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z)
+    stage.SetStartTimeCode(0)
+    stage.SetEndTimeCode(6)
+    UsdSkel.Root.Define(stage, "/Char")
+    skel = UsdSkel.Skeleton.Define(stage, "/Char/Skel")
+    skel.CreateJointsAttr(["j"])
+    skel.CreateBindTransformsAttr([Gf.Matrix4d(1.0)])
+    skel.CreateRestTransformsAttr([Gf.Matrix4d(1.0)])
+    anim = UsdSkel.Animation.Define(stage, "/Char/Skel/Anim")
+    anim.CreateJointsAttr(["j"])
+    anim.CreateTranslationsAttr(Vt.Vec3fArray([Gf.Vec3f(0, 0, 0)]))
+    anim.CreateScalesAttr(Vt.Vec3hArray([Gf.Vec3h(1, 1, 1)]))
+    turn = Gf.Quatf(math.cos(math.pi / 4), Gf.Vec3f(0, 0, math.sin(math.pi / 4)))
+    rotations = anim.CreateRotationsAttr()
+    for frame, q in ((4, Gf.Quatf(1, 0, 0, 0)), (5, turn), (6, Gf.Quatf(1, 0, 0, 0))):
+        rotations.Set(Vt.QuatfArray([q]), frame)
+    UsdSkel.BindingAPI.Apply(skel.GetPrim()).CreateAnimationSourceRel().SetTargets(
+        [anim.GetPath()])
+    mesh = UsdGeom.Mesh.Define(stage, "/Char/Quad")
+    mesh.CreatePointsAttr([(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0)])
+    mesh.CreateFaceVertexCountsAttr([4])
+    mesh.CreateFaceVertexIndicesAttr([0, 1, 2, 3])
+    mesh.CreateNormalsAttr([(0, 0, 1)] * 4)
+    mesh.SetNormalsInterpolation(interpolation)
+    binding = UsdSkel.BindingAPI.Apply(mesh.GetPrim())
+    binding.CreateSkeletonRel().SetTargets([skel.GetPath()])
+    # Per-point influences (BakeSkinning turns a rigidly bound mesh's transform instead).
+    binding.CreateJointIndicesPrimvar(False, 1).Set([0] * 4)
+    binding.CreateJointWeightsPrimvar(False, 1).Set([1.0] * 4)
+    binding.CreateGeomBindTransformAttr(Gf.Matrix4d(1.0))
+    shape = UsdSkel.BlendShape.Define(stage, "/Char/Quad/tilt")
+    shape.CreatePointIndicesAttr([0])
+    shape.CreateOffsetsAttr([Gf.Vec3f(0, 0, 0.4)])
+    shape.CreateNormalOffsetsAttr([Gf.Vec3f(1, 0, -1)])
+    for name, weight, offset, normal in (("half", 0.5, 0.1, (0, 1, 0)),
+                                         ("under", -0.5, -0.2, (0, -1, 0))):
+        inbetween = shape.CreateInbetween(name)
+        inbetween.SetWeight(weight)
+        inbetween.SetOffsets([Gf.Vec3f(0, 0, offset)])
+        inbetween.SetNormalOffsets([Gf.Vec3f(*normal)])
+    binding.CreateBlendShapesAttr(["tilt"])
+    binding.CreateBlendShapeTargetsRel().SetTargets([shape.GetPath()])
+    anim.CreateBlendShapesAttr(["tilt"])
+    weights = anim.CreateBlendShapeWeightsAttr()
+    for frame, w in enumerate((0.0, 0.25, 0.5, 0.75, 1.0, 1.0, -0.5)):
+        weights.Set(Vt.FloatArray([w]), frame)
+    stage.GetRootLayer().Save()
+
+
+def _unit(v):
+    v = np.asarray(v, np.float64)
+    return v / np.linalg.norm(v)
+
+
+# Point 0's height and normal per frame, worked by hand from the shape's sub-shapes: a weight
+# between two sub-shapes mixes their offsets linearly (0.25: half of 'half'; 0.75: half of
+# 'half' and half of the primary), then the normal is renormalised and turned by the joint.
+BLEND_EXPECTED = {
+    0: (0.0, (0, 0, 1)),
+    1: (0.05, (0, 0.5, 1)),                   # 0.5 x half
+    2: (0.1, (0, 1, 1)),                      # half
+    3: (0.25, (0.5, 0.5, 0.5)),               # 0.5 x half + 0.5 x primary
+    4: (0.4, (1, 0, 0)),                      # primary: (0,0,1) + (1,0,-1)
+    5: (0.4, (0, 1, 0)),                      # primary, turned 90 degrees about +Z
+    6: (-0.2, (0, -1, 1)),                    # under
+}
+
+
+@pytest.mark.parametrize("interpolation", ["vertex", "faceVarying"])
+def test_blend_shape_normal_offsets_and_inbetweens(tmp_path, interpolation):
+    source = tmp_path / "quad.usda"
+    _blend_normals_quad(source, interpolation)
+    scene = StageScene(str(source))
+    for frame, (height, normal) in BLEND_EXPECTED.items():
+        (item,) = scene.frame(frame).meshes
+        positions = np.asarray(item.positions, np.float64)
+        normals = np.asarray(item.normals, np.float64)
+        # Point 0 ends where the joint takes (0, 0, height); the other points stay flat.
+        rest0 = np.array([0.0, 0.0, height])
+        first = np.flatnonzero(np.linalg.norm(positions - rest0, axis=1) < 1e-6)
+        assert len(first) == 1, (frame, positions)
+        np.testing.assert_allclose(normals[first[0]], _unit(normal), atol=1e-6)
+        others = np.delete(np.arange(len(positions)), first)
+        np.testing.assert_allclose(normals[others], np.tile([0, 0, 1.0], (len(others), 1)),
+                                   atol=1e-6)
+
+
+def test_blend_shape_normals_match_bake_skinning(tmp_path):
+    """The same quad with vertex normals: UsdSkel.BakeSkinning (on a copy) gives the same
+    normals, so the sub-shape order read for normalOffsets is the one USD uses."""
+    source = tmp_path / "quad.usda"
+    _blend_normals_quad(source, "vertex")
+    copy = tmp_path / "baked.usda"
+    Usd.Stage.Open(str(source)).Export(str(copy))
+    baked = Usd.Stage.Open(str(copy))
+    assert UsdSkel.BakeSkinning(baked.Traverse())
+    baked_mesh = UsdGeom.Mesh(baked.GetPrimAtPath("/Char/Quad"))
+    scene = StageScene(str(source))
+    for frame in BLEND_EXPECTED:
+        (item,) = scene.frame(frame).meshes
+        points = np.asarray(baked_mesh.GetPointsAttr().Get(frame), np.float64)
+        normals = np.asarray(baked_mesh.GetNormalsAttr().Get(frame), np.float64)
+        normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+        np.testing.assert_allclose(item.positions, points, atol=1e-6)
+        np.testing.assert_allclose(item.normals, normals, atol=1e-5)

@@ -52,11 +52,14 @@ def read_shading_primvar(api: UsdGeom.PrimvarsAPI, name: str, tc: Usd.TimeCode,
         return None
 
 
-def skinned_normals(normals: Primvar | None, matrices: np.ndarray, face_vertex_indices
-                    ) -> Primvar | None:
-    """Authored normals carried by the per-point skinning matrices (row vectors) and
-    renormalised; per-face or constant normals cannot follow a per-point deformation, so
-    they are dropped (the surface builder then computes normals from the skinned points)."""
+def skinned_normals(normals: Primvar | None, matrices: np.ndarray, face_vertex_indices,
+                    normal_offsets: np.ndarray | None = None) -> Primvar | None:
+    """Authored normals with the blend shapes' per-point `normal_offsets` added (then
+    normalised, as UsdSkel does), carried by the per-point skinning matrices (row vectors);
+    the surface builder renormalises. Per-face or constant normals cannot follow a per-point
+    deformation, so they are dropped (the builder then computes normals from the skinned
+    points). UsdSkel.BakeSkinning deforms only vertex and varying normals; faceVarying ones
+    take the offsets of their face-vertex's point here."""
     if normals is None or normals.interpolation not in ("vertex", "varying", "faceVarying"):
         return None
     values = np.asarray(normals.values, dtype=np.float64).reshape(-1, 3)
@@ -68,6 +71,11 @@ def skinned_normals(normals: Primvar | None, matrices: np.ndarray, face_vertex_i
         point_of = np.arange(len(values))
     if len(point_of) != len(values) or (len(point_of) and point_of.max() >= len(matrices)):
         return None  # a size mismatch: let the builder compute normals
+    if normal_offsets is not None and len(normal_offsets) == len(matrices):
+        values = values + normal_offsets[point_of]
+        length = np.linalg.norm(values, axis=1, keepdims=True)
+        # A normal offset to nothing keeps a zero normal; the builder then gives a finite one.
+        values = np.divide(values, length, out=np.zeros_like(values), where=length > 0)
     out = np.einsum("ni,nij->nj", values, matrices[point_of])
     return Primvar(normals.name, out, normals.interpolation)
 
@@ -197,7 +205,8 @@ class MeshReader:
             points = deformed.points
             rest_rotations = deformed.rest_rotations
             normals = skinned_normals(normals, deformed.normal_matrices,
-                                      np.asarray(indices, dtype=np.int64))
+                                      np.asarray(indices, dtype=np.int64),
+                                      deformed.normal_offsets)
         points = points * self.mpu
         face_count = len(counts)
         face_groups = None

@@ -7,7 +7,10 @@ and geomBindTransform of each skinned prim (`UsdSkelSkinningQuery`) and the blen
 weights (`UsdSkelAnimQuery.ComputeBlendShapeWeights`, `UsdSkelBlendShapeQuery` for in-betweens
 and point offsets). The deformation itself is numpy, vectorised over points:
 
-1. blend shapes: p += sum_s w_s offset_s (sparse shapes through their point indices);
+1. blend shapes: p += sum_s w_s offset_s (sparse shapes through their point indices), and
+   the same weights on each sub-shape's normalOffsets for the authored normals (added, then
+   carried by the skinning and renormalised, as UsdSkelBlendShapeQuery::ComputeDeformedNormals
+   and UsdSkel.BakeSkinning do);
 2. linear blend skinning in skeleton space, USD's row-vector convention:
    p_skel = [p, 1] geomBind (sum_k w_k X_{j_k});
 3. into the mesh's local space, where the loader keeps every mesh:
@@ -119,6 +122,9 @@ class Deformation:
     normal_matrices: np.ndarray
     # (N, 4) unit quaternions (x, y, z, w): directions at the deformed point -> rest pose
     rest_rotations: np.ndarray | None = None
+    # (N, 3) float64: the blend shapes' weighted normalOffsets per point, added to the rest
+    # normals before the skinning; None when no shape authors normal offsets
+    normal_offsets: np.ndarray | None = None
     warnings: list[str] = field(default_factory=list)
 
 
@@ -161,6 +167,7 @@ class SkinnedMesh:
                                   for ix in self._blend.ComputeBlendShapePointIndices()]
             self._blend_offsets = [np.asarray(o, np.float64).reshape(-1, 3)
                                    for o in self._blend.ComputeSubShapePointOffsets()]
+            self._blend_normal_offsets = self._sub_shape_normal_offsets()
         animated = self._anim is not None and (
             self._anim.JointTransformsMightBeTimeVarying()
             or self._anim.BlendShapeWeightsMightBeTimeVarying())
@@ -168,7 +175,32 @@ class SkinnedMesh:
                                  or _animated_xforms(self.skeleton_prim)
                                  or len(skinning_query.GetTimeSamples()) > 1)
 
-    def _apply_blend_shapes(self, points: np.ndarray, tc: Usd.TimeCode) -> np.ndarray:
+    def _sub_shape_normal_offsets(self) -> list[np.ndarray] | None:
+        """normalOffsets of each sub-shape, in the order of ComputeSubShapePointOffsets (the
+        Python binding has no ComputeSubShapeNormalOffsets). The query sorts each shape's
+        sub-shapes by weight: in-betweens answer GetInbetween; of the other two, the null
+        shape (weight 0) comes before the primary (weight 1). None if nothing is authored."""
+        query = self._blend
+        out, seen_plain = [], {}
+        for sub in range(query.GetNumSubShapes()):
+            inbetween = query.GetInbetween(sub)
+            values = None
+            if inbetween and inbetween.IsDefined():
+                values = inbetween.GetNormalOffsets()
+            else:
+                shape_index = query.GetBlendShapeIndex(sub)
+                plain = seen_plain.get(shape_index, 0)
+                seen_plain[shape_index] = plain + 1
+                shape = query.GetBlendShape(shape_index)
+                if plain == 1 and shape:  # the primary shape
+                    values = shape.GetNormalOffsetsAttr().Get()
+            out.append(np.asarray(values if values is not None else [], np.float64)
+                       .reshape(-1, 3))
+        return out if any(len(o) for o in out) else None
+
+    def _apply_blend_shapes(self, points: np.ndarray, tc: Usd.TimeCode
+                            ) -> tuple[np.ndarray, np.ndarray | None]:
+        """The blend-shaped points and the per-point sum of weighted normal offsets."""
         anim_weights = np.asarray(self._anim.ComputeBlendShapeWeights(tc), np.float32)
         weights = np.where(self._blend_map >= 0,
                            anim_weights[np.clip(self._blend_map, 0, max(len(anim_weights) - 1,
@@ -177,25 +209,31 @@ class SkinnedMesh:
         sub_weights, shape_indices, sub_indices = self._blend.ComputeSubShapeWeights(
             weights.tolist())
         out = np.array(points, dtype=np.float64, copy=True)
+        normal_sum = None if self._blend_normal_offsets is None else np.zeros_like(out)
         for w, shape, sub in zip(sub_weights, shape_indices, sub_indices):
             if w == 0.0:
                 continue
-            offsets = self._blend_offsets[sub]
             index = self._blend_points[shape]
-            if len(index):
-                keep = index < len(out)
-                out[index[keep]] += float(w) * offsets[:len(index)][keep]
-            elif len(offsets) == len(out):
-                out += float(w) * offsets
-        return out
+            targets = [(out, self._blend_offsets[sub])]
+            if normal_sum is not None:
+                targets.append((normal_sum, self._blend_normal_offsets[sub]))
+            for target, offsets in targets:
+                if len(index):  # sparse: offset k moves point index[k]
+                    m = min(len(index), len(offsets))
+                    keep = (index[:m] >= 0) & (index[:m] < len(target))
+                    np.add.at(target, index[:m][keep], float(w) * offsets[:m][keep])
+                elif len(offsets) == len(target):
+                    target += float(w) * offsets
+        return out, normal_sum
 
     def deform(self, points: np.ndarray, tc: Usd.TimeCode) -> Deformation:
         """The mesh's `points` (stage units, (N, 3)) skinned at `tc`."""
         warnings = list(self.setup_warnings)
         points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         n = len(points)
+        normal_offsets = None
         if self._blend is not None:
-            points = self._apply_blend_shapes(points, tc)
+            points, normal_offsets = self._apply_blend_shapes(points, tc)
         xforms = _matrices(self.skel_query.ComputeSkinningTransforms(tc))
         bad_joints = ~np.isfinite(xforms).all(axis=(1, 2))
         if bad_joints.any():
@@ -215,7 +253,8 @@ class SkinnedMesh:
         if len(indices) != n or not len(xforms):
             warnings.append(f"{self.path}: {len(indices)} joint influences for {n} points; "
                             f"drawn unskinned")
-            return Deformation(points, np.broadcast_to(np.eye(3), (n, 3, 3)), None, warnings)
+            return Deformation(points, np.broadcast_to(np.eye(3), (n, 3, 3)), None,
+                               warnings=warnings, normal_offsets=normal_offsets)
         bad_weights = ~np.isfinite(weights)
         if bad_weights.any():
             warnings.append(f"{self.path}: {int(bad_weights.sum())} joint weights are NaN or "
@@ -241,7 +280,8 @@ class SkinnedMesh:
         if not (np.isfinite(skel_world).all() and np.isfinite(mesh_world).all()):
             warnings.append(f"{self.path}: its or its skeleton's transform is NaN or infinite; "
                             f"drawn unskinned")
-            return Deformation(points, np.broadcast_to(np.eye(3), (n, 3, 3)), None, warnings)
+            return Deformation(points, np.broadcast_to(np.eye(3), (n, 3, 3)), None,
+                               warnings=warnings, normal_offsets=normal_offsets)
         try:
             to_local = skel_world @ np.linalg.inv(mesh_world)
         except np.linalg.LinAlgError:
@@ -254,7 +294,8 @@ class SkinnedMesh:
         # Column convention: deformed = A rest with A = linear^T; back to rest: R(A)^T.
         rest = rotation_quaternions(np.transpose(linear, (0, 2, 1)))
         rest[:, :3] *= -1.0  # the conjugate quaternion: the inverse rotation
-        return Deformation(skinned, normal_matrices, rest, warnings)
+        return Deformation(skinned, normal_matrices, rest, warnings=warnings,
+                          normal_offsets=normal_offsets)
 
 
 class SkelBindings:
