@@ -119,8 +119,7 @@ def test_framing_camera_sees_a_flat_asset(up, corners):
 def test_framing_camera_leaves_a_margin_round_the_box(up, width, height):
     """The framing camera fills the view with the box but keeps its corners off the frame's
     edge (usdview's frame-all margin): no covered pixel in the outer rows and columns, and the
-    box still spans most of the image's height. (Portrait images are not covered: the renderer
-    keeps the vertical aperture, so their horizontal field shrinks with the aspect.)"""
+    box still spans most of the image's height. (Portrait images: the tests below.)"""
     from usdsparkle.scene.cameras import FRAMING_FIT
     stage = new_stage(up=up)
     UsdGeom.Cube.Define(stage, "/Box").CreateSizeAttr(2.0)
@@ -136,6 +135,79 @@ def test_framing_camera_leaves_a_margin_round_the_box(up, width, height):
     assert not covered[:, :border].any() and not covered[:, -border:].any()
     ys, xs = np.nonzero(covered)
     assert (np.ptp(ys) + 1) / height > 0.8 / FRAMING_FIT
+
+
+BOXES = {"cube": ((-1, -1, -1), (1, 1, 1)), "wide slab": ((-4, -0.2, -1), (4, 0.2, 1)),
+         "tall post": ((-0.2, -3, -0.2), (0.2, 3, 0.2))}
+
+
+def _corners_ndc(scene, width, height):
+    """The 8 corners of the scene's bounds projected into the image (normalised device
+    coordinates, -1..1 across the image) through the renderer's own projection."""
+    from usdsparkle.render.camera import projection
+    lo, hi = np.array(scene.bounds_min), np.array(scene.bounds_max)
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                        for z in (lo[2], hi[2])])
+    cam = scene.camera
+    world_to_camera = np.linalg.inv(cam.camera_to_world)
+    eye = np.c_[corners, np.ones(8)] @ world_to_camera.T
+    clip = eye @ projection(cam, width, height, cam.near, cam.far).T
+    assert (clip[:, 3] > 0).all()  # every corner in front of the camera
+    return clip[:, :2] / clip[:, 3:4]
+
+
+@pytest.mark.parametrize("up", ["Y", "Z"])
+@pytest.mark.parametrize("box", sorted(BOXES))
+@pytest.mark.parametrize("width, height", [(540, 960), (300, 900), (96, 96), (960, 540),
+                                           (1200, 300)],
+                         ids=["portrait", "tall", "square", "wide", "panorama"])
+def test_framing_camera_fits_the_image_aspect(up, box, width, height):
+    """Given the image's aspect the framing camera keeps all 8 corners of the bounds inside
+    the image in both directions (usdview's 1.1 margin included), and is tight: the farthest
+    corner sits on that margin in one direction."""
+    from usdsparkle.scene.cameras import FRAMING_FIT
+    stage = new_stage(up=up)
+    lo, hi = BOXES[box]
+    cube = UsdGeom.Cube.Define(stage, "/Box")
+    cube.AddTranslateOp().Set(Gf.Vec3d(*(0.5 * (a + b) for a, b in zip(lo, hi))))
+    cube.AddScaleOp().Set(Gf.Vec3f(*(0.5 * (b - a) for a, b in zip(lo, hi))))
+    cube.CreateSizeAttr(2.0)
+    scene = load_scene(stage, aspect=width / height)
+    assert scene.camera.prim_path is None
+    ndc = np.abs(_corners_ndc(scene, width, height))
+    assert ndc.max() <= 1.0 / FRAMING_FIT + 1e-9
+    assert ndc.max() >= 1.0 / FRAMING_FIT - 1e-6
+
+
+def test_framing_without_the_aspect_cuts_a_portrait_image():
+    """What the aspect fixes: framed for no particular image, the 8 x 0.4 slab's corners fall
+    outside a 540 x 960 image."""
+    stage = new_stage()
+    cube = UsdGeom.Cube.Define(stage, "/Box")
+    cube.AddScaleOp().Set(Gf.Vec3f(4, 0.2, 1))
+    ndc = _corners_ndc(load_scene(stage), 540, 960)
+    assert np.abs(ndc[:, 0]).max() > 1.0
+
+
+def test_portrait_render_shows_the_whole_asset(cli_runner, tmp_path):
+    """`usdsparkle render` at a portrait resolution frames a camera-less wide slab inside
+    the image: no covered pixel on the outer rows and columns."""
+    from usdsparkle_cli.main import cli
+    stage_path = tmp_path / "slab.usda"
+    stage = Usd.Stage.CreateNew(str(stage_path))
+    cube = UsdGeom.Cube.Define(stage, "/Slab")
+    cube.AddScaleOp().Set(Gf.Vec3f(4, 0.2, 1))
+    stage.GetRootLayer().Save()
+    out = tmp_path / "slab.exr"
+    result = cli_runner.invoke(cli, ["render", str(stage_path), "-o", str(out),
+                                     "--resolution", "54x96", "--ssaa", "1"])
+    assert result.exit_code == 0, result.output
+    alpha = oiio.ImageBuf(str(out)).get_pixels(oiio.FLOAT)[..., 3]
+    assert alpha.shape == (96, 54)
+    covered = alpha > 0
+    assert covered.mean() > 0.05
+    assert not covered[0].any() and not covered[-1].any()
+    assert not covered[:, 0].any() and not covered[:, -1].any()
 
 
 # -- texture alpha and opacity -----------------------------------------------------------------

@@ -189,7 +189,7 @@ def render_frame(job: RenderJob, stage_scene, renderer, time: float, path: str |
     numeric: list[str] = []  # raw numpy warnings: their causes are named by prim instead
     with numpy_warnings_recorded(numeric):
         try:
-            frame = stage_scene.frame(time)
+            frame = stage_scene.frame(time, aspect=job.width * job.pixel_aspect / job.height)
         except SceneError as exc:
             raise FrameError(str(exc), bad_input=True) from None
         if job.pixel_aspect != 1.0:

@@ -132,17 +132,20 @@ def framing_view_axes(up_axis: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     return right, up, back
 
 
-def framing_camera(bounds_min, bounds_max, up_axis: str) -> CameraData:
+def framing_camera(bounds_min, bounds_max, up_axis: str, aspect: float | None = None
+                   ) -> CameraData:
     """A 50 mm camera that sees the whole world box when the stage has no camera, from the
     three-quarter view of `framing_view_axes`. (usdrecord's own framing camera looks straight
     down the front axis, which shows a ground plane edge-on: nothing at all.)
 
-    The distance is the smallest at which every corner of the box lies inside the narrower
-    half-angle, shrunk by FRAMING_FIT for a margin, in both image directions, so the box stays
-    in view in any image at least as wide as it is tall (the renderer keeps the vertical
-    aperture, so a portrait image narrows the horizontal field below it): a corner at lateral
-    offsets (x, y) and depth z towards the camera needs distance >= z + max(|x|, |y|) / t,
-    with t = tan(half-angle) / FRAMING_FIT.
+    `aspect` is the image's width / height (times the pixel aspect): the camera keeps the
+    50 mm lens's 24 mm vertical aperture, as the renderer does, and its horizontal aperture
+    becomes 24 mm x aspect, so each image direction has its own half-angle. The distance is
+    the smallest at which every corner of the box lies inside both half-angles, shrunk by
+    FRAMING_FIT for a margin: a corner at lateral offsets (x, y) and depth z towards the
+    camera needs distance >= z + max(|x| / t_x, |y| / t_y), t = tan(half-angle) /
+    FRAMING_FIT. Without an aspect the horizontal half-angle is taken as the vertical one,
+    which keeps the box in view in any image at least as wide as it is tall.
     """
     lo, hi = np.asarray(bounds_min, dtype=np.float64), np.asarray(bounds_max, dtype=np.float64)
     if not np.all(hi >= lo):
@@ -150,11 +153,15 @@ def framing_camera(bounds_min, bounds_max, up_axis: str) -> CameraData:
     centre = 0.5 * (lo + hi)
     half = np.maximum(0.5 * (hi - lo), 1e-4 * max(float(np.max(hi - lo)), 1e-3))
     right, up, back = framing_view_axes(up_axis)  # the camera looks along -back
-    tan_half = 0.5 * min(FRAMING_APERTURE) / FRAMING_FOCAL_LENGTH / FRAMING_FIT
+    vertical = FRAMING_APERTURE[1]
+    usable = aspect is not None and np.isfinite(aspect) and aspect > 0
+    horizontal = vertical * float(aspect) if usable else FRAMING_APERTURE[0]
+    tan_y = 0.5 * vertical / FRAMING_FOCAL_LENGTH / FRAMING_FIT
+    tan_x = tan_y * (float(aspect) if usable else 1.0)
     signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
     corners = signs * half  # relative to the centre
     x, y, z = corners @ right, corners @ up, corners @ back
-    distance = float(np.max(z + np.maximum(np.abs(x), np.abs(y)) / tan_half))
+    distance = float(np.max(z + np.maximum(np.abs(x) / tan_x, np.abs(y) / tan_y)))
     depth = float(np.max(np.abs(z)))
     m = np.eye(4)
     m[:3, 0], m[:3, 1], m[:3, 2] = right, up, back
@@ -163,5 +170,5 @@ def framing_camera(bounds_min, bounds_max, up_axis: str) -> CameraData:
     near = max(distance - depth, 1e-4 * distance) * 0.5
     far = (distance + radius) * 2.0
     return CameraData(prim_path=None, camera_to_world=m, focal_length=FRAMING_FOCAL_LENGTH,
-                      horizontal_aperture=FRAMING_APERTURE[0],
-                      vertical_aperture=FRAMING_APERTURE[1], near=near, far=far)
+                      horizontal_aperture=horizontal, vertical_aperture=vertical,
+                      near=near, far=far)

@@ -128,9 +128,13 @@ class StageScene:
         """The camera prim used (None: the framing camera)."""
         return None if self._camera_prim is None else str(self._camera_prim.GetPath())
 
-    def frame(self, time: float | None = None, errors: list[SceneError] | None = None
-              ) -> Scene:
+    def frame(self, time: float | None = None, errors: list[SceneError] | None = None, *,
+              aspect: float | None = None) -> Scene:
         """The scene at time code `time` (None: the stage's start time code).
+
+        `aspect`: the image's width / height (times the pixel aspect) when known; the framing
+        camera (no camera on the stage) then fits the box to both of the image's half-angles,
+        so a portrait image does not cut it (see `framing_camera`).
 
         Raises SceneError for a value no image can be made from (a camera, sparkle values).
         With an `errors` list, those errors are appended to it instead and the frame is still
@@ -226,9 +230,9 @@ class StageScene:
                 if errors is None:
                     raise exc.with_file(self.source) from None
                 errors.append(exc.with_file(self.source))
-                camera = framing_camera(lo, hi, self.up_axis)
+                camera = framing_camera(lo, hi, self.up_axis, aspect)
         else:
-            camera = framing_camera(lo, hi, self.up_axis)
+            camera = framing_camera(lo, hi, self.up_axis, aspect)
         if not lights:
             lights.append(default_camera_light(camera.camera_to_world))
         self._sink.extend(warnings)
@@ -436,9 +440,11 @@ def _primvars_of(primvars: dict[str, np.ndarray], data: MaterialData | None
     return {n: v for n, v in primvars.items() if n in wanted}
 
 
-def load_scene(stage_or_path, time: float | None = None, **kw) -> Scene:
-    """The Scene of a stage or file at one time code (None: the start time code)."""
-    return StageScene(stage_or_path, **kw).frame(time)
+def load_scene(stage_or_path, time: float | None = None, *, aspect: float | None = None,
+               **kw) -> Scene:
+    """The Scene of a stage or file at one time code (None: the start time code); `aspect`
+    as in StageScene.frame."""
+    return StageScene(stage_or_path, **kw).frame(time, aspect=aspect)
 
 
 def _without_file(error: SceneError) -> str:

@@ -440,7 +440,7 @@ class ViewerSession:
             self.scene_source = StageScene(self.stage, camera=self._camera_arg)
             self._scene = None
         if self._scene is None:
-            self._scene = self.scene_source.frame(self.time)
+            self._scene = self.scene_source.frame(self.time, aspect=self.width / self.height)
         if self.free is not None:
             return replace(self._scene, camera=self.free.camera())
         return self._scene
