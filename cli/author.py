@@ -159,6 +159,9 @@ def author(file: Path, material_path: str, create: bool, bind_paths: tuple[str, 
         material = apply_sparkle(prim, values, time)
     except ValueError as exc:
         raise InputError(f"{file}: {exc}; nothing was written") from None
+    replaced = sorted({str(m.GetPath()) for m in (
+        UsdShade.MaterialBindingAPI(g).ComputeBoundMaterial()[0] for g in targets)
+        if m and m.GetPath() != material.GetPath()})
     for gprim in targets:
         UsdShade.MaterialBindingAPI.Apply(gprim).Bind(material)
     shadowed = {str(g.GetPath()): _shadowed_below(g, material) for g in targets}
@@ -179,6 +182,12 @@ def author(file: Path, material_path: str, create: bool, bind_paths: tuple[str, 
             more = f" and {len(below) - _MAX_LISTED} more" if len(below) > _MAX_LISTED else ""
             click.echo(f"warning: --bind {target}: {len(below)} gprim(s) below keep their own "
                        f"binding and do not get {material_path}: {listing}{more}", err=True)
+    if targets and not any(o.HasConnectedSource() for o in material.GetSurfaceOutputs()):
+        # the renderer's and validate's words (scene/materials.py, RenderReadiness)
+        instead = f", instead of {', '.join(replaced)}" if replaced else ""
+        click.echo(f"warning: {material_path}: material has no surface shader; the bound "
+                   f"gprims are drawn with displayColor under the sparkle{instead} (connect "
+                   f"outputs:surface to a UsdPreviewSurface for a look)", err=True)
     what = ", ".join(f"{k}={v}" for k, v in values.items()) or "fallbacks"
     click.echo(f"{file}: {material_path} has SparkleMaterialAPI ({what})"
                + (f", bound to {', '.join(bind_paths)}" if bind_paths else ""))

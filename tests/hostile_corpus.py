@@ -209,6 +209,14 @@ _SCALAR_POINTS = _mesh().replace(
     "point3f[] points = [(-0.5, -0.5, 0), (0.5, -0.5, 0), (0.5, 0.5, 0), (-0.5, 0.5, 0)]",
     "point3f points = (0, 0, 0)")
 
+# A sparkle-only material (what `author --create` makes): no surface shader at all.
+_SURFACELESS_MATERIAL = """
+    def Material "Mat" (
+        prepend apiSchemas = ["SparkleMaterialAPI"]
+    ) {
+        float inputs:sparkle:scale = 80
+    }"""
+
 CASES: tuple[Case, ...] = (
     Case("face_index_out_of_range", scene_text(mesh=_mesh(indices="[0, 1, 2, 7]")),
          0, "outside the 4 points", "outside the 4 points", "/World/quad", "faceVertexIndices"),
@@ -270,6 +278,13 @@ CASES: tuple[Case, ...] = (
          scene_text(material=_material("        float inputs:sparkle:intensity = 1e38")),
          1, "sparkle radiance bound", "sparkle radiance bound", "/World/Mat",
          "inputs:sparkle:intensity"),
+    Case("material_without_surface", scene_text(material=_SURFACELESS_MATERIAL),
+         0, "material has no surface shader", "material has no surface shader", "/World/Mat",
+         None, severity="info"),
+    Case("texture_without_st", scene_text(material=_TEXTURED_MATERIAL),
+         0, "no primvars:st, texture for diffuseColor ignored",
+         "no primvars:st, texture for diffuseColor ignored", "/World/quad", None,
+         severity="warning", files={"tex.png": png_bytes()}),
     Case("sparkle_in_unselected_variant",
          scene_text(material=_material(_VARIANT_BODY, meta=_VARIANT_META)),
          0, "", "look=loud", "/World/Mat", "inputs:sparkle:scale"),

@@ -245,3 +245,38 @@ def test_create_does_not_make_missing_folders_without_mkdir(cli_runner, tmp_path
     r = cli_runner.invoke(cli, args)
     assert r.exit_code == 2 and "--mkdir" in r.output and not target.parent.exists()
     assert cli_runner.invoke(cli, args + ["--mkdir"]).exit_code == 0 and target.exists()
+
+
+def test_binding_a_surfaceless_material_warns_it_replaces_the_look(cli_runner, tmp_path):
+    """`--create --bind` makes a Material with no surface shader: the gprims lose their look
+    and draw displayColor under the sparkle; author says so (render and validate do too)."""
+    target = tmp_path / "scene.usda"
+    target.write_text("""#usda 1.0
+def Sphere "Ball" (prepend apiSchemas = ["MaterialBindingAPI"]) {
+    rel material:binding = </Looks/Ceramic>
+}
+def Scope "Looks" {
+    def Material "Ceramic" {
+        token outputs:surface.connect = </Looks/Ceramic/PS.outputs:surface>
+        def Shader "PS" {
+            uniform token info:id = "UsdPreviewSurface"
+            token outputs:surface
+        }
+    }
+}
+""")
+    r = cli_runner.invoke(cli, ["author", str(target), "--material", "/Looks/Glitter",
+                                "--create", "--bind", "/Ball"])
+    assert r.exit_code == 0, r.output
+    assert ("warning: /Looks/Glitter: material has no surface shader; the bound gprims are "
+            "drawn with displayColor under the sparkle, instead of /Looks/Ceramic") in r.output
+    import json
+    validated = cli_runner.invoke(cli, ["validate", "--format", "json", str(target)])
+    problems = json.loads(validated.stdout)["files"][0]["problems"]
+    assert any(p["prim"] == "/Looks/Glitter" and p["severity"] == "info"
+               and p["message"] == "material has no surface shader; drawn with displayColor"
+               for p in problems), problems
+    # A material with a surface: no such warning.
+    r = cli_runner.invoke(cli, ["author", str(target), "--material", "/Looks/Ceramic",
+                                "--bind", "/Ball"])
+    assert r.exit_code == 0 and "no surface shader" not in r.output, r.output

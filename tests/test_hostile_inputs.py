@@ -284,3 +284,45 @@ def test_author_on_bad_input_never_corrupts_the_layer(cli_runner, corpus, tmp_pa
         assert stage.GetPrimAtPath("/World/Mat").GetAttribute("inputs:sparkle:scale").Get() == 2
     assert sorted(p.name for p in folder.iterdir()) == sorted(
         p.name for p in corpus[1][f"bad/{name}"].parent.iterdir())
+
+
+# Every warning the renderer itself adds (not the loader's, which validate's RenderReadiness
+# gets by running the loader), by the words of its call site: either validate reports it (the
+# corpus case that shows it), or why it is left to render alone. A new renderer warning fails
+# test_every_renderer_warning_has_a_validate_counterpart until it is listed here.
+RENDERER_WARNINGS = {
+    "texture_without_uvs_message": "case texture_without_st",
+    "unreadable_texture_message": "case corrupt_texture",
+    "lights reach it": "exempt: more than MAX_LIGHTS (256) lights reaching one draw is a "
+                       "renderer limit, found by its GL-side light culling",
+    "MaterialX shading uses the first": "exempt: MaterialX drawing (issue 16)",
+    "MaterialX image unreadable": "exempt: MaterialX drawing (issue 16)",
+    "drawn through its UsdPreviewSurface": "exempt: a MaterialX program that fails to "
+                                           "generate or compile (issue 16)",
+    "too many per-vertex primvar inputs": "exempt: a limit of the GL vertex attributes",
+}
+
+
+def _renderer_warning_sites() -> list[str]:
+    import ast
+    sites = []
+    for path in sorted((Path(__file__).parents[1] / "usdsparkle" / "render").glob("*.py")):
+        source = path.read_text()
+        for node in ast.walk(ast.parse(source)):
+            if (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
+                    and node.func.attr in ("append", "extend")
+                    and isinstance(node.func.value, ast.Name)
+                    and node.func.value.id == "warnings"):
+                sites.append(f"{path.name}: {ast.get_source_segment(source, node)}")
+    return sites
+
+
+def test_every_renderer_warning_has_a_validate_counterpart():
+    sites = _renderer_warning_sites()
+    assert len(sites) >= len(RENDERER_WARNINGS)  # the scan finds the call sites
+    unlisted = [s for s in sites if not any(k in s for k in RENDERER_WARNINGS)]
+    assert not unlisted, f"renderer warnings validate does not report: {unlisted}"
+    for key, where in RENDERER_WARNINGS.items():
+        assert any(key in s for s in sites), f"{key!r} is no longer a renderer warning"
+        if where.startswith("case "):  # its one-rule test shows validate reports it
+            assert where[len("case "):] in CASE_BY_NAME, where

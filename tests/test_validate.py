@@ -39,7 +39,8 @@ def scene(material: str = "float inputs:sparkle:scale = 80", mesh: str = QUAD,
           header: str = 'metersPerUnit = 1\n    upAxis = "Y"', extra: str = "",
           material_schemas: str = '"SparkleMaterialAPI"',
           mesh_schemas: str | None = '"MaterialBindingAPI"') -> str:
-    """A usda scene: /World/Plane (a quad) bound to the sparkle material /World/Looks/Glitter."""
+    """A usda scene: /World/Plane (a quad) bound to the sparkle material /World/Looks/Glitter
+    (over a UsdPreviewSurface: without one, render draws displayColor and says so)."""
     mesh_metadata = f"prepend apiSchemas = [{mesh_schemas}]" if mesh_schemas else ""
     return textwrap.dedent(f"""\
     #usda 1.0
@@ -65,6 +66,12 @@ def scene(material: str = "float inputs:sparkle:scale = 80", mesh: str = QUAD,
             )
             {{
                 {material}
+                token outputs:surface.connect = </World/Looks/Glitter/Surface.outputs:surface>
+                def Shader "Surface"
+                {{
+                    uniform token info:id = "UsdPreviewSurface"
+                    token outputs:surface
+                }}
             }}
         }}
         {extra}

@@ -39,7 +39,8 @@ from .noise_texture import RESOLUTION, noise_texture_data
 from . import primvars
 from .pcg import seed_vectors
 from .textures import (CHANNEL_CODES, WRAP_CODES, TextureCache, TextureReadError, resolve_wrap,
-                       transform_rows, unreadable_texture_message)
+                       texture_without_uvs_message, transform_rows,
+                       unreadable_texture_message)
 from .variants import (LIGHT_GROUPS, MAX_LIGHTS, TEXTURE_INPUTS, UBER_LIGHT_SLOTS, ProgramCache,
                        VariantKey)
 
@@ -423,7 +424,7 @@ class Renderer:
                 continue
             gpu = None
             if item.uvs is None:
-                warnings.append(f"{item.prim_path}: no primvars:st, texture for {name} ignored")
+                warnings.append(texture_without_uvs_message(item.prim_path, name))
             else:
                 try:
                     gpu = self.textures.get(ref)

@@ -61,6 +61,12 @@ def unreadable_texture_message(material_path: str, input_name: str, why) -> str:
     return f"{material_path}: {input_name} texture unreadable ({why}); using its fallback"
 
 
+def texture_without_uvs_message(prim_path: str, input_name: str) -> str:
+    """The words the renderer warns with when a mesh has no texture coordinates for a texture
+    its material reads (the texture is ignored), and validate reports."""
+    return f"{prim_path}: no primvars:st, texture for {input_name} ignored"
+
+
 def texture_read_problem(path: str) -> str | None:
     """Why OpenImageIO cannot read the pixels of `path` as load_texture does (None when it
     can); for validate, which has no GL context to upload to."""

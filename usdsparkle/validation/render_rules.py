@@ -34,9 +34,10 @@ LIMITATION_PHRASES = (
     "is not supported", "not supported; fallback used", "strongest are used",
     "lights are not supported", ".mtlx", "drawn with displayColor",
 )
-# Phrases of messages that are not findings: a material without any surface shader is drawn
-# on displayColor by design (a sparkle-only material).
-IGNORED_PHRASES = ("material has no surface shader",)
+# A material with no surface shader at all (a sparkle-only material, as `author --create`
+# makes) draws its prims with displayColor under the sparkle: the documented fallback, so it is
+# info ("drawn with displayColor" above), reported in render's words; `author --bind` warns
+# when such a material replaces a look.
 # Phrases of messages about lossy but common authoring (not an error).
 WARNING_PHRASES = (
     "degenerate (zero-area) triangles dropped", "faces with fewer than 3 vertices dropped",
@@ -96,7 +97,10 @@ def _locate(stage: Usd.Stage, head: str | None, text: str) -> tuple[str | None, 
 
 
 def _texture_problems(frame) -> list[str]:
-    from ..render.textures import texture_read_problem, unreadable_texture_message
+    """What the renderer says of the frame's textures: unreadable files (read with its
+    reader), and textures of a mesh without texture coordinates (ignored), in its words."""
+    from ..render.textures import (texture_read_problem, texture_without_uvs_message,
+                                   unreadable_texture_message)
     from ..render.variants import TEXTURE_INPUTS
     found = []
     for path, material in frame.materials.items():
@@ -106,6 +110,13 @@ def _texture_problems(frame) -> list[str]:
             why = texture_read_problem(ref.file)
             if why is not None:
                 found.append(unreadable_texture_message(path, name, why))
+    for item in frame.meshes:
+        material = frame.materials.get(item.material_path) if item.material_path else None
+        if material is None or material.mtlx is not None or item.uvs is not None \
+                or len(item.indices) == 0:
+            continue  # a MaterialX program binds its own images (renderer._material_inputs)
+        found.extend(texture_without_uvs_message(item.prim_path, name)
+                     for name in material.textures if name in TEXTURE_INPUTS)
     return found
 
 
@@ -136,8 +147,7 @@ def _render_readiness(stage: Usd.Stage, time_range) -> list[Problem]:
     def add(message: str, time: float | None, severity: str | None = None,
             prim: str | None = None, attribute: str | None = None) -> None:
         key = _AT_TIME.sub("", message)  # a finding that lasts is reported at its first time
-        if key in seen or message.startswith("composition error:") or any(
-                p in message for p in IGNORED_PHRASES):
+        if key in seen or message.startswith("composition error:"):
             return  # composition errors come from USD's own composition validator
         seen.add(key)
         head, text = _split(message)
