@@ -255,6 +255,47 @@ CASES: tuple[Case, ...] = (
          "inputs:intensity"),
     Case("light_negative_intensity", scene_text(light=_light("float inputs:intensity = -300")),
          0, "is negative", "is negative", "/World/key", "inputs:intensity"),
+    Case("light_negative_radius", scene_text(light=_light(
+        "float inputs:intensity = 300").replace("inputs:radius = 0.1", "inputs:radius = -0.1")),
+         0, "-0.1 at time 1 is negative", "-0.1 at time 1 is negative", "/World/key", "inputs:radius"),
+    Case("light_nan_rect_width", scene_text(light="""
+    def RectLight "key" {
+        float inputs:intensity = 30
+        float inputs:width = nan
+        float inputs:height = 1
+        double3 xformOp:translate = (0, 0, 2)
+        uniform token[] xformOpOrder = ["xformOp:translate"]
+    }"""), 0, "nan at time 1 is not finite", "nan at time 1 is not finite", "/World/key",
+         "inputs:width"),
+    Case("light_negative_distant_angle", scene_text(light="""
+    def DistantLight "key" {
+        float inputs:intensity = 3
+        float inputs:angle = -2
+    }"""), 0, "-2 at time 1 is negative", "-2 at time 1 is negative", "/World/key", "inputs:angle"),
+    Case("light_cylinder_infinite_length", scene_text(light="""
+    def CylinderLight "key" {
+        float inputs:intensity = 30
+        float inputs:length = inf
+        float inputs:radius = 0.1
+        double3 xformOp:translate = (0, 0, 2)
+        uniform token[] xformOpOrder = ["xformOp:translate"]
+    }"""), 0, "inf at time 1 is not finite", "inf at time 1 is not finite", "/World/key",
+         "inputs:length"),
+    Case("light_exposure_minus_infinity", scene_text(light=_light(
+        "float inputs:intensity = 300\n        float inputs:exposure = -inf")),
+         0, "-inf at time 1 is not a finite number of stops", "is not a finite number of stops",
+         "/World/key", "inputs:exposure"),
+    Case("light_color_temperature_nan", scene_text(light=_light(
+        "float inputs:intensity = 300\n        bool inputs:enableColorTemperature = 1\n"
+        "        float inputs:colorTemperature = nan")),
+         0, "nan at time 1 is not finite", "nan at time 1 is not finite", "/World/key",
+         "inputs:colorTemperature"),
+    Case("light_color_temperature_out_of_range", scene_text(light=_light(
+        "float inputs:intensity = 300\n        bool inputs:enableColorTemperature = 1\n"
+        "        float inputs:colorTemperature = 200")),
+         0, "outside UsdLux's 1000-10000 K; clamped to 1000 K",
+         "outside UsdLux's 1000-10000 K; clamped to 1000 K", "/World/key",
+         "inputs:colorTemperature", severity="warning"),
     Case("camera_focal_length_zero", scene_text(camera=_camera(focal="0")),
          2, "focalLength is 0", "focalLength is 0", "/World/main_cam", "focalLength"),
     Case("camera_aperture_zero", scene_text(camera=_camera(h_aperture="0")),

@@ -70,9 +70,16 @@ def mutated_scene(draw) -> str:
                 "int": value if value.lstrip("-").isdigit() else "3"}.get(kind, value)
         parts["material"] = _material(f"        {kind} inputs:sparkle:{name} = {text}")
     if "light" in kinds:
-        parts["light"] = _light(f"float inputs:intensity = {draw(NUMBERS)}\n"
-                                f"        float inputs:exposure = "
-                                f"{draw(st.sampled_from(['0', '10', '200', '2000', 'nan']))}")
+        light = _light(f"float inputs:intensity = {draw(NUMBERS)}\n"
+                       f"        float inputs:exposure = "
+                       f"{draw(st.sampled_from(['0', '10', '200', '2000', 'nan', '-inf']))}")
+        if draw(st.booleans()):
+            light = light.replace("inputs:radius = 0.1", f"inputs:radius = {draw(NUMBERS)}")
+        if draw(st.booleans()):
+            light = light.replace("float inputs:intensity", "bool inputs:enableColorTemperature"
+                                  f" = 1\n        float inputs:colorTemperature = "
+                                  f"{draw(NUMBERS)}\n        float inputs:intensity")
+        parts["light"] = light
     if "camera" in kinds:
         parts["camera"] = _camera(focal=draw(NUMBERS), h_aperture=draw(NUMBERS),
                                   scale=draw(st.sampled_from([None, "(1, 1, 1)", "(0, 1, 1)"])))

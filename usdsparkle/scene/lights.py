@@ -79,6 +79,71 @@ def emission_problem(path: str, light: UsdLux.LightAPI, tc: Usd.TimeCode, le: np
             f"NaN. Fix inputs:intensity or inputs:exposure")
 
 
+# The size inputs of each light kind: each must be a finite number >= 0 (a light with a NaN,
+# infinite or negative size has no area to emit from, or an infinite one).
+SIZE_INPUTS = {
+    "SphereLight": ("inputs:radius",),
+    "DiskLight": ("inputs:radius",),
+    "RectLight": ("inputs:width", "inputs:height"),
+    "CylinderLight": ("inputs:length", "inputs:radius"),
+    "DistantLight": ("inputs:angle",),
+}
+# UsdLux's blackbody table covers 1000-10000 K and clamps outside it.
+COLOR_TEMPERATURE_RANGE = (1000.0, 10000.0)
+
+
+def light_input_problems(kind: str, prim: Usd.Prim, world: np.ndarray, tc: Usd.TimeCode
+                         ) -> tuple[list[str], list[str]]:
+    """(why the light cannot be drawn, what is repaired) from its size, exposure, colour
+    temperature and transform at `tc`, each message naming prim.attribute and time: sizes
+    must be finite and >= 0, the exposure not -inf (+inf and NaN make the emission non-finite,
+    which `emission_problem` reports), an enabled colorTemperature finite (UsdLux's table
+    crashes on NaN) and within COLOR_TEMPERATURE_RANGE (else clamped), the transform finite.
+    The loader skips a light with a problem of the first kind; render warns and validate
+    reports, in these words."""
+    path = str(prim.GetPath())
+    when = "" if tc.IsDefault() else f" at time {tc.GetValue():g}"
+    refused, repaired = [], []
+
+    def value_of(name: str):
+        attr = prim.GetAttribute(name)
+        value = attr.Get(tc) if attr else None
+        if value is None:  # unauthored: the schema's fallback
+            definition = prim.GetPrimDefinition().GetAttributeFallbackValue(name)
+            value = definition
+        return value
+
+    for name in SIZE_INPUTS.get(kind, ()):
+        value = value_of(name)
+        try:
+            number = float(value)
+        except (TypeError, ValueError):
+            refused.append(f"{path}.{name}: {value!r}{when} is not a number; light skipped")
+            continue
+        if not math.isfinite(number) or number < 0.0:
+            why = "negative" if number < 0.0 else "not finite"
+            refused.append(f"{path}.{name}: {number:g}{when} is {why}: a {kind}'s "
+                           f"{name.split(':')[-1]} must be a finite number >= 0; light skipped")
+    exposure = value_of("inputs:exposure")
+    if exposure is not None and float(exposure) == -math.inf:
+        refused.append(f"{path}.inputs:exposure: -inf{when} is not a finite number of stops "
+                       f"(2^-inf = 0: the light emits nothing); light skipped")
+    if value_of("inputs:enableColorTemperature"):
+        kelvin = float(value_of("inputs:colorTemperature"))
+        low, high = COLOR_TEMPERATURE_RANGE
+        if not math.isfinite(kelvin):
+            refused.append(f"{path}.inputs:colorTemperature: {kelvin:g}{when} is not finite: "
+                           f"a colour temperature is {low:g}-{high:g} K; light skipped")
+        elif not low <= kelvin <= high:
+            repaired.append(f"{path}.inputs:colorTemperature: {kelvin:g}{when} is outside "
+                            f"UsdLux's {low:g}-{high:g} K; clamped to "
+                            f"{min(max(kelvin, low), high):g} K")
+    if not np.isfinite(world).all():
+        refused.append(f"{path}: the light's world transform{when} is not finite; "
+                       f"light skipped")
+    return refused, repaired
+
+
 def _emission(light: UsdLux.LightAPI, tc: Usd.TimeCode) -> np.ndarray:
     intensity = float(light.GetIntensityAttr().Get(tc))
     exposure = float(light.GetExposureAttr().Get(tc))
@@ -86,9 +151,11 @@ def _emission(light: UsdLux.LightAPI, tc: Usd.TimeCode) -> np.ndarray:
     with np.errstate(all="ignore"):  # inf x 0 and overflows: emission_problem reports them
         le = intensity * exp2(exposure) * rgb
     if light.GetEnableColorTemperatureAttr().Get(tc):
-        # UsdLux's own blackbody table, the colour Storm and usdview use.
-        le = le * np.asarray(UsdLux.BlackbodyTemperatureAsRgb(
-            float(light.GetColorTemperatureAttr().Get(tc))))
+        # UsdLux's own blackbody table, the colour Storm and usdview use (its blue is 0 at
+        # 1000 K: inf x 0 is NaN, which emission_problem reports).
+        with np.errstate(all="ignore"):
+            le = le * np.asarray(UsdLux.BlackbodyTemperatureAsRgb(
+                float(light.GetColorTemperatureAttr().Get(tc))))
     return le
 
 
@@ -109,6 +176,9 @@ def read_light(prim: Usd.Prim, world: np.ndarray, tc: Usd.TimeCode, mpu: float
     warnings: list[str] = []
     if kind in (None, "GeometryLight", "PortalLight", "PluginLight", "LightAPI"):
         return None, [f"{path}: {kind or prim.GetTypeName()} lights are not supported; skipped"]
+    refused, warnings = light_input_problems(kind, prim, world, tc)
+    if refused:
+        return None, refused + warnings
     light = UsdLux.LightAPI(prim)
     le = _emission(light, tc)
     problem = emission_problem(path, light, tc, le)

@@ -41,7 +41,7 @@ LIMITATION_PHRASES = (
 # Phrases of messages about lossy but common authoring (not an error).
 WARNING_PHRASES = (
     "degenerate (zero-area) triangles dropped", "faces with fewer than 3 vertices dropped",
-    "emits no light", "texture for",
+    "emits no light", "texture for", "K; clamped to",
 )
 
 
