@@ -34,18 +34,98 @@ def test_case_passes_on_both_backends(results, name):
 
 
 def test_cases_actually_sparkle_where_they_should(results):
-    # A case whose image is black everywhere tests nothing about the flakes.
+    # A case whose image is black everywhere tests nothing about the flakes: every case but
+    # tau-tiny lights pixels on both backends (the narrow lobes at their mirror direction).
+    for name, r in results.items():
+        if name == "tau-tiny":
+            continue
+        assert r.lit_pixels > 0 and r.lit_pixels_reference > 0, name
     for name in ("paper-defaults", "camera-on-surface", "camera-1e6m", "normal-incidence",
-                 "grazing-view", "tau-above-1", "far-origin-object", "far-origin-world"):
+                 "grazing-view", "tau-above-1", "far-origin-object", "far-origin-world",
+                 "roughness-1e-4", "roughness-1e-6", "anisotropic-extreme",
+                 "zero-area-triangles", "zero-length-normals"):
         assert results[name].max_value > 0.1, name
+    # tau-tiny is black by its expected lit count (stiff_cases._tau_tiny_lit), not by luck.
     assert results["tau-tiny"].max_value == 0.0
+    expected = CASE_BY_NAME["tau-tiny"].expected_lit(
+        SparkleParams().replace(scale=1e-3), results["tau-tiny"].reached)
+    assert 0.0 < expected < 1e-3
+
+
+def test_the_narrow_lobes_are_lit_at_their_mirror_pixel(results):
+    """At the pixel on the optical axis H = N: the lobe's peak. It must be the brightest part
+    of the image, and the lit region spans a few pixels (the lens follows alpha)."""
+    from usdsparkle.render.renderer import Renderer
+    renderer = Renderer(96, 64)
+    for name in ("roughness-1e-4", "roughness-1e-6", "anisotropic-extreme"):
+        assert results[name].reached["min_lobe_z"] <= 0.5, name
+        image = renderer.render(CASE_BY_NAME[name].scene(SparkleParams(), 96, 64),
+                                aovs=("sparkle",))["sparkle"].max(axis=-1)
+        lit = image > 1e-3 * image.max()
+        rows, cols = np.nonzero(lit)
+        assert lit.sum() >= 9, name
+        assert abs(rows.mean() - 32) <= 1.5 and abs(cols.mean() - 48) <= 1.5, name
+    # anisotropic: narrow along T (image x), wide along B: a stripe over every row.
+    image = renderer.render(CASE_BY_NAME["anisotropic-extreme"].scene(SparkleParams(), 96, 64),
+                            aovs=("sparkle",))["sparkle"].max(axis=-1)
+    lit = image > 1e-3 * image.max()
+    assert lit.any(axis=1).all() and lit.any(axis=0).sum() < 48
+
+
+def test_a_black_case_that_lights_fails_and_a_lit_case_that_is_black_fails():
+    """The judge of where a case must sparkle can fail both ways."""
+    from usdsparkle.stability import lit_problems
+    tiny = CASE_BY_NAME["tau-tiny"]
+    reached = {"samples": 6144.0, "min_nv": 0.5}
+    params = SparkleParams(scale=1e-3)
+    assert lit_problems(tiny, params, reached, 0, 0) == []
+    assert "expected black" in lit_problems(tiny, params, reached, 3, 0)[0]
+    # At the paper's scale the same count predicts lit flakes: not a black case any more.
+    assert "meant to be black" in lit_problems(tiny, SparkleParams(), reached, 0, 0)[0]
+    lobe = CASE_BY_NAME["roughness-1e-6"]
+    assert "draws no sparkle" in lit_problems(lobe, params, reached, 0, 0)[0]
+    assert "draws no sparkle" in lit_problems(lobe, params, reached, 12, 0)[0]
+    assert lit_problems(lobe, params, reached, 12, 15) == []
+
+
+def test_the_lobe_cases_fail_when_they_miss_the_mirror_direction():
+    """The old roughness case (the paper's camera, the light above: H far from N in units
+    of 1e-6) draws nothing and misses its lobe: it must fail on both counts."""
+    from dataclasses import replace
+
+    from usdsparkle.render.renderer import Renderer
+    from usdsparkle.stiff_cases import plane_scene
+    old = replace(CASE_BY_NAME["roughness-1e-6"], fit=None,
+                  build=lambda p: plane_scene(p.replace(roughness_x=1e-6, roughness_y=1e-6)))
+    r = run_case(old, SparkleParams(), Renderer(96, 64), 96, 64)
+    assert not r.passed
+    assert "did not reach its regime: min_lobe_z" in r.why and "draws no sparkle" in r.why
+
+
+def test_zero_normals_face_the_camera_on_both_backends(results):
+    """Samples inside the strip of zero normals interpolate an exactly zero normal; both
+    backends turn it towards the camera (the reference once kept it zero: rel L1 0.063)."""
+    r = results["zero-length-normals"]
+    assert r.reached["min_normal_length"] == 0.0 and r.passed, r.why
+    z = results["zero-area-triangles"].reached
+    assert z["zero_area_triangles"] >= 3 and z["samples_beside_zero_area"] > 0
 
 
 # The extreme each named case exists for: its samples must reach it (stability.regime_problems).
 NAMED_REGIMES = {"grazing-view": "min_nv", "normal-incidence": "min_tt", "grazing-light": "min_nl",
                  "camera-on-surface": "min_dist", "camera-1e6m": "min_dist",
                  "degenerate-tangents": "min_tangent_ratio", "scaled-tangents": "max_tangent_length",
-                 "roughness-1e-6": "min_roughness"}
+                 "roughness-1e-4": "min_lobe_z", "roughness-1e-6": "min_lobe_z",
+                 "anisotropic-extreme": "min_lobe_z", "tau-tiny": "max_tau",
+                 "zero-area-triangles": "samples_beside_zero_area",
+                 "zero-length-normals": "min_normal_length", "far-origin-object": "min_origin_dist",
+                 "far-origin-world": "min_origin_dist", "tau-above-1": "max_tau",
+                 "huge-jitter": "max_jitter"}
+
+
+def test_every_case_but_the_plain_ones_names_a_regime():
+    plain = {"paper-defaults"}
+    assert set(NAMED_REGIMES) == {c.name for c in STIFF_CASES} - plain
 
 
 @pytest.mark.parametrize("name, extreme", sorted(NAMED_REGIMES.items()))

@@ -43,6 +43,8 @@ class CaseResult:
     quality: str = "paper"  # the multigrid quality mode the case ran with
     method: str = "multigrid"  # the sparkle method the case ran with (docs/methods.md)
     reached: dict = field(default_factory=dict)  # reached_extremes of the case's samples
+    lit_pixels: int = 0  # pixels where the GL sparkle is > 0
+    lit_pixels_reference: int = 0  # pixels where the reference's sparkle is > 0
 
     def as_json(self) -> dict:
         return asdict(self)
@@ -96,21 +98,38 @@ def reached_extremes(scene: Scene, visibility: dict[str, np.ndarray]) -> dict[st
     reference's sample points (the GL samples see the same points):
     min_nv (N.V), min_nl (N.L over lit samples and lights), min_tt (t.t of eq 8,
     t = Vdir - (Vdir.N) N), min_dist / max_dist (camera distance, metres), min_origin_dist
-    (|P|), min_tangent_ratio (|T - (T.N) N| / |T|, 0 for a zero T), min/max_tangent_length
-    and min_roughness (of the sparkle params). Empty when no sample sees a sparkle surface."""
+    (|P|), min_tangent_ratio (|T - (T.N) N| / |T|, 0 for a zero T), min/max_tangent_length,
+    min_normal_length (of the interpolated normal, before its guard), min_lobe_z (the half
+    vector's distance from N in roughness units, sqrt((H.T / a_x)^2 + (H.B / a_y)^2), over
+    lit samples and lights: <= 1 where the lobe's core is seen), min_roughness, max_tau and
+    max_jitter (the smaller of jitter and noise density; of the sparkle params), samples (their number), zero_area_triangles (of the drawn meshes) and
+    samples_beside_zero_area (samples on a triangle sharing a vertex with one). Empty when no
+    sample sees a sparkle surface."""
+    from .reference.ward import ROUGHNESS_MIN, tangent_frame
     C = np.asarray(scene.camera.position, np.float64)
     parts: dict[str, list[float]] = {}
 
     def note(name, values):
         values = np.asarray(values, np.float64)
         if values.size:
-            parts.setdefault(name, []).append(float(values.min() if name.startswith("min")
-                                                    else values.max()))
+            parts.setdefault(name, []).append(float(
+                values.min() if name.startswith("min") else values.max()
+                if name.startswith("max") else values.sum()))
     for index, item in enumerate(scene.meshes):
         params = effective_params(scene, item, None)
         geo = sample_geometry(scene, visibility, index) if params is not None else None
         if geo is None:
             continue
+        note("samples", [len(geo.P)])
+        note("min_normal_length", geo.normal_length)
+        tris = np.asarray(item.indices, np.int64).reshape(-1, 3)
+        corners = np.asarray(item.positions, np.float64)[tris]
+        area2 = np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0],
+                                        corners[:, 2] - corners[:, 0]), axis=-1)
+        flat = area2 == 0.0
+        note("zero_area_triangles", [int(flat.sum())])
+        beside = np.isin(tris, np.unique(tris[flat])).any(axis=1) & ~flat
+        note("samples_beside_zero_area", [int(beside[geo.triangle].sum())])
         rel = geo.P - C
         dist = np.linalg.norm(rel, axis=-1)
         vdir = rel / np.maximum(dist, 1e-300)[:, None]
@@ -120,10 +139,18 @@ def reached_extremes(scene: Scene, visibility: dict[str, np.ndarray]) -> dict[st
         t = vdir - vn[:, None] * n
         note("min_nv", -vn[has_n])
         note("min_tt", np.einsum("ij,ij->i", t, t)[has_n])
+        fn, ft, fb = tangent_frame(n, geo.T)
+        ax = max(params.roughness_x, ROUGHNESS_MIN)
+        ay = max(params.roughness_y, ROUGHNESS_MIN)
         for light in scene.lights:
             _, L = light_irradiance(light, geo.P, N=n, V=-vdir)
             nl = np.einsum("ij,ij->i", L, n)
+            lit = has_n & (nl > 0) & (vn < 0)
             note("min_nl", nl[has_n & (nl > 0)])
+            H = L - vdir
+            H /= np.maximum(np.linalg.norm(H, axis=-1), 1e-300)[:, None]
+            z = np.hypot(np.einsum("ij,ij->i", H, ft) / ax, np.einsum("ij,ij->i", H, fb) / ay)
+            note("min_lobe_z", z[lit])
         note("min_dist", dist)
         note("max_dist", dist)
         note("min_origin_dist", np.linalg.norm(geo.P, axis=-1))
@@ -135,7 +162,32 @@ def reached_extremes(scene: Scene, visibility: dict[str, np.ndarray]) -> dict[st
         note("min_tangent_length", t_len)
         note("max_tangent_length", t_len)
         note("min_roughness", [min(params.roughness_x, params.roughness_y)])
-    return {k: (min(v) if k.startswith("min") else max(v)) for k, v in sorted(parts.items())}
+        note("max_tau", [params.tau])
+        note("max_jitter", [min(params.jitter, params.noise_density)])
+    return {k: (min(v) if k.startswith("min") else max(v) if k.startswith("max") else sum(v))
+            for k, v in sorted(parts.items())}
+
+
+# A case expected to be black (StiffCase.expected_lit) must expect fewer lit evaluations
+# than this over its samples.
+BLACK_EXPECTED_MAX = 1e-3
+
+
+def lit_problems(case: StiffCase, params: SparkleParams, reached: dict, lit_gl: int,
+                 lit_ref: int) -> list[str]:
+    """Why the case's images are not lit (or black) where they should be (empty when they are)."""
+    expected = case.expected_lit(params, reached) if case.expected_lit is not None else None
+    if expected is None:
+        if lit_gl == 0 or lit_ref == 0:
+            return [f"draws no sparkle (GL {lit_gl}, reference {lit_ref} lit pixels): "
+                    "a black image tests nothing"]
+        return []
+    if expected >= BLACK_EXPECTED_MAX:
+        return [f"meant to be black but expects {expected:.3g} lit flake evaluations"]
+    if lit_gl or lit_ref:
+        return [f"expected black ({expected:.2g} lit flake evaluations expected), but GL lights "
+                f"{lit_gl} and the reference {lit_ref} pixels"]
+    return []
 
 
 def regime_problems(case: StiffCase, reached: dict[str, float]) -> list[str]:
@@ -167,6 +219,10 @@ def run_case(case: StiffCase, params: SparkleParams, renderer, width: int, heigh
     bound = sparkle_bound(scene, visibility, width, height)
     reached = reached_extremes(scene, visibility)
     problems = regime_problems(case, reached)
+    lit_gl = int(np.count_nonzero(np.nan_to_num(images["sparkle"]).max(axis=-1) > 0))
+    lit_ref = int(np.count_nonzero(np.nan_to_num(ref).max(axis=-1) > 0))
+    sparkle = next((m.sparkle for m in scene.materials.values() if m.sparkle is not None), params)
+    problems += lit_problems(case, sparkle, reached, lit_gl, lit_ref)
     if nan_count or inf_count:
         problems.append(f"{nan_count} NaN, {inf_count} Inf")
     if max_value > bound * (1 + 1e-3) + 1e-12:
@@ -185,7 +241,8 @@ def run_case(case: StiffCase, params: SparkleParams, renderer, width: int, heigh
             if rel > case.tolerance:
                 problems.append(f"GL vs reference relative L1 {rel:.4f} > {case.tolerance}")
     return CaseResult(case.name, nan_count, inf_count, max_value, rel, bound, onoff,
-                      passed=not problems, why="; ".join(problems), reached=reached)
+                      passed=not problems, why="; ".join(problems), reached=reached,
+                      lit_pixels=lit_gl, lit_pixels_reference=lit_ref)
 
 
 def run_all(params: SparkleParams, width: int = 96, height: int = 64,

@@ -39,6 +39,13 @@ class StiffCase:
     regime: tuple[tuple[str, str, float], ...] = ()
     # Adjusts the scene to the render size (e.g. puts a pixel centre on the optical axis).
     fit: Callable[[Scene, int, int], None] | None = None
+    # Where the case must draw sparkle: by default both backends light at least one pixel (a
+    # black image would agree with anything). A case meant to be black gives
+    # `expected_lit(params, reached) -> float | None`, the expected number of lit flake
+    # evaluations over its samples, derived analytically (None: not black for this method,
+    # e.g. a glint method that has no flakes of size tau); stability then requires that
+    # number to be negligible and both images to be black.
+    expected_lit: Callable[[SparkleParams, dict], float | None] | None = None
 
     def scene(self, params: SparkleParams, width: int, height: int) -> Scene:
         """The case's scene for `params`, fitted to a width x height render."""
@@ -112,12 +119,83 @@ def plane_scene(params: SparkleParams, *, eye=(0.0, 1.2, 2.0), target=(0.0, 0.0,
 
 
 def _zero_area_scene(params: SparkleParams) -> Scene:
-    """The plane plus triangles collapsed to a point, to a repeated edge, and one whose
-    vertex coincides with its neighbour (every triangle touching vertex 5 loses its area)."""
+    """The plane plus triangles collapsed to a point, to a repeated edge, and to a line, and
+    the vertex beside the centre moved onto the centre (the two triangles on that edge lose
+    their area; their neighbours, in view, share its vertices)."""
     positions, indices = grid_plane(4.0, 8)
-    positions[5] = positions[4]
-    degenerate = np.array([[0, 0, 0], [0, 1, 1], [3, 4, 5]], np.uint32)
+    centre = len(positions) // 2  # (0, 0, 0) of the 9 x 9 vertex grid
+    positions[centre + 1] = positions[centre]
+    degenerate = np.array([[centre, centre, centre], [centre, centre + 1, centre + 1],
+                           [centre - 1, centre, centre + 1]], np.uint32)
     return plane_scene(params, positions=positions, indices=np.concatenate([indices, degenerate]))
+
+
+def _zero_normals(positions: np.ndarray) -> np.ndarray:
+    """Every other vertex normal (0, 0, 0), and every normal of the strip -1 <= x <= -0.5 m
+    (in view): samples there interpolate an exactly zero normal."""
+    n_vert = len(positions)
+    zero = (np.arange(n_vert) % 2 == 0) | ((positions[:, 0] >= -1.0) & (positions[:, 0] <= -0.5))
+    return np.where(zero[:, None], np.zeros(3, np.float32), np.array([0.0, 1.0, 0.0], np.float32))
+
+
+# The narrow-lobe cases look straight down at a plane lit by a distant light straight down:
+# at the pixel on the optical axis H = N exactly, and `fit_lobe` sets the lens so that H moves
+# by LOBE_STEP alpha from one pixel to the next, so the lobe spans about 8 / LOBE_STEP pixels
+# whatever the render size. Flakes cover every point there (tau > max rho.rho = 3 (3/4)^2),
+# so the lobe alone shapes the image; the glint methods' densities are raised likewise.
+LOBE_STEP = 0.25
+LOBE_CENTRE = (0.0137, 0.0, 0.0291)  # metres, where the optical axis meets the plane
+TAU_EVERYWHERE = 1.75
+
+
+# The pixel footprint of the narrow-lobe cases is about alpha x alpha m^2 (2 m away, a pixel
+# spans 2 LOBE_STEP alpha rad): the glint methods get at least this many microfacets in it, so
+# that their images are not black by chance (p of a facet is up to r_m or 1).
+LOBE_FACETS_PER_PIXEL = 1.0e4
+
+
+def _lobe_scene(params: SparkleParams, ax: float, ay: float) -> Scene:
+    alpha = max(min(ax, ay), 1e-6)
+    size = max(float(params.size), TAU_EVERYWHERE * 75000.0 / float(params.scale) ** 2)
+    log_density = float(np.log(LOBE_FACETS_PER_PIXEL / alpha ** 2))
+    params = params.replace(
+        deliot_log_microfacet_density=max(params.deliot_log_microfacet_density, log_density),
+        zirr_log_microdetail_density=max(params.zirr_log_microdetail_density, log_density),
+        chermain_log_microfacet_density=max(params.chermain_log_microfacet_density, log_density))
+    # The plane covers the image (half width 3/4 h alpha at 2 m for h rows, aspect 3:2) up to
+    # 2600 rows and is small, so float32 interpolation of P - C moves the view far less than
+    # alpha.
+    # Off the origin: there wang2016's grid position (no r_s) is a lattice point exactly,
+    # and float32 and float64 would split the axis pixel between cells.
+    centre = np.array(LOBE_CENTRE)
+    positions, indices = grid_plane(4.0e3 * alpha, 8)
+    return plane_scene(params.replace(roughness_x=ax, roughness_y=ay, size=size),
+                       eye=tuple(centre + (0.0, 2.0, 0.0)), target=tuple(centre),
+                       light_pos=(0.0, 3.0, 0.0), light_kind="distant",
+                       positions=positions + centre, indices=indices)
+
+
+def fit_lobe(scene: Scene, width: int, height: int) -> None:
+    """Centre a pixel on the optical axis and choose the focal length so that the half vector
+    moves LOBE_STEP x the narrower roughness per pixel (half the ray's angle per pixel)."""
+    centre_a_pixel(scene, width, height)
+    params = scene.materials[MATERIAL].sparkle
+    alpha = max(min(params.roughness_x, params.roughness_y), 1e-6)
+    cam = scene.camera
+    cam.focal_length = float(cam.vertical_aperture) / (2.0 * LOBE_STEP * alpha * height)
+
+
+def _tau_tiny_lit(params: SparkleParams, reached: dict) -> float | None:
+    """Expected lit flake evaluations of tau-tiny: a flake lights a sample when rho.rho < tau;
+    eq 8 shrinks rho's view-tangent part by c = |Vdir.N| only, so dp must lie in an
+    ellipsoid of volume (4/3) pi tau^(3/2) / c of its unit cell, at most that fraction of
+    the evaluations (seeds x instances per sample). None for the glint methods (no tau)."""
+    from .peers.methods import GLINT_METHODS
+    if params.method in GLINT_METHODS:  # the hybrid's near parent is Deliot's glints
+        return None
+    per_eval = 4.0 / 3.0 * np.pi * params.tau ** 1.5 / max(reached.get("min_nv", 1.0), 1e-6)
+    evaluations = reached.get("samples", 0.0) * params.seed_count * params.grid_count
+    return float(per_eval * evaluations)
 
 
 def centre_a_pixel(scene: Scene, width: int, height: int) -> None:
@@ -135,6 +213,20 @@ def centre_a_pixel(scene: Scene, width: int, height: int) -> None:
 # (vertical field 1e-4 rad) puts those rays 1e-6 rad below it (0.8e-6 at 64 rows), on a plane
 # 2 to 130 m away; the light on the far side puts H near N there so the flakes are lit.
 GRAZING_FOCAL_LENGTH = 240.0
+
+
+# The grazing plane lies at this height in its own space: at height 0 the grid's y coordinate
+# p_y = p_s l P_y + p_v w_y would be the same at every LOD level, one layer of every cell, and
+# wang2016 (one seed, one grid) missed every flake there.
+GRAZING_HEIGHT = 0.37
+
+
+def _grazing_view_scene(params: SparkleParams) -> Scene:
+    y = GRAZING_HEIGHT
+    positions, indices = grid_plane(300.0, 8)
+    return plane_scene(params, eye=(0.0, y + 1.0e-4, 2.0), target=(0.0, y + 1.0e-4, -100.0),
+                       light_pos=(0.0, y + 20.0, -200.0), positions=positions + (0.0, y, 0.0),
+                       indices=indices, focal_length=GRAZING_FOCAL_LENGTH)
 
 
 def _scaled_tangents(n_vert: int) -> np.ndarray:
@@ -165,31 +257,34 @@ def _cases() -> list[StiffCase]:
                                         light_pos=(0.0, 3.0, 0.0)),
                   regime=(("min_tt", "<=", 1.0e-12),), fit=centre_a_pixel),
         StiffCase("grazing-view", "rays 1e-6 rad above the plane's horizon (N.V -> 0)",
-                  lambda p: plane_scene(p, eye=(0.0, 1.0e-4, 2.0), target=(0.0, 1.0e-4, -100.0),
-                                        size=300.0, light_pos=(0.0, 20.0, -200.0),
-                                        focal_length=GRAZING_FOCAL_LENGTH),
+                  _grazing_view_scene,
                   regime=(("min_nv", "<=", 1.0e-5),)),
         StiffCase("grazing-light", "light on the horizon (N.L -> 0, H.N -> -1 behind)",
                   lambda p: plane_scene(p, light_pos=(0.0, 1.0e-4, -3.0)),
                   regime=(("min_nl", "<=", 1.0e-4),)),
-        StiffCase("roughness-1e-4", "Ward lobe with a_x = a_y = 1e-4 (beta overflows, gamma underflows)",
-                  lambda p: plane_scene(p.replace(roughness_x=1e-4, roughness_y=1e-4)),
-                  regime=(("min_roughness", "<=", 1.0e-4),)),
-        StiffCase("roughness-1e-6", "a_x = a_y = 1e-6, the clamp of both backends",
-                  lambda p: plane_scene(p.replace(roughness_x=1e-6, roughness_y=1e-6)),
-                  regime=(("min_roughness", "<=", 1.0e-6),)),
-        StiffCase("anisotropic-extreme", "a_x = 1e-4, a_y = 1",
-                  lambda p: plane_scene(p.replace(roughness_x=1e-4, roughness_y=1.0)),
-                  regime=(("min_roughness", "<=", 1.0e-4),)),
+        StiffCase("roughness-1e-4", "Ward lobe with a_x = a_y = 1e-4 (beta overflows, gamma "
+                  "underflows), seen at the mirror direction",
+                  lambda p: _lobe_scene(p, 1e-4, 1e-4), fit=fit_lobe,
+                  regime=(("min_roughness", "<=", 1.0e-4), ("min_lobe_z", "<=", 0.5))),
+        StiffCase("roughness-1e-6", "a_x = a_y = 1e-6, the clamp of both backends, seen at "
+                  "the mirror direction",
+                  lambda p: _lobe_scene(p, 1e-6, 1e-6), fit=fit_lobe,
+                  regime=(("min_roughness", "<=", 1.0e-6), ("min_lobe_z", "<=", 0.5))),
+        StiffCase("anisotropic-extreme", "a_x = 1e-4, a_y = 1, seen at the mirror direction",
+                  lambda p: _lobe_scene(p, 1e-4, 1.0), fit=fit_lobe,
+                  regime=(("min_roughness", "<=", 1.0e-4), ("min_lobe_z", "<=", 0.5))),
         StiffCase("tau-above-1", "scale 300: tau = 1.2, every pixel sparkles",
-                  lambda p: plane_scene(p.replace(scale=300.0))),
-        StiffCase("tau-tiny", "scale 1e-3: flakes vanish",
-                  lambda p: plane_scene(p.replace(scale=1e-3))),
+                  lambda p: plane_scene(p.replace(scale=300.0, size=max(p.size, 1.0))),
+                  regime=(("max_tau", ">=", 1.0),)),
+        StiffCase("tau-tiny", "scale 1e-3: flakes vanish (tau = 1.3e-11: black by its "
+                  "expected lit count)",
+                  lambda p: plane_scene(p.replace(scale=1e-3)),
+                  regime=(("max_tau", "<=", 1.0e-9),), expected_lit=_tau_tiny_lit),
         # fract(p_n * eta) with p_n = 1e8 turns the last bits of eta into the answer: the
         # float32 shader and the float64 reference legitimately draw different flakes.
         StiffCase("huge-jitter", "jitter and noise density 1e8",
                   lambda p: plane_scene(p.replace(jitter=1e8, noise_density=1e8)),
-                  compare="statistics"),
+                  compare="statistics", regime=(("max_jitter", ">=", 1e8),)),
         StiffCase("far-origin-object", "scene 1e5 m from the origin, object-space grid",
                   lambda p: plane_scene(p.replace(space="object"), offset=(1.0e5, 0.0, 1.0e5)),
                   regime=(("min_origin_dist", ">=", 1.0e5),)),
@@ -210,11 +305,11 @@ def _cases() -> list[StiffCase]:
                   regime=(("max_tangent_length", "<=", 1.0e-2),
                           ("min_tangent_ratio", "<=", 1.0e-3))),
         StiffCase("zero-area-triangles", "triangles collapsed to a line and to a point",
-                  _zero_area_scene),
-        StiffCase("zero-length-normals", "every other normal is (0, 0, 0)",
-                  lambda p: plane_scene(p, normals=np.where(
-                      (np.arange(n_vert) % 2 == 0)[:, None],
-                      np.zeros(3, np.float32), np.array([0.0, 1.0, 0.0], np.float32)))),
+                  _zero_area_scene,
+                  regime=(("zero_area_triangles", ">=", 1), ("samples_beside_zero_area", ">=", 1))),
+        StiffCase("zero-length-normals", "every other normal (0, 0, 0), and a strip of them",
+                  lambda p: plane_scene(p, normals=_zero_normals(grid_plane(4.0, 8)[0])),
+                  regime=(("min_normal_length", "<=", 0.0),)),
     ]
 
 

@@ -34,12 +34,14 @@ class SampleGeometry:
     item: np.ndarray  # (S,) index into scene.meshes
     instance: np.ndarray  # (S,) instance index
     P: np.ndarray  # (S, 3) world position, metres
-    N: np.ndarray  # (S, 3) world normal (unit, zero where the mesh normal was zero)
+    N: np.ndarray  # (S, 3) world normal (unit; towards the camera where the mesh normal is zero)
     T: np.ndarray  # (S, 3) world tangent
     # Footprint axes (S, 3), world metres: GLSL's fine derivatives dP/dx, dP/dy of the position
     # (footprint.py), the quality modes' pixel footprint.
     dPdx: np.ndarray | None = None
     dPdy: np.ndarray | None = None
+    normal_length: np.ndarray | None = None  # (S,) |interpolated world normal| before the guard
+    triangle: np.ndarray | None = None  # (S,) triangle index into the item's indices
 
 
 def effective_params(scene: Scene, item: MeshItem, method_override: str | None
@@ -144,7 +146,11 @@ def sample_geometry(scene: Scene, visibility: dict[str, np.ndarray], item_index:
     t_local = sum(bary[:, k:k + 1] * tangents[tri[:, k]] for k in range(3))
     linear = world[:, :3, :3]
     normal_matrix = np.linalg.inv(linear).transpose(0, 2, 1)
-    N = _unit(np.einsum("sij,sj->si", normal_matrix, n_local))
+    n_world = np.einsum("sij,sj->si", normal_matrix, n_local)
+    normal_length = np.linalg.norm(n_world, axis=-1)
+    # A (near) zero-length normal faces the camera, as the shader's
+    # safeNormalize(v_normal, V) (|n|^2 <= 1e-30): docs/model.md "Guards".
+    N = np.where((normal_length ** 2 > 1e-30)[:, None], _unit(n_world), -dirs)
     if item.double_sided:
         # Two-sided surfaces are shaded from the side the camera sees.
         facing = np.einsum("ij,ij->i", N, scene.camera.position - P)
@@ -154,7 +160,8 @@ def sample_geometry(scene: Scene, visibility: dict[str, np.ndarray], item_index:
     hits = [plane_hits(*rays_through(scene.camera, w, h, c, r), *corners, P)
             for c, r in ((x_lo, rows), (x_hi, rows), (cols, y_lo), (cols, y_hi))]
     return SampleGeometry(rows, cols, np.full(len(rows), item_index), inst, P, N, T,
-                          dPdx=hits[1] - hits[0], dPdy=hits[3] - hits[2])
+                          dPdx=hits[1] - hits[0], dPdy=hits[3] - hits[2],
+                          normal_length=normal_length, triangle=visibility["triangle"][rows, cols])
 
 
 def reference_sparkle(scene: Scene, width: int, height: int, ssaa: int = 1, *,
