@@ -1,7 +1,8 @@
 // UsdLux lights as docs/model.md defines their irradiance E at P (on a plane facing the light).
 // Lights are sorted by kind: [sphere+point | distant | rect | disk | dome], N_<KIND> each.
 // Three vec4 per light (packed by usdsparkle/render/lights.py):
-//   [0] xyz: camera-relative position (metres), w: lower bound of d^2 (r^2, or A/pi)
+//   [0] xyz: camera-relative position (metres), w: lower bound of d^2 (r^2, or A/pi);
+//       a dome's w is 1 when it is the textured dome (environment.glsl), else 0
 //   [1] rgb: Le * pi r^2 (sphere, point), Le * A (rect, disk), Le * solid-angle factor
 //            (distant), Le (dome)
 //   [2] xyz: the light's emitting axis (its -Z), world space, unit; w: reach^2 (metres^2),
@@ -47,3 +48,4 @@ void distantLight(int i, out vec3 L, out vec3 E) {
 }
 
 vec3 domeRadiance(int i) { return u_lights[3 * i + 1].rgb; }
+bool domeTextured(int i) { return u_lights[3 * i].w > 0.5; }

@@ -7,6 +7,9 @@
 #include "textures.glsl"
 #include "brdf.glsl"
 #include "lights.glsl"
+#if WITH_ENV_MAP
+#include "environment.glsl"
+#endif
 #if WITH_SPARKLE
 #if WITH_COLOR_VARIATION
 #include "pcg.glsl"
@@ -258,7 +261,17 @@ void main() {
     }
     for (int i = DOME_BEGIN; i < DOME_BEGIN + N_DOME; ++i) {
         vec3 Le = domeRadiance(i);
+#if WITH_ENV_MAP
+        if (ENV_MAP != 0 && domeTextured(i)) {
+            shadeEnvironment(surf, N, V, Le, color, specular);
+            // The sparkle's mirror-direction light sees the texture there (level 0).
+            Le *= envRadiance(reflect(-V, N), 0.0);
+        } else {
+            shadeDome(surf, N, V, Le, color, specular);
+        }
+#else
         shadeDome(surf, N, V, Le, color, specular);
+#endif
 #if WITH_SPARKLE
         // For the sparkle a dome is one light from the mirror direction with E = Le pi.
         if (SPARKLE != 0) wardSum += sparkleWard(N, T, B, V, reflect(-V, N)) * (Le * PI);

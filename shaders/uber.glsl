@@ -7,6 +7,7 @@ uniform int u_nDistant;
 uniform int u_nRect;
 uniform int u_nDisk;
 uniform int u_nDome;
+uniform int u_envMapOn;      // a textured dome (environment.glsl)
 uniform int u_anisotropic;
 uniform int u_jitterOn;
 uniform int u_colorVariationOn;

@@ -10,9 +10,11 @@ irradiance on a plane facing the light, and `L` (..., 3), the unit vector toward
   `E = Le A max(0, cos theta_e) / max(d^2, A / pi)`, cos theta_e = direction . (-L).
 - distant (angular diameter theta): `E = Le 2 pi (1 - cos(theta/2))` (evaluated as
   4 pi sin^2(theta/4) for precision), `E = Le` for theta = 0; L = -direction.
-- dome: a light from the mirror direction `L = reflect(-V, N) = 2 (N.V) N - V`, `E = Le pi`.
-A point at the light's centre (d = 0) gets L = 0, hence no sparkle (N.L = 0). `range` and a
-dome's texture are ignored: culling by range is an optimisation of the renderer.
+- dome: a light from the mirror direction `L = reflect(-V, N) = 2 (N.V) N - V`, `E = Le pi`;
+  a textured dome multiplies Le by its texture in that direction (level 0 of the map that
+  scene/environment.py builds, bilinear, in the dome's frame), as the shader does.
+A point at the light's centre (d = 0) gets L = 0, hence no sparkle (N.L = 0). `range` is
+ignored: culling by range is an optimisation of the renderer.
 """
 from __future__ import annotations
 
@@ -20,6 +22,7 @@ import math
 
 import numpy as np
 
+from ..scene.environment import environment_map, sample
 from ..scene.types import LightData
 from .vec import as_vectors, dot, safe_normalize
 
@@ -68,6 +71,14 @@ def light_irradiance(light: LightData, P: np.ndarray, *, N: np.ndarray | None = 
         n, v = np.broadcast_arrays(n, v)
         mirror = 2.0 * dot(n, v)[..., None] * n - v
         shape = np.broadcast_shapes(P.shape, mirror.shape)
-        return np.broadcast_to(math.pi * le, shape).copy(), np.broadcast_to(mirror, shape).copy()
+        mirror = np.broadcast_to(mirror, shape).copy()
+        if light.texture_file:
+            env = environment_map(light.texture_file)
+            frame = np.stack([np.asarray(light.axis_u, np.float64),
+                              np.asarray(light.axis_v, np.float64),
+                              -np.asarray(light.direction, np.float64)], axis=1)
+            texture = sample(env.radiance[0], mirror @ frame)  # frame^T m, row vectors
+            return math.pi * le * texture, mirror
+        return np.broadcast_to(math.pi * le, shape).copy(), mirror
     raise ValueError(f"{light.prim_path}: unknown light kind {kind!r} "
                      f"(expected one of {', '.join(LIGHT_KINDS)})")

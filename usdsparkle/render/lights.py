@@ -179,8 +179,9 @@ def pack_lights(lights: list[LightData], camera_position: np.ndarray,
             elif group == "distant":
                 theta = math.radians(float(light.angle))
                 power = le * (2.0 * math.pi * (1.0 - math.cos(theta / 2.0)) if theta > 0 else 1.0)
-            else:  # dome
+            else:  # dome; row 0's w flags the textured dome (shaders/environment.glsl)
                 power = le
+                floor_d2 = 1.0 if light.texture_file else 0.0
             rows += [[*rel, floor_d2], [*power, 0.0], [*axis, reach2]]
     counts = tuple(len(by_group[g]) for g in LIGHT_GROUPS)
     data = np.asarray(rows, dtype=np.float32).reshape(-1, 4) if rows else np.zeros((0, 4), np.float32)

@@ -85,23 +85,29 @@ def _set(program: moderngl.Program, name: str, value, dtype: str = "f4") -> None
     uniform.write(arr[: uniform.array_length * uniform.dimension].tobytes())
 
 
-def light_data(counts: tuple[int, ...], packed: np.ndarray) -> tuple[list[dict], np.ndarray]:
+def light_data(counts: tuple[int, ...], packed: np.ndarray
+               ) -> tuple[list[dict], np.ndarray, np.ndarray | None]:
     """The renderer's packed lights (lights.py) as MaterialX LightData entries (at most
-    MAX_MTLX_LIGHTS, in the packed order) and the summed radiance of the dome lights."""
+    MAX_MTLX_LIGHTS, in the packed order), the summed radiance of the uniform domes, and the
+    radiance scale of the textured dome (None without one)."""
     entries: list[dict] = []
     dome = np.zeros(3)
+    textured = None
     index = 0
     for group, count in zip(LIGHT_GROUPS, counts):
         for _ in range(count):
             row0, row1, row2 = packed[3 * index: 3 * index + 3]
             index += 1
             if group == "dome":
-                dome += row1[:3]
+                if row0[3] > 0.5:  # the textured dome (lights.py packs the flag)
+                    textured = np.asarray(row1[:3], np.float64)
+                else:
+                    dome += row1[:3]
                 continue
             entries.append({"type": _GROUP_TYPE[group], "position": row0[:3],
                             "direction": row2[:3], "color": row1[:3], "intensity": 1.0,
                             "decay_rate": float(row0[3])})
-    return entries[:MAX_MTLX_LIGHTS], dome
+    return entries[:MAX_MTLX_LIGHTS], dome, textured
 
 
 def object_from_world(item) -> np.ndarray:
@@ -130,9 +136,10 @@ def set_lights(program: moderngl.Program, entries: list[dict]) -> None:
 
 
 class EnvironmentMaps:
-    """MaterialX's prefiltered environment maps for a uniform dome: 1x1 textures holding the
-    dome's radiance (a constant environment prefilters to itself; its irradiance map, which
-    MaterialX stores as radiance convolved with the cosine lobe over pi, is the same constant)."""
+    """MaterialX's prefiltered environment maps. Uniform domes: 1x1 textures holding the
+    domes' radiance (a constant environment prefilters to itself; its irradiance map, which
+    MaterialX stores as radiance convolved with the cosine lobe over pi, is the same constant).
+    A textured dome: the maps of render/environment.py (MaterialXEnvironment)."""
 
     def __init__(self, ctx: moderngl.Context):
         self.ctx = ctx
@@ -148,17 +155,24 @@ class EnvironmentMaps:
             self._textures[key] = tex
         return tex
 
-    def bind(self, program: moderngl.Program, dome_radiance) -> None:
-        tex = self.constant(dome_radiance)
-        for name, unit in (("u_envRadiance", ENV_RADIANCE_UNIT),
-                           ("u_envIrradiance", ENV_IRRADIANCE_UNIT)):
+    def bind(self, program: moderngl.Program, dome_radiance, textured=None) -> None:
+        """Bind the environment of a draw: `dome_radiance` of the uniform domes alone, or with
+        `textured` = (radiance map, irradiance map, levels, MaterialX's env matrix) of the
+        textured dome, its scale and the uniform domes already in the maps."""
+        if textured is None:
+            radiance = irradiance = self.constant(dome_radiance)
+            levels, matrix = 1, np.eye(4)
+        else:
+            radiance, irradiance, levels, matrix = textured
+        for name, unit, tex in (("u_envRadiance", ENV_RADIANCE_UNIT, radiance),
+                                ("u_envIrradiance", ENV_IRRADIANCE_UNIT, irradiance)):
             uniform = program.get(name, None)
             if uniform is not None:
                 tex.use(unit)
                 uniform.value = unit
         _set(program, "u_envLightIntensity", 1.0)
-        _set(program, "u_envRadianceMips", 1, "i4")
-        _set(program, "u_envMatrix", np.eye(4))
+        _set(program, "u_envRadianceMips", levels, "i4")
+        _set(program, "u_envMatrix", np.asarray(matrix, np.float64).T)
 
     def release(self) -> None:
         for tex in self._textures.values():

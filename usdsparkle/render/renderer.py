@@ -15,6 +15,7 @@ together are exactly the image `render` gives, pixel for pixel.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import time
@@ -29,6 +30,8 @@ from ..peers.uniforms import footprint_uniforms, glint_uniforms, hybrid_uniforms
 from ..scene.types import MaterialData, MeshItem, Scene
 from .camera import clip_range, projection, view_rotation
 from .context import gl_context
+from .environment import (MATERIALX_FROM_DOME, EnvironmentTextures, MaterialXEnvironment,
+                          dome_from_world, textured_dome)
 from .gpu_mesh import GpuMesh, GpuMeshCache
 from .lights import (LIGHT_CUTOFF, cull_lights, default_camera_light, light_cutoff_problem,
                      light_group, light_reaches, pack_lights, pad_lights, padded_counts,
@@ -51,6 +54,8 @@ MIN_SPARKLE_ROUGHNESS = 1e-6  # Ward a_x, a_y are clamped to this (finite 1/a)
 SPARKLE_LEVELS = 96
 NOISE_UNIT = 15             # texture unit of the noise texture; inputs use units 0..9
 DICTIONARY_UNIT = 14        # texture unit of the chermain2020 dictionary
+ENV_RADIANCE_UNIT = 10      # a textured dome's prefiltered radiance and irradiance maps
+ENV_IRRADIANCE_UNIT = 11
 
 # UsdPreviewSurface fallbacks (spec) for inputs a MaterialData leaves out.
 PREVIEW_FALLBACKS: dict[str, object] = {
@@ -96,6 +101,7 @@ class _Draw:
     mtlx: MtlxProgram | None = None    # MaterialX surface program; `key` is then the additive
     mtlx_pass: bool = False            # sparkle/AOV pass drawn after it (when mtlx_pass)
     light_count: int = 0               # lights in `lights` (the rest is null padding)
+    environment: tuple | None = None   # (textured dome LightData, GpuEnvironment)
 
 
 # Debug check (the test suite turns it on through this variable, tests/conftest.py): after a
@@ -225,9 +231,12 @@ class Renderer:
             self.textures = TextureCache(self.ctx)
             self.mtlx_programs = MtlxPrograms(self.ctx)
             self.environment = EnvironmentMaps(self.ctx)
+            self.env_textures = EnvironmentTextures(self.ctx)
+            self.mtlx_environment = MaterialXEnvironment(self.ctx)
         else:
             self.programs, self.meshes, self.textures = share.programs, share.meshes, share.textures
             self.mtlx_programs, self.environment = share.mtlx_programs, share.environment
+            self.env_textures, self.mtlx_environment = share.env_textures, share.mtlx_environment
         # MaterialX materials: MaterialXGenGlsl programs (not in the uber mode, which draws
         # every material with one program), else their UsdPreviewSurface mapping.
         self.materialx = bool(materialx) and not self.uber
@@ -321,6 +330,8 @@ class Renderer:
             return  # the caches are the owner's to release
         self.mtlx_programs.release()
         self.environment.release()
+        self.env_textures.release()
+        self.mtlx_environment.release()
         self.meshes.release()
         self.textures.release()
         self.programs.release()
@@ -448,6 +459,7 @@ class Renderer:
         """CPU work of a frame: per item its variant, culled lights and instance matrices."""
         warnings: list[str] = []
         lights = list(scene.lights) or [default_camera_light(scene)]
+        lights, environment = self._environment(lights, warnings)
         cam = scene.camera.position
         draws = []
         self.meshes.begin_frame()
@@ -509,6 +521,7 @@ class Renderer:
                 # Object-space sparkle on a skinned mesh: the grid on the rest pose.
                 rest_positions=rest,
                 noise=self.noise, cutout=cutout, aovs=aovs_on, sparkle_only=mtlx is not None,
+                environment=environment is not None,
                 **sparkle_variant_fields(sparkle, method) if sparkle else {},
             )
             if key.sparkle and not key.jitter:
@@ -519,11 +532,25 @@ class Renderer:
             draws.append(_Draw(item, mesh, key, material, sparkle, packed, values, textures,
                                blended, float(np.linalg.norm(centre - cam)), (lo, hi), layout,
                                mtlx=mtlx, mtlx_pass=mtlx is not None and (aovs_on or key.sparkle),
-                               light_count=len(culled)))
+                               light_count=len(culled), environment=environment))
         opaque = [d for d in draws if not d.blended]
         blended = sorted((d for d in draws if d.blended), key=lambda d: -d.sort_distance)
         self.stats.warnings = warnings
         return opaque + blended
+
+    def _environment(self, lights: list, warnings: list[str]) -> tuple[list, tuple | None]:
+        """The textured dome's GPU maps ((light, GpuEnvironment), or None without one). A
+        texture that cannot be read leaves its dome uniform, with a warning."""
+        light = textured_dome(lights)
+        if light is None:
+            return lights, None
+        try:
+            return lights, (light, self.env_textures.get(light.texture_file))
+        except OSError as exc:
+            warnings.append(f"{light.prim_path}.inputs:texture:file: unreadable ({exc}); "
+                            "uniform dome used")
+            plain = dataclasses.replace(light, texture_file=None)
+            return [plain if x is light else x for x in lights], None
 
     def _mtlx_program(self, material: MaterialData | None, warnings: list[str]
                       ) -> MtlxProgram | None:
@@ -558,9 +585,16 @@ class Renderer:
         # MaterialX's object-space view direction multiplies P - C by this matrix: the
         # world-to-object linear map (of the first instance; instances share the network).
         _write(program, "u_worldInverseTransposeMatrix", object_from_world(d.item).T)
-        entries, dome = light_data(d.key.lights, d.lights)
+        entries, dome, scale = light_data(d.key.lights, d.lights)
         set_lights(program, entries)
-        self.environment.bind(program, dome)
+        textured = None
+        if scale is not None and d.environment is not None:
+            light, env = d.environment
+            radiance, irradiance = self.mtlx_environment.get(env, scale, dome)
+            matrix = np.eye(4)
+            matrix[:3, :3] = MATERIALX_FROM_DOME @ dome_from_world(light)
+            textured = (radiance, irradiance, env.levels, matrix)
+        self.environment.bind(program, dome, textured)
         bind_images(d.mtlx, d.material.mtlx, self.textures, self.environment,
                     self.stats.warnings, d.material.path)
         ctx.disable(moderngl.BLEND)
@@ -697,7 +731,26 @@ class Renderer:
             _write(program, f"u_{name}", float(v[name]))
         _write(program, "u_useSpecularWorkflow", int(bool(v["useSpecularWorkflow"])), "i4")
         self._bind_textures(program, d)
+        if key.environment or self.uber:
+            self._bind_environment(program, d)
         self._set_sparkle_uniforms(program, d.sparkle, key)
+
+    def _bind_environment(self, program: moderngl.Program, d: _Draw) -> None:
+        """The textured dome's maps (shaders/environment.glsl); the uber program without one
+        switches the lookups off."""
+        if self.uber:
+            _write(program, "u_envMapOn", int(d.environment is not None), "i4")
+        _written.setdefault(program.glo, set()).update(("u_envRadiance", "u_envIrradiance"))
+        if d.environment is None:
+            return
+        light, env = d.environment
+        for name, unit, tex in (("u_envRadiance", ENV_RADIANCE_UNIT, env.radiance),
+                                ("u_envIrradiance", ENV_IRRADIANCE_UNIT, env.irradiance)):
+            if program.get(name, None) is not None:
+                tex.use(unit)
+                program[name].value = unit
+        _write(program, "u_envFromWorld", dome_from_world(light).T)
+        _write(program, "u_envLevels", float(env.levels))
 
     def _bind_textures(self, program: moderngl.Program, d: _Draw) -> None:
         n = len(TEXTURE_INPUTS)

@@ -63,6 +63,7 @@ class VariantKey:
     cutout: bool = False                          # opacityThreshold > 0: discard
     aovs: bool = False                            # sparkle/normal/depth targets written
     sparkle_only: bool = False                    # additive sparkle + AOV pass over MaterialX
+    environment: bool = False                     # a textured dome (shaders/environment.glsl)
     uber: bool = False
 
     @property
@@ -105,6 +106,7 @@ class VariantKey:
             "PV_SLOTS": slot_count(self.primvars),
             "WITH_TANGENTS": int(self.tangents),
             "WITH_AOVS": int(self.aovs),
+            "WITH_ENV_MAP": int(self.uber or self.environment),
             "SPARKLE_ONLY": int(self.sparkle_only and not self.uber),
             "WITH_GLINTS": int(self.glints),
             "GLINT_DELIOT": int(self.method in ("deliot2023", "hybrid")),
@@ -130,6 +132,7 @@ class VariantKey:
                 "QUALITY_FOOTPRINT": "u_qualityFootprint", "QUALITY_SMOOTHLOD": "u_qualitySmoothLod",
                 "CUTOUT": "u_cutoutOn", "VERTEX_COLORS": "u_vertexColorsOn",
                 "STRETCH": "u_stretchOn", "WANG_VIEW": "u_wangViewOn", "UNLIT": "u_unlitOn",
+                "ENV_MAP": "u_envMapOn",
             })
             for i, name in enumerate(TEXTURE_INPUTS):
                 d[f"USE_TEX_{name.upper()}"] = f"u_useTex[{i}]"
@@ -144,7 +147,7 @@ class VariantKey:
             "SPACE_WORLD": int(self.space == "world"), "NORMAL_MAP": int(self.normal_map),
             "CUTOUT": int(self.cutout), "VERTEX_COLORS": int(self.vertex_colors),
             "STRETCH": int(self.stretch), "WANG_VIEW": int(self.wang_view),
-            "UNLIT": int(self.unlit),
+            "UNLIT": int(self.unlit), "ENV_MAP": int(self.environment),
             "QUALITY_FOOTPRINT": int(self.quality in ("footprint", "filtered")),
             "QUALITY_SMOOTHLOD": int(self.quality in ("smoothlod", "filtered")),
             "QUALITY_SKIP_ZERO_WEIGHT": int(self.zero_weight_skip),

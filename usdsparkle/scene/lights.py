@@ -242,16 +242,73 @@ def read_light(prim: Usd.Prim, world: np.ndarray, tc: Usd.TimeCode, mpu: float
         out = LightData(kind="sphere", radiance=_rgb(le), radius=equivalent,
                         range=max(equivalent, _range(le, 2.0 * radius * length)), **data)
     else:  # DomeLight, DomeLight_1
-        texture_attr = prim.GetAttribute("inputs:texture:file")
-        texture = texture_attr.Get(tc) if texture_attr else None
-        texture_file = None
-        if isinstance(texture, Sdf.AssetPath) and texture.path:
-            texture_file = texture.resolvedPath or None
-            if texture_file is None:
-                warnings.append(f"{path}.inputs:texture:file: @{texture.path}@ not found; "
-                                f"uniform dome used")
-        out = LightData(kind="dome", radiance=_rgb(le), texture_file=texture_file, **data)
+        texture_file = _dome_texture(prim, path, tc, warnings)
+        frame = dome_frame(prim, world, tc)
+        out = LightData(kind="dome", radiance=_rgb(le), texture_file=texture_file,
+                        prim_path=path, position=position,
+                        direction=_unit(-frame[:, 2]), axis_u=_unit(frame[:, 0]),
+                        axis_v=_unit(frame[:, 1]))
     return out, warnings
+
+
+# Rotation from a DomeLight_1's pole axis to its prim's frame: "Z" turns the dome's +Y pole
+# onto +Z (a +90 degree turn about X); "Y" is the identity. "scene" follows the stage's up axis.
+_POLE_Z = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+
+
+def dome_frame(prim: Usd.Prim, world: np.ndarray, tc: Usd.TimeCode) -> np.ndarray:
+    """(3, 3) world-from-dome rotation, columns = the dome's X, Y (its pole) and Z axes in
+    world space: the prim's rotation (scale and shear removed) after DomeLight_1's pole axis.
+    The latlong texture is laid out in this frame (scene/environment.py)."""
+    m = np.asarray(world, dtype=np.float64)[:3, :3]
+    try:
+        u, _, vt = np.linalg.svd(m)
+        rotation = u @ vt
+        if np.linalg.det(rotation) < 0:  # a mirroring transform: keep a proper rotation
+            rotation = u @ np.diag([1.0, 1.0, -1.0]) @ vt
+    except np.linalg.LinAlgError:
+        rotation = np.eye(3)
+    if not np.all(np.isfinite(rotation)):
+        rotation = np.eye(3)
+    if prim.GetTypeName() == "DomeLight_1":
+        pole_attr = prim.GetAttribute("poleAxis")
+        pole = str(pole_attr.Get(tc)) if pole_attr and pole_attr.HasValue() else "scene"
+        if pole == "scene":
+            from pxr import UsdGeom
+            pole = str(UsdGeom.GetStageUpAxis(prim.GetStage()))
+        if pole == "Z":
+            rotation = rotation @ _POLE_Z
+    return rotation
+
+
+DOME_TEXTURE_FORMATS = ("automatic", "latlong")
+
+
+def _dome_texture(prim: Usd.Prim, path: str, tc: Usd.TimeCode, warnings: list[str]
+                  ) -> str | None:
+    """The resolved latlong texture of a dome (None: a uniform dome), with a warning for a
+    texture that is missing, unreadable, not 2:1, or in a format the renderer does not draw."""
+    from .environment import latlong_problem
+    texture_attr = prim.GetAttribute("inputs:texture:file")
+    texture = texture_attr.Get(tc) if texture_attr else None
+    if not (isinstance(texture, Sdf.AssetPath) and texture.path):
+        return None
+    resolved = texture.resolvedPath or None
+    if resolved is None:
+        warnings.append(f"{path}.inputs:texture:file: @{texture.path}@ not found; "
+                        f"uniform dome used")
+        return None
+    format_attr = prim.GetAttribute("inputs:texture:format")
+    fmt = str(format_attr.Get(tc)) if format_attr and format_attr.HasValue() else "automatic"
+    if fmt not in DOME_TEXTURE_FORMATS:
+        warnings.append(f"{path}.inputs:texture:format: {fmt!r} is not drawn (only latlong "
+                        f"and automatic); uniform dome used")
+        return None
+    problem = latlong_problem(resolved)
+    if problem is not None:
+        warnings.append(f"{path}.inputs:texture:file: {problem}; uniform dome used")
+        return None
+    return resolved
 
 
 def _rgb(le: np.ndarray) -> tuple[float, float, float]:

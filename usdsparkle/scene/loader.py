@@ -7,6 +7,8 @@ points, lights, camera and material values.
 """
 from __future__ import annotations
 
+import dataclasses
+
 import math
 import os
 from dataclasses import dataclass, field
@@ -221,6 +223,7 @@ class StageScene:
                 warnings.extend(more)
                 if data is not None:
                     lights.append(data)
+        lights = _one_textured_dome(lights, warnings)
 
         lo, hi = _bounds(meshes)
         if self._camera_prim is not None:
@@ -492,6 +495,22 @@ def _meters_per_unit(stage: Usd.Stage, source: str) -> float:
         raise SceneError(f"metersPerUnit must be a positive number, got {mpu:g}", file=source,
                          attribute="metersPerUnit")
     return mpu
+
+
+def _one_textured_dome(lights: list[LightData], warnings: list[str]) -> list[LightData]:
+    """The renderer lights a scene with one environment map: domes after the first textured
+    one keep their uniform radiance (with a warning)."""
+    out, seen = [], None
+    for light in lights:
+        if light.kind == "dome" and light.texture_file:
+            if seen is None:
+                seen = light.prim_path
+            else:
+                warnings.append(f"{light.prim_path}: only one textured dome is drawn "
+                                f"({seen}); this one is drawn uniform")
+                light = dataclasses.replace(light, texture_file=None)
+        out.append(light)
+    return out
 
 
 def _bounds(meshes: list[MeshItem]) -> tuple[np.ndarray, np.ndarray]:
