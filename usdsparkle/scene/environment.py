@@ -267,8 +267,9 @@ def read_latlong(path: str) -> np.ndarray:
 
 
 def latlong_problem(path: str) -> str | None:
-    """Why `path` is not usable as a latlong dome texture (None when it is): unreadable,
-    or not the 2:1 width:height of a latitude-longitude image. Reads the header only."""
+    """Why `path` is not usable as a latlong dome texture (None when it is): unreadable (its
+    pixels are read, once per file version), holding Inf/NaN, or not the 2:1 width:height of
+    a latitude-longitude image. The loader asks, so validate reports what render would."""
     inp = oiio.ImageInput.open(path)
     if inp is None:
         return f"{path}: {oiio.geterror() or 'not an image OpenImageIO can read'}"
@@ -277,18 +278,31 @@ def latlong_problem(path: str) -> str | None:
     if spec.width != 2 * spec.height:
         return (f"{path}: {spec.width}x{spec.height} is not a latitude-longitude image "
                 f"(width must be twice the height)")
+    try:
+        _base(*_version(path))
+    except EnvironmentError as exc:
+        return str(exc)
     return None
 
 
-@functools.lru_cache(maxsize=8)
-def _cached(path: str, size: int, mtime_ns: int) -> EnvironmentMap:
-    return build_environment(read_latlong(path), path)
-
-
-def environment_map(path: str) -> EnvironmentMap:
-    """The EnvironmentMap of a latlong image file, computed once per file version."""
+def _version(path: str) -> tuple[str, int, int]:
     try:
         st = os.stat(path)
     except OSError as exc:
         raise EnvironmentError(f"{path}: {exc.strerror}") from None
-    return _cached(os.path.realpath(path), st.st_size, st.st_mtime_ns)
+    return os.path.realpath(path), st.st_size, st.st_mtime_ns
+
+
+@functools.lru_cache(maxsize=8)
+def _base(path: str, size: int, mtime_ns: int) -> np.ndarray:
+    return read_latlong(path)
+
+
+@functools.lru_cache(maxsize=8)
+def _cached(path: str, size: int, mtime_ns: int) -> EnvironmentMap:
+    return build_environment(_base(path, size, mtime_ns), path)
+
+
+def environment_map(path: str) -> EnvironmentMap:
+    """The EnvironmentMap of a latlong image file, computed once per file version."""
+    return _cached(*_version(path))
