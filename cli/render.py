@@ -255,7 +255,7 @@ def _render_here(work: list, total: int) -> tuple[list, list]:
     """The single in-process render, frame by frame, job after job (one renderer per
     resolution and settings, shared by the jobs that agree on them)."""
     from usdsparkle.batch import (FrameDone, FrameError, FrameFailed, make_renderer, render_frame,
-                                  shading_notes)
+                                  render_size_problem, shading_notes)
     from usdsparkle.render.context import GLUnavailable
 
     renderers: dict[tuple, object] = {}
@@ -268,8 +268,9 @@ def _render_here(work: list, total: int) -> tuple[list, list]:
             except GLUnavailable as exc:
                 raise ProblemsFound(str(exc)) from None
             renderer = renderers[job.renderer_key()]
-            render_checks.check_size(renderer.ctx, job.width, job.height, min(job.ssaa, 8),
-                                     1 if job.aovs == ("beauty",) else 4)
+            too_large = render_size_problem(job, renderer)
+            if too_large:
+                raise InputError(too_large)
             for time, path in todo:
                 try:
                     ms = render_frame(job, stage_scene, renderer, time, path)

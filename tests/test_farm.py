@@ -4,6 +4,7 @@ while the others are written, a worker killed mid-range loses no frame, and each
 a scene once for all its chunks."""
 from __future__ import annotations
 
+import dataclasses
 import os
 import re
 import signal
@@ -12,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import OpenImageIO as oiio
 import pytest
+import distributed
 from distributed import Client, LocalCluster
 
 from usdsparkle import farm
@@ -167,3 +169,68 @@ def test_a_worker_killed_mid_range_loses_no_frame(client, stage_file, tmp_path):
         sorted(Path(p).name for _, p in frames)
     for _, path in frames:
         assert np.isfinite(pixels(Path(path))).all()
+
+
+BAD_AT_2 = STAGE.replace(
+    'token outputs:surface.connect = </World/Mat/PS.outputs:surface>',
+    'token outputs:surface.connect = </World/Mat/PS.outputs:surface>\n'
+    '        float inputs:sparkle:scale.timeSamples = { 1: 75, 2: -5, 3: 75 }')
+
+
+def test_bad_input_is_not_retried_and_a_write_failure_is(client, tmp_path):
+    """A task whose frame fails on bad input (the scene invalid at its time, a resolution above
+    the worker's GL limits) finishes with the failure as a record: Dask does not retry it. A
+    frame that could not be written raises ChunkFailed, so Dask retries it."""
+    scene = tmp_path / "scene.usda"
+    scene.write_text(BAD_AT_2)
+    job = RenderJob(scene=str(scene), scene_mtime_ns=scene.stat().st_mtime_ns, width=16,
+                    height=9)
+    cases = [
+        (job, (2.0, str(tmp_path / "f.2.png")), "inputs:sparkle:scale: must be > 0, got -5"),
+        (dataclasses.replace(job, width=20000, height=20000),
+         (1.0, str(tmp_path / "big.1.png")), "GL_MAX_"),
+    ]
+    for one_job, frame, words in cases:
+        future = client.submit(farm.render_chunk, one_job, [frame], retries=2, pure=False)
+        result = future.result()  # finished, not an error: nothing for Dask to retry
+        assert future.status == "finished" and result.done == []
+        (failed,) = result.failed
+        assert failed.bad_input and words in failed.error, failed.error
+    (tmp_path / "w.1.png").mkdir()  # frame 1's file cannot be written: a folder
+    future = client.submit(farm.render_chunk, job, [(1.0, str(tmp_path / "w.1.png"))],
+                           retries=0, pure=False)
+    distributed.wait(future)
+    assert future.status == "error" and isinstance(future.exception(), farm.ChunkFailed)
+    assert not list(tmp_path.glob("f.*")) and not list(tmp_path.glob("big.*"))
+
+
+def test_farm_bad_frame_is_listed_once_without_a_traceback(cli_runner, tmp_path):
+    """`--workers`: the local cluster's logs are quiet, so a bad frame is one `failed:` line
+    (with its time), the exit code is a serial render's (2: the scene's own fault), and the
+    loader's warnings of the frames come back from the worker as the serial render prints
+    them (a skipped light here)."""
+    import subprocess
+    import sys
+    scene = tmp_path / "scene.usda"
+    scene.write_text(BAD_AT_2.replace(
+        '    def SphereLight "key" {',
+        '    def DistantLight "odd" {\n        float inputs:angle = -2\n    }\n'
+        '    def SphereLight "key" {'))
+    run = subprocess.run([sys.executable, "-m", "usdsparkle_cli.main", "render", str(scene),
+                          "-o", str(tmp_path / "f.#.png"), "--frames", "1:3",
+                          "--resolution", "16x9", "--workers", "1"],
+                         capture_output=True, text=True, timeout=300)
+    assert run.returncode == 2, run.stderr
+    assert len(re.findall(r"^failed: frame 2 \(", run.stderr, re.M)) == 1, run.stderr
+    assert "at time 2" in run.stderr and "1 of 3 frames failed: 2" in run.stderr
+    assert "Traceback" not in run.stderr and "Compute Failed" not in run.stderr, run.stderr
+    assert sorted(p.name for p in tmp_path.glob("f.*.png")) == ["f.1.png", "f.3.png"]
+    serial = render(cli_runner, scene, "-o", tmp_path / "s.#.png", "--frames", "1:3",
+                    "--resolution", "16x9")
+    assert serial.exit_code == 2
+
+    def light_lines(text: str) -> set[str]:
+        return {line for line in text.splitlines() if "/World/odd" in line}
+    assert light_lines(run.stderr) == light_lines(serial.output)
+    assert {line.split(" at time")[0] for line in light_lines(run.stderr)} == \
+        {"warning: /World/odd.inputs:angle: -2"}

@@ -138,6 +138,16 @@ def make_renderer(job: RenderJob):
                     noise=job.noise, light_cutoff=job.effective_light_cutoff())
 
 
+def render_size_problem(job: RenderJob, renderer) -> str | None:
+    """Why `renderer`'s GL context cannot render the job's frames (a sample grid above its
+    GL_MAX_* limits, or too much memory: render/limits.py), as render's --resolution message;
+    None when it can. The serial render and each farm worker check their own context."""
+    from .render.limits import render_size_problem as problem
+    why = problem(renderer.ctx, job.width, job.height, min(job.ssaa, 8),
+                  1 if job.aovs == ("beauty",) else 4)
+    return f"--resolution {job.width}x{job.height}: {why}" if why else None
+
+
 def aov_pixels(images: dict, aov: str, exposure: float) -> np.ndarray:
     """The image to write: beauty and sparkle scaled by 2^exposure (alpha kept)."""
     img = images[aov]
@@ -177,8 +187,11 @@ def shading_notes(job: RenderJob, renderer) -> tuple[tuple[str, str], ...]:
     return tuple(renderer.stats.shading.items())
 
 
-def render_frame(job: RenderJob, stage_scene, renderer, time: float, path: str | Path) -> float:
+def render_frame(job: RenderJob, stage_scene, renderer, time: float, path: str | Path,
+                 scene_warnings: list[str] | None = None) -> float:
     """Render the frame at `time` and write it atomically to `path`; returns its milliseconds.
+    `scene_warnings` gets the loader's warnings of the frame (a farm worker sends them back
+    with the frame; in-process they are logged as the frame loads).
 
     Raises FrameError (bad_input for a scene that cannot be read at that time)."""
     from .render.imagefile import ImageWriteError, write_image
@@ -192,6 +205,8 @@ def render_frame(job: RenderJob, stage_scene, renderer, time: float, path: str |
             frame = stage_scene.frame(time, aspect=job.width * job.pixel_aspect / job.height)
         except SceneError as exc:
             raise FrameError(str(exc), bad_input=True) from None
+        if scene_warnings is not None:
+            scene_warnings.extend(frame.warnings)
         if job.pixel_aspect != 1.0:
             frame = dataclasses.replace(
                 frame, camera=dataclasses.replace(frame.camera, pixel_aspect=job.pixel_aspect))

@@ -12,7 +12,10 @@ what comes back.
 - GL work runs on one thread per process that owns the EGL context (a GL context is current
   on one thread only; Dask may run tasks on several threads).
 - A chunk whose frames fail raises `ChunkFailed` after trying all of them, so Dask retries it
-  (`retries`); what still fails comes back as `FrameFailed` records. A worker that dies has its
+  (`retries`); what still fails comes back as `FrameFailed` records. A frame that fails on bad
+  input (the scene is invalid at its time, or the image is too large for the worker's GL
+  limits) is not retried: the task returns its record in a `ChunkResult`, as retrying cannot
+  help, and Dask never logs it as an error. A worker that dies has its
   tasks rescheduled by the scheduler (a task that kills `allowed-failures` workers in a row
   comes back as KilledWorker and its frames are reported failed).
 
@@ -22,6 +25,7 @@ what comes back.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import glob
 import logging
 import os
@@ -34,13 +38,22 @@ from pathlib import Path
 from typing import Callable, Iterator
 
 from .batch import (FrameDone, FrameError, FrameFailed, RenderJob, make_renderer, open_scene,
-                    render_frame, shading_notes)
+                    render_frame, render_size_problem, shading_notes)
 
 Frame = tuple[float, str]            # (time code, output path)
 
 
 class FarmUnavailable(RuntimeError):
     """`distributed` is not installed, or the scheduler cannot be reached."""
+
+
+@dataclasses.dataclass(frozen=True)
+class ChunkResult:
+    """What a task returns: the frames it wrote, and those that failed on bad input (which a
+    retry would fail again)."""
+
+    done: list[FrameDone]
+    failed: list[FrameFailed]
 
 
 class ChunkFailed(Exception):
@@ -113,39 +126,63 @@ def _worker_name() -> str:
         return f"pid {os.getpid()}"
 
 
-def render_chunk(job: RenderJob, frames: list[Frame]) -> list[FrameDone]:
-    """The Dask task: render and write `frames` of `job` on this worker; returns one FrameDone
-    per frame, or raises ChunkFailed when any failed (after trying every one)."""
+def render_chunk(job: RenderJob, frames: list[Frame]) -> ChunkResult:
+    """The Dask task: render and write `frames` of `job` on this worker; returns a ChunkResult
+    (every frame written, or failed on bad input), or raises ChunkFailed when a frame failed
+    in a way a retry may mend (after trying every one)."""
     worker = _worker_name()
     return _gl_thread().submit(_render_chunk_here, job, list(frames), worker).result()
 
 
-def _render_chunk_here(job: RenderJob, frames: list[Frame], worker: str) -> list[FrameDone]:
+def _outcome(done: list[FrameDone], failed: list[FrameFailed]) -> ChunkResult:
+    """Return the records when retrying cannot help (no failure, or each is bad input); else
+    raise ChunkFailed so that Dask retries the task."""
+    if any(not f.bad_input for f in failed):
+        raise ChunkFailed(done, failed)
+    return ChunkResult(done, failed)
+
+
+def _render_chunk_here(job: RenderJob, frames: list[Frame], worker: str) -> ChunkResult:
+    """The chunk on this worker's GL thread. The loader's warnings travel back in each
+    FrameDone (the client prints them once each, as a serial render does) instead of going to
+    the worker's log, which the client's terminal never sees (or sees without `warning:`)."""
+    from .scene.errors import LOG
+    disabled, LOG.disabled = LOG.disabled, True
+    try:
+        return _render_chunk_logged_off(job, frames, worker)
+    finally:
+        LOG.disabled = disabled
+
+
+def _render_chunk_logged_off(job: RenderJob, frames: list[Frame], worker: str) -> ChunkResult:
     done: list[FrameDone] = []
     failed: list[FrameFailed] = []
     try:
         scene, renderer, setup_ms = _CACHE.get(job)
-    except Exception as exc:  # noqa: BLE001 - reported per frame, the task fails and retries
+    except Exception as exc:  # noqa: BLE001 - reported per frame (retried unless bad input)
         from .scene import SceneError
         known = isinstance(exc, (SceneError, FrameError))
         bad = isinstance(exc, SceneError) or getattr(exc, "bad_input", False)
         message = str(exc) if known else f"{type(exc).__name__}: {exc}"
-        raise ChunkFailed([], [FrameFailed(t, p, message, bad_input=bad) for t, p in frames])
+        return _outcome([], [FrameFailed(t, p, message, bad_input=bad) for t, p in frames])
+    too_large = render_size_problem(job, renderer) if job.backend == "gl" else None
+    if too_large:  # this worker's GL limits, checked before any target is allocated
+        return _outcome([], [FrameFailed(t, p, too_large, bad_input=True) for t, p in frames])
     for time, path in frames:
+        scene_warnings: list[str] = []
         try:
-            ms = render_frame(job, scene, renderer, time, path)
+            ms = render_frame(job, scene, renderer, time, path, scene_warnings)
         except FrameError as exc:
             failed.append(FrameFailed(time, path, str(exc), bad_input=exc.bad_input))
             continue
         except Exception as exc:  # noqa: BLE001 - any failure of one frame is that frame's
             failed.append(FrameFailed(time, path, f"{type(exc).__name__}: {exc}"))
             continue
-        done.append(FrameDone(time, str(path), ms, worker, tuple(renderer.stats.warnings),
+        warnings = tuple(dict.fromkeys(scene_warnings + list(renderer.stats.warnings)))
+        done.append(FrameDone(time, str(path), ms, worker, warnings,
                               setup_ms=setup_ms, shading=shading_notes(job, renderer)))
         setup_ms = 0.0
-    if failed:
-        raise ChunkFailed(done, failed)
-    return done
+    return _outcome(done, failed)
 
 
 # ------------------------------------------------------------------------- client side
@@ -176,10 +213,11 @@ def farm_client(workers: int | None = None, scheduler: str | None = None,
             client.close()
         return
     # The scheduler's HTTP server on any free port: a fixed one (8787) clashes with any other
-    # cluster on the machine and warns.
+    # cluster on the machine and warns. Worker logs stay quiet below CRITICAL: a frame that
+    # fails is listed by the client with its error, not as a Dask "Compute Failed" traceback.
     cluster = distributed.LocalCluster(
         n_workers=int(workers or 1), threads_per_worker=1, processes=True,
-        dashboard_address=":0", silence_logs=logging.ERROR)
+        dashboard_address=":0", silence_logs=logging.CRITICAL)
     try:
         client = distributed.Client(cluster)
         try:
@@ -226,7 +264,8 @@ def run_many_on_cluster(client, work: list[tuple[RenderJob, list[Frame]]], *,
         for future in distributed.as_completed(list(futures)):
             chunk = futures[future]
             if future.status == "finished":
-                got, lost = future.result(), []
+                result = future.result()
+                got, lost = result.done, result.failed
             else:
                 exc = future.exception()
                 if isinstance(exc, ChunkFailed):
