@@ -54,3 +54,11 @@ def raise_on_termination_signals() -> None:
 
     signal.signal(signal.SIGINT, handler)
     signal.signal(signal.SIGTERM, handler)
+
+
+def located_warning(message: str, file: str | None, time: float | None) -> str:
+    """`FILE: message (at time T)`: a warning with its file and the time it was first seen
+    (not repeated when the message names its time already)."""
+    where = f"{file}: " if file else ""
+    when = f" (at time {time:.12g})" if time is not None and " at time " not in message else ""
+    return f"{where}{message}{when}"

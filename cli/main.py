@@ -10,15 +10,19 @@ import click
 import usdsparkle  # registers the schema and validator plugins before any other USD use
 
 from . import author, bench, render, stability, validate, view
-from .errors import Interrupted, raise_on_termination_signals
+from .errors import Interrupted, located_warning, raise_on_termination_signals
 
 
 class _WarningEcho(logging.Handler):
     """Prints the library's warnings (the loader's: a mesh skipped, normals repaired) as
-    `warning: ...` lines on stderr, as the commands print their own."""
+    `warning: FILE: ... (at time T)` lines on stderr (the USD file and the time code of the
+    first frame that showed it, where the record names them), as the commands print their own."""
 
     def emit(self, record: logging.LogRecord) -> None:
-        click.echo(f"warning: {record.getMessage()}", err=True)
+        click.echo("warning: " + located_warning(record.getMessage(),
+                                                 getattr(record, "usd_file", None),
+                                                 getattr(record, "usd_time", None)), err=True)
+
 
 
 def _echo_library_warnings() -> None:

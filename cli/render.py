@@ -11,7 +11,7 @@ from usdsparkle.batch import RenderJob, frame_metadata, scene_mtime_ns
 from usdsparkle.params import METHODS
 
 from . import render_checks
-from .errors import InputError, ProblemsFound
+from .errors import InputError, ProblemsFound, located_warning
 from .outputs import ensure_parent
 
 AOV_CHOICES = ("beauty", "sparkle", "normal", "depth")
@@ -248,7 +248,7 @@ def render(scene: str, output: str, frame_spec: str | None, camera: str | None, 
                                        retries)
     else:
         done, failed = _render_here(work, total)
-    _report(done, failed, total)
+    _report(done, failed, total, str(scene), said=set(stage_scene.mtlx.warnings))
 
 
 def _render_here(work: list, total: int) -> tuple[list, list]:
@@ -302,10 +302,17 @@ def _render_on_farm(work: list, total: int, workers: int | None, scheduler: str 
         farm.remove_stale_temporaries([p for _, todo in work for _, p in todo])
 
 
-def _report(done: list, failed: list, total: int) -> None:
-    """Warnings once each; failed frames listed with their errors; exit 1 (2 for bad input)."""
-    for message in dict.fromkeys(w for d in done for w in d.warnings):
-        click.echo(f"warning: {message}", err=True)
+def _report(done: list, failed: list, total: int, scene: str, said: set[str] = frozenset()
+            ) -> None:
+    """Warnings once each, naming the scene file (but those in `said`, printed already);
+    failed frames listed with their errors; exit 1 (2 for bad input)."""
+    first_time: dict[str, float] = {}
+    for d in sorted(done, key=lambda d: d.time):
+        for message in d.warnings:
+            first_time.setdefault(message, d.time)
+    for message, time in first_time.items():
+        if message not in said:
+            click.echo(f"warning: {located_warning(message, scene, time)}", err=True)
     if not failed:
         return
     failed = sorted(failed, key=lambda f: f.time)

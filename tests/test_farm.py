@@ -233,4 +233,4 @@ def test_farm_bad_frame_is_listed_once_without_a_traceback(cli_runner, tmp_path)
         return {line for line in text.splitlines() if "/World/odd" in line}
     assert light_lines(run.stderr) == light_lines(serial.output)
     assert {line.split(" at time")[0] for line in light_lines(run.stderr)} == \
-        {"warning: /World/odd.inputs:angle: -2"}
+        {f"warning: {scene}: /World/odd.inputs:angle: -2"}

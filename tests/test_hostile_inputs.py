@@ -62,6 +62,11 @@ def test_render_on_bad_input(cli_runner, corpus, tmp_path, name):
     result = render(cli_runner, corpus[1][f"bad/{name}"], out, case.frames)
     assert result.exit_code == case.render_exit, result.output
     assert case.render_says in result.output
+    if case.render_says:  # the message names file, prim, attribute and time
+        scene = str(corpus[1][f"bad/{name}"])
+        (line, *_) = [ln for ln in result.output.splitlines() if case.render_says in ln]
+        assert scene in line and case.prim in line and "at time" in line, line
+        assert case.attribute is None or case.attribute in line, line
     if case.render_exit:
         assert not list(out.iterdir()), "a refused render must write nothing"
         assert case.prim in result.output
@@ -108,8 +113,9 @@ def render_findings(output: str, scene: Path) -> list[str]:
     without the file, prim and time (validate puts those in fields of its own)."""
     found = []
     for line in output.splitlines():
-        if line.startswith("warning: "):
-            text = line[len("warning: "):]
+        if line.startswith("warning: "):  # "warning: FILE: /Prim: ..." (always the file)
+            assert line.startswith(f"warning: {scene}: ") or ".mtlx" in line, line
+            text = line[len("warning: "):].removeprefix(f"{scene}: ")
         elif line.startswith("Error: "):
             text = line[len("Error: "):].removeprefix(f"{scene}: ")
         elif line.startswith("failed: frame "):  # a listed frame: "failed: frame T (PATH): ..."

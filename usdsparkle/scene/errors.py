@@ -34,19 +34,23 @@ def _prim_and_attr(prim: str | None, attribute: str | None) -> str | None:
 
 
 class WarningSink:
-    """Collects warnings without repeats, in order, and sends each new one to the log once."""
+    """Collects warnings without repeats, in order, and sends each new one to the log once.
+    `file`: the USD file a message is about, and `time` the time code of the frame it was
+    first seen at, for the log record (`record.usd_file`, `record.usd_time`), so that a
+    command prints `warning: FILE: /Prim.attr: ... (at time T)`; None where not applicable
+    (a message that names its own file, or one from opening the stage)."""
 
     def __init__(self) -> None:
         self._seen: dict[str, None] = {}
 
-    def warn(self, message: str) -> None:
+    def warn(self, message: str, file: str | None = None, time: float | None = None) -> None:
         if message not in self._seen:
             self._seen[message] = None
-            LOG.warning(message)
+            LOG.warning(message, extra={"usd_file": file, "usd_time": time})
 
-    def extend(self, messages) -> None:
+    def extend(self, messages, file: str | None = None, time: float | None = None) -> None:
         for message in messages:
-            self.warn(message)
+            self.warn(message, file, time)
 
     @property
     def messages(self) -> list[str]:

@@ -84,8 +84,8 @@ class StageScene:
         # .mtlx references: composed in memory through the session layer (usd-core has no
         # UsdMtlx); the arcs that failed for lack of a .mtlx file format are then covered.
         self.mtlx = compose_mtlx_references(self._stage)
-        for message in self.mtlx.warnings:
-            self._note(message)
+        for message in self.mtlx.warnings:  # each names its .mtlx file and line
+            self._note(message, names_its_file=True)
         for error in self._stage.GetCompositionErrors():
             if not self.mtlx.covers(str(error)):
                 self._note(f"composition error: {error}")
@@ -238,7 +238,7 @@ class StageScene:
             camera = framing_camera(lo, hi, self.up_axis, aspect)
         if not lights:
             lights.append(default_camera_light(camera.camera_to_world))
-        self._sink.extend(warnings)
+        self._sink.extend(warnings, self.source, t)
         return Scene(source=self.source, time=t, meters_per_unit=mpu, up_axis=self.up_axis,
                      camera=camera, meshes=meshes, materials=materials, lights=lights,
                      bounds_min=tuple(float(c) for c in lo),
@@ -246,9 +246,9 @@ class StageScene:
                      warnings=list(dict.fromkeys(warnings)))
 
     # -- opening ------------------------------------------------------------------------
-    def _note(self, message: str) -> None:
+    def _note(self, message: str, names_its_file: bool = False) -> None:
         self._init_warnings.append(message)
-        self._sink.warn(message)
+        self._sink.warn(message, None if names_its_file else self.source)
 
     def _visibility_chain(self, prim: Usd.Prim, root: Usd.Prim | None,
                           memo: dict[str, tuple[int, ...]]) -> tuple[int, ...]:
