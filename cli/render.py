@@ -101,7 +101,10 @@ def frame_names(output: str, times: list[float]) -> list[str]:
                    "RenderProduct's productName of the render settings.")
 @click.option("--frames", "frame_spec", help="FrameSpec, e.g. 1:24 or 1:24x2 (default: the "
               "stage's start time code).")
-@click.option("--camera", help="Camera prim path or name (default: the primary camera).")
+@click.option("--camera", help="Camera prim path or name (a name is searched for on the "
+              "stage). Default, as usdrecord: the RenderSettings' camera, else the camera named "
+              "main_cam, else a camera framing the stage's bounds (other cameras are only "
+              "listed in a warning).")
 @click.option("--resolution", help="WIDTHxHEIGHT (default: the render settings', else 960x540).")
 @click.option("--purposes", default="proxy", show_default=True,
               help="Comma-separated purposes drawn besides default (render, proxy, guide).")

@@ -18,7 +18,7 @@ INSTALL_LINE = "pip install 'usdsparkle[view]'"
 @click.command("view")
 @click.argument("scene", type=click.Path(dir_okay=False))
 @click.option("--camera", help="Camera prim path or name to look through first "
-              "(default: the primary camera).")
+              "(default, as render: the camera named main_cam, else the framing camera).")
 @click.option("--layer", "layer_arg", metavar="LAYER",
               help="Author edits into this sublayer of SCENE's layer stack (default: the root layer).")
 @click.option("--resolution", default="960x540", show_default=True, help="Viewport WIDTHxHEIGHT.")

@@ -36,6 +36,9 @@ THRESHOLD = 0.02
 MAX_FRACTION = 0.01
 
 # (golden name, file under usd-wg, time code or None for the start)
+# NormalsTextureBiasAndScale is drawn through its own camera (`render --camera Camera`), as
+# the authors' screenshot is: by default, like usdrecord, a stage without `main_cam` is framed.
+ASSET_CAMERAS = {"normal_map_bias_scale": "Camera"}
 USD_WG_CASES = [
     ("teapot_green", "full_assets/Teapot/Teapot.usd", None),
     ("common_teapot", "test_assets/_common/teapot.usda", None),
@@ -50,10 +53,10 @@ USD_WG_CASES = [
 ]
 
 
-def render(source, time=None) -> np.ndarray:
+def render(source, time=None, camera=None) -> np.ndarray:
     renderer = Renderer(WIDTH, HEIGHT)
     try:
-        return renderer.render(StageScene(source).frame(time))["beauty"]
+        return renderer.render(StageScene(source, camera=camera).frame(time))["beauty"]
     finally:
         renderer.release()
 
@@ -90,7 +93,7 @@ def check_golden(name: str, image: np.ndarray) -> None:
 
 @pytest.mark.parametrize("name, relative, time", USD_WG_CASES, ids=[c[0] for c in USD_WG_CASES])
 def test_usd_wg_asset_matches_its_golden(usd_wg_assets, name, relative, time):
-    image = render(str(usd_wg_assets / relative), time)
+    image = render(str(usd_wg_assets / relative), time, ASSET_CAMERAS.get(name))
     assert (image[..., 3] > 0.5).mean() > 0.01  # something is in view
     check_golden(name, image)
 
@@ -109,7 +112,7 @@ def test_generated_skinned_bar_matches_its_golden(tmp_path):
     from pxr import Gf, UsdGeom
 
     stage = skinned_bar_stage(tmp_path / "bar.usda")
-    cam = UsdGeom.Camera.Define(stage, "/Cam")
+    cam = UsdGeom.Camera.Define(stage, "/main_cam")
     cam.AddTranslateOp().Set(Gf.Vec3d(0.0, 2.5, 16.0))
     cam.CreateClippingRangeAttr(Gf.Vec2f(0.5, 100.0))
     stage.GetRootLayer().Save()

@@ -302,3 +302,24 @@ def test_opacity_zero_keeps_its_specular():
     assert glass[..., :3].max() > 0.1  # the headlight's highlight is there
     assert_images_close(glass[..., :3], black[..., :3], "opacity_zero_specular",
                         threshold=1e-5)
+
+
+def test_render_without_main_cam_frames_the_stage_and_names_its_cameras(cli_runner, tmp_path):
+    """As usdrecord: with no --camera and no `main_cam`, render frames the stage (the EXR
+    says `<framing camera>`) and warns which cameras it left out; --camera NAME uses one."""
+    from usdsparkle_cli.main import cli
+    stage_path = tmp_path / "shot.usda"
+    stage = Usd.Stage.CreateNew(str(stage_path))
+    UsdGeom.Cube.Define(stage, "/Box")
+    UsdGeom.Camera.Define(stage, "/Rig/shot_cam").AddTranslateOp().Set(Gf.Vec3d(0, 0, 40))
+    stage.GetRootLayer().Save()
+    cameras = {}
+    for name, extra in (("framed", []), ("named", ["--camera", "shot_cam"])):
+        out = tmp_path / f"{name}.exr"
+        result = cli_runner.invoke(cli, ["render", str(stage_path), "-o", str(out),
+                                         "--resolution", "32x24", "--ssaa", "1"] + extra)
+        assert result.exit_code == 0, result.output
+        cameras[name] = oiio.ImageBuf(str(out)).spec().get_string_attribute("usdsparkle:camera")
+        warned = "no camera named 'main_cam'" in result.output
+        assert warned == (name == "framed"), result.output
+    assert cameras == {"framed": "<framing camera>", "named": "/Rig/shot_cam"}

@@ -89,7 +89,7 @@ def _plane_stage(material_setup) -> Usd.Stage:
     mesh.CreatePointsAttr([(-1, -1, 0), (1, -1, 0), (1, 1, 0), (-1, 1, 0)])
     mesh.CreateFaceVertexCountsAttr([4])
     mesh.CreateFaceVertexIndicesAttr([0, 1, 2, 3])
-    cam = UsdGeom.Camera.Define(stage, "/World/cam")
+    cam = UsdGeom.Camera.Define(stage, "/World/main_cam")
     cam.AddTranslateOp().Set(Gf.Vec3d(0, 0, 2.5))
     cam.CreateFocalLengthAttr(35.0)
     light = UsdLux.SphereLight.Define(stage, "/World/key")

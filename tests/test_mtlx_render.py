@@ -26,7 +26,7 @@ def _stage(lights=("sphere",)) -> Usd.Stage:
     UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
     sphere = UsdGeom.Sphere.Define(stage, "/World/ball")
     sphere.CreateRadiusAttr(1.0)
-    cam = UsdGeom.Camera.Define(stage, "/World/cam")
+    cam = UsdGeom.Camera.Define(stage, "/World/main_cam")
     cam.AddTranslateOp().Set(Gf.Vec3d(0, 0, 4.5))
     cam.CreateFocalLengthAttr(50.0)
     cam.CreateHorizontalApertureAttr(36.0)
@@ -140,7 +140,7 @@ def _quad_stage() -> Usd.Stage:
     st = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar("st", Sdf.ValueTypeNames.TexCoord2fArray,
                                                  UsdGeom.Tokens.vertex)
     st.Set([(0, 0), (1, 0), (1, 1), (0, 1)])
-    cam = UsdGeom.Camera.Define(stage, "/World/cam")
+    cam = UsdGeom.Camera.Define(stage, "/World/main_cam")
     cam.AddTranslateOp().Set(Gf.Vec3d(0, 0, 3.2))
     cam.CreateFocalLengthAttr(50.0)
     cam.CreateHorizontalApertureAttr(36.0)

@@ -36,7 +36,7 @@ def card_stage(reader: str, input_name: str, input_type, varname="tint", primvar
         values, width = primvar
         pv = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar(varname, _ARRAYS[width], interpolation)
         pv.Set(values)
-    cam = UsdGeom.Camera.Define(stage, "/Cam")
+    cam = UsdGeom.Camera.Define(stage, "/main_cam")
     cam.AddTranslateOp().Set((0.0, 0.0, 6.0))  # the card fills about 25 of 32 pixels
     material = UsdShade.Material.Define(stage, "/M")
     surface = UsdShade.Shader.Define(stage, "/M/Surface")

@@ -400,7 +400,7 @@ def test_native_instances_share_prototype_geometry():
 @pytest.mark.parametrize("mpu", [0.01, 1.0])
 def test_camera_lens_units_follow_meters_per_unit(mpu):
     stage = new_stage(mpu=mpu)
-    cam = UsdGeom.Camera.Define(stage, "/Cam")
+    cam = UsdGeom.Camera.Define(stage, "/main_cam")
     cam.CreateFocalLengthAttr(50.0)
     cam.CreateHorizontalApertureAttr(36.0)
     cam.CreateVerticalApertureAttr(24.0)
@@ -408,7 +408,7 @@ def test_camera_lens_units_follow_meters_per_unit(mpu):
     cam.CreateClippingRangeAttr(Gf.Vec2f(1.0, 1000.0))
     cam.AddTranslateOp().Set((0.0, 0.0, 100.0))
     c = load_scene(stage).camera
-    assert c.prim_path == "/Cam"
+    assert c.prim_path == "/main_cam"
     assert c.focal_length == pytest.approx(50.0 * 0.1 * mpu)
     assert c.horizontal_aperture == pytest.approx(36.0 * 0.1 * mpu)
     assert c.vertical_aperture == pytest.approx(24.0 * 0.1 * mpu)
@@ -431,14 +431,31 @@ def test_camera_choice_primary_name_path_and_errors():
         with pytest.raises(SceneError) as info:
             StageScene(stage, camera=bad)
         assert "/A/first" in str(info.value)  # lists the cameras there are
-    stage2 = new_stage()
-    UsdGeom.Camera.Define(stage2, "/Only")
-    assert StageScene(stage2).camera_path == "/Only"
+
+
+def test_without_main_cam_the_stage_is_framed_as_usdrecord_does():
+    """usdrecord without --camera looks for `main_cam` and otherwise frames the stage
+    (usdAppUtils' framing camera), whatever other cameras there are: so does the loader, and
+    it says which cameras it did not use and how to pick one."""
+    stage = new_stage()
+    UsdGeom.Cube.Define(stage, "/Box")
+    UsdGeom.Camera.Define(stage, "/Rig/shot_cam").AddTranslateOp().Set((0.0, 0.0, 50.0))
+    scene = StageScene(stage)
+    assert scene.camera_path is None
+    frame = scene.frame(0)
+    assert frame.camera.prim_path is None
+    (note,) = [w for w in frame.warnings if "main_cam" in w]
+    assert "/Rig/shot_cam" in note and "--camera /Rig/shot_cam" in note
+    assert StageScene(stage, camera="shot_cam").frame(0).camera.prim_path == "/Rig/shot_cam"
+    # A stage with no camera at all is framed without a word about cameras.
+    bare = new_stage()
+    UsdGeom.Cube.Define(bare, "/Box")
+    assert not [w for w in StageScene(bare).frame(0).warnings if "camera" in w]
 
 
 def test_animated_camera_and_rigid_matrix():
     stage = new_stage()
-    cam = UsdGeom.Camera.Define(stage, "/Cam")
+    cam = UsdGeom.Camera.Define(stage, "/main_cam")
     cam.AddTranslateOp().Set((0.0, 0.0, 0.0), 0)
     cam.GetPrim().GetAttribute("xformOp:translate").Set((0.0, 0.0, 8.0), 4)
     cam.AddScaleOp().Set((2.0, 2.0, 2.0))
@@ -453,7 +470,7 @@ def test_animated_camera_and_rigid_matrix():
 
 def test_orthographic_camera():
     stage = new_stage(mpu=0.01)
-    cam = UsdGeom.Camera.Define(stage, "/Cam")
+    cam = UsdGeom.Camera.Define(stage, "/main_cam")
     cam.CreateProjectionAttr(UsdGeom.Tokens.orthographic)
     cam.CreateHorizontalApertureAttr(1000.0)
     camera = load_scene(stage).camera

@@ -235,7 +235,7 @@ def _sliding_card(path, skinned: bool):
     material.CreateSurfaceOutput().ConnectToSource(surface.ConnectableAPI(), "surface")
     apply_sparkle(material, {"scale": 40.0, "quality": "paper"})  # discrete flakes
     UsdShade.MaterialBindingAPI.Apply(mesh.GetPrim()).Bind(material)
-    cam = UsdGeom.Camera.Define(stage, "/Cam")
+    cam = UsdGeom.Camera.Define(stage, "/main_cam")
     cam.AddTranslateOp().Set(Gf.Vec3d(0, 0, 4))
     light = UsdLux.DistantLight.Define(stage, "/Sun")
     light.AddRotateXYZOp().Set(Gf.Vec3f(-10, 15, 0))

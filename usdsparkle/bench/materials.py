@@ -91,7 +91,7 @@ def material_grid_stage(count: int, distinct: bool = True, shared: int = 0) -> U
     light.CreateIntensityAttr(30.0 * columns * columns)
     UsdGeom.Xformable(light).AddTranslateOp().Set(Gf.Vec3d(0.3 * columns, 0.8 * columns,
                                                            0.6 * columns))
-    camera = UsdGeom.Camera.Define(stage, "/World/Camera")
+    camera = UsdGeom.Camera.Define(stage, "/World/main_cam")  # the default camera name
     camera.CreateFocalLengthAttr(18.0)
     eye = (0.0, 0.8 * max(columns, rows), 0.9 * max(columns, rows) + 0.5)
     UsdGeom.Xformable(camera).AddTransformOp().Set(

@@ -70,9 +70,10 @@ class StageScene:
 
     `stage_or_path`: a Usd.Stage or a file path. `purposes`: imageable purposes drawn besides
     "default" (usdrecord's default adds "proxy"). `camera`: a prim path (`/World/cam`) or a
-    prim name (`main_cam`); None picks the primary camera name (UsdUtils.GetPrimaryCameraName)
-    if a camera has it, else the first camera on the stage, else a camera framing the world
-    bounds. A named camera that is not there is a SceneError. `load_payloads`: open with all
+    prim name (`main_cam`); None follows usdrecord: the camera named by the primary camera
+    name (UsdUtils.GetPrimaryCameraName, `main_cam`) if there is one, else the framing camera
+    (`framing_camera`), even when the stage has other cameras (a warning names them: pick one
+    by name or path). A named camera that is not there is a SceneError. `load_payloads`: open with all
     payloads loaded (a given stage has them loaded too).
     """
 
@@ -388,7 +389,15 @@ class StageScene:
         if camera is None:
             primary = UsdUtils.GetPrimaryCameraName()
             named = [p for p in cameras if p.GetName() == primary]
-            return (named or cameras or [None])[0]
+            if named:
+                return named[0]
+            if cameras:  # usdrecord frames the stage too: its other cameras are only listed
+                paths = [str(p.GetPath()) for p in cameras]
+                self._note(f"no camera named {primary!r}: the stage is framed by the default "
+                           f"camera; its cameras ({', '.join(paths[:5])}"
+                           f"{', ...' if len(paths) > 5 else ''}) are used only when named "
+                           f"(render --camera {paths[0]})")
+            return None
         if camera.startswith("/"):
             if not Sdf.Path.IsValidPathString(camera):
                 raise SceneError(f"{camera!r} is not a valid prim path", file=self.source)

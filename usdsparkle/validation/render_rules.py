@@ -38,6 +38,9 @@ LIMITATION_PHRASES = (
 # makes) draws its prims with displayColor under the sparkle: the documented fallback, so it is
 # info ("drawn with displayColor" above), reported in render's words; `author --bind` warns
 # when such a material replaces a look.
+# A camera not named main_cam is framed by default, as usdrecord does: that says nothing about
+# the asset, so it is not a finding.
+IGNORED_PHRASES = ("the stage is framed by the default camera",)
 # Phrases of messages about lossy but common authoring (not an error).
 WARNING_PHRASES = (
     "degenerate (zero-area) triangles dropped", "faces with fewer than 3 vertices dropped",
@@ -147,7 +150,8 @@ def _render_readiness(stage: Usd.Stage, time_range) -> list[Problem]:
     def add(message: str, time: float | None, severity: str | None = None,
             prim: str | None = None, attribute: str | None = None) -> None:
         key = _AT_TIME.sub("", message)  # a finding that lasts is reported at its first time
-        if key in seen or message.startswith("composition error:"):
+        if key in seen or message.startswith("composition error:") or any(
+                p in message for p in IGNORED_PHRASES):
             return  # composition errors come from USD's own composition validator
         seen.add(key)
         head, text = _split(message)
