@@ -447,6 +447,11 @@ def test_without_main_cam_the_stage_is_framed_as_usdrecord_does():
     (note,) = [w for w in frame.warnings if "main_cam" in w]
     assert "/Rig/shot_cam" in note and "--camera /Rig/shot_cam" in note
     assert StageScene(stage, camera="shot_cam").frame(0).camera.prim_path == "/Rig/shot_cam"
+    # validate does not report it: the asset is fine, render just frames it by default.
+    from usdsparkle.validation.render_rules import check_render_readiness
+    from pxr import UsdValidation
+    found = check_render_readiness(stage, UsdValidation.ValidationTimeRange())
+    assert not [p for p in found if "main_cam" in str(p)]
     # A stage with no camera at all is framed without a word about cameras.
     bare = new_stage()
     UsdGeom.Cube.Define(bare, "/Box")
