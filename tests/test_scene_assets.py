@@ -38,7 +38,10 @@ def test_every_asset_loads_or_is_a_scene_error():
 
 @needs_assets
 def test_teapot_textures_and_camera():
-    scene = StageScene(str(ASSETS / "full_assets/Teapot/DrawModes.usd")).frame()
+    # Its camera is not named main_cam: usdrecord's rule frames the stage unless it is named.
+    assert StageScene(str(ASSETS / "full_assets/Teapot/DrawModes.usd")).camera_path is None
+    scene = StageScene(str(ASSETS / "full_assets/Teapot/DrawModes.usd"),
+                       camera="Camera").frame()
     assert scene.camera.prim_path == "/World/Camera"
     files = {t.file for m in scene.materials.values() for t in m.textures.values()}
     assert files and all(Path(f).is_file() for f in files)
