@@ -47,7 +47,7 @@ def _stage(texture=None, rotate_y=0.0, mtlx=False, sparkle=False, diffuse_only=F
     UsdGeom.SetStageMetersPerUnit(stage, 1.0)
     UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
     UsdGeom.Sphere.Define(stage, "/World/ball").CreateRadiusAttr(1.0)
-    cam = UsdGeom.Camera.Define(stage, "/World/cam")
+    cam = UsdGeom.Camera.Define(stage, "/World/main_cam")
     cam.AddTranslateOp().Set(Gf.Vec3d(0, 0, 4.5))
     cam.CreateFocalLengthAttr(50.0)
     cam.CreateHorizontalApertureAttr(36.0)
