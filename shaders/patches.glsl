@@ -1,20 +1,27 @@
 // Multiscale patch lattice of the zirr2016 glints (docs/methods.md): square patches in metric
-// triplanar coordinates, two LOD levels around the pixel footprint, bilinear weights over the 4
-// nearest patch centres of each level (8 slots, weights summing to 1), and the Beckmann
-// shadowing; the light geometry and the seed are shared with chermain2020.
+// triplanar coordinates sized by the footprint's short axis at two LOD levels, marched along
+// its long axis (each marched sample with bilinear weights over its 4 nearest patch centres;
+// all weights sum to 1), and the Beckmann shadowing; the light geometry and the seed are shared
+// with chermain2020.
 // The float64 twin is usdsparkle/reference/patches.py. Needs: pcg.glsl.
 
-#define PATCH_SLOTS 8
 #define PATCH_WRAP 16777216.0      // patch indices wrap mod 2^24 (exact in float32)
 #define GLINT_MIN_COS_H 0.01       // no glint where h.N <= this (slopes > 100)
 
 uniform uint u_ptSeed;             // material seed
 
 #if GLINT_ZIRR
-struct PatchSet {
-    float weight[PATCH_SLOTS];     // LOD weight x bilinear weight
-    float logArea[PATCH_SLOTS];    // ln(patch area in m^2)
-    uvec3 hash[PATCH_SLOTS];       // pcg3d of the corner's multilevel index (ptCoherentKey)
+// The footprint of a zirr2016 pixel (Zirr & Kaplanyan's design, our weights): square patches
+// sized by the footprint's short axis at two LOD levels, marched along its long axis.
+#define PATCH_MAX_ANISOTROPY 16.0  // long / short axis at most (the authors' limit)
+#define PATCH_MARCH_MAX 64         // marched samples per level at most (2 a + 3 <= 63)
+struct PatchFootprint {
+    vec2 st;                       // the point, metres
+    vec2 axis;                     // unit long axis u
+    float lod0;                    // the finer level: patch side 2^lod0 m
+    float lodF;                    // weight of the coarser level lod0 + 1
+    float major;                   // long-axis radius A, metres
+    float minor;                   // short-axis radius x = max(minor, A / 16)
 };
 #endif
 
@@ -47,35 +54,84 @@ uvec3 ptCoherentKey(uvec2 id, float level) {
     return uvec3(id >> uint(k), uint(int(level) + 64 + k));
 }
 
-// Patches around st (metres) for a footprint dsx, dsy (metres per output pixel); `salt`
-// separates the methods' random streams.
-PatchSet patchSetup(vec2 st, vec2 dsx, vec2 dsy, uint salt) {
-    PatchSet ps;
+// The footprint ellipse of J = [dsx dsy] (metres per output pixel): long axis u with radius
+// A = sqrt(lambda_max(J J^T)), short radius |det J| / A clamped to >= A / 16; the patches are
+// sized by the short radius, lod = clamp(log2 x, -40, 40).
+PatchFootprint patchFootprint(vec2 st, vec2 dsx, vec2 dsy) {
+    PatchFootprint fp;
+    float a = dsx.x * dsx.x + dsy.x * dsy.x;
+    float b = dsx.x * dsx.y + dsy.x * dsy.y;
+    float c = dsx.y * dsx.y + dsy.y * dsy.y;
+    float half_ = 0.5 * (a - c);
+    float major = max(sqrt(0.5 * (a + c) + sqrt(half_ * half_ + b * b)), 1e-30);
     float det = abs(dsx.x * dsy.y - dsx.y * dsy.x);
-    float rms2 = 0.5 * (dot(dsx, dsx) + dot(dsy, dsy));
-    float width = sqrt(max(det, rms2 / 256.0));  // area-equivalent side, >= rms / 16
-    float lod = clamp(log2(max(width, 1e-30)), -40.0, 40.0);
-    float lod0 = floor(lod);
-    float lodF = lod - lod0;
-    for (int l = 0; l < 2; ++l) {
-        float level = lod0 + float(l);
-        float wl = l == 0 ? 1.0 - lodF : lodF;
-        vec2 uv = st / exp2(level) - 0.5;
-        vec2 base = floor(uv);
-        vec2 f = uv - base;
-        vec2 wrapped = vec2(ptWrap(base.x), ptWrap(base.y));
-        for (int c = 0; c < 4; ++c) {
-            int cx = c & 1, cy = c >> 1;
-            int slot = 4 * l + c;
-            uvec2 id = (uvec2(wrapped) + uvec2(cx, cy)) & uvec2(0xFFFFFFu);
-            ps.weight[slot] = wl * (cx == 1 ? f.x : 1.0 - f.x) * (cy == 1 ? f.y : 1.0 - f.y);
-            ps.logArea[slot] = 1.38629436112 * level;  // ln(4^level)
-            uvec3 key = ptCoherentKey(id, level);
-            uint levelSeed = pcg3d(uvec3(key.z, salt, u_ptSeed)).x;
-            ps.hash[slot] = pcg3d(uvec3(key.xy, levelSeed));
-        }
+    float minor = max(det / major, major / PATCH_MAX_ANISOTROPY);
+    float theta = (abs(b) + abs(half_)) == 0.0 ? 0.0 : 0.5 * atan(2.0 * b, a - c);
+    float lod = clamp(log2(minor), -40.0, 40.0);
+    fp.st = st;
+    fp.axis = vec2(cos(theta), sin(theta));
+    fp.lod0 = floor(lod);
+    fp.lodF = lod - fp.lod0;
+    fp.major = major;
+    fp.minor = minor;
+    return fp;
+}
+
+// Integral of the unit tent max(0, 1 - |x|) from -inf to x.
+float ptTentIntegral(float x) {
+    x = clamp(x, -1.0, 1.0);
+    return x <= 0.0 ? 0.5 * (x + 1.0) * (x + 1.0) : 1.0 - 0.5 * (1.0 - x) * (1.0 - x);
+}
+
+// Weight of the marched sample at tau (patch sides along u from the point) for a box of
+// half-length a: the box convolved with the unit tent, / 2a (sums to 1 over integer steps).
+float ptMarchWeight(float tau, float a) {
+    return a < 1e-3 ? max(0.0, 1.0 - abs(tau))
+                    : (ptTentIntegral(tau + a) - ptTentIntegral(tau - a)) / (2.0 * a);
+}
+
+// One level of the footprint: the march along u. Level weight wl; the box half-length
+// a = (A - x) / L patch sides beyond the tent of the bilinear patches; the march takes the
+// lattice positions k L along u (k - c in [-(a + 1), a + 1], c = st.u / L) with weights
+// ptMarchWeight, blended with the point itself by s = min(a, 1) (so that near an isotropic
+// footprint, where u is ill-defined, the march fades out). Returns the sample count.
+void patchLevel(PatchFootprint fp, int l, out float level, out float wl, out float a,
+                out float c, out float kMin, out int count) {
+    level = fp.lod0 + float(l);
+    wl = l == 0 ? 1.0 - fp.lodF : fp.lodF;
+    float side = exp2(level);
+    a = max(fp.major - fp.minor, 0.0) / side;
+    c = dot(fp.st, fp.axis) / side;
+    kMin = ceil(c - a - 1.0);
+    count = a > 0.0 ? min(int(floor(c + a + 1.0) - kMin) + 1, PATCH_MARCH_MAX) : 0;
+}
+
+// The position and weight of marched sample j of a level (j = -1: the point itself).
+void patchSample(PatchFootprint fp, float level, float wl, float a, float c, float kMin, int j,
+                 out vec2 q, out float w) {
+    float s = min(a, 1.0);
+    if (j < 0) {
+        q = fp.st;
+        w = wl * (1.0 - s);
+        return;
     }
-    return ps;
+    float tau = kMin + float(j) - c;
+    q = fp.st + (tau * exp2(level)) * fp.axis;
+    w = wl * s * ptMarchWeight(tau, a);
+}
+
+// Bilinear patch `corner` (0..3) around q at `level`: its weight (times w) and hash;
+// `salt` separates the methods' random streams.
+void patchCorner(vec2 q, float level, int corner, uint salt, out float weight, out uvec3 hash) {
+    vec2 uv = q / exp2(level) - 0.5;
+    vec2 base = floor(uv);
+    vec2 f = uv - base;
+    int cx = corner & 1, cy = corner >> 1;
+    uvec2 id = (uvec2(vec2(ptWrap(base.x), ptWrap(base.y))) + uvec2(cx, cy)) & uvec2(0xFFFFFFu);
+    weight = (cx == 1 ? f.x : 1.0 - f.x) * (cy == 1 ? f.y : 1.0 - f.y);
+    uvec3 key = ptCoherentKey(id, level);
+    uint levelSeed = pcg3d(uvec3(key.z, salt, u_ptSeed)).x;
+    hash = pcg3d(uvec3(key.xy, levelSeed));
 }
 #endif
 

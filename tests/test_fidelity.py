@@ -236,14 +236,17 @@ def _zirr_contrast(zp, slope, params):
 
 
 def test_zirr_surface_contrast_is_steady_as_the_half_vector_moves(zirr_surface):
-    """Each patch jitters its half-vector bins by its own phase (the authors jitter their
+    """Each patch jitters its half-vector cones by its own phase (the authors jitter their
     cones per cell): the surface-wide relative spread of D stays within 10% as h crosses a
-    bin; with one lattice for every patch it pulsed (checked below)."""
+    cone; with one lattice for every patch it pulsed (checked below)."""
     import dataclasses
+    from usdsparkle.peers.uniforms import zirr_cone
     params, zp = zirr_surface
-    mu = params.zirr_micro_roughness
-    # From the lobe's peak across one bin (mu wide): p changes by less than 4% over it.
-    sweep = [np.array([f, 0.0]) * mu for f in (0.0, 0.25, 0.5, 0.75)]
+    params = params.replace(roughness_x=2.0, roughness_y=2.0)  # p steady (< 2%) over a cone
+    # From the lobe's peak across one cone of the paraboloid map 0.75 h.xy / (1 + h.z)
+    # (h.N = 0.95 in _zirr_contrast): the slope that moves h by one cone.
+    width = zirr_cone(params) / (0.75 * 0.95 / 1.95)
+    sweep = [np.array([f, 0.0]) * width for f in (0.0, 0.25, 0.5, 0.75)]
     contrast = [_zirr_contrast(zp, s, params) for s in sweep]
     assert max(contrast) / min(contrast) < 1.10, contrast
     hashes = zp.patches.hash.copy()
@@ -274,8 +277,22 @@ def test_zirr_count_is_continuous_in_the_probability():
     p = np.linspace(0.05, 0.3, 2001)[None, :]
     smooth = count_smooth(n, p, u, g, n)
     assert np.abs(np.diff(smooth, axis=1)).max() < 0.1
-    assert np.abs(np.diff(count(n * p, u, g, n), axis=1)).max() >= 1.0  # the plain count jumps
+    assert np.abs(np.diff(count(n, p, u, g, n), axis=1)).max() >= 1.0  # the plain count jumps
     np.testing.assert_allclose(smooth.mean(axis=0), 40.0 * p[0], rtol=0.06)
+
+
+def test_zirr_count_is_binomial_with_mean_n_p():
+    """The authors' binomial counts: over many draws the count of n details with probability
+    p each has mean n p and variance n p (1 - p) (not the Poisson's n p), also for a
+    fractional n below 24 (the two whole numbers around it, blended)."""
+    from usdsparkle.reference.zirr2016 import count
+    rng = np.random.default_rng(11)
+    u, g = rng.uniform(size=200000), rng.standard_normal(200000)
+    for n, p in ((10.0, 0.4), (7.3, 0.5), (60.0, 0.05), (400.0, 0.3)):
+        x = count(np.full(u.shape, n), np.full(u.shape, p), u, g, np.full(u.shape, n))
+        assert x.mean() == pytest.approx(n * p, rel=0.01), (n, p)
+        assert x.var() == pytest.approx(n * p * (1 - p), rel=0.08), (n, p)
+        assert x.max() <= n
 
 
 def test_zirr_size_variation_spreads_the_glints_and_the_dynamic_range_caps_them(zirr_surface):
@@ -309,3 +326,46 @@ def test_zirr_authors_preset_renders_alike_on_both_backends():
     ref = reference_sparkle(scene, 48, 48)
     assert ref.max() > 0
     assert np.abs(gl - ref).sum() / np.abs(ref).sum() < 1e-3
+
+
+def test_zirr_patches_follow_the_short_axis_and_march_along_the_long():
+    """The authors' footprint: patches sized by the short axis, marched along the long one.
+    The weights of every point sum to 1; the patches are the short axis's level; and an
+    elongated footprint is far less sensitive to a small shift along its long axis than a
+    round one (the grazing case's float32 positions err along the view: 0.077 relative L1
+    before, with area-sized patches and one bilinear sample)."""
+    from usdsparkle.reference.zirr2016 import glint_ndf, zirr_patches
+    params = SparkleParams(method="zirr2016")
+    rng = np.random.default_rng(4)
+    n, short = 1500, 0.01
+    st = rng.uniform(-100.0, 100.0, (n, 2))
+    angle = rng.uniform(0.0, np.pi, n)
+    u = np.stack([np.cos(angle), np.sin(angle)], -1)
+    v = np.stack([-u[:, 1], u[:, 0]], -1)
+    slope, hz = np.broadcast_to([0.05, 0.02], (n, 2)), np.full(n, 0.95)
+    change = {}
+    for ratio in (1.0, 16.0):
+        dsx, dsy = u * short * ratio, v * short
+        zp = zirr_patches(st, dsx, dsy, params)
+        np.testing.assert_allclose(zp.patches.weight.sum(axis=1), 1.0, atol=1e-12)
+        used = zp.patches.weight > 0
+        levels = zp.patches.log_area[used] / np.log(4.0)
+        assert set(np.round(levels)) <= {np.floor(np.log2(short)), np.floor(np.log2(short)) + 1}
+        assert used.sum(axis=1).mean() > (40 if ratio > 1 else 0)
+        moved = zirr_patches(st + u * (1e-2 * short), dsx, dsy, params)
+        D0, D1 = glint_ndf(zp, slope, hz, params), glint_ndf(moved, slope, hz, params)
+        change[ratio] = np.abs(D1 - D0).mean() / D0.mean()
+    assert change[16.0] < 0.1 * change[1.0], change
+
+
+@pytest.mark.gl
+def test_zirr_grazing_view_agrees_at_the_cli_size():
+    """`usdsparkle stability --method zirr2016` at its default 96 x 64: the grazing view
+    (N.V 7.8e-7) agrees pixel by pixel (it failed at 0.077 with area-sized patches)."""
+    from usdsparkle.render.renderer import Renderer
+    from usdsparkle.stability import run_case
+    from usdsparkle.stiff_cases import CASE_BY_NAME
+    r = run_case(CASE_BY_NAME["grazing-view"], SparkleParams(method="zirr2016"),
+                 Renderer(96, 64), 96, 64)
+    assert r.passed, r.why
+    assert r.reached["min_nv"] <= 1e-5 and r.lit_pixels > 100

@@ -77,11 +77,11 @@ def test_each_method_compiles_only_its_own_code():
     for other in ("chermainSetup", "u_chDictionary", "deliotSetup", "sparkleIntensity",
                   "perlin3", "hybridFarWeight"):
         assert other not in zirr, other
-    for other in ("zirrSetup", "zirrCount", "patchSetup", "beckmannShadowing", "deliotSetup",
+    for other in ("zirrSetup", "zirrCount", "patchFootprint", "beckmannShadowing", "deliotSetup",
                   "sparkleIntensity", "perlin3"):
         assert other not in chermain, other
     deliot = _source("deliot2023")
-    assert "patchSetup" not in deliot and "zirrSetup" not in deliot
+    assert "patchFootprint" not in deliot and "zirrSetup" not in deliot
 
 
 def _random_points(n, rng):

@@ -63,6 +63,15 @@ def hybrid_uniforms(params: SparkleParams) -> dict[str, tuple]:
     return {"u_hyMeanI": (hybrid_mean_intensity(params), "f4")}
 
 
+ZIRR_SEARCH_CONE = 0.01  # the authors' default search cone, paraboloid-map units
+
+
+def zirr_cone(params: SparkleParams) -> float:
+    """Cone size of zirr2016's half-vector lattice on the paraboloid map 0.75 h.xy / (1 + h.z):
+    mu + the search cone, as the authors' code sizes it."""
+    return float(params.zirr_micro_roughness) + ZIRR_SEARCH_CONE
+
+
 def zirr_uniforms(params: SparkleParams) -> dict[str, tuple]:
     """zirr2016 (shaders/zirr2016.glsl): the biscale lobe's alphas and constants."""
     mu = float(params.zirr_micro_roughness)
@@ -72,7 +81,7 @@ def zirr_uniforms(params: SparkleParams) -> dict[str, tuple]:
         "u_zrLogDensity": (float(params.zirr_log_microdetail_density), "f4"),
         "u_zrVariation": (float(params.zirr_size_variation), "f4"),
         "u_zrDynamicRange": (float(params.zirr_dynamic_range), "f4"),
-        "u_zrMicroAlpha": (mu, "f4"),
+        "u_zrCone": (zirr_cone(params), "f4"),
         "u_zrAx": (atx, "f4"),
         "u_zrAy": (aty, "f4"),
         "u_zrPeakRatio": (mu * mu / (atx * aty), "f4"),

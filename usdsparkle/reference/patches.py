@@ -3,11 +3,21 @@ of zirr2016, and the light loop (`delta_light_sum`) that zirr2016 and chermain20
 (docs/methods.md).
 
 Patches are squares of side 2^level metres in the metric triplanar coordinates st
-(`usdsparkle.peers.footprint.surface_coords`). The footprint's area-equivalent side
-w = sqrt(max(|det J|, rms^2 / 256)) (rms^2 = (|dsx|^2 + |dsy|^2) / 2) gives
-lod = clamp(log2 w, -40, 40); the levels floor(lod) and floor(lod) + 1 get weights 1 - f, f
-(f = lod - floor(lod)) and each the bilinear weights of its 4 nearest patch centres. Patch
-(i, j) of a level (indices mod 2^24) hashes to pcg3d(i, j, pcg3d(level + 64, salt, seed).x).
+(`usdsparkle.peers.footprint.surface_coords`), sized by the footprint's short axis and marched
+along its long axis, as Zirr & Kaplanyan's design (the weights are ours):
+1. The footprint ellipse of J = [dsx dsy]: long axis u (the major eigenvector of J J^T, angle
+   theta = atan2(2b, a - c) / 2, 0 where J J^T is isotropic) of radius
+   A = sqrt(lambda_max), short radius x = max(|det J| / A, A / 16) (anisotropy <= 16).
+2. lod = clamp(log2 x, -40, 40); the levels floor(lod) and floor(lod) + 1 get weights 1 - f, f.
+3. Per level (side L): the box half-length a = (A - x) / L patch sides beyond the bilinear
+   tent; with c = st.u / L, the march takes the lattice positions q_k = st + (k - c) L u for
+   the integers k with |k - c| < a + 1, weighted by the box of half-length a convolved with
+   the unit tent, / 2a (ptMarchWeight; the weights of all k sum to 1), times s = min(a, 1);
+   the point st itself takes 1 - s (the march fades out near an isotropic footprint, where
+   u is ill-defined).
+4. Each sample q: the bilinear weights of its 4 nearest patch centres; patch (i, j) (indices
+   mod 2^24) hashes its coherent multilevel index (`coherent_key`):
+   pcg3d(key.xy, pcg3d(key.z, salt, seed).x).
 """
 from __future__ import annotations
 
@@ -21,17 +31,18 @@ from .pcg import pcg3d
 from .vec import dot, safe_normalize
 from .ward import tangent_frame
 
-SLOTS = 8
 LOD_RANGE = (-40.0, 40.0)
 WRAP = 16777216.0
 LN4 = 1.38629436112
 NV_MIN = 1.0e-4
 MIN_COS_H = 0.01  # no glint where h.N <= this (GLINT_MIN_COS_H)
+MAX_ANISOTROPY = 16.0
+MARCH_MAX = 64
 
 
 @dataclass
 class PatchSet:
-    """Patches of S points: weights, ln(area m^2) and hashes per slot."""
+    """Patches of S points: weights, ln(area m^2) and hashes per slot (unused slots weigh 0)."""
 
     weight: np.ndarray    # (S, SLOTS)
     log_area: np.ndarray  # (S, SLOTS)
@@ -56,41 +67,82 @@ def coherent_key(ids: np.ndarray, level: np.ndarray) -> np.ndarray:
     return np.where(zero[:, None], np.array([0, 0, 255]), out)
 
 
+def footprint_axes(dsx: np.ndarray, dsy: np.ndarray):
+    """Step 1: (unit long axis u (S, 2), long radius A, short radius x) of J = [dsx dsy]."""
+    a = dsx[:, 0] ** 2 + dsy[:, 0] ** 2
+    b = dsx[:, 0] * dsx[:, 1] + dsy[:, 0] * dsy[:, 1]
+    c = dsx[:, 1] ** 2 + dsy[:, 1] ** 2
+    half = 0.5 * (a - c)
+    major = np.maximum(np.sqrt(0.5 * (a + c) + np.sqrt(half * half + b * b)), 1e-30)
+    det = np.abs(dsx[:, 0] * dsy[:, 1] - dsx[:, 1] * dsy[:, 0])
+    minor = np.maximum(det / major, major / MAX_ANISOTROPY)
+    theta = np.where((np.abs(b) + np.abs(half)) == 0.0, 0.0, 0.5 * np.arctan2(2.0 * b, a - c))
+    return np.stack([np.cos(theta), np.sin(theta)], axis=-1), major, minor
+
+
+def _tent_integral(x: np.ndarray) -> np.ndarray:
+    x = np.clip(x, -1.0, 1.0)
+    return np.where(x <= 0.0, 0.5 * (x + 1.0) ** 2, 1.0 - 0.5 * (1.0 - x) ** 2)
+
+
+def march_weight(tau: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """Step 3's weight at tau patch sides from the point: the box of half-length a convolved
+    with the unit tent, / 2a (the tent itself for a < 1e-3)."""
+    safe = np.maximum(a, 1e-3)
+    box = (_tent_integral(tau + a) - _tent_integral(tau - a)) / (2.0 * safe)
+    return np.where(a < 1e-3, np.maximum(0.0, 1.0 - np.abs(tau)), box)
+
+
+def _corners(q: np.ndarray, level: np.ndarray, salt: int, seed: int):
+    """Step 4 at samples q (S, 2) of `level` (S,): [(weight (S,), hash (S, 3))] x 4."""
+    n = q.shape[0]
+    uv = q / np.exp2(level)[:, None] - 0.5
+    base = np.floor(uv)
+    f = uv - base
+    wrapped = (base - WRAP * np.floor(base / WRAP)).astype(np.int64)
+    out = []
+    for corner in range(4):
+        cx, cy = corner & 1, corner >> 1
+        ids = (wrapped + np.array([cx, cy])) & 0xFFFFFF
+        weight = (f[:, 0] if cx else 1.0 - f[:, 0]) * (f[:, 1] if cy else 1.0 - f[:, 1])
+        key = coherent_key(ids, level)
+        level_seed = pcg3d(np.stack([key[:, 2], np.full(n, salt), np.full(n, seed)],
+                                    axis=-1).astype(np.int64))[:, 0]
+        out.append((weight, pcg3d(np.stack([key[:, 0], key[:, 1],
+                                            level_seed.astype(np.int64)], axis=-1))))
+    return out
+
+
 def patch_set(st: np.ndarray, dsx: np.ndarray, dsy: np.ndarray, salt: int, seed: int
               ) -> PatchSet:
-    """The 8 patch slots (module docstring) of points st (S, 2) with footprint dsx, dsy."""
-    det = np.abs(dsx[:, 0] * dsy[:, 1] - dsx[:, 1] * dsy[:, 0])
-    rms2 = 0.5 * (np.sum(dsx * dsx, -1) + np.sum(dsy * dsy, -1))
-    width = np.sqrt(np.maximum(det, rms2 / 256.0))
-    lod = np.clip(np.log2(np.maximum(width, 1e-30)), *LOD_RANGE)
+    """The patch slots (module docstring) of points st (S, 2) with footprint dsx, dsy: 4
+    bilinear corners per sample, the point and the marched samples of both levels."""
+    axis, major, minor = footprint_axes(dsx, dsy)
+    lod = np.clip(np.log2(minor), *LOD_RANGE)
     lod0 = np.floor(lod)
     lod_f = lod - lod0
-    n = st.shape[0]
-    weight = np.zeros((n, SLOTS))
-    log_area = np.zeros((n, SLOTS))
-    hashes = np.zeros((n, SLOTS, 3), np.uint32)
+    weights, log_areas, hashes = [], [], []
     for lv in (0, 1):
         level = lod0 + lv
         w_level = 1.0 - lod_f if lv == 0 else lod_f
-        uv = st / np.exp2(level)[:, None] - 0.5
-        base = np.floor(uv)
-        f = uv - base
-        wrapped = (base - WRAP * np.floor(base / WRAP)).astype(np.int64)
-        for c in range(4):
-            cx, cy = c & 1, c >> 1
-            slot = 4 * lv + c
-            ids = (wrapped + np.array([cx, cy])) & 0xFFFFFF
-            weight[:, slot] = (w_level * (f[:, 0] if cx else 1.0 - f[:, 0])
-                               * (f[:, 1] if cy else 1.0 - f[:, 1]))
-            log_area[:, slot] = LN4 * level
-            key = coherent_key(ids, level)
-            level_seed = pcg3d(np.stack([key[:, 2], np.full(n, salt), np.full(n, seed)],
-                                        axis=-1).astype(np.int64))[:, 0]
-            hashes[:, slot] = pcg3d(np.stack([key[:, 0], key[:, 1],
-                                              level_seed.astype(np.int64)], axis=-1))
-    return PatchSet(weight, log_area, hashes)
-
-
+        side = np.exp2(level)
+        a = np.maximum(major - minor, 0.0) / side
+        c = np.sum(st * axis, axis=-1) / side
+        k_min = np.ceil(c - a - 1.0)
+        count = np.where(a > 0.0, np.minimum(np.floor(c + a + 1.0) - k_min + 1, MARCH_MAX), 0)
+        s = np.minimum(a, 1.0)
+        samples = [(st, w_level * (1.0 - s))]
+        for j in range(int(count.max(initial=0))):
+            tau = k_min + j - c
+            w = np.where(j < count, w_level * s * march_weight(tau, a), 0.0)
+            samples.append((st + (tau * side)[:, None] * axis, w))
+        for q, w in samples:
+            for weight, h in _corners(q, level, salt, seed):
+                weights.append(w * weight)
+                log_areas.append(LN4 * level)
+                hashes.append(h)
+    return PatchSet(np.stack(weights, axis=1), np.stack(log_areas, axis=1),
+                    np.stack(hashes, axis=1).astype(np.uint32))
 
 
 def _lambda(cosine: np.ndarray, projected_alpha: np.ndarray) -> np.ndarray:

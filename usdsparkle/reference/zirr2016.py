@@ -10,12 +10,16 @@ random number is a pcg3d hash, so both draw the same counts. Summary:
    glints converge to.
 2. A detail reflects into the half vector h (slope s) with probability
    p = pi alpha_mu^2 P_t(s) = alpha_mu^2 / (alpha_tx alpha_ty) exp(-z.z), z = s / alpha_t.
-3. Patches of the multiscale lattice (`reference.patches`, salt 1, coherent multilevel
-   indices) hold N = area x exp(logDensity) details (ln N clamped to [-80, 80]).
-4. Per patch and per half-vector bin corner ((s / alpha_mu) lattice shifted by the patch's
-   phase (unit24(hash.y), unit24(hash.z)), bilinear weights), the count X of reflecting details: Poisson(N p) by its inverse CDF at u (mean below 6, at most
-   24 terms), else floor(N p + sqrt(N p) g + 1/2) clamped at 0; X <= max(N, 1).
-   u = unit24(h.x), g = Box-Muller(h.y, h.z), h = pcg3d(bin corner, patch hash.x); the count
+3. Patches of the multiscale lattice (`reference.patches`, salt 1: sized by the footprint's
+   short axis, marched along its long axis, coherent multilevel indices) hold
+   N = area x exp(logDensity) details (ln N clamped to [-80, 80]).
+4. Per patch and per half-vector cone corner (the authors' paraboloid map
+   0.75 h.xy / (1 + h.z) in cones of mu + their search cone 0.01 (`zirr_cone`), shifted by the
+   patch's phase (unit24(hash.y), unit24(hash.z)), bilinear weights), the count X of
+   reflecting details: Binomial(N, p) by its inverse CDF at u (mean below 6, at most 24 terms;
+   for N < 24 the whole numbers around N blended by N's fraction), else
+   floor(N p + sqrt(N p (1 - p)) g + 1/2) clamped at 0; X <= max(N, 1); p <= 1 - 1e-6.
+   u = unit24(h.x), g = Box-Muller(h.y, h.z), h = pcg3d(cone corner, patch hash.x); the count
    is interpolated between p's neighbouring powers of 0.9 with the same u, g (`count_smooth`,
    the authors' quantised probabilities), so it is continuous in p. With `zirr:sizeVariation`
    v > 0 the bin draws its count multiplier m = 1 + v g' / sqrt 2 (g' = Box-Muller of
@@ -38,6 +42,7 @@ from ..peers.footprint import surface_coords
 from ..peers.methods import DIRECTIONAL_LIGHT_KINDS
 from ..scene.types import LightData
 from .patches import PatchSet, delta_light_sum, patch_set
+from ..peers.uniforms import zirr_cone
 from .pcg import gaussian, pcg3d, unit24
 
 SALT = 1
@@ -67,19 +72,46 @@ def zirr_patches(st, dsx, dsy, params: SparkleParams) -> ZirrPatches:
     return ZirrPatches(ps, np.exp(log_n))
 
 
-def count(lam: np.ndarray, u: np.ndarray, g: np.ndarray, cap: np.ndarray) -> np.ndarray:
-    """Step 4's count X (arrays broadcast)."""
-    lam, u, g = np.broadcast_arrays(lam, u, g)
-    term = np.exp(-lam)
+P_MAX = 0.999999  # p < 1 keeps the binomial's odds finite (ZIRR_P_MAX)
+
+
+def _log1m(p: np.ndarray) -> np.ndarray:
+    return np.where(p < 1e-4, -p * (1.0 + 0.5 * p), np.log1p(-np.minimum(p, P_MAX)))
+
+
+def _binomial_inverse(n: np.ndarray, p: np.ndarray, u: np.ndarray, whole: bool) -> np.ndarray:
+    """k with CDF(k - 1) <= u < CDF(k) of Binomial(n, p), at most POISSON_TERMS (`whole`:
+    n is a whole number and k <= n)."""
+    term = np.exp(n * _log1m(p))
     cdf = term.copy()
-    k = np.zeros(lam.shape)
+    odds = p / (1.0 - p)
+    k = np.zeros(n.shape)
     going = u >= cdf
     for i in range(1, POISSON_TERMS + 1):
-        term = term * lam / i
+        if whole:
+            going = going & (i <= n)
+        term = term * (n - i + 1.0) / i * odds
         cdf = np.where(going, cdf + term, cdf)
         k = np.where(going, float(i), k)
         going = going & (u >= cdf)
-    normal = np.maximum(0.0, np.floor(lam + np.sqrt(lam) * g + 0.5))
+    return k
+
+
+def count(n: np.ndarray, p: np.ndarray, u: np.ndarray, g: np.ndarray, cap: np.ndarray
+          ) -> np.ndarray:
+    """Step 4's count X of n details with probability p each (arrays broadcast): Binomial(n,
+    p) by its inverse CDF while n p < 6 (for n < 24 the whole numbers around n blended by n's
+    fraction, so that E[X] = n p), else floor(n p + sqrt(n p (1 - p)) g + 1/2) >= 0; <= cap."""
+    n, p, u, g, cap = np.broadcast_arrays(*(np.asarray(a, np.float64) for a in (n, p, u, g, cap)))
+    lam = n * p
+    small = n < POISSON_TERMS
+    n0 = np.floor(n)
+    k0 = _binomial_inverse(n0, p, u, True)
+    k1 = _binomial_inverse(n0 + 1.0, p, u, True)
+    blended = k0 + (n - n0) * (k1 - k0)
+    general = _binomial_inverse(np.maximum(n, POISSON_TERMS), p, u, False)
+    k = np.where(small, blended, general)
+    normal = np.maximum(0.0, np.floor(lam + np.sqrt(lam * (1.0 - p)) * g + 0.5))
     return np.minimum(np.where(lam < POISSON_BELOW, k, normal), cap)
 
 
@@ -90,11 +122,12 @@ def count_smooth(n: np.ndarray, p: np.ndarray, u: np.ndarray, g: np.ndarray, cap
                  ) -> np.ndarray:
     """The count at probability p interpolated between the neighbouring powers of 0.9 with the
     same random numbers (the authors' quantised probabilities): continuous in p, mean n p."""
+    p = np.minimum(p, P_MAX)
     k = np.floor(np.log(np.maximum(p, 1e-30)) / np.log(Q))
-    p_hi = np.exp(k * np.log(Q))
-    p_lo = p_hi * Q
+    p_hi = np.minimum(np.exp(k * np.log(Q)), P_MAX)
+    p_lo = np.exp(k * np.log(Q)) * Q
     t = np.clip((p - p_lo) / (p_hi - p_lo), 0.0, 1.0)
-    return (1.0 - t) * count(n * p_lo, u, g, cap) + t * count(n * p_hi, u, g, cap)
+    return (1.0 - t) * count(n, p_lo, u, g, cap) + t * count(n, p_hi, u, g, cap)
 
 
 def glint_ndf(zp: ZirrPatches, slope: np.ndarray, hz: np.ndarray, params: SparkleParams
@@ -104,33 +137,37 @@ def glint_ndf(zp: ZirrPatches, slope: np.ndarray, hz: np.ndarray, params: Sparkl
     z2 = (slope[:, 0] / atx) ** 2 + (slope[:, 1] / aty) ** 2
     p = (mu * mu / (atx * aty)) * np.exp(-z2)
     phase = np.stack([unit24(zp.patches.hash[..., 1]), unit24(zp.patches.hash[..., 2])], -1)
-    bins = (slope / mu)[:, None, :] + phase  # (S, SLOTS, 2): each patch's jittered bins
+    # The paraboloid map 0.75 h.xy / (1 + h.z) (h.xy = slope h.z), in cones of zirr_cone.
+    cone = (0.75 * hz / (1.0 + hz))[:, None] * slope / zirr_cone(params)
+    bins = cone[:, None, :] + phase  # (S, SLOTS, 2): each patch's jittered cones
     base = np.floor(bins)
     f = bins - base
     ib = base.astype(np.int64)
     prob = np.broadcast_to(p[:, None], zp.count.shape)
     variation = float(params.zirr_size_variation)
     dynamic_range = float(params.zirr_dynamic_range)
+    used = zp.patches.weight > 0.0
     sums = np.zeros_like(zp.count)
     for c in range(4):
         cx, cy = c & 1, c >> 1
         wc = (f[..., 0] if cx else 1.0 - f[..., 0]) * (f[..., 1] if cy else 1.0 - f[..., 1])
         ids = np.stack([ib[..., 0] + cx, ib[..., 1] + cy,
                         zp.patches.hash[..., 0].astype(np.int64)], axis=-1)
-        h = pcg3d(ids)
-        m = np.ones_like(zp.count)
+        h = pcg3d(ids[used]).astype(np.int64)
+        m = np.ones(len(h))
+        n = zp.count[used]
         if variation > 0.0:  # glint-size variation: this bin's count multiplier
-            hm = pcg3d(h.astype(np.int64))
+            hm = pcg3d(h)
             m = 1.0 + variation * np.sqrt(0.5) * gaussian(hm[..., 0], hm[..., 1])
             m = np.where(m <= 0.0, (m - np.floor(m)) / (1.0 - m), m)
             m = np.maximum(m, 1e-12)
-        expected = zp.count * m
-        drawn = np.maximum(expected, np.minimum(1.0, zp.count))
-        ratio = count_smooth(drawn, prob, unit24(h[..., 0]), gaussian(h[..., 1], h[..., 2]),
+        expected = n * m
+        drawn = np.maximum(expected, np.minimum(1.0, n))
+        ratio = count_smooth(drawn, prob[used], unit24(h[..., 0]), gaussian(h[..., 1], h[..., 2]),
                              np.maximum(drawn, 1.0)) / expected
         if dynamic_range > 0.0:
-            ratio = np.minimum(ratio, dynamic_range * prob)
-        sums += wc * ratio
+            ratio = np.minimum(ratio, dynamic_range * prob[used])
+        sums[used] += wc[used] * ratio
     total = np.sum(zp.patches.weight * sums, axis=1)
     return total / (np.pi * mu * mu * hz ** 4)
 
