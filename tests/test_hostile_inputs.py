@@ -4,7 +4,9 @@ and time, no traceback, no partial output, the input byte-identical afterwards; 
 rule: whatever render drops, repairs or refuses, validate reports in the same words.
 
 tests/baselines/hostile_validate.txt is the baseline of `validate` over the whole corpus
-(paths relative to the corpus): set USDSPARKLE_UPDATE_BASELINES=1 to rewrite it.
+(paths relative to the corpus), tests/baselines/hostile_render/<case>.txt what `render` says of
+each bad case (its warning, error and failed-frame lines): set USDSPARKLE_UPDATE_BASELINES=1 to
+rewrite them. numpy RuntimeWarnings are errors here: none may reach the user.
 """
 from __future__ import annotations
 
@@ -19,7 +21,30 @@ from hostile_corpus import CASES, CLEAN, write_corpus
 from usdsparkle_cli.main import cli
 
 BASELINE = Path(__file__).parent / "baselines" / "hostile_validate.txt"
+RENDER_BASELINES = Path(__file__).parent / "baselines" / "hostile_render"
 CASE_BY_NAME = {c.name: c for c in CASES}
+
+pytestmark = pytest.mark.filterwarnings("error::RuntimeWarning")
+
+
+def check_baseline(path: Path, text: str) -> None:
+    """`text` equals the baseline file (rewritten with USDSPARKLE_UPDATE_BASELINES=1)."""
+    if os.environ.get("USDSPARKLE_UPDATE_BASELINES"):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text)
+    assert path.is_file(), f"{path}: no baseline; run with USDSPARKLE_UPDATE_BASELINES=1"
+    assert text == path.read_text(), f"{path.name}: output changed; see the diff above"
+
+
+def said(output: str, **folders: Path) -> str:
+    """What render said, for a baseline: its warning, error and failed-frame lines, with each
+    folder given written as <name> (no timings or progress lines)."""
+    lines = [line for line in output.splitlines()
+             if line.startswith(("warning: ", "Error: ", "failed: "))]
+    text = "\n".join(lines) + "\n"
+    for name, folder in folders.items():
+        text = text.replace(str(folder), f"<{name}>")
+    return text
 
 
 @pytest.fixture(scope="module")
@@ -77,6 +102,8 @@ def test_render_on_bad_input(cli_runner, corpus, tmp_path, name):
         assert "nothing written" in result.output
     if case.render_exit == 0:
         assert [p.name for p in out.iterdir()] == ["img.exr"]  # no temporary left
+    check_baseline(RENDER_BASELINES / f"{name}.txt",
+                   said(result.output, corpus=corpus[0], out=out))
 
 
 @pytest.mark.parametrize("name", sorted(CASE_BY_NAME))
@@ -261,6 +288,25 @@ def test_render_names_every_invalid_sparkle_value_of_the_frame_with_its_time(cli
     assert result.exit_code == 2
     assert "/World/Mat.inputs:sparkle:roughnessX: must be > 0, got -1 at time 2" in result.output
     assert "/World/Mat.inputs:sparkle:scale: must be > 0, got -3 at time 2" in result.output
+
+
+@pytest.mark.gl
+def test_an_empty_image_is_a_warning_and_still_written(cli_runner, corpus, tmp_path):
+    """Nothing in view (the camera turned away from the quad): exit 0, the image written,
+    a warning naming the file and time."""
+    scene = tmp_path / "scene.usda"
+    scene.write_text(corpus[1]["clean/base"].read_text().replace(
+        "double3 xformOp:translate = (0, 0, 3)",
+        "double3 xformOp:translate = (0, 0, 3)\n        float xformOp:rotateY = 180").replace(
+        'uniform token[] xformOpOrder = ["xformOp:translate"]\n        float focalLength',
+        'uniform token[] xformOpOrder = ["xformOp:translate", "xformOp:rotateY"]\n'
+        '        float focalLength'))
+    result = invoke(cli_runner, "render", scene, "-o", tmp_path / "img.png", "--resolution",
+                    "32x18")
+    assert result.exit_code == 0, result.output
+    assert re.search(rf"^warning: {re.escape(str(scene))}: .*img\.png: at time 1: the image "
+                     r"is empty", result.output, re.M), result.output
+    assert (tmp_path / "img.png").is_file()
 
 
 def test_stability_json_needs_mkdir(cli_runner, tmp_path):

@@ -24,7 +24,7 @@ from hostile_corpus import _camera, _light, _material, _mesh, scene_text
 from test_hostile_inputs import _AT_TIME, render_findings
 from usdsparkle_cli.main import cli
 
-pytestmark = pytest.mark.gl
+pytestmark = [pytest.mark.gl, pytest.mark.filterwarnings("error::RuntimeWarning")]
 
 NUMBERS = st.one_of(st.sampled_from(["nan", "inf", "-inf", "0", "-1", "1e38", "3e38", "1e-30"]),
                     st.floats(-10, 10, allow_nan=False).map(lambda x: f"{x:.3g}"))
