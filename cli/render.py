@@ -146,11 +146,14 @@ def frame_names(output: str, times: list[float]) -> list[str]:
               help="Farm: times a failed task is retried before its frames are reported.")
 @click.option("--mkdir", is_flag=True,
               help="Create the output folder when it does not exist (otherwise exit 2).")
+@click.option("-v", "--verbose", is_flag=True,
+              help="Say how each material was drawn, one line per material (by default: one "
+                   "summary line, and the materials that fell back).")
 def render(scene: str, output: str, frame_spec: str | None, camera: str | None, resolution: str,
            purposes: str, method: str | None, aov: str, ssaa: int, backend: str, noise: str,
            exposure: float, light_cutoff: float | None, half: bool, resume: bool,
            workers: int | None, scheduler: str | None, chunk_size: int, retries: int,
-           settings_prim: str | None, mkdir: bool) -> None:
+           settings_prim: str | None, mkdir: bool, verbose: bool) -> None:
     """Render SCENE to OUTPUT with the real-time sparkle preview renderer.
 
     Follows usdrecord: --frames FrameSpec, # in OUTPUT for the frame number, the primary
@@ -241,8 +244,6 @@ def render(scene: str, output: str, frame_spec: str | None, camera: str | None, 
     every_path = [p for _, _, todo in work for _, p in todo]
     for path in {Path(p).parent: p for p in reversed(every_path)}.values():
         ensure_parent(path, "-o", mkdir)
-    for message in stage_scene.mtlx.warnings:  # unreadable .mtlx: file and line
-        click.echo(f"warning: {message}", err=True)
     total = sum(len(todo) for _, _, todo in work)
     if workers or scheduler:
         farm_work = [(job, [(t, str(Path(p).resolve())) for t, p in todo])
@@ -251,6 +252,8 @@ def render(scene: str, output: str, frame_spec: str | None, camera: str | None, 
                                        retries)
     else:
         done, failed = _render_here(work, total)
+    for line in shading_lines(done, verbose):
+        click.echo(line, err=True)
     _report(done, failed, total, str(scene), said=set(stage_scene.mtlx.warnings))
 
 
@@ -305,6 +308,52 @@ def _render_on_farm(work: list, total: int, workers: int | None, scheduler: str 
         farm.remove_stale_temporaries([p for _, todo in work for _, p in todo])
 
 
+# How a material was drawn -> the kind the summary counts, and whether that is a fallback.
+def shading_kind(label: str) -> tuple[str, bool]:
+    if "MaterialXGenGlsl program" in label:
+        return "MaterialX", False
+    if "through its UsdPreviewSurface mapping" in label:
+        return "MaterialX through its UsdPreviewSurface mapping", True
+    if label == "displayColor":
+        return "displayColor", True
+    return label.split(" ", 1)[0], False
+
+
+SHADING_LISTED = 8  # fallback materials named per kind without --verbose
+
+
+def shading_lines(done: list, verbose: bool) -> list[str]:
+    """What `render` says about the materials' shading, once per material (the first frame
+    that drew it): one summary line, then one line per fallback kind naming its materials (at
+    most SHADING_LISTED); with `verbose`, one line per material instead of the lists."""
+    first: dict[str, str] = {}
+    for d in done:
+        for material, label in d.shading:
+            first.setdefault(material, label)
+    if not first:
+        return []
+    kinds: dict[str, list[str]] = {}
+    fallback: set[str] = set()
+    for material, label in first.items():
+        kind, is_fallback = shading_kind(label)
+        kinds.setdefault(kind, []).append(material)
+        if is_fallback:
+            fallback.add(kind)
+    count = len(first)
+    lines = [f"shading: {count} material{'s' if count != 1 else ''}: "
+             + ", ".join(f"{len(paths)} {kind}" for kind, paths in kinds.items())]
+    if verbose:
+        lines += [f"material {material}: {label}" for material, label in first.items()]
+        return lines
+    for kind in (k for k in kinds if k in fallback):
+        paths = kinds[kind]
+        more = len(paths) - SHADING_LISTED
+        lines.append(f"shading: fell back to {kind}: {', '.join(paths[:SHADING_LISTED])}"
+                     + (f" and {more} more (--verbose lists every material)" if more > 0
+                        else ""))
+    return lines
+
+
 def _report(done: list, failed: list, total: int, scene: str, said: set[str] = frozenset()
             ) -> None:
     """Warnings once each, naming the scene file (but those in `said`, printed already);
@@ -336,7 +385,6 @@ class _FrameLog:
         self.total = total
         self.tty = sys.stdout.isatty()
         self._bar = None
-        self._shading_said: set[str] = set()
 
     def __enter__(self) -> "_FrameLog":
         if self.tty and self.total > 1:
@@ -349,10 +397,6 @@ class _FrameLog:
             self._bar.__exit__(*exc)
 
     def done(self, d) -> None:
-        for material, shading in d.shading:
-            if material not in self._shading_said:  # once per material
-                self._shading_said.add(material)
-                click.echo(f"material {material}: {shading}", err=True)
         if self._bar is not None:
             self._bar.update(1)
         elif not self.tty:

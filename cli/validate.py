@@ -83,6 +83,8 @@ def validate(ctx: click.Context, paths: tuple[Path, ...], fmt: str, output: Path
         raise InputError("no USD files (" + ", ".join(USD_EXTENSIONS) + ") found in "
                          + ", ".join(str(d) for d in empty_dirs))
     reports = [validate_file(f, variants) for f in files]
+    for message in dict.fromkeys(m for r in reports for m in r.usd_warnings):
+        click.echo(f"warning: USD: {message}", err=True)
     for report in reports:
         kept = [p for p in report.problems if not ignores.ignored(report.path, p)]
         report.ignored = len(report.problems) - len(kept)

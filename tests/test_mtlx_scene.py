@@ -188,6 +188,72 @@ def test_render_cli_says_which_shading_each_material_used(tmp_path, cli_runner):
     result = cli_runner.invoke(cli, ["render", str(scene_file), "-o", str(out),
                                      "--resolution", "32x24"])
     assert result.exit_code == 0, result.output
+    # By default one summary line; the per-material line only with --verbose (QA F8).
+    assert [ln for ln in result.output.splitlines() if ln.startswith("shading:")] == [
+        "shading: 1 material: 1 MaterialX"]
+    assert not [ln for ln in result.output.splitlines() if ln.startswith("material ")]
+    assert out.is_file()
+    result = cli_runner.invoke(cli, ["render", str(scene_file), "-o", str(out),
+                                     "--resolution", "32x24", "--verbose"])
+    assert result.exit_code == 0, result.output
     lines = [ln for ln in result.output.splitlines() if ln.startswith("material ")]
     assert lines == [lines[0]] and "/MaterialX/Materials/Red: MaterialX" in lines[0]
-    assert out.is_file()
+
+
+def test_shading_summary_counts_kinds_and_names_the_fallbacks():
+    """`render`'s shading report (QA F8): one summary line; each fallback kind lists its
+    materials (at most SHADING_LISTED, then a count); every material is counted once, from
+    the first frame that drew it."""
+    from types import SimpleNamespace
+
+    from usdsparkle_cli.render import SHADING_LISTED, shading_lines
+    mapping = "MaterialX ND_x (/M/s), through its UsdPreviewSurface mapping"
+    frames = [SimpleNamespace(shading=tuple((f"/P{i}", "UsdPreviewSurface") for i in range(30))
+                              + (("/X", "MaterialX ND_x (/X/s), MaterialXGenGlsl program ab"),
+                                 ("/D", "displayColor"))),
+              SimpleNamespace(shading=tuple((f"/F{i}", mapping) for i in range(12))
+                              + (("/D", "displayColor"),))]
+    lines = shading_lines(frames, verbose=False)
+    assert lines[0] == ("shading: 44 materials: 30 UsdPreviewSurface, 1 MaterialX, "
+                        "1 displayColor, 12 MaterialX through its UsdPreviewSurface mapping")
+    assert lines[1] == "shading: fell back to displayColor: /D"
+    listed = ", ".join(f"/F{i}" for i in range(SHADING_LISTED))
+    assert lines[2] == (f"shading: fell back to MaterialX through its UsdPreviewSurface "
+                        f"mapping: {listed} and {12 - SHADING_LISTED} more (--verbose lists "
+                        f"every material)")
+    assert len(lines) == 3
+    verbose = shading_lines(frames, verbose=True)
+    assert verbose[0] == lines[0] and len(verbose) == 1 + 44
+    assert "material /X: MaterialX ND_x (/X/s), MaterialXGenGlsl program ab" in verbose
+    assert shading_lines([], verbose=False) == []
+
+
+def test_no_raw_usd_warning_reaches_stderr_and_other_composition_problems_are_said_once(
+        tmp_path, capfd):
+    """USD prints composition warnings to stderr itself; the loader catches them (QA F6): the
+    .mtlx arcs it composes are not mentioned, any other problem is one loader warning."""
+    (tmp_path / "looks.mtlx").write_text(STANDARD_SURFACE)
+    _write_png(tmp_path / "albedo.png", (200, 40, 40))
+    scene_file = _stage_file(tmp_path, "looks.mtlx", "Red")
+    layer = Sdf.Layer.FindOrOpen(str(scene_file))
+    layer.GetPrimAtPath("/World").referenceList.Prepend(Sdf.Reference("./nowhere.usda"))
+    layer.Save()
+    capfd.readouterr()
+    scene = StageScene(str(scene_file))
+    scene.frame()
+    err = capfd.readouterr().err
+    assert "Warning: in" not in err and "_ReportErrors" not in err, err
+    about = [w for w in scene.warnings if "nowhere.usda" in w]
+    assert len(about) == 1 and about[0].startswith("composition error:"), scene.warnings
+    assert not [w for w in scene.warnings if "looks.mtlx" in w], scene.warnings
+
+
+@pytest.mark.gl
+def test_render_reports_a_broken_mtlx_once(tmp_path, cli_runner):
+    from usdsparkle_cli.main import cli
+    (tmp_path / "broken.mtlx").write_text(BROKEN)
+    scene_file = _stage_file(tmp_path, "broken.mtlx", "Red")
+    result = cli_runner.invoke(cli, ["render", str(scene_file), "-o", str(tmp_path / "x.png"),
+                                     "--resolution", "16x12"])
+    assert result.exit_code == 0, result.output
+    assert result.output.count("not a valid MaterialX document") == 1, result.output

@@ -122,3 +122,29 @@ def test_materialxtest_empty_brass_texture_is_reported(cli_runner):
     assert not any("targets an invalid material" in p["message"]
                    for f in _report(cli_runner, MTLX_TEST / "basicTextured.usda")
                    for p in f["problems"])
+
+
+def test_an_empty_image_in_a_mtlx_file_is_one_error(tmp_path, cli_runner):
+    """One problem, one line (QA F6): the MaterialXNetworks error names the .mtlx file and node
+    input; RenderReadiness does not repeat it for the material's UsdPreviewSurface mapping."""
+    (tmp_path / "missing.png").write_bytes(b"")
+    result = cli_runner.invoke(cli, ["validate", str(_scene(tmp_path, GOOD_AND_BAD)),
+                                     "--format", "json"])
+    data = json.loads(result.output)
+    problems = [p for f in data["files"] for p in f["problems"] if p["severity"] == "error"]
+    about = [p for p in problems if "missing.png" in p["message"]]
+    assert len(about) == 1, problems
+    assert about[0]["rule"].endswith(":MaterialXNetworks") and "empty" in about[0]["message"]
+
+
+def test_validate_prints_no_raw_usd_warning(tmp_path):
+    """USD's C++ `Warning: in _ReportErrors ...` lines for the .mtlx arcs never reach the
+    user: the .mtlx is composed by the project (its HostLimit note says so)."""
+    import subprocess
+    import sys
+    scene = _scene(tmp_path, GOOD_AND_BAD.replace("missing.png", "here.png"))
+    (tmp_path / "here.png").write_bytes(b"\x89PNG not empty")
+    run = subprocess.run([sys.executable, "-m", "usdsparkle_cli.main", "validate", str(scene)],
+                         capture_output=True, text=True, timeout=300)
+    assert "Warning: in" not in run.stderr and "_ReportErrors" not in run.stderr, run.stderr
+    assert "Odd" in run.stdout or "no_such_shader" in run.stdout  # the report itself is there

@@ -18,6 +18,7 @@ import numpy as np
 from pxr import Sdf, Tf, Usd, UsdGeom, UsdShade, UsdUtils
 
 from ..mtlx.compose import compose_mtlx_references
+from .usd_diagnostics import usd_warnings_captured
 from .cameras import framing_camera, read_camera
 from .errors import SceneError, WarningSink
 from .geometry import UV_FALLBACK_NAMES, GprimReader, MeshReader
@@ -80,16 +81,23 @@ class StageScene:
     def __init__(self, stage_or_path, *, purposes=DEFAULT_PURPOSES, camera: str | None = None,
                  load_payloads: bool = True):
         self._sink = WarningSink()
-        self._stage, self.source = _open(stage_or_path, load_payloads)
         self._init_warnings: list[str] = []
-        # .mtlx references: composed in memory through the session layer (usd-core has no
-        # UsdMtlx); the arcs that failed for lack of a .mtlx file format are then covered.
-        self.mtlx = compose_mtlx_references(self._stage)
+        # USD prints its composition warnings to stderr itself: caught here, and said once
+        # each in the loader's words (scene/usd_diagnostics.py).
+        with usd_warnings_captured() as usd_said:
+            self._stage, self.source = _open(stage_or_path, load_payloads)
+            # .mtlx references: composed in memory through the session layer (usd-core has
+            # no UsdMtlx); the arcs that failed for lack of a .mtlx file format are covered.
+            self.mtlx = compose_mtlx_references(self._stage)
         for message in self.mtlx.warnings:  # each names its .mtlx file and line
             self._note(message, names_its_file=True)
-        for error in self._stage.GetCompositionErrors():
-            if not self.mtlx.covers(str(error)):
+        errors = [str(e) for e in self._stage.GetCompositionErrors()]
+        for error in errors:
+            if not self.mtlx.covers(error):
                 self._note(f"composition error: {error}")
+        for message in usd_said:
+            if not self.mtlx.covers(message) and not _said_by(message, errors):
+                self._note(f"USD: {message}")
         unknown = [p for p in purposes if p not in PURPOSES]
         if unknown:
             raise ValueError(f"unknown purposes {unknown}; choose from {', '.join(PURPOSES)}")
@@ -491,6 +499,12 @@ def _open(stage_or_path, load_payloads: bool) -> tuple[Usd.Stage, str]:
     if stage is None:
         raise SceneError("cannot open the stage", file=path)
     return stage, path
+
+
+def _said_by(message: str, errors: list[str]) -> bool:
+    """Whether a USD warning repeats one of the stage's composition errors (already noted)."""
+    core = message.split(" (instantiating stage", 1)[0]
+    return any(e.split(" -- ", 1)[0].rstrip(".") in core or core in e for e in errors if e)
 
 
 def _first_line(exc: Exception) -> str:

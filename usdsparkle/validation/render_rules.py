@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import re
 
-from pxr import Usd, UsdGeom, UsdValidation
+from pxr import Sdf, Usd, UsdGeom, UsdValidation
 
 from .problems import ERROR, INFO, WARNING, Problem, rule_name
 
@@ -72,10 +72,15 @@ def check_times(stage: Usd.Stage, time_range: UsdValidation.ValidationTimeRange)
     return sorted({start + (end - start) * i / steps for i in range(steps + 1)})
 
 
+def _is_path(text: str) -> bool:
+    return bool(Sdf.Path.IsValidPathString(text))  # quietly, unlike Sdf.Path(text)
+
+
 def _split(message: str) -> tuple[str | None, str]:
     """(prim path, rest) of a loader message `"/Prim: text"` or `"/Prim.attr: text"`."""
     head, sep, rest = message.partition(": ")
-    if sep and head.startswith("/") and " " not in head:
+    # (a file path such as "/x/looks.mtlx:7" is not a prim path: Sdf says so, quietly)
+    if sep and head.startswith("/") and " " not in head and _is_path(head):
         return head, rest
     return None, message
 
@@ -107,6 +112,8 @@ def _texture_problems(frame) -> list[str]:
     from ..render.variants import TEXTURE_INPUTS
     found = []
     for path, material in frame.materials.items():
+        if material.mtlx_shader is not None:
+            continue  # its images: MaterialXNetworks names the .mtlx file and node input
         for name, ref in material.textures.items():
             if name not in TEXTURE_INPUTS:
                 continue

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable, Sequence
 
-from pxr import Tf, Usd, UsdGeom, UsdValidation
+from pxr import Sdf, Tf, Usd, UsdGeom, UsdValidation
 
 from ..material import has_sparkle
 from .opinions import full_time_range
@@ -34,6 +34,9 @@ class FileReport:
     rules: list[str] = field(default_factory=list)
     seconds: float = 0.0  # wall time spent validating the file (JUnit's time attribute)
     ignored: int = 0  # problems left out by --ignore / the config file
+    # USD's own warnings while the file was opened and checked that no problem above repeats
+    # (scene/usd_diagnostics.py); the CLI prints them once each
+    usd_warnings: list[str] = field(default_factory=list)
 
     def count(self, severity: str) -> int:
         return sum(1 for p in self.problems if p.severity == severity)
@@ -164,7 +167,8 @@ def _merge_instances(stage: Usd.Stage, problems: list[Problem]) -> list[Problem]
     extra: dict[int, int] = {}
     merged: list[Problem] = []
     for problem in problems:
-        prim = stage.GetPrimAtPath(problem.prim) if problem.prim else None
+        prim = (stage.GetPrimAtPath(problem.prim)
+                if problem.prim and bool(Sdf.Path.IsValidPathString(problem.prim)) else None)
         if prim is None or not prim or not prim.IsInstanceProxy():
             merged.append(problem)
             continue
@@ -270,13 +274,33 @@ def _sort_key(problem: Problem) -> tuple:
 def validate_file(path: Path, variants: bool = True) -> FileReport:
     """Validate one file: every problem found, each with its layer (root layer by default).
     A crash outside the rules becomes an InternalError problem of this file."""
+    from ..scene.usd_diagnostics import usd_warnings_captured
     started = time.perf_counter()
-    try:
-        report = _validate_file(path, variants)
-    except Exception as exc:  # noqa: BLE001 - the other files are still validated
-        report = FileReport(str(path), [internal_error("validate", exc)], [INTERNAL_ERROR])
+    with usd_warnings_captured() as usd_said:
+        try:
+            report = _validate_file(path, variants)
+        except Exception as exc:  # noqa: BLE001 - the other files are still validated
+            report = FileReport(str(path), [internal_error("validate", exc)], [INTERNAL_ERROR])
+    report.usd_warnings = [m for m in usd_said if not _reported(m, report.problems)]
     report.seconds = time.perf_counter() - started
     return report
+
+
+def _reported(message: str, problems: list[Problem]) -> bool:
+    """Whether a USD warning says nothing the report does not: a .mtlx arc this USD cannot
+    compose (the HostLimit note), or a warning a problem already carries."""
+    core = message.split(" (instantiating stage", 1)[0].split(" -- ", 1)[0].rstrip(".")
+    if ".mtlx@" in core:
+        return True
+    if core.startswith("In <") and ">: " in core:
+        core = core.split(">: ", 1)[1]
+    if any(core in p.message for p in problems):
+        return True
+    # A file USD could not resolve or open, or took for a prim path (UsdUtils' dependency
+    # warnings, a validator's site): reported when a problem names that file.
+    named = re.findall(r"@([^@]+)@", core) or re.findall(r"<([^<>]+)>", core)
+    first = Path(named[0]).name if named else ""
+    return bool(first) and "." in first and any(first in p.message for p in problems)
 
 
 def _validate_file(path: Path, variants: bool) -> FileReport:
