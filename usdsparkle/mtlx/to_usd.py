@@ -9,12 +9,27 @@ files are never touched):
             <shader node>                   Shader, info:id = the nodedef name (ND_...)
             <node>                          upstream nodes outside any nodegraph
             <nodegraph>                     NodeGraph with its nodes and outputs
+            (variantSet <vs>)               a MaterialX variantset a look assigns: the
+                                            variant's values over the surface shader's
+        Shaders/<material>/<shader>         the values such variants override (referenced by
+                                            the shader, so the variants are stronger)
+        Collections                         CollectionAPI per <collection> and per
+                                            materialassign geom list (geom_<k>), geometry
+                                            paths under this prim (they map onto the prim
+                                            that references the looks)
+        Looks/<look>                        references Collections (and the look it
+                                            inherits); Materials/<materialassign> reference
+                                            the materials with their variant selections;
+                                            collection (or direct) material bindings
+    /ModelRoot                              variantSet LookVariant: one variant per look,
+                                            referencing /MaterialX/Looks/<look>; no selection
 
 Values keep their MaterialX types (color3 -> color3f, vector2 -> float2, filename -> asset
 with the declared colorSpace as metadata). Filenames are resolved against the document's
 folder and its `fileprefix`; where the prefixed file does not exist but the plain value does,
 the plain value is kept (UsdMtlx ignores fileprefix and some assets are written for that).
-Not mapped yet: looks with materialassigns and MaterialX variantsets (docs/materialx.md).
+An asset takes the looks with `references = @x.mtlx@</ModelRoot>` and picks one with its
+LookVariant selection, as with UsdMtlx; geometry expressions (wildcards) are not mapped.
 """
 from __future__ import annotations
 
@@ -222,6 +237,264 @@ class _Writer:
                 f"outputs:{self.output_name(shader)}"))
 
 
+LOOK_ROOT = "ModelRoot"      # UsdMtlx's external root: references = @x.mtlx@</ModelRoot>
+LOOK_VARIANT_SET = "LookVariant"
+
+
+def _geom_target(path_string: str, collections: Sdf.Path) -> Sdf.Path | None:
+    """A MaterialX geom path (`/Geometry/body`) as UsdMtlx writes it: under the collections
+    prim, so that it maps onto the referencing prim's namespace when composed."""
+    if not Sdf.Path.IsValidPathString(path_string):
+        return None
+    path = Sdf.Path(path_string)
+    if not path.IsAbsolutePath():
+        return None
+    return path.ReplacePrefix(Sdf.Path.absoluteRootPath, collections)
+
+
+def _split(value: str) -> list[str]:
+    return [part.strip() for part in value.split(",") if part.strip()]
+
+
+class _LookWriter:
+    """Looks, collections and variants of a document, as UsdMtlx maps them (module doc)."""
+
+    def __init__(self, writer: "_Writer", doc: mx.Document):
+        self.w, self.doc = writer, doc
+        self.collections = Sdf.Path(f"/{ROOT}/Collections")
+        self.named: dict[str, str] = {}      # MaterialX collection name -> USD instance name
+        self.geom_sets: dict[str, str] = {}  # sorted geom list -> geom_<k> instance name
+        self.binding_order: dict[str, list[str]] = {}  # look -> its binding properties
+
+    def _collection_prim(self) -> Sdf.PrimSpec:
+        prim = self.w.prim(self.collections)
+        return prim
+
+    def _apply_collection(self, name: str) -> Sdf.PrimSpec:
+        prim = self._collection_prim()
+        schemas = list(prim.GetInfo("apiSchemas").GetAddedOrExplicitItems()) \
+            if prim.HasInfo("apiSchemas") else []
+        token = f"CollectionAPI:{name}"
+        if token not in schemas:
+            op = Sdf.TokenListOp()
+            op.prependedItems = schemas + [token]
+            prim.SetInfo("apiSchemas", op)
+        return prim
+
+    def _targets(self, prim: Sdf.PrimSpec, rel_name: str, paths: list[str], where: str) -> None:
+        rel = prim.relationships.get(rel_name) or Sdf.RelationshipSpec(prim, rel_name,
+                                                                       custom=False)
+        for p in paths:
+            target = _geom_target(p, self.collections)
+            if target is None:
+                self.w.warnings.append(f"{self.w.source}: {where}: {p!r} is not an absolute "
+                                       "path (geometry expressions are not mapped); ignored")
+                continue
+            rel.targetPathList.Append(target)
+
+    def collection(self, col: mx.Collection, seen: set | None = None) -> str | None:
+        name = col.getName()
+        if name in self.named:
+            return self.named[name]
+        seen = set() if seen is None else seen
+        if name in seen:
+            self.w.warnings.append(f"{self.w.source}: collection {name!r} includes itself")
+            return None
+        seen.add(name)
+        prim = self._apply_collection(name)
+        self.named[name] = name
+        prefix = col.getActiveGeomPrefix()
+        includes = [prefix + p for p in _split(col.getIncludeGeom())]
+        self._targets(prim, f"collection:{name}:includes", includes, f"collection {name}")
+        excludes = [prefix + p for p in _split(col.getExcludeGeom())]
+        if excludes:
+            self._targets(prim, f"collection:{name}:excludes", excludes, f"collection {name}")
+        for child_name in _split(col.getIncludeCollectionString()):
+            child = self.doc.getCollection(child_name)
+            child_instance = self.collection(child, seen) if child else None
+            if child_instance:
+                rel = prim.relationships.get(f"collection:{name}:includes")
+                rel.targetPathList.Append(
+                    self.collections.AppendProperty(f"collection:{child_instance}"))
+        return name
+
+    def geom_collection(self, assign: mx.MaterialAssign) -> str | None:
+        """The collection instance of a materialassign: its `collection`, else one made from
+        its `geom` (equal geom lists share one, `geom_<k>`), else None (a direct binding)."""
+        col_name = assign.getCollectionString()
+        if col_name:
+            col = self.doc.getCollection(col_name)
+            if col is None:
+                self.w.warnings.append(f"{self.w.source}: {assign.getNamePath()}: unknown "
+                                       f"collection {col_name!r}")
+                return None
+            return self.collection(col)
+        geoms = sorted(set(_split(assign.getGeom())))
+        if not geoms:
+            return None
+        key = ",".join(geoms)
+        if key not in self.geom_sets:
+            name = f"geom_{len(self.geom_sets)}"
+            self.geom_sets[key] = name
+            prim = self._apply_collection(name)
+            prefix = assign.getActiveGeomPrefix()
+            self._targets(prim, f"collection:{name}:includes", [prefix + g for g in geoms],
+                          assign.getNamePath())
+        return self.geom_sets[key]
+
+    # -- MaterialX variants: values on the material's surface shader, per variant -----------
+    def material_variant(self, material_name: str, variantset: str, variant: str) -> bool:
+        vs = self.doc.getVariantSet(variantset)
+        v = vs.getVariant(variant) if vs else None
+        material = self.doc.getNode(material_name)
+        if v is None or material is None:
+            self.w.warnings.append(f"{self.w.source}: variant {variantset}/{variant} of "
+                                   f"material {material_name!r} is not defined; ignored")
+            return False
+        path = Sdf.Path(f"/{ROOT}/Materials/{material_name}")
+        spec = self.w.layer.GetPrimAtPath(path)
+        shaders = [p.getConnectedNode() for p in material.getInputs() if p.getConnectedNode()]
+        if spec is None or not shaders:
+            return False
+        if variantset not in spec.variantSets:
+            Sdf.VariantSetSpec(spec, variantset)
+        if variantset not in spec.variantSetNameList.prependedItems:
+            spec.variantSetNameList.Prepend(variantset)
+        vset = spec.variantSets[variantset]
+        if variant in vset.variants:
+            return True
+        vspec = Sdf.VariantSpec(vset, variant)
+        shader_name = shaders[0].getName()
+        shader = Sdf.PrimSpec(vspec.primSpec, shader_name, Sdf.SpecifierOver)
+        for port in v.getInputs():
+            mx_type = port.getType()
+            self._weaken(path.AppendChild(shader_name), f"inputs:{port.getName()}")
+            attr = Sdf.AttributeSpec(shader, f"inputs:{port.getName()}", sdf_type(mx_type))
+            if mx_type == "filename":
+                attr.default = Sdf.AssetPath(self.w.filename(port))
+            else:
+                value = usd_value(mx_type, port.getValue())
+                if value is not None:
+                    attr.default = value
+        return True
+
+    def _weaken(self, shader_path: Sdf.Path, name: str) -> None:
+        """Move the shader's own value of `name` onto a prim it references
+        (/MaterialX/Shaders/<material>/<shader>), so the material's variants, which are
+        stronger than its references but weaker than its local opinions, can override it
+        (UsdMtlx keeps node values on referenced prims for the same reason)."""
+        spec = self.w.layer.GetPrimAtPath(shader_path)
+        attr = spec.attributes.get(name) if spec is not None else None
+        if attr is None or not attr.HasDefaultValue():
+            return
+        material = shader_path.GetParentPath()
+        base_path = Sdf.Path(f"/{ROOT}/Shaders").AppendChild(material.name).AppendChild(
+            shader_path.name)
+        base = self.w.prim(base_path)
+        if not any(r.primPath == base_path
+                   for r in spec.referenceList.GetAddedOrExplicitItems()):
+            spec.referenceList.Prepend(Sdf.Reference(primPath=base_path))
+        moved = Sdf.AttributeSpec(base, name, attr.typeName)
+        moved.default = attr.default
+        for key in ("colorSpace",):
+            if attr.HasInfo(key):
+                moved.SetInfo(key, attr.GetInfo(key))
+        attr.ClearDefaultValue()
+
+    def variant_selections(self, look: mx.Look, assign: mx.MaterialAssign) -> dict[str, str]:
+        """The assign's variantassigns over its look's (and the looks it inherits): the
+        strongest opinion per variant set wins, the last one within an element."""
+        out: dict[str, str] = {}
+        for element in [assign] + self._inheritance(look):
+            mine = {}
+            for va in element.getChildren():
+                if va.getCategory() == "variantassign":
+                    mine[va.getAttribute("variantset")] = va.getAttribute("variant")
+            for vs_name, v_name in mine.items():
+                out.setdefault(vs_name, v_name)
+        return out
+
+    # -- looks ---------------------------------------------------------------------------
+    def write(self) -> None:
+        looks = self.doc.getLooks()
+        if not looks:
+            return
+        for col in self.doc.getCollections():
+            self.collection(col)
+        looks_path = Sdf.Path(f"/{ROOT}/Looks")
+        self.w.prim(looks_path, "Scope")
+        root = self.w.prim(Sdf.Path(f"/{LOOK_ROOT}"))
+        vset = Sdf.VariantSetSpec(root, LOOK_VARIANT_SET)
+        root.variantSetNameList.Prepend(LOOK_VARIANT_SET)
+        done: set[str] = set()
+        for look in looks:
+            for member in reversed(self._inheritance(look)):
+                if member.getName() in done:
+                    continue
+                done.add(member.getName())
+                self.look(member, looks_path)
+                variant = Sdf.VariantSpec(vset, member.getName())
+                variant.primSpec.referenceList.Prepend(
+                    Sdf.Reference(primPath=looks_path.AppendChild(member.getName())))
+
+    def _inheritance(self, look) -> list:
+        """The look and the looks it inherits from, most derived first (a cycle stops)."""
+        chain, names = [], set()
+        while look is not None and look.getName() not in names:
+            chain.append(look)
+            names.add(look.getName())
+            parent = look.getInheritString()
+            look = self.doc.getLook(parent) if parent else None
+        return chain
+
+    def look(self, look: mx.Look, looks_path: Sdf.Path) -> None:
+        path = looks_path.AppendChild(look.getName())
+        prim = self.w.prim(path)
+        parent = look.getInheritString()
+        if parent and self.doc.getLook(parent):
+            prim.referenceList.Prepend(Sdf.Reference(primPath=looks_path.AppendChild(parent)))
+        assigns = look.getMaterialAssigns()
+        instances = {a.getName(): self.geom_collection(a) for a in assigns}
+        if self.w.layer.GetPrimAtPath(self.collections) is not None:
+            prim.referenceList.Append(Sdf.Reference(primPath=self.collections))
+        materials = self.w.prim(path.AppendChild("Materials"))
+        schemas = Sdf.TokenListOp()
+        schemas.prependedItems = ["MaterialBindingAPI"]
+        prim.SetInfo("apiSchemas", schemas)
+        order: list[str] = []
+        for assign in assigns:
+            material_name = assign.getMaterial()
+            source = Sdf.Path(f"/{ROOT}/Materials/{material_name}")
+            if self.w.layer.GetPrimAtPath(source) is None:
+                self.w.warnings.append(f"{self.w.source}: {assign.getNamePath()}: unknown "
+                                       f"material {material_name!r}")
+                continue
+            name = assign.getName()
+            bound = materials.path.AppendChild(name)
+            spec = Sdf.PrimSpec(materials, name, Sdf.SpecifierDef, "Material")
+            spec.referenceList.Prepend(Sdf.Reference(primPath=source))
+            for vs_name, v_name in self.variant_selections(look, assign).items():
+                if self.material_variant(material_name, vs_name, v_name):
+                    spec.variantSelections[vs_name] = v_name
+            instance = instances.get(name)
+            if instance:
+                rel = Sdf.RelationshipSpec(prim, f"material:binding:collection:{name}",
+                                           custom=False)
+                rel.targetPathList.explicitItems = [
+                    path.AppendProperty(f"collection:{instance}"), bound]
+            else:
+                rel = prim.relationships.get("material:binding") or Sdf.RelationshipSpec(
+                    prim, "material:binding", custom=False)
+                rel.targetPathList.explicitItems = [bound]
+            order.append(rel.name)
+        # The look's own bindings are the strongest, in assignment order, then the inherited
+        # look's (USD resolves a prim in several bound collections by property order).
+        inherited = self.binding_order.get(parent, []) if parent else []
+        self.binding_order[look.getName()] = list(dict.fromkeys(order + inherited))
+        if self.binding_order[look.getName()]:
+            prim.SetInfo("propertyOrder", self.binding_order[look.getName()])
+
+
 def document_to_layer(doc: mx.Document, source: str) -> tuple[Sdf.Layer, list[str]]:
     """An anonymous layer holding `doc` in UsdMtlx form (see the module doc), and warnings."""
     layer = Sdf.Layer.CreateAnonymous(Path(source).name + ".usda")
@@ -234,5 +507,6 @@ def document_to_layer(doc: mx.Document, source: str) -> tuple[Sdf.Layer, list[st
         writer.write_material(material, materials)
     if not doc.getMaterialNodes():
         writer.warnings.append(f"{source}: no material in the document")
+    _LookWriter(writer, doc).write()
     del root
     return layer, writer.warnings
