@@ -255,7 +255,7 @@ def _command_line(scenes: tuple[str, ...]) -> str:
 def _write_outputs(report: dict, json_path, plot_path, markdown_path) -> None:
     from usdsparkle.atomic import atomic_path
     from usdsparkle.bench import error_plot, markdown_report
-    from usdsparkle.bench.report import relative_link
+    from usdsparkle.bench.report import relative_link, with_kept_sections
 
     try:
         written_plot = None
@@ -270,8 +270,10 @@ def _write_outputs(report: dict, json_path, plot_path, markdown_path) -> None:
                 tmp.write_text(json.dumps(payload, indent=1, default=_json_default) + "\n")
         if markdown_path:
             link = relative_link(Path(written_plot), Path(markdown_path)) if written_plot else None
+            previous = (Path(markdown_path).read_text(errors="replace")
+                        if Path(markdown_path).is_file() else None)
             with atomic_path(markdown_path) as tmp:
-                tmp.write_text(markdown_report(report, plot=link))
+                tmp.write_text(with_kept_sections(markdown_report(report, plot=link), previous))
     except OSError as exc:
         raise ProblemsFound(f"cannot write the bench output: {exc}") from None
 

@@ -264,8 +264,10 @@ void main() {
 #if WITH_ENV_MAP
         if (ENV_MAP != 0 && domeTextured(i)) {
             shadeEnvironment(surf, N, V, Le, color, specular);
+#if WITH_SPARKLE
             // The sparkle's mirror-direction light sees the texture there (level 0).
-            Le *= envRadiance(reflect(-V, N), 0.0);
+            if (SPARKLE != 0) Le *= envRadiance(reflect(-V, N), 0.0);
+#endif
         } else {
             shadeDome(surf, N, V, Le, color, specular);
         }

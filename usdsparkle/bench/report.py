@@ -304,6 +304,41 @@ def markdown_report(report: dict, plot: str | None = None, title: str = "Benchma
     return "\n".join(lines).rstrip() + "\n"
 
 
+# Sections of the markdown report that another script writes (docs/materialx_figures.py: the
+# MaterialX frame cost) between these markers; `usdsparkle bench --markdown` keeps them.
+KEPT_BEGIN = "<!-- kept section {name}: written by {writer}; usdsparkle bench keeps it -->"
+KEPT_END = "<!-- end of kept section {name} -->"
+
+
+def _kept_blocks(text: str) -> dict[str, str]:
+    """name -> the whole marked block (markers included) of each kept section in `text`."""
+    import re
+    blocks = {}
+    for m in re.finditer(r"<!-- kept section (\S+): .*?-->.*?<!-- end of kept section \1 -->",
+                         text, flags=re.S):
+        blocks[m.group(1)] = m.group(0)
+    return blocks
+
+
+def with_kept_sections(report_text: str, previous_text: str | None) -> str:
+    """`report_text` followed by the kept sections of the file it replaces."""
+    if not previous_text:
+        return report_text
+    blocks = [b for name, b in _kept_blocks(previous_text).items()
+              if name not in _kept_blocks(report_text)]
+    return report_text.rstrip() + "\n\n" + "\n\n".join(blocks) + "\n" if blocks else report_text
+
+
+def replace_kept_section(text: str, name: str, writer: str, body: str) -> str:
+    """`text` with the kept section `name` set to `body` (appended when it is not there)."""
+    block = (KEPT_BEGIN.format(name=name, writer=writer) + "\n\n" + body.strip() + "\n\n"
+             + KEPT_END.format(name=name))
+    old = _kept_blocks(text).get(name)
+    if old is not None:
+        return text.replace(old, block)
+    return text.rstrip() + "\n\n" + block + "\n"
+
+
 def relative_link(target: Path, markdown: Path) -> str:
     """`target` as a link relative to the markdown file's folder."""
     import os

@@ -42,14 +42,21 @@ def textured_dome(lights: list[LightData]) -> LightData | None:
     return next((x for x in lights if x.kind == "dome" and x.texture_file), None)
 
 
+def _rgba(image: np.ndarray) -> bytes:
+    """RGBA float32 bytes (llvmpipe filters 4-channel float textures much faster than RGB)."""
+    h, w = image.shape[:2]
+    out = np.ones((h, w, 4), np.float32)
+    out[..., :3] = image
+    return out.tobytes()
+
+
 def upload_chain(ctx: moderngl.Context, levels: list[np.ndarray]) -> moderngl.Texture:
-    """A mipmapped RGB float texture whose mip k is levels[k] (periodic u, clamped v)."""
+    """A mipmapped RGBA float texture whose mip k is levels[k] (periodic u, clamped v)."""
     h, w = levels[0].shape[:2]
-    tex = ctx.texture((w, h), 3, np.ascontiguousarray(levels[0], np.float32).tobytes(),
-                      dtype="f4")
+    tex = ctx.texture((w, h), 4, _rgba(levels[0]), dtype="f4")
     tex.build_mipmaps(0, len(levels) - 1)
     for k, image in enumerate(levels[1:], start=1):
-        tex.write(np.ascontiguousarray(image, np.float32).tobytes(), level=k)
+        tex.write(_rgba(image), level=k)
     tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
     tex.repeat_x, tex.repeat_y = True, False
     return tex
@@ -57,7 +64,7 @@ def upload_chain(ctx: moderngl.Context, levels: list[np.ndarray]) -> moderngl.Te
 
 def upload_map(ctx: moderngl.Context, image: np.ndarray) -> moderngl.Texture:
     h, w = image.shape[:2]
-    tex = ctx.texture((w, h), 3, np.ascontiguousarray(image, np.float32).tobytes(), dtype="f4")
+    tex = ctx.texture((w, h), 4, _rgba(image), dtype="f4")
     tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
     tex.repeat_x, tex.repeat_y = True, False
     return tex
