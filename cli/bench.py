@@ -46,16 +46,32 @@ def _cutoff(value: float | None, option: str) -> float | None:
     return value
 
 
-def parse_cutoffs(text: str) -> tuple[float, ...]:
+def _merge(value: float | None) -> float | None:
+    from usdsparkle.render.light_clusters import merge_problem
+    problem = None if value is None else merge_problem(value)
+    if problem:
+        raise InputError(f"--light-merge {value!r}: {problem}")
+    return value
+
+
+def parse_cutoffs(text: str) -> tuple:
+    """--light-study: CUTOFF (the flat loop) or CUTOFF:MERGE (tiled light lists) items."""
+    from usdsparkle.render.light_clusters import merge_problem
     from usdsparkle.render.lights import light_cutoff_problem
+    values: list = []
     try:
-        values = tuple(float(v) for v in text.split(",") if v.strip())
+        for item in (v.strip() for v in text.split(",")):
+            if item:
+                cutoff, _, merge = item.partition(":")
+                values.append(float(cutoff) if not merge else (float(cutoff), float(merge)))
     except ValueError:
-        values = (-1.0,)
-    if any(light_cutoff_problem(v) for v in values):
+        values = [-1.0]
+    if any(light_cutoff_problem(v if not isinstance(v, tuple) else v[0])
+           or (isinstance(v, tuple) and merge_problem(v[1])) for v in values):
         raise InputError(f"--light-study {text!r}: expected comma-separated fractions in [0, 1), "
-                         "e.g. 0.001,0.01")
-    return values
+                         "each alone (flat light loop) or as CUTOFF:MERGE (tiled light lists, "
+                         "merge ratio in [0, 1)), e.g. 0.001,0.001:0.2")
+    return tuple(values)
 
 
 def _patterns(text: str) -> tuple[str, ...]:
@@ -151,9 +167,14 @@ def _default_methods() -> str:
               help="Light culling of every renderer: a light is left out where its irradiance "
               "is below this fraction of the brightest light's (0: no culling; default: "
               "the renderer's, docs/benchmarks.md).")
+@click.option("--light-merge", type=float, default=None,
+              help="Merge ratio of every renderer's tiled light lists (0: no merging; "
+              "default: the renderer's, docs/benchmarks.md).")
 @click.option("--light-study", "light_study_text", default="",
-              help="Comma-separated light cutoffs to time and measure against the uncut "
-              "render (beauty error), e.g. 0.001,0.003,0.01; empty: no study.")
+              help="Comma-separated light settings to time and measure against the uncut "
+              "render (beauty error): a cutoff (the flat light loop) or CUTOFF:MERGE (the "
+              "tiled light lists with that merge ratio), e.g. 0.001,0:0,0.001:0.2; "
+              "empty: no study.")
 @click.option("--light-scenes", default="*", show_default=True,
               help="Comma-separated file-name patterns: scenes that get the light study.")
 @click.option("--json", "json_path", type=click.Path(dir_okay=False),
@@ -167,7 +188,7 @@ def _default_methods() -> str:
 def bench(scenes, frame_spec, max_frames, resolution, methods_text, warmup, repeat, settle, uber,
           error, error_resolution, reference_ssaa, error_ssaa, error_scenes, temporal, temporal_frames,
           temporal_resolution, temporal_reference_ssaa, temporal_scenes, camera, sparkle_all, materials,
-          materials_resolution, light_cutoff, light_study_text, light_scenes, json_path, plot_path,
+          materials_resolution, light_cutoff, light_merge, light_study_text, light_scenes, json_path, plot_path,
           markdown_path, mkdir) -> None:
     """Benchmark the sparkle methods on one or more USD SCENES.
 
@@ -192,6 +213,7 @@ def bench(scenes, frame_spec, max_frames, resolution, methods_text, warmup, repe
         temporal_scenes=_patterns(temporal_scenes), camera=camera, sparkle_all=sparkle_all,
         materials=materials, materials_resolution=parse_resolution(materials_resolution),
         light_cutoff=_cutoff(light_cutoff, "--light-cutoff"),
+        light_merge=_merge(light_merge),
         light_study=parse_cutoffs(light_study_text), light_scenes=_patterns(light_scenes),
         command=_command_line(tuple(scenes)))
     if not scenes and not materials:

@@ -131,6 +131,10 @@ def frame_names(output: str, times: list[float]) -> list[str]:
               help="Light culling: a light is left out where its irradiance is below this "
               "fraction of the brightest light's (0: every light everywhere; default: "
               "the renderer's, see README's performance section).")
+@click.option("--light-merge", type=float, default=None,
+              help="Many lights: far lights merge into one representative per group whose "
+              "radius is at most this times its distance (0: no merging; default: the "
+              "renderer's, see README's performance section).")
 @click.option("--half", is_flag=True, help="EXR: write half floats instead of float.")
 @click.option("--resume", is_flag=True, help="Keep frames whose file exists and was rendered "
               "with the same scene file (and modification time), camera and settings; render "
@@ -151,7 +155,8 @@ def frame_names(output: str, times: list[float]) -> list[str]:
                    "summary line, and the materials that fell back).")
 def render(scene: str, output: str, frame_spec: str | None, camera: str | None, resolution: str,
            purposes: str, method: str | None, aov: str, ssaa: int, backend: str, noise: str,
-           exposure: float, light_cutoff: float | None, half: bool, resume: bool,
+           exposure: float, light_cutoff: float | None, light_merge: float | None, half: bool,
+           resume: bool,
            workers: int | None, scheduler: str | None, chunk_size: int, retries: int,
            settings_prim: str | None, mkdir: bool, verbose: bool) -> None:
     """Render SCENE to OUTPUT with the real-time sparkle preview renderer.
@@ -170,6 +175,10 @@ def render(scene: str, output: str, frame_spec: str | None, camera: str | None, 
         if light_cutoff_problem(light_cutoff):
             raise InputError(f"--light-cutoff {light_cutoff!r}: "
                              f"{light_cutoff_problem(light_cutoff)}")
+    if light_merge is not None:
+        from usdsparkle.render.light_clusters import merge_problem
+        if merge_problem(light_merge):
+            raise InputError(f"--light-merge {light_merge!r}: {merge_problem(light_merge)}")
     if workers and scheduler:
         raise InputError("--workers and --scheduler: give one (a local cluster of N workers, "
                          "or an existing scheduler)")
@@ -230,7 +239,7 @@ def render(scene: str, output: str, frame_spec: str | None, camera: str | None, 
                         aovs=target_aovs, backend=backend, noise=noise, exposure=exposure,
                         half=half, purposes=purpose_list, camera=target_camera,
                         pixel_aspect=(product.pixel_aspect if product else None) or 1.0,
-                        light_cutoff=light_cutoff)
+                        light_cutoff=light_cutoff, light_merge=light_merge)
         todo = list(zip(times, frame_names(target, times)))
         if resume:
             from usdsparkle.resume import plan

@@ -10,6 +10,9 @@
 #if WITH_ENV_MAP
 #include "environment.glsl"
 #endif
+#if LIGHT_MERGED
+#include "merged_lights.glsl"
+#endif
 #if WITH_SPARKLE
 #if WITH_COLOR_VARIATION
 #include "pcg.glsl"
@@ -236,6 +239,27 @@ void main() {
         glintSum += glintLight(glints, N, T, B, V, L, E, GLINT_LIGHT_POINT);
 #endif
     }
+#if LIGHT_MERGED
+    // Representatives of merged far lights (tiled draws): the sphere loop's body with the
+    // group's irradiance correction and a highlight widened by its spread.
+    for (int i = 0; i < N_MERGED; ++i) {
+        if (mergedOutOfReach(i, v_rel)) continue;
+        vec3 L, E;
+        float spread2;
+        mergedLight(i, v_rel, N, L, E, spread2);
+        Surface lit = surf;
+        lit.alpha = sqrt(surf.alpha * surf.alpha + MERGED_LOBE_WIDEN * spread2);
+        lit.clearcoatAlpha = sqrt(surf.clearcoatAlpha * surf.clearcoatAlpha
+                                  + MERGED_LOBE_WIDEN * spread2);
+        shadeLight(lit, N, V, L, E, color, specular);
+#if WITH_SPARKLE
+        if (SPARKLE != 0) wardSum += MULTIGRID_POINT_TERM(N, T, B, V, L) * E;
+#endif
+#if WITH_GLINTS
+        glintSum += glintLight(glints, N, T, B, V, L, E, GLINT_LIGHT_POINT);
+#endif
+    }
+#endif
     for (int i = DISTANT_BEGIN; i < DISTANT_BEGIN + N_DISTANT; ++i) {
         vec3 L, E;
         distantLight(i, L, E);

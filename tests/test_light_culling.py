@@ -111,16 +111,21 @@ def test_pixels_beyond_a_lights_reach_do_not_get_it():
 
 @pytest.mark.skipif(not ANIMATED.is_file(), reason="samples/paper/animated.usda not generated")
 def test_default_cutoff_on_the_animated_scene_stays_within_its_stated_error():
+    """The default cutoff and merge ratio (tiled lists, far lights merged) against the
+    uncut flat loop on the first frame: within the stated relative L1."""
+    from usdsparkle.render.light_clusters import LIGHT_MERGE
     from usdsparkle.scene import StageScene
 
     stage = StageScene(str(ANIMATED))
     frame = stage.frame(stage.frame_range[0])
-    uncut = Renderer(160, 90, light_cutoff=0.0)
+    uncut = Renderer(160, 90, light_cutoff=0.0, light_tiles=False)
     cut = Renderer(160, 90)
     try:
-        assert cut.light_cutoff == LIGHT_CUTOFF > 0.0
+        assert cut.light_cutoff == LIGHT_CUTOFF > 0.0 and cut.light_merge == LIGHT_MERGE > 0.0
         a = uncut.render(frame)["beauty"]
         b = cut.render(frame)["beauty"]
+        assert cut.stats.tile_draws > len(frame.meshes)  # the ground was drawn per tile
+        assert any(k.merged_lights > 0 for k in cut.stats.variant_keys)
     finally:
         uncut.release()
         cut.release()
@@ -140,11 +145,13 @@ def test_bench_light_study_reports_time_and_error_per_cutoff(tmp_path):
     scene = REPO / "samples" / "paper" / "plane_3light.usda"
     result = CliRunner().invoke(cli, [
         "bench", str(scene), "--methods", "none", "--resolution", "48x27", "--repeat", "1",
-        "--no-error", "--no-temporal", "--light-study", "0.01,0.3", "--light-cutoff", "0",
+        "--no-error", "--no-temporal", "--light-study", "0.01,0.3,0:0.2", "--light-cutoff", "0",
         "--json", str(out), "--markdown", str(md)])
     assert result.exit_code == 0, result.output
     study = json.loads(out.read_text())["light_culling"]
-    assert [e["cutoff"] for e in study["entries"]] == [0.0, 0.01, 0.3]
+    assert [(e["cutoff"], e["merge"]) for e in study["entries"]] == [
+        (0.0, None), (0.01, None), (0.3, None), (0.0, 0.2)]
+    assert [e["tiled"] for e in study["entries"]] == [False, False, False, True]
     uncut = study["entries"][0]
     assert uncut["relative_l1"] == 0.0 and uncut["speedup"] == pytest.approx(1.0)
     assert all(e["frame_ms"] > 0 for e in study["entries"])

@@ -36,6 +36,7 @@ class RenderJob:
     camera: str | None = None
     pixel_aspect: float = 1.0    # pixel width / height (RenderSettings pixelAspectRatio)
     light_cutoff: float | None = None  # None: the renderer's default (render/lights.py)
+    light_merge: float | None = None   # None: the renderer's default (render/light_clusters.py)
 
     def scene_key(self) -> tuple:
         """What an opened stage depends on: the file (and its modification time), purposes and
@@ -45,7 +46,7 @@ class RenderJob:
     def renderer_key(self) -> tuple:
         """What a Renderer (GL context objects, compiled programs, GPU caches) depends on."""
         return (self.width, self.height, min(self.ssaa, 8), self.method, self.noise,
-                self.light_cutoff)
+                self.light_cutoff, self.light_merge)
 
     def settings(self, stage_purposes: tuple[str, ...]) -> dict:
         """The `usdsparkle:renderSettings` metadata written into each image."""
@@ -53,11 +54,16 @@ class RenderJob:
                 "method": self.method, "aov": ",".join(self.aovs), "backend": self.backend,
                 "noise": self.noise, "exposure": self.exposure, "half": self.half,
                 "pixelAspect": self.pixel_aspect, "purposes": list(stage_purposes),
-                "light_cutoff": self.effective_light_cutoff()}
+                "light_cutoff": self.effective_light_cutoff(),
+                "light_merge": self.effective_light_merge()}
 
     def effective_light_cutoff(self) -> float:
         from .render.lights import LIGHT_CUTOFF
         return LIGHT_CUTOFF if self.light_cutoff is None else float(self.light_cutoff)
+
+    def effective_light_merge(self) -> float:
+        from .render.light_clusters import LIGHT_MERGE
+        return LIGHT_MERGE if self.light_merge is None else float(self.light_merge)
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -135,7 +141,8 @@ def make_renderer(job: RenderJob):
     from .render import Renderer
 
     return Renderer(job.width, job.height, ssaa=min(job.ssaa, 8), method_override=job.method,
-                    noise=job.noise, light_cutoff=job.effective_light_cutoff())
+                    noise=job.noise, light_cutoff=job.effective_light_cutoff(),
+                    light_merge=job.effective_light_merge())
 
 
 def render_size_problem(job: RenderJob, renderer) -> str | None:

@@ -1,9 +1,11 @@
-"""Light culling against its error: frame time and beauty error of each light cutoff.
+"""Light culling against its error: frame time and beauty error of each light setting.
 
-For one frame, every (method, cutoff) pair gets its own renderer; they are timed interleaved
-(A B A B, each after its settling renders) and each cut render is compared with the uncut
-render (cutoff 0) of the same method at the same resolution: GL against GL, so the error is
-that of the cut alone. The relative error is `stability.relative_l1` of the beauty's RGB:
+A setting is a cutoff alone (the flat light loop, culled per draw and per pixel) or a cutoff
+and a merge ratio (tiled light lists with merged far lights, render/light_clusters.py). For
+one frame, every (method, setting) pair gets its own renderer; they are timed interleaved
+(A B A B, each after its settling renders) and each render is compared with the uncut flat
+render (cutoff 0, no tiles: the renderer before any culling) of the same method at the same resolution: GL
+against GL, so the error is that of the cut and the merging alone. The relative error is `stability.relative_l1` of the beauty's RGB:
 sum |cut - uncut| / sum |uncut|.
 """
 from __future__ import annotations
@@ -19,6 +21,11 @@ from .stats import frame_time_stats
 from .timing import TimingVariant, time_variants
 
 DEFAULT_STUDY_CUTOFFS = (0.0, 1e-3, 3e-3, 1e-2, 3e-2)
+Setting = tuple  # (cutoff, merge or None): None is the flat loop
+
+
+def setting_name(cutoff: float, merge: float | None) -> str:
+    return f"{cutoff:g}" if merge is None else f"{cutoff:g}:{merge:g}"
 
 
 def relative_error(image: np.ndarray, reference: np.ndarray) -> dict:
@@ -34,26 +41,35 @@ def relative_error(image: np.ndarray, reference: np.ndarray) -> dict:
             "max_relative": float(np.abs(diff).max() / (float(b.max()) or 1.0))}
 
 
-def light_cull_study(frame: Scene, methods: Sequence[str], cutoffs: Sequence[float],
+def light_cull_study(frame: Scene, methods: Sequence[str], settings: Sequence,
                      resolution: tuple[int, int], warmup: int = 1, repeat: int = 3,
                      settle: int = 1, tick: Callable[[int], None] = lambda n: None) -> dict:
-    """Time and measure each cutoff (0 is added: the uncut render) per method (module doc)."""
-    cutoffs = sorted({0.0, *(float(c) for c in cutoffs)})
+    """Time and measure each setting, a cutoff or a (cutoff, merge) pair (the flat uncut
+    render is added: cutoff 0), per method (module doc)."""
+    pairs = [(float(s), None) if not isinstance(s, tuple) else
+             (float(s[0]), None if s[1] is None else float(s[1])) for s in settings]
+    flat = sorted({0.0, *(c for c, m in pairs if m is None)})
+    tiled = sorted({(c, m) for c, m in pairs if m is not None})
+    pairs = [(c, None) for c in flat] + tiled
     w, h = resolution
     entries = []
     with RendererPool() as pool:
-        variants = [TimingVariant(f"{m}@{c:g}", pool.get(w, h, method=m, light_cutoff=c))
-                    for m in methods for c in cutoffs]
+        variants = [TimingVariant(
+            f"{m}@{setting_name(c, g)}",
+            pool.get(w, h, method=m, light_cutoff=c, light_merge=g, light_tiles=g is not None))
+            for m in methods for c, g in pairs]
         images = {v.name: v.renderer.render(frame)["beauty"] for v in variants}
         time_variants([frame], variants, warmup, repeat, tick=tick, settle=settle)
         medians = {v.name: frame_time_stats(v.times_ms)["median"] for v in variants}
         for method in methods:
             uncut = f"{method}@0"
-            for c in cutoffs:
-                name = f"{method}@{c:g}"
+            for c, g in pairs:
+                name = f"{method}@{setting_name(c, g)}"
                 v = next(x for x in variants if x.name == name)
                 entries.append({
-                    "method": method, "cutoff": c,
+                    "method": method, "cutoff": c, "merge": g, "tiled": g is not None,
+                    "tile_mean_lights": v.renderer.stats.tile_mean_lights,
+                    "tile_draws": v.renderer.stats.tile_draws,
                     "frame_ms": medians[name],
                     "frame_ms_stats": frame_time_stats(v.times_ms),
                     "speedup": medians[uncut] / medians[name] if medians[name] else None,
@@ -62,4 +78,4 @@ def light_cull_study(frame: Scene, methods: Sequence[str], cutoffs: Sequence[flo
                     **relative_error(images[name], images[uncut]),
                 })
     return {"resolution": [w, h], "time_code": frame.time, "lights": len(frame.lights),
-            "cutoffs": cutoffs, "entries": entries}
+            "cutoffs": flat, "tiled": [list(p) for p in tiled], "entries": entries}

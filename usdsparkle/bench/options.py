@@ -42,7 +42,8 @@ class BenchOptions:
     materials: int = 0                       # >0: the N-material vs 1-material study
     materials_resolution: tuple[int, int] = (480, 270)
     light_cutoff: float | None = None        # every renderer's light cutoff (None: default)
-    light_study: tuple[float, ...] = ()      # cutoffs of the light-culling study (): off
+    light_merge: float | None = None         # every renderer's light merge ratio (None: default)
+    light_study: tuple = ()                  # cutoffs or (cutoff, merge) pairs of the light study
     light_scenes: tuple[str, ...] = ("*",)
     command: str = ""                        # the command line, quoted in the report
 
@@ -70,7 +71,9 @@ class BenchOptions:
             "materials": self.materials,
             "materials_resolution": list(self.materials_resolution),
             "light_cutoff": self.light_cutoff,
-            "light_study": list(self.light_study), "light_scenes": list(self.light_scenes),
+            "light_merge": self.light_merge,
+            "light_study": [list(v) if isinstance(v, tuple) else v for v in self.light_study],
+            "light_scenes": list(self.light_scenes),
         }
 
 

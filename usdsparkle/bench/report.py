@@ -76,20 +76,29 @@ def light_culling_section(scenes: Sequence[dict]) -> list[str]:
              "A light is left out of a draw whose bounds it cannot reach, and per pixel "
              "beyond its reach: the distance where its irradiance falls below the cutoff "
              "times the brightest irradiance a light gives a drawn box's centre "
-             "(`usdsparkle/render/lights.py`). Each cut render is compared with the uncut "
-             "one (cutoff 0) of the same method, GL against GL at the timing resolution: "
-             "relative L1 = sum |cut - uncut| / sum |uncut| of the beauty RGB. Frame times "
-             "are medians of interleaved renders, speed-up = uncut / cut.", ""]
+             "(`usdsparkle/render/lights.py`). Loop `flat`: every light of a draw in one "
+             "array, skipped per pixel beyond its reach. Loop `tiled`: a draw reached by many "
+             "lights is drawn per screen tile, each tile with its own list, where far lights "
+             "merge into representatives when a group's radius is at most `merge` times its "
+             "distance to the tile's cell (`usdsparkle/render/light_clusters.py`; list = mean "
+             "entries per tiled draw call). Each render is compared with the uncut flat one (cutoff 0) of the same "
+             "method, GL against GL at the timing resolution: relative L1 = sum |cut - uncut| "
+             "/ sum |uncut| of the beauty RGB. Frame times are medians of interleaved renders, "
+             "speed-up = uncut flat / this.", ""]
     for s in studied:
         study = s["light_culling"]
         lines += [f"### {s['name']} ({study['lights']} lights, {_res(study['resolution'])}, "
                   f"time code {study['time_code']:g})", ""]
-        rows = [[e["method"], f"{e['cutoff']:g}", str(e["lights_after_culling"]),
+        rows = [[e["method"], "tiled" if e.get("tiled") else "flat",
+                 f"{e['cutoff']:g}", "-" if e.get("merge") is None else f"{e['merge']:g}",
+                 "-" if not e.get("tiled") else f"{e['tile_mean_lights']:.1f}",
+                 str(e["lights_after_culling"]),
                  str(e["programs"]), _ms(e["frame_ms"]), _x(e["speedup"]),
                  f"{100 * e['relative_l1']:.3f}%", f"{100 * e['relative_rmse']:.3f}%",
                  f"{100 * e['max_relative']:.2f}%"]
                 for e in study["entries"]]
-        lines += _table(["method", "cutoff", "light-draw pairs", "programs", "frame ms",
+        lines += _table(["method", "loop", "cutoff", "merge", "list", "light-draw pairs",
+                         "programs", "frame ms",
                          "speed-up", "rel. L1", "rel. RMSE", "max / peak"], rows)
     return lines
 

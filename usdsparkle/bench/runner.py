@@ -158,14 +158,14 @@ def _error_vs_time(frame: Scene, options: BenchOptions, progress: Progress) -> d
                   + len(configs) * (_renders_per_frame(options)))
     progress.note("reference images")
     cache = ReferenceCache(frame, ew, eh, options.reference_ssaa, tick=progress.tick)
-    with RendererPool(options.light_cutoff) as pool:
+    with RendererPool(options.light_cutoff, options.light_merge) as pool:
         entries = measure_errors(frame, configs, pool, cache, use_flip, tick=progress.tick)
     progress.tick(1)
     progress.note("timing quality configs")
     w, h = options.resolution
     for ssaa in sorted({c.ssaa for c in configs}):
         group = [(i, c) for i, c in enumerate(configs) if c.ssaa == ssaa]
-        with RendererPool(options.light_cutoff) as pool:
+        with RendererPool(options.light_cutoff, options.light_merge) as pool:
             variants = [TimingVariant(
                 f"{i}", pool.get(w, h, ssaa=ssaa, method=c.method, noise=c.renderer_noise),
                 prepare=lambda scene, c=c: with_sparkle_params(scene, **c.param_changes()))
@@ -225,7 +225,7 @@ def _temporal(stage: StageScene, first: Scene, options: BenchOptions, progress: 
     progress.plan(len(methods) * len(frames))
     progress.note("temporal")
     tw, th = options.temporal_resolution
-    with RendererPool(options.light_cutoff) as pool:
+    with RendererPool(options.light_cutoff, options.light_merge) as pool:
         return measure_temporal(frames, source, methods, pool, tw, th,
                                 options.temporal_reference_ssaa, tick=progress.tick)
 
@@ -251,7 +251,7 @@ def bench_scene(path: str, options: BenchOptions, progress: Progress | None = No
         "device": device["description"], "frames": times, "load_ms": load_ms,
     }
     progress.note(f"{Path(path).name}: timing")
-    with RendererPool(options.light_cutoff) as pool:
+    with RendererPool(options.light_cutoff, options.light_merge) as pool:
         variants = _timing_variants(pool, options, sparkle)
         progress.plan(len(frames) * len(variants) * (_renders_per_frame(options)))
         time_variants(frames, variants, options.warmup, options.repeat, tick=progress.tick,
@@ -332,7 +332,7 @@ def paired_light_ratios(paths: Sequence[str], options: BenchOptions,
             scenes[key] = with_default_sparkle(scene) if options.sparkle_all else scene
         progress.note(f"{stem}: 3 lights / 1 light")
         progress.plan(2 * len(options.methods) * (_renders_per_frame(options)))
-        with RendererPool(options.light_cutoff) as pool:
+        with RendererPool(options.light_cutoff, options.light_merge) as pool:
             variants = [TimingVariant(f"{method}:{key}",
                                       pool.get(w, h, method=method, tag=key),
                                       prepare=lambda _, s=scene: s)

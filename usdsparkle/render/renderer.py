@@ -33,6 +33,9 @@ from .context import gl_context
 from .environment import (MATERIALX_FROM_DOME, EnvironmentTextures, MaterialXEnvironment,
                           dome_from_world, textured_dome)
 from .gpu_mesh import GpuMesh, GpuMeshCache
+from .light_clusters import (LIGHT_MERGE, TILE_LIST_STEP, TILE_MAX_TRIANGLES,
+                             TILED_MIN_LIGHTS, LightTree, build_tree,
+                             camera_frame, cut, draw_tiles, merge_problem, tree_key)
 from .lights import (LIGHT_CUTOFF, cull_lights, default_camera_light, light_cutoff_problem,
                      light_group, light_reaches, pack_lights, pad_lights, padded_counts,
                      strongest_lights)
@@ -79,6 +82,8 @@ class RenderStats:
     variants_compiled: int = 0         # programs in the cache (all frames)
     variant_keys: list[VariantKey] = field(default_factory=list)  # used by this frame
     compile_ms: float = 0.0            # shader compile + link time inside this frame
+    tile_draws: int = 0                # tiled draws (many lights): scissored draws issued
+    tile_mean_lights: float = 0.0      # their mean light-list length (lights + merged)
     warnings: list[str] = field(default_factory=list)
     # material path -> the shading it was drawn with this frame (MaterialX, UsdPreviewSurface)
     shading: dict[str, str] = field(default_factory=dict)
@@ -102,6 +107,7 @@ class _Draw:
     mtlx_pass: bool = False            # sparkle/AOV pass drawn after it (when mtlx_pass)
     light_count: int = 0               # lights in `lights` (the rest is null padding)
     environment: tuple | None = None   # (textured dome LightData, GpuEnvironment)
+    tiled: bool = False                # drawn per screen tile (render/light_clusters.py)
 
 
 # Debug check (the test suite turns it on through this variable, tests/conftest.py): after a
@@ -199,13 +205,17 @@ class Renderer:
                  uber: bool = False, noise: str = "runtime",
                  sparkle_skip_below: float = SPARKLE_SKIP_BELOW, share: "Renderer | None" = None,
                  materialx: bool = True, light_cutoff: float = LIGHT_CUTOFF,
-                 zero_weight_skip: bool = True):
+                 zero_weight_skip: bool = True, light_merge: float = LIGHT_MERGE,
+                 light_tiles: bool = True):
         """`share`: use that renderer's programs, GPU geometry and textures instead of making
         new ones (the viewer draws interaction frames and still strips at other sizes).
         `materialx`: draw MaterialX materials with MaterialXGenGlsl programs (else through
         their UsdPreviewSurface mapping).
         `light_cutoff`: light culling by bounded contribution (render/lights.py); 0: none.
-        `zero_weight_skip`: False only to measure the footprint modes' exact skip."""
+        `zero_weight_skip`: False only to measure the footprint modes' exact skip.
+        `light_tiles`: draws reached by many local lights are drawn per screen tile, each
+        with its own light list (render/light_clusters.py), where far lights merge into
+        representatives by `light_merge` (0: none)."""
         if width < 1 or height < 1 or ssaa < 1:
             raise ValueError(f"bad render size {width}x{height} ssaa {ssaa}")
         if noise not in NOISE_MODES:
@@ -221,6 +231,11 @@ class Renderer:
         if light_cutoff_problem(light_cutoff):  # the CLI's check, here for library callers
             raise ValueError(f"light cutoff {light_cutoff!r}: {light_cutoff_problem(light_cutoff)}")
         self.light_cutoff = float(light_cutoff)  # 0: no light is culled by its contribution
+        if merge_problem(light_merge):
+            raise ValueError(f"light merge {light_merge!r}: {merge_problem(light_merge)}")
+        self.light_merge = float(light_merge)
+        self.light_tiles = bool(light_tiles)
+        self._tree: LightTree | None = None  # the light tree, kept while the lights stay
         # False only to measure the footprint modes' exact skip (X where alpha' = 0)
         self.zero_weight_skip = bool(zero_weight_skip)
         self.ctx = gl_context()
@@ -472,6 +487,8 @@ class Renderer:
         reaches = light_reaches(lights, [b[1:] for b in boxes.values()], self.light_cutoff)
         reach_of = {id(light): r for light, r in zip(lights, reaches)}
         in_scene = tuple(sum(light_group(x) == g for x in lights) for g in LIGHT_GROUPS)
+        local = [(x, reach_of[id(x)]) for x in lights if light_group(x) == "sphere"]
+        tree = None
         for item in scene.meshes:
             if id(item) not in boxes:
                 continue
@@ -485,6 +502,13 @@ class Renderer:
             method = effective_method(material, self.method_override)
             sparkle = material.sparkle if method != "none" else None
             culled = cull_lights(lights, lo, hi, reaches)
+            # many local lights: drawn per screen tile, the sphere group from the tile's cut
+            tiled = (self.light_tiles and not self.uber and mtlx is None and sum(
+                light_group(x) == "sphere" for x in culled) > TILED_MIN_LIGHTS)
+            reaching = len(culled)
+            if tiled:
+                culled = [x for x in culled if light_group(x) != "sphere"]
+                tree = tree or self._light_tree(local)
             limit = UBER_LIGHT_SLOTS if self.uber else MAX_LIGHTS
             if len(culled) > limit:
                 warnings.append(f"{item.prim_path}: {len(culled)} lights reach it, "
@@ -495,7 +519,7 @@ class Renderer:
                 if sum(counts) - counts[-1] > MAX_MTLX_LIGHTS:
                     warnings.append(f"{item.prim_path}: MaterialX shading uses the first "
                                     f"{MAX_MTLX_LIGHTS} of its {sum(counts)} lights")
-            target = padded_counts(counts, in_scene)
+            target = padded_counts(counts, (0, *in_scene[1:]) if tiled else in_scene)
             if (self.light_cutoff > 0.0 and not self.uber and mtlx is None
                     and sum(target) <= limit):
                 # culled draws: counts padded to powers of two share a few programs
@@ -532,7 +556,8 @@ class Renderer:
             draws.append(_Draw(item, mesh, key, material, sparkle, packed, values, textures,
                                blended, float(np.linalg.norm(centre - cam)), (lo, hi), layout,
                                mtlx=mtlx, mtlx_pass=mtlx is not None and (aovs_on or key.sparkle),
-                               light_count=len(culled), environment=environment))
+                               light_count=reaching, environment=environment,
+                               tiled=tiled))
         opaque = [d for d in draws if not d.blended]
         blended = sorted((d for d in draws if d.blended), key=lambda d: -d.sort_distance)
         self.stats.warnings = warnings
@@ -551,6 +576,60 @@ class Renderer:
                             "uniform dome used")
             plain = dataclasses.replace(light, texture_file=None)
             return [plain if x is light else x for x in lights], None
+
+    def _light_tree(self, local: list) -> LightTree:
+        """The light tree of the scene's local lights (with their reaches), rebuilt only
+        when they change."""
+        lights, reaches = [x for x, _ in local], [r for _, r in local]
+        if self._tree is None or self._tree.key != tree_key(lights, reaches):
+            self._tree = build_tree(lights, reaches)
+        return self._tree
+
+    def _tile_passes(self, d: _Draw, frame: dict, scissor) -> list[tuple]:
+        """A tiled draw's passes: per screen tile its bounds cover, (key, light rows,
+        merged rows, scissor rectangle, list length) with the tile's cut of the light tree:
+        its lights as the sphere group, its representatives as u_merged
+        (padded to a multiple of TILE_LIST_STEP, so tiles share programs: on llvmpipe a
+        padded null light costs about what a lit one does, so the step is small)."""
+        camera = frame["camera"]
+        # a heavy mesh is drawn once (its vertex work would repeat per tile), with the cut
+        # of its whole box; a light one (a ground plane) per tile
+        heavy = d.item.triangle_count * max(d.mesh.instance_count, 1) > TILE_MAX_TRIANGLES
+        tiles = draw_tiles(camera, frame["proj"], frame["view"], self.sample_size, *d.bounds,
+                           columns=1 if heavy else None)
+        if scissor is not None:  # render_rows: only the tiles inside the rows
+            x, y, w, h = scissor
+            kept = []
+            for t in tiles:
+                x0, y0 = max(t.rect[0], x), max(t.rect[1], y)
+                x1 = min(t.rect[0] + t.rect[2], x + w)
+                y1 = min(t.rect[1] + t.rect[3], y + h)
+                if x1 > x0 and y1 > y0:
+                    t.rect = (x0, y0, x1 - x0, y1 - y0)
+                    kept.append(t)
+            tiles = kept
+        if not tiles:
+            return []
+        tree = self._tree
+        lists = cut(tree, np.array([t.lo for t in tiles]), np.array([t.hi for t in tiles]),
+                    camera_frame(camera), np.asarray(camera.position, np.float64),
+                    self.light_merge)
+        rest = d.key.lights[1:]
+        step = TILE_LIST_STEP
+        passes = []
+        for tile, ids in zip(tiles, lists):
+            rows, merged = tree.entries(ids, camera.position)
+            n, m = len(rows) // 3, len(merged) // 5
+            target = (-(-n // step) * step, *rest)
+            packed = pad_lights((n, *rest), np.concatenate([rows, d.lights]), target)
+            slots = -(-m // step) * step
+            if slots > m:  # null entries: no power, reach^2 -1
+                null = np.zeros((slots - m, 5, 4), np.float32)
+                null[:, 2, 3] = -1.0
+                merged = np.concatenate([merged, null.reshape(-1, 4)])
+            key = VariantKey(**{**d.key.__dict__, "lights": target, "merged_lights": slots})
+            passes.append((key, packed, merged, tile.rect, n + m))
+        return passes
 
     def _mtlx_program(self, material: MaterialData | None, warnings: list[str]
                       ) -> MtlxProgram | None:
@@ -644,42 +723,17 @@ class Renderer:
                     stats.draw_calls += 1
                     stats.triangles += d.item.triangle_count
                     continue
-            compiled = self.programs.get(d.key.as_uber() if self.uber else d.key)
-            program = compiled.program
-            _written[program.glo] = set()
-            self._set_frame_uniforms(program, frame)
-            self._set_draw_uniforms(program, d, scene)
-            if self.check_uniforms and not self.uber:
-                missing = unwritten_uniforms(program)
-                if missing:
-                    raise UnwrittenUniformError(
-                        f"{d.item.prim_path} ({d.key.label()}): the program declares "
-                        f"uniform(s) {', '.join(missing)} that the renderer never writes")
-            if d.blended:
-                ctx.enable(moderngl.BLEND)
-                fbo.depth_mask = False
-            else:
-                ctx.disable(moderngl.BLEND)
-                fbo.depth_mask = True
-            if d.mtlx is not None:  # sparkle and AOVs added over the MaterialX surface
-                ctx.enable(moderngl.BLEND)
-                ctx.blend_func = moderngl.ONE, moderngl.ONE
-                ctx.depth_func = "<="
-                fbo.depth_mask = False
-            if d.item.double_sided:
-                ctx.disable(moderngl.CULL_FACE)
-            else:
-                ctx.enable(moderngl.CULL_FACE)
-                ctx.cull_face = "back"
-            ctx.front_face = "cw" if d.mesh.mirrored else "ccw"
-            vao = d.mesh.vertex_array(program, tangents=d.key.tangents, uvs=d.key.uvs or self.uber,
-                                      colors=d.key.vertex_colors or self.uber,
-                                      primvar_layout=d.primvar_layout,
-                                      rest=d.key.rest_positions)
-            vao.render(moderngl.TRIANGLES, instances=d.mesh.instance_count)
-            if d.mtlx is not None:
-                ctx.blend_func = moderngl.ONE, moderngl.ONE_MINUS_SRC_ALPHA
-                ctx.depth_func = "<"
+            passes = ([(d.key, d.lights, None, scissor, None)] if not d.tiled
+                      else self._tile_passes(d, frame, scissor))
+            for key, lights, merged, rect, n in passes:
+                compiled = self.programs.get(key.as_uber() if self.uber else key)
+                self._draw_pass(d, key, compiled.program, lights, merged, rect, frame,
+                                scene, fbo)
+                if n is not None:
+                    stats.tile_draws += 1
+                    stats.tile_mean_lights += n
+                if key not in stats.variant_keys:
+                    stats.variant_keys.append(key)
             stats.draw_calls += 1
             stats.triangles += d.item.triangle_count
             n_lights = d.light_count
@@ -687,8 +741,6 @@ class Renderer:
             stats.lights_after_culling += n_lights
             if d.key.sparkle and d.material is not None:
                 sparkle_materials.add(d.material.path)
-            if d.key not in stats.variant_keys:
-                stats.variant_keys.append(d.key)
             if d.material is not None:
                 stats.shading[d.material.path] = shading_label(d.material, d.mtlx)
         ctx.disable(moderngl.BLEND)
@@ -696,11 +748,57 @@ class Renderer:
         ctx.front_face = "ccw"
         fbo.depth_mask = True
         fbo.scissor = None
+        if stats.tile_draws:
+            stats.tile_mean_lights /= stats.tile_draws
         stats.sparkle_materials = len(sparkle_materials)
         stats.variants_compiled = len(self.programs)
         stats.compile_ms = self.programs.compile_ms - compiled_before
         stats.warnings = self.stats.warnings
         self.stats = stats
+
+    def _draw_pass(self, d: _Draw, key: VariantKey, program: moderngl.Program,
+                   lights: np.ndarray, merged: np.ndarray | None, rect, frame: dict,
+                   scene: Scene, fbo: moderngl.Framebuffer) -> None:
+        """One draw call of `d` with `key`'s program, these light rows (and the
+        representatives' rows), inside the scissor `rect` (None: the whole target)."""
+        ctx = self.ctx
+        _written[program.glo] = set()
+        self._set_frame_uniforms(program, frame)
+        self._set_draw_uniforms(program, d, scene, lights)
+        if merged is not None and len(merged):
+            _write(program, "u_merged", merged)
+        if self.check_uniforms and not self.uber:
+            missing = unwritten_uniforms(program)
+            if missing:
+                raise UnwrittenUniformError(
+                    f"{d.item.prim_path} ({key.label()}): the program declares "
+                    f"uniform(s) {', '.join(missing)} that the renderer never writes")
+        fbo.scissor = rect
+        if d.blended:
+            ctx.enable(moderngl.BLEND)
+            fbo.depth_mask = False
+        else:
+            ctx.disable(moderngl.BLEND)
+            fbo.depth_mask = True
+        if d.mtlx is not None:  # sparkle and AOVs added over the MaterialX surface
+            ctx.enable(moderngl.BLEND)
+            ctx.blend_func = moderngl.ONE, moderngl.ONE
+            ctx.depth_func = "<="
+            fbo.depth_mask = False
+        if d.item.double_sided:
+            ctx.disable(moderngl.CULL_FACE)
+        else:
+            ctx.enable(moderngl.CULL_FACE)
+            ctx.cull_face = "back"
+        ctx.front_face = "cw" if d.mesh.mirrored else "ccw"
+        vao = d.mesh.vertex_array(program, tangents=key.tangents, uvs=key.uvs or self.uber,
+                                  colors=key.vertex_colors or self.uber,
+                                  primvar_layout=d.primvar_layout,
+                                  rest=key.rest_positions)
+        vao.render(moderngl.TRIANGLES, instances=d.mesh.instance_count)
+        if d.mtlx is not None:
+            ctx.blend_func = moderngl.ONE, moderngl.ONE_MINUS_SRC_ALPHA
+            ctx.depth_func = "<"
 
     def _set_frame_uniforms(self, program: moderngl.Program, frame: dict) -> None:
         _write(program, "u_projection", frame["proj"].T)
@@ -715,14 +813,17 @@ class Renderer:
         for name, (value, dtype) in footprint_uniforms(camera, self.width, self.height).items():
             _write(program, name, value, dtype)
 
-    def _set_draw_uniforms(self, program: moderngl.Program, d: _Draw, scene: Scene) -> None:
+    def _set_draw_uniforms(self, program: moderngl.Program, d: _Draw, scene: Scene,
+                           lights: np.ndarray | None = None) -> None:
+        """`lights`: the light rows of this pass (None: the draw's)."""
         key = d.key
+        lights = d.lights if lights is None else lights
         if self.uber:
             for name, value in key.uber_uniforms().items():
                 _write(program, name, value, "i4")
             _write(program, "u_useTex", [int(n in d.textures) for n in TEXTURE_INPUTS], "i4")
         _write(program, "u_centre", d.mesh.centre)
-        _write(program, "u_lights", d.lights if len(d.lights) else np.zeros((3, 4)))
+        _write(program, "u_lights", lights if len(lights) else np.zeros((3, 4)))
         v = d.inputs
         for name in ("diffuseColor", "emissiveColor", "specularColor"):
             _write(program, f"u_{name}", v[name])

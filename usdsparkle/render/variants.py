@@ -55,6 +55,7 @@ class VariantKey:
     wang_view: bool = False                       # wang2016's view term p_v normalize(v), no r_s
     unlit: bool = False                           # wang2016 unlit: sparkle whatever the lights
     zero_weight_skip: bool = True                 # footprint modes: X skipped where alpha' = 0
+    merged_lights: int = 0                        # merged far-light entries (light_clusters.py)
     uvs: bool = False                             # UVs uploaded (some texture needs them)
     vertex_colors: bool = False                   # displayColor drives the diffuse colour
     primvars: tuple[str, ...] = ()                # inputs fed per vertex by primvar readers
@@ -107,6 +108,8 @@ class VariantKey:
             "WITH_TANGENTS": int(self.tangents),
             "WITH_AOVS": int(self.aovs),
             "WITH_ENV_MAP": int(self.uber or self.environment),
+            "LIGHT_MERGED": int(self.merged_lights > 0 and not self.uber),
+            "N_MERGED": 0 if self.uber else self.merged_lights,
             "SPARKLE_ONLY": int(self.sparkle_only and not self.uber),
             "WITH_GLINTS": int(self.glints),
             "GLINT_DELIOT": int(self.method in ("deliot2023", "hybrid")),

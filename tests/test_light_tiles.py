@@ -1,0 +1,167 @@
+"""Tiled light lists with merged far lights (render/light_clusters.py): the cells bound what
+their tiles show, uncut lists are the flat loop's lights in order (the same image), merged
+representatives keep the lights' power, tiles share programs, and bad ratios are refused."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from usdsparkle.render.camera import clip_range, projection, view_rotation
+from usdsparkle.render.light_clusters import (LIGHT_MERGE, TILED_MIN_LIGHTS,
+                                              build_tree, camera_frame, cut, draw_tiles)
+from usdsparkle.render.lights import LIGHT_CUTOFF_MAX_ERROR, aabb_distance
+from usdsparkle.render.renderer import Renderer
+from usdsparkle.scene.testscenes import quad, scene_with, sparkle_material
+from usdsparkle.scene.types import LightData
+from usdsparkle.stability import relative_l1
+
+
+def _field(n: int, seed: int = 3, height: float = 0.4, spread: float = 6.0) -> list[LightData]:
+    """`n` sphere lights of varied power over a square `spread` m wide, `height` m above z=0."""
+    rng = np.random.default_rng(seed)
+    xy = (rng.random((n, 2)) - 0.5) * spread
+    le = 5.0 + 20.0 * rng.random(n)
+    return [LightData(f"/L{k}", "sphere", (le[k], 0.8 * le[k], 0.6 * le[k]),
+                      position=(xy[k, 0], xy[k, 1], height * (0.5 + rng.random())), radius=0.02)
+            for k in range(n)]
+
+
+def _floor_scene(lights, **kw):
+    """A 12 m quad (two triangles: drawn per tile) seen from above at an angle."""
+    return scene_with([quad(12.0)], [sparkle_material(sparkle=None, roughness=0.5)], lights,
+                      eye=(0.0, -7.0, 5.0), target=(0.0, 0.0, 0.0), **kw)
+
+
+def test_every_visible_point_of_a_draw_lies_in_its_tiles_cell():
+    scene = _floor_scene(_field(4))
+    camera = scene.camera
+    lo, hi = np.array([-6.0, -6.0, 0.0]), np.array([6.0, 6.0, 0.5])
+    near, far = clip_range(camera, lo, hi)
+    w, h = 160, 90
+    proj, view = projection(camera, w, h, near, far), view_rotation(camera)
+    tiles = draw_tiles(camera, proj, view, (w, h), lo, hi, columns=8)
+    assert 8 < len(tiles) <= 8 * 5
+    rng = np.random.default_rng(0)
+    pts = lo + (hi - lo) * rng.random((20000, 3))
+    rel = pts - camera.position
+    cam = rel @ view.T
+    clip = np.c_[cam, np.ones(len(cam))] @ proj.T
+    ndc = clip[:, :3] / clip[:, 3:4]
+    seen = (clip[:, 3] > 0) & np.all(np.abs(ndc) < 1.0, axis=1)
+    assert seen.sum() > 5000
+    px = (ndc[seen, :2] + 1.0) * 0.5 * np.array([w, h])
+    local = rel[seen] @ camera_frame(camera)
+    by_rect = {(t.rect[0], t.rect[1]): t for t in tiles}
+    size = tiles[0].rect[2]
+    for p, q in zip(px, local):
+        tile = by_rect[(int(p[0] // size) * size, int(p[1] // size) * size)]
+        assert np.all(q >= tile.lo - 1e-6) and np.all(q <= tile.hi + 1e-6), (p, q)
+    # each cell is much smaller than the box: the clipping works
+    assert max(float(np.prod(t.hi - t.lo)) for t in tiles) < 0.25 * float(np.prod(hi - lo + [0, 0, 1]))
+
+
+def test_uncut_lists_are_every_reaching_light_in_order():
+    lights = _field(40)
+    rng = np.random.default_rng(1)
+    lo = (rng.random((30, 3)) - 0.5) * 8.0
+    hi = lo + rng.random((30, 3)) * 2.0
+    frame, origin = np.eye(3), np.zeros(3)
+    tree = build_tree(lights, [math.inf] * len(lights))
+    for ids in cut(tree, lo, hi, frame, origin, 0.0):
+        np.testing.assert_array_equal(ids, np.arange(len(lights)))
+    reaches = list(1.0 + 3.0 * rng.random(len(lights)))
+    tree = build_tree(lights, reaches)
+    for k, ids in enumerate(cut(tree, lo, hi, frame, origin, 0.0)):
+        expected = [j for j, x in enumerate(lights)
+                    if aabb_distance(np.asarray(x.position), lo[k], hi[k]) < reaches[j]]
+        assert list(ids) == expected
+
+
+def test_a_representative_carries_its_lights_power_centroid_and_spread():
+    lights = _field(40)
+    tree = build_tree(lights, [math.inf] * len(lights))
+    rows, merged = tree.entries(np.array([tree.root]), np.zeros(3))
+    assert len(rows) == 0 and merged.shape == (5, 4)
+    power = sum(np.asarray(x.radiance) * math.pi * x.radius ** 2 for x in lights)
+    np.testing.assert_allclose(merged[1, :3], power, rtol=1e-5)
+    pos = np.array([x.position for x in lights])
+    w = np.array([sum(x.radiance) for x in lights])
+    centre = (w[:, None] * pos).sum(0) / w.sum()
+    np.testing.assert_allclose(merged[0, :3], centre, rtol=1e-5, atol=1e-6)
+    cov = np.cov(pos.T, aweights=w, bias=True)
+    np.testing.assert_allclose(merged[3, :3], np.diag(cov), rtol=1e-4)
+    # merged far away, a cell sees a few representatives; close by, its own lights
+    far = cut(tree, np.array([[40.0, 40.0, 0.0]]), np.array([[41.0, 41.0, 0.0]]), np.eye(3),
+              np.zeros(3), 0.3)[0]
+    near = cut(tree, np.array([[-0.5, -0.5, 0.0]]), np.array([[0.5, 0.5, 0.0]]), np.eye(3),
+               np.zeros(3), 0.3)[0]
+    assert len(far) < 4 and all(i >= len(lights) for i in far)
+    assert np.any(near < len(lights))
+
+
+def test_tiled_lists_give_the_flat_image_when_nothing_is_cut():
+    scene = _floor_scene(_field(TILED_MIN_LIGHTS + 8))
+    flat = Renderer(160, 90, light_cutoff=0.0, light_tiles=False)
+    tiled = Renderer(160, 90, light_cutoff=0.0, light_merge=0.0)
+    try:
+        a, b = flat.render(scene)["beauty"], tiled.render(scene)["beauty"]
+        assert flat.stats.tile_draws == 0
+        assert tiled.stats.tile_draws > 8  # the quad was drawn per tile
+        assert all(k.merged_lights == 0 for k in tiled.stats.variant_keys)  # nothing merged
+        assert (a[..., 3] > 0).mean() > 0.5
+        np.testing.assert_array_equal(a, b)
+    finally:
+        flat.release()
+        tiled.release()
+
+
+def test_merged_render_is_close_and_tiles_share_programs():
+    scene = _floor_scene(_field(60, spread=12.0))
+    flat = Renderer(160, 90, light_cutoff=0.0, light_tiles=False)
+    merged = Renderer(160, 90, light_cutoff=0.0, light_merge=0.3)
+    try:
+        a, b = flat.render(scene)["beauty"], merged.render(scene)["beauty"]
+        assert np.all(np.isfinite(b))
+        assert any(k.merged_lights > 0 for k in merged.stats.variant_keys)
+        assert merged.stats.tile_mean_lights < 60  # merging shortened the lists
+        assert not np.array_equal(a, b)
+        assert relative_l1(b[..., :3], a[..., :3]) < 0.02
+        assert len(merged.programs) < merged.stats.tile_draws  # padded lists share programs
+    finally:
+        flat.release()
+        merged.release()
+
+
+def test_few_lights_compile_no_tiles():
+    scene = _floor_scene(_field(TILED_MIN_LIGHTS))
+    r = Renderer(64, 36)
+    try:
+        r.render(scene)
+        assert r.stats.tile_draws == 0
+        assert r.stats.variant_keys[0].lights[0] == TILED_MIN_LIGHTS
+        assert r.stats.variant_keys[0].merged_lights == 0
+    finally:
+        r.release()
+
+
+def test_bad_merge_ratios_are_refused(tmp_path):
+    from click.testing import CliRunner
+
+    from usdsparkle_cli.main import cli
+
+    assert 0.0 < LIGHT_MERGE < 1.0 and LIGHT_CUTOFF_MAX_ERROR > 0.0
+    for value in (1.0, -0.1, float("nan")):
+        with pytest.raises(ValueError, match="light merge"):
+            Renderer(8, 8, light_merge=value)
+    from pathlib import Path
+    scene = str(Path(__file__).resolve().parents[1] / "samples" / "paper" / "plane_3light.usda")
+    out = tmp_path / "f.exr"
+    for value in ("1", "-0.5", "inf"):
+        bad = CliRunner().invoke(cli, ["render", scene, "-o", str(out), "--light-merge", value])
+        assert bad.exit_code == 2 and "--light-merge" in bad.output and not out.exists(), value
+        bad = CliRunner().invoke(cli, ["bench", scene, "--light-merge", value])
+        assert bad.exit_code == 2 and "--light-merge" in bad.output, value
+    bad = CliRunner().invoke(cli, ["bench", scene, "--light-study", "0.001:1.5"])
+    assert bad.exit_code == 2 and "--light-study" in bad.output

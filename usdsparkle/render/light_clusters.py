@@ -1,0 +1,285 @@
+"""Tiled light lists with merged far lights (issue 17), for draws reached by many lights.
+
+Such a draw is drawn once per screen tile its bounds cover, with the scissor set to the
+tile, and each tile gets its own list of the scene's local sphere/point lights: the pixels of
+a tile loop over that list only. The list is a cut of a light tree for the tile's cell: the
+part of the draw's box inside the tile's frustum (the box clipped by the tile's planes), as
+an axis-aligned box in the camera's frame. A heavy mesh (more than TILE_MAX_TRIANGLES
+triangles x instances) is not split, since its vertex work would repeat per tile: it gets
+one list, the cut for its whole box.
+
+Far lights merge (lightcuts, Walter et al. 2005, one cut per cell instead of per pixel): the
+lights form a binary tree of median splits. Walking it from the root, a node whose lights all
+lie within `merge` times its distance to the cell stands for all of them as one
+representative light at their power-weighted centroid with their summed power. The shader
+(shaders/merged_lights.glsl) corrects a representative's irradiance with its lights'
+power-weighted covariance, to second order in their spread, and widens its highlight by their
+angular spread. Without the correction its irradiance is within a factor [(1 + merge)^-2,
+(1 - merge)^-2] of the lights' far-field sum; no bound is claimed for the shading as a
+whole: the bench's light study measures the beauty error against the uncut render. With
+`merge` 0 nothing merges: a tile's list holds exactly the lights that can reach its cell, in
+the scene's order, so the image is the flat loop's.
+
+The light cutoff (render/lights.py) applies to tree nodes: a node is left out of a cell
+that is farther from every one of its lights than the reach of their summed power (below
+`cutoff` x E_ref together, so never more than the flat per-light cut leaves out).
+
+Why per draw and tile, not a per-pixel list in a storage buffer (the usual GPU layout): on
+llvmpipe a light loop costs per light whether or not the pixel skips it (a branch runs
+masked: 121 null lights padding 135 to 256 doubled the frame), and a per-pixel list would
+load its entries with a gather per light. Only the loop's trip count saves time, so each
+tile's list is a compile-time count (padded to TILE_LIST_STEP; tiles share programs).
+Only draws reached by more than TILED_MIN_LIGHTS local lights are tiled: other scenes
+compile and compute none of this.
+"""
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..scene.types import CameraData, LightData
+from .lights import pack_lights
+
+TILED_MIN_LIGHTS = 16     # a draw reached by more local lights than this is tiled
+TILE_COLUMNS = 8          # screen tiles across (square tiles)
+TILE_MAX_TRIANGLES = 2048 # a draw with more (triangles x instances) is not split in tiles
+TILE_LIST_STEP = 8        # a tile's list is padded to a multiple of this (programs shared)
+# The default merge ratio: the largest of the bench's light study (docs/benchmarks.md) whose
+# beauty error on the animated sample stays within LIGHT_CUTOFF_MAX_ERROR (render/lights.py)
+# for base shading and multigrid (tests/test_light_culling.py checks it on the first frame).
+LIGHT_MERGE = 0.2
+_FLOAT_MAX = float(np.finfo(np.float32).max)
+
+
+def merge_problem(merge: float) -> str | None:
+    """Why `merge` is not a usable merge ratio (None when it is): in [0, 1)."""
+    if not (math.isfinite(merge) and 0.0 <= merge < 1.0):
+        return ("expected a ratio in [0, 1) of a light group's radius to its distance "
+                "(0: no merging)")
+    return None
+
+
+@dataclass
+class LightTree:
+    """A binary tree over local lights, world space; nodes 0..n-1 are the lights (leaves)
+    in their order, internal nodes follow, the root last."""
+
+    rows: np.ndarray       # (nodes, 5, 4) float32 shader rows: a leaf's first three as
+                           # lights.glsl's, a representative's five as merged_lights.glsl's;
+                           # row 0's xyz is set per frame (camera-relative)
+    leaves: int
+    centre: np.ndarray     # (nodes, 3) float64
+    radius: np.ndarray     # (nodes,) every light of the node lies within this of its centre
+    reach: np.ndarray      # (nodes,) reach of the node's summed power (inf: no cutoff)
+    left: np.ndarray       # (nodes,) child ids, -1 at a leaf
+    right: np.ndarray
+    root: int
+    key: bytes = b""       # what it was built from (Renderer keeps it while that holds)
+
+    def entries(self, ids: np.ndarray, camera_position: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """The shader rows of these nodes, camera-relative (float64 before the cast, as
+        pack_lights): the leaves' (3 rows each, the sphere group) and the representatives'
+        (5 rows each, u_merged)."""
+        rows = self.rows[ids].copy()
+        rows[:, 0, :3] = self.centre[ids] - np.asarray(camera_position, np.float64)
+        leaf = ids < self.leaves
+        return rows[leaf, :3].reshape(-1, 4), rows[~leaf].reshape(-1, 4)
+
+
+def tree_key(lights: list[LightData], reaches: list[float]) -> bytes:
+    return np.array([[*x.position, *x.radiance, x.radius, r] for x, r in zip(lights, reaches)],
+                    np.float64).tobytes()
+
+
+def build_tree(lights: list[LightData], reaches: list[float]) -> LightTree:
+    """The tree of `lights` (sphere/point only) with one reach per light (light_reaches)."""
+    n = len(lights)
+    _, packed = pack_lights(lights, np.zeros(3), reaches)
+    packed = packed.reshape(n, 3, 4)
+    pos = np.array([np.asarray(x.position, np.float64) for x in lights]).reshape(n, 3)
+    power = packed[:, 1, :3].astype(np.float64)
+    size = np.array([float(x.radius) for x in lights])
+    reach = np.array(reaches, np.float64)
+    # the cutoff irradiance (cutoff x E_ref): power / reach^2 of a light with a finite reach
+    finite = np.flatnonzero(np.isfinite(reach) & (reach > 0))
+    threshold = float(power[finite[0]].max() / reach[finite[0]] ** 2) if len(finite) else 0.0
+    centre, pw, cov = [*pos], [*power], [np.zeros(6)] * n
+    radius, node_reach = [0.0] * n, [*reach]
+    left, right = [-1] * n, [-1] * n
+
+    def node(ids: np.ndarray) -> int:
+        if len(ids) == 1:
+            return int(ids[0])
+        pts = pos[ids]
+        axis = int(np.argmax(pts.max(0) - pts.min(0)))
+        order = ids[np.argsort(pts[:, axis], kind="stable")]
+        half = len(order) // 2
+        a, b = node(order[:half]), node(order[half:])
+        w = power[ids].sum(1)
+        total = float(w.sum())
+        c = (w[:, None] * pts).sum(0) / total if total > 0 else pts.mean(0)
+        dev = pts - c
+        m = ((w if total > 0 else np.ones(len(ids)))[:, None, None]
+             * dev[:, :, None] * dev[:, None, :]).sum(0) / (total if total > 0 else len(ids))
+        p = power[ids].sum(0)
+        centre.append(c)
+        pw.append(p)
+        cov.append(np.array([m[0, 0], m[1, 1], m[2, 2], m[0, 1], m[0, 2], m[1, 2]]))
+        radius.append(float(np.max(np.linalg.norm(dev, axis=1) + size[ids])))
+        node_reach.append(math.sqrt(float(p.max()) / threshold) if threshold > 0 else math.inf)
+        left.append(a)
+        right.append(b)
+        return len(centre) - 1
+
+    root = node(np.arange(n)) if n else -1
+    centre_a = np.array(centre, np.float64).reshape(-1, 3)
+    radius_a = np.array(radius, np.float64)
+    reach_a = np.array(node_reach, np.float64)
+    nodes = len(centre_a)
+    rows = np.zeros((nodes, 5, 4), np.float32)
+    rows[:n, :3] = packed  # the leaves exactly as the flat path packs them
+    rows[n:, 1, :3] = np.array(pw[n:], np.float64).reshape(-1, 3)
+    # per-pixel test of a representative: beyond reach + radius of its centre, every one of
+    # its lights is beyond the group's reach
+    test = np.where(np.isfinite(reach_a), (reach_a + radius_a) ** 2, np.inf)
+    rows[n:, 2, 3] = np.minimum(test[n:], _FLOAT_MAX)
+    cov_a = np.array(cov, np.float64).reshape(-1, 6)
+    rows[n:, 3, :] = cov_a[n:, :4]
+    rows[n:, 4, :2] = cov_a[n:, 4:]
+    return LightTree(rows, n, centre_a, radius_a, reach_a, np.array(left, int),
+                     np.array(right, int), root, tree_key(lights, reaches))
+
+
+def camera_frame(camera: CameraData) -> np.ndarray:
+    """The camera's orthonormal axes (columns, world space): x right, y up, z backward."""
+    m = np.asarray(camera.camera_to_world, np.float64)[:3, :3]
+    scale = np.linalg.norm(m, axis=0)
+    return m / np.where(scale > 0, scale, 1.0)
+
+
+@dataclass
+class Tile:
+    """A screen tile of a draw: its scissor rectangle (x, y, w, h in samples, GL bottom-up)
+    and its cell, an axis-aligned box in the camera's frame (camera-relative)."""
+
+    rect: tuple[int, int, int, int]
+    lo: np.ndarray
+    hi: np.ndarray
+
+
+def _tile_planes(proj: np.ndarray, x0: float, x1: float, y0: float, y1: float, ortho: bool
+                 ) -> np.ndarray:
+    """(4, 4) planes (n, d) with n.p + d >= 0 inside the NDC tile [x0,x1] x [y0,y1], camera
+    space (OpenGL: the camera looks down -z)."""
+    out = []
+    for axis, lo, hi in ((0, x0, x1), (1, y0, y1)):
+        row = proj[axis]
+        w = proj[3]
+        # ndc = row.p / w.p  =>  row.p - lo w.p >= 0 and hi w.p - row.p >= 0
+        out.append(row - lo * w)
+        out.append(hi * w - row)
+    return np.array(out)
+
+
+def draw_tiles(camera: CameraData, proj: np.ndarray, view: np.ndarray,
+               samples: tuple[int, int], lo: np.ndarray, hi: np.ndarray,
+               columns: int | None = None) -> list[Tile]:
+    """The tiles a draw with world box [lo, hi] covers, each with its cell: the box clipped
+    by the tile's four frustum planes and the near plane (vertices of the clipped polytope
+    from every triple of its planes), bounded in the camera's frame. Tiles the box misses
+    are left out."""
+    width, height = samples
+    columns = TILE_COLUMNS if columns is None else columns
+    size = max(1, -(-width // max(1, int(columns))))
+    nx, ny = -(-width // size), -(-height // size)
+    ortho = camera.projection == "orthographic"
+    frame = camera_frame(camera)
+    to_camera = np.asarray(view, np.float64)  # world axes -> camera space (projection's)
+    rel_lo = np.asarray(lo, np.float64) - camera.position
+    rel_hi = np.asarray(hi, np.float64) - camera.position
+    corners = np.array([[a[0], b[1], c[2]] for a in (rel_lo, rel_hi) for b in (rel_lo, rel_hi)
+                        for c in (rel_lo, rel_hi)])
+    cam = corners @ to_camera.T
+    near = proj[2, 3] / (proj[2, 2] - 1.0) if not ortho else 0.0
+    # box planes in camera space: world box faces, p_world = M p_cam with M = inv(view)
+    m = np.linalg.inv(to_camera)
+    planes = []
+    for axis in range(3):
+        row = m[axis]  # world coordinate `axis` of a camera-space point (relative)
+        planes.append(np.array([*row, -rel_lo[axis]]))
+        planes.append(np.array([*(-row), rel_hi[axis]]))
+    if not ortho:
+        planes.append(np.array([0.0, 0.0, -1.0, -near]))  # z <= -near
+    planes = np.array(planes)
+    # which tiles the box's projection can cover (all of them when it crosses the near plane)
+    if ortho or np.all(cam[:, 2] < -near):
+        clip = np.c_[cam, np.ones(8)] @ proj.T
+        ndc = clip[:, :2] / clip[:, 3:4]
+        tx = np.clip(((ndc[:, 0] + 1) * 0.5 * width) // size, 0, nx - 1).astype(int)
+        ty = np.clip(((ndc[:, 1] + 1) * 0.5 * height) // size, 0, ny - 1).astype(int)
+        cols, rows_ = range(tx.min(), tx.max() + 1), range(ty.min(), ty.max() + 1)
+    else:
+        cols, rows_ = range(nx), range(ny)
+    tiles = []
+    triples = np.array(list(itertools.combinations(range(len(planes) + 4), 3)))
+    for ty in rows_:
+        for tx in cols:
+            x0, x1 = tx * size, min((tx + 1) * size, width)
+            y0, y1 = ty * size, min((ty + 1) * size, height)
+            tp = _tile_planes(proj, 2 * x0 / width - 1, 2 * x1 / width - 1,
+                              2 * y0 / height - 1, 2 * y1 / height - 1, ortho)
+            allp = np.vstack([planes, tp])
+            a = allp[triples, :3]
+            b = -allp[triples, 3]
+            ok = np.abs(np.linalg.det(a)) > 1e-12
+            if not ok.any():
+                continue
+            pts = np.linalg.solve(a[ok], b[ok][..., None])[..., 0]
+            inside = np.all(pts @ allp[:, :3].T + allp[:, 3] >= -1e-7 * (
+                1.0 + np.abs(pts).max(1, keepdims=True)), axis=1)
+            if not inside.any():
+                continue
+            # into the camera's orthonormal frame (camera space may carry the camera's scale)
+            world = pts[inside] @ m.T
+            local = world @ frame
+            tiles.append(Tile((x0, y0, x1 - x0, y1 - y0), local.min(0), local.max(0)))
+    return tiles
+
+
+def cut(tree: LightTree, lo: np.ndarray, hi: np.ndarray, frame: np.ndarray,
+        origin: np.ndarray, merge: float) -> list[np.ndarray]:
+    """Per cell [lo[k], hi[k]] (camera frame, camera-relative), the node ids of its cut,
+    ascending: walking the tree (all cells at once, level by level), a node is kept when it
+    is a leaf or its lights lie within `merge` x its distance to the cell, left out when its
+    summed power cannot reach the cell, else its children are visited."""
+    cells_n = len(lo)
+    if tree.root < 0 or cells_n == 0:
+        return [np.zeros(0, int) for _ in range(cells_n)]
+    centre = (tree.centre - origin) @ frame
+    cut_cells, cut_nodes = [], []
+    cells = np.arange(cells_n)
+    nodes = np.full(cells_n, tree.root)
+    while len(cells):
+        q = centre[nodes]
+        gap = np.maximum(np.maximum(lo[cells] - q, 0.0), q - hi[cells])
+        d = np.sqrt(np.einsum("ij,ij->i", gap, gap))
+        r = tree.radius[nodes]
+        drop = d - r >= tree.reach[nodes]
+        leaf = tree.left[nodes] < 0
+        accept = ~leaf & (merge > 0.0) & (r <= merge * d)
+        keep = ~drop & (leaf | accept)
+        cut_cells.append(cells[keep])
+        cut_nodes.append(nodes[keep])
+        refine = ~drop & ~leaf & ~accept
+        cells = np.repeat(cells[refine], 2)
+        nodes = np.stack([tree.left[nodes[refine]], tree.right[nodes[refine]]], 1).ravel()
+    cc = np.concatenate(cut_cells)
+    cn = np.concatenate(cut_nodes)
+    order = np.argsort(cc * len(tree.radius) + cn)
+    cc, cn = cc[order], cn[order]
+    bounds = np.searchsorted(cc, np.arange(cells_n + 1))
+    return [cn[bounds[k]:bounds[k + 1]] for k in range(cells_n)]
