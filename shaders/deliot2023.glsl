@@ -155,6 +155,54 @@ float deliotCornerCount(float u, float g, float blended, float p, float logQ) {
     return gate * (1.0 + clamp(floor(g * sd + mean), 0.0, rest));
 }
 
+#if HYBRID
+// The hybrid's near parent divides each vertex's counts by their expectation over the corners'
+// random numbers, E[K] / (N_b p), so that its mean is the smooth lobe like the far parent's
+// (the count 1 + floor(normal) sits up to ~6% above N_b p). The float64 twin and its
+// derivation: expected_corner_count and debias_factor in usdsparkle/reference/deliot2023.py.
+float dlNormalCdf(float x) {  // Abramowitz & Stegun 7.1.26
+    float z = abs(x) * 0.70710678118;
+    float t = 1.0 / (1.0 + 0.3275911 * z);
+    float poly = t * (0.254829592 + t * (-0.284496736 + t * (1.421413741 + t * (-1.453152027
+                                                                         + t * 1.061405429))));
+    float halfErfc = 0.5 * poly * exp(-z * z);
+    return x >= 0.0 ? 1.0 - halfErfc : halfErfc;
+}
+
+float dlNormalPdf(float x) { return 0.39894228040 * exp(-0.5 * x * x); }
+
+float dlPsi(float t) { return t * dlNormalCdf(t) + dlNormalPdf(t); }
+
+float deliotExpectedCount(float blended, float p, float logQ) {
+    float p1 = dlOneMinusExp(blended * logQ);
+    float rest = max(blended - 1.0, 0.0);
+    float whole = floor(rest);
+    float mean = rest * p;
+    float sd = sqrt(rest * p * (1.0 - p));
+    float sdSafe = max(sd, 1e-30);
+    float floorMean = (rest - whole) * dlNormalCdf((mean - whole - 1.0) / sdSafe);
+    if (sd >= 1.0) {
+        float tHi = (mean - 0.5) / sdSafe, tLo = (mean - whole - 0.5) / sdSafe;
+        floorMean += sd * (dlPsi(tHi) - dlPsi(tLo))
+                   + (dlNormalPdf(tLo) - dlNormalPdf(tHi)) / (24.0 * sdSafe);
+    } else {
+        float kLo = max(floor(mean - 6.0 * sd), 1.0);
+        floorMean += min(kLo - 1.0, whole);
+        for (int j = 0; j < 15; ++j) {
+            float k = kLo + float(j);
+            if (k > whole) break;
+            floorMean += dlNormalCdf((mean - k) / sdSafe);
+        }
+    }
+    return p1 * (1.0 + floorMean);
+}
+
+float deliotDebias(float blended, float p, float logQ) {
+    float expected = deliotExpectedCount(blended, p, logQ);
+    return expected > 1e-30 ? clamp(blended * p / expected, 0.5, 2.0) : 1.0;
+}
+#endif
+
 // Step 7: G for a local half-vector slope (h.T, h.B) and p = r_m D(h) / D(n). Each vertex
 // reads its own slope lattice, |slope| / r_m shifted by the vertex's phase (the authors' code).
 float deliotGlintFactor(DeliotPixel px, vec2 slope, float p) {
@@ -174,6 +222,9 @@ float deliotGlintFactor(DeliotPixel px, vec2 slope, float p) {
             uvec3 h = pcg3d(uvec3(uvec2(ib + ivec2(cx, cy)), px.seed[slot]));
             sum += w * deliotCornerCount(hashUnit24(h.x), hashGaussian(h.y, h.z), px.blended[slot], p, logQ);
         }
+#if HYBRID
+        sum *= deliotDebias(px.blended[slot], p, logQ);
+#endif
         total += px.bary[slot] * sum / px.cells[slot];
     }
     return total;

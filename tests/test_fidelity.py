@@ -151,9 +151,11 @@ def test_hybrid_parents_have_one_mean(light, view):
     """Across the transition band the hybrid blends Deliot's glints with the multi-grid
     flakes. The flakes are scaled to Deliot's expected value, the smooth GGX lobe: over a
     surface (40000 points of a tilted plane, so that the cells are cut at every depth) their
-    mean must be that lobe's within 4% (sampling and the mean table's quadrature), and
-    Deliot's own mean within 7% (its count 1 + floor(normal) sits 2-6% above the binomial
-    mean it approximates, measured; without the match the parents differed by 0.88-1.75x). Light and view are given by their
+    mean must be that lobe's within 4% (sampling and the mean table's quadrature), and the
+    near parent's within 5% of the far parent's: Deliot's count 1 + floor(normal) sits 1-6%
+    above the binomial mean it approximates, so the hybrid divides each vertex's counts by
+    their expectation (without any match the parents differed by 0.88-1.75x). Light and view
+    are given by their
     tangential components (sines); the same camera and points are seen once with the band
     beyond them (Deliot alone) and once with it before them (the flakes alone)."""
     from usdsparkle.reference.glints import glint_radiance, hybrid_near_weight
@@ -188,7 +190,36 @@ def test_hybrid_parents_have_one_mean(light, view):
                                     SparkleParams()).mean())
     assert means["near"] > 0
     assert means["far"] == pytest.approx(smooth, rel=0.04), (means, smooth)
-    assert means["far"] == pytest.approx(means["near"], rel=0.07), means
+    assert means["far"] == pytest.approx(means["near"], rel=0.05), means
+    # Without the near parent's debiasing Deliot's own mean sits above the lobe (measured
+    # 1-6%): the hybrid's near side must be closer to the lobe than that.
+    plain = float(deliot_radiance_mean(camera, P, N, T, sun))
+    assert abs(means["near"] / smooth - 1.0) < abs(plain / smooth - 1.0) + 0.01, (means, plain)
+
+
+def deliot_radiance_mean(camera, P, N, T, sun):
+    from usdsparkle.reference.glints import glint_radiance
+    out = glint_radiance(camera, 64, 64, np.eye(4), P, N, T, [sun],
+                         SparkleParams(method="deliot2023"))
+    return out[:, 0].mean()
+
+
+def test_the_expected_corner_count_is_deliots_mean():
+    """expected_corner_count (the hybrid's debiasing) is the mean of Deliot's corner count
+    over its random numbers: checked against 200 000 draws at 40 (N_b, p), within 3.5
+    standard errors; Deliot's count itself sits above N_b p there (up to ~6%)."""
+    from usdsparkle.reference.deliot2023 import corner_count, expected_corner_count
+    rng = np.random.default_rng(1)
+    m = 200000
+    u, g = rng.uniform(size=m), rng.standard_normal(m)
+    above = []
+    for blended in (0.3, 1.0, 1.7, 3.0, 8.5, 20.0, 77.7, 5000.0):
+        for p in (1e-4, 0.02, 0.05, 0.2, 0.6):
+            k = corner_count(u, g, np.full(m, blended), np.full(m, p))
+            expected = float(expected_corner_count(blended, p))
+            assert abs(k.mean() - expected) <= 3.5 * k.std() / np.sqrt(m) + 1e-12, (blended, p)
+            above.append(expected / (blended * p))
+    assert max(above) > 1.03
 
 
 def _unit3(v):

@@ -86,7 +86,17 @@ def test_hybrid_is_its_parents_outside_the_transition(renderer):
                                                 quality="paper"))
     deliot = _sparkle(renderer, SparkleParams(method="deliot2023"))
     grid = _sparkle(renderer, SparkleParams(method="multigrid", quality="paper"))
-    np.testing.assert_allclose(near, deliot, rtol=1e-5, atol=1e-6)
+    # Near, Deliot's glints with each vertex's counts divided by their expectation (its
+    # 1 + floor(normal) count sits up to ~6% above N_b p; with few microfacets per cell, as
+    # here, the factor is near 1): the same glints, their brightness moved a little.
+    lit = deliot.max(-1) > 1e-6
+    assert lit.any() and np.array_equal(lit, near.max(-1) > 1e-6)
+    ratio = near[lit].sum() / deliot[lit].sum()
+    assert 0.85 < ratio < 1.15 and np.abs(near - deliot).max() > 1e-5, ratio
+    assert np.all(near[lit] <= 2.0 * deliot[lit] + 1e-6)
+    near_scene = sparkle_quad_scene(SparkleParams(method="hybrid", hybrid_transition_distance=100.0,
+                                                  quality="paper"))
+    assert _rel_l1(near, reference_sparkle(near_scene, SIZE, SIZE)) < 2e-3
     # Far, the multi-grid flakes brightness-matched to Deliot's mean (docs/methods.md): the
     # same flakes, lit by the GGX lobe instead of Ward's; the reference agrees.
     assert far.max() > 0 and np.mean((far.max(-1) > 0) != (grid.max(-1) > 0)) < 0.005

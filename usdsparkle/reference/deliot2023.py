@@ -255,8 +255,69 @@ def corner_count(u: np.ndarray, g: np.ndarray, blended: np.ndarray, p: np.ndarra
     return gate * (1.0 + np.clip(np.floor(g * sd + mean), 0.0, rest))
 
 
+# The hybrid's near parent divides each vertex's counts by their own expectation over the
+# corners' random numbers, E[K] / (N_b p) (`expected_corner_count`), so that its mean is the
+# smooth lobe like the far parent's: Deliot's `1 + floor(normal)` count sits up to ~6% above
+# the binomial mean N_b p it approximates. The factor is clamped to this range.
+DEBIAS_RANGE = (0.5, 2.0)
+_SUM_BELOW_SD = 1.0  # below this standard deviation E[floor] is summed term by term
+_SUM_HALF_WIDTH = 6.0  # ... over m +- 6 sd
+
+
+def normal_cdf(x: np.ndarray) -> np.ndarray:
+    """Phi(x) by Abramowitz & Stegun 7.1.26 (|error| <= 1.5e-7), as the shader computes it."""
+    z = np.abs(x) / np.sqrt(2.0)
+    t = 1.0 / (1.0 + 0.3275911 * z)
+    poly = t * (0.254829592 + t * (-0.284496736 + t * (1.421413741 + t * (-1.453152027
+                                                                       + t * 1.061405429))))
+    half_erfc = 0.5 * poly * np.exp(-z * z)
+    return np.where(x >= 0.0, 1.0 - half_erfc, half_erfc)
+
+
+def _normal_pdf(x: np.ndarray) -> np.ndarray:
+    return np.exp(-0.5 * x * x) / np.sqrt(2.0 * np.pi)
+
+
+def expected_corner_count(blended: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """E[K] of `corner_count` over its random numbers (u uniform, g normal): the gate's
+    E = p1, times 1 + E[clamp(floor(m + sd g), 0, R)] (R = max(N_b - 1, 0), m = R p,
+    sd^2 = R p (1 - p)). That expectation is sum_{k=1}^{floor R} Phi((m - k) / sd) plus
+    frac(R) Phi((m - floor R - 1) / sd); for sd < 1 summed over m +- 6 sd (the terms below
+    are 1), else by the midpoint rule with its Euler-Maclaurin correction,
+    sd [Psi((m - 1/2) / sd) - Psi((m - K - 1/2) / sd)] + [phi(..K..) - phi(..0..)] / (24 sd),
+    Psi(t) = t Phi(t) + phi(t) (error below 1e-8 for sd >= 1)."""
+    blended, p = np.broadcast_arrays(np.asarray(blended, np.float64), np.asarray(p, np.float64))
+    p1 = one_minus_exp(blended * log1m(p))
+    rest = np.maximum(blended - 1.0, 0.0)
+    whole = np.floor(rest)
+    mean = rest * p
+    sd = np.sqrt(rest * p * (1.0 - p))
+    sd_safe = np.maximum(sd, 1e-30)
+    tail = (rest - whole) * normal_cdf((mean - whole - 1.0) / sd_safe)
+    # sd >= 1: the midpoint rule.
+    t_hi, t_lo = (mean - 0.5) / sd_safe, (mean - whole - 0.5) / sd_safe
+    psi = lambda t: t * normal_cdf(t) + _normal_pdf(t)  # noqa: E731
+    smooth = (sd * (psi(t_hi) - psi(t_lo))
+              + (_normal_pdf(t_lo) - _normal_pdf(t_hi)) / (24.0 * sd_safe))
+    # sd < 1: the terms, k from k_lo (those below are 1) to k_hi.
+    k_lo = np.clip(np.floor(mean - _SUM_HALF_WIDTH * sd), 1.0, None)
+    summed = np.minimum(k_lo - 1.0, whole)
+    for j in range(int(2 * _SUM_HALF_WIDTH * _SUM_BELOW_SD) + 3):
+        k = k_lo + j
+        summed = summed + np.where(k <= whole, normal_cdf((mean - k) / sd_safe), 0.0)
+    floor_mean = np.where(sd >= _SUM_BELOW_SD, smooth, summed) + tail
+    return p1 * (1.0 + floor_mean)
+
+
+def debias_factor(blended: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """N_b p / E[K] (1 where E[K] is 0), clamped to DEBIAS_RANGE: the hybrid's near parent."""
+    expected = expected_corner_count(blended, p)
+    ratio = np.divide(blended * p, expected, out=np.ones_like(expected), where=expected > 1e-30)
+    return np.clip(ratio, *DEBIAS_RANGE)
+
+
 def glint_factor(vertices: GlintVertices, slope: np.ndarray, p: np.ndarray,
-                 params: SparkleParams) -> np.ndarray:
+                 params: SparkleParams, debias: bool = False) -> np.ndarray:
     """G (S,) of step 7 for local half-vector slopes (S, 2) and probabilities p (S,)."""
     r = float(params.deliot_microfacet_roughness)
     sc = np.abs(slope)[:, None, :] / r + vertices.offset  # (S, V, 2): each vertex's lattice
@@ -273,6 +334,8 @@ def glint_factor(vertices: GlintVertices, slope: np.ndarray, p: np.ndarray,
             h = pcg3d(ids)
             counts += w * corner_count(unit24(h[..., 0]), gaussian(h[..., 1], h[..., 2]),
                                        vertices.blended, p)
+    if debias:
+        counts = counts * debias_factor(vertices.blended, p)
     return np.sum(vertices.bary * counts / vertices.count, axis=1)
 
 
@@ -316,10 +379,11 @@ def d_max(params: SparkleParams) -> float:
 def deliot_radiance(P_obj: np.ndarray, N_obj: np.ndarray, dPx: np.ndarray, dPy: np.ndarray,
                     P: np.ndarray, C: np.ndarray, N: np.ndarray, T: np.ndarray,
                     lights: Sequence[LightData], params: SparkleParams,
-                    weight: np.ndarray | None = None) -> np.ndarray:
+                    weight: np.ndarray | None = None, debias: bool = False) -> np.ndarray:
     """Glint radiance (S, 3): object-space point, normal and footprint for the grid lookup,
     world P, C, N, T for the lights and the GGX terms. `weight` (S,) scales the result (the
-    hybrid's near weight). Lights other than point, sphere and distant give no glints."""
+    hybrid's near weight; `debias` divides the counts by their expectation, as the hybrid's near
+    parent does). Lights other than point, sphere and distant give no glints."""
     st, dsx, dsy = surface_coords(P_obj, N_obj, dPx, dPy)
     vertices = glint_vertices(st, dsx, dsy, params)
     n, t, b = tangent_frame(N, T)
@@ -331,7 +395,7 @@ def deliot_radiance(P_obj: np.ndarray, N_obj: np.ndarray, dPx: np.ndarray, dPy: 
             continue
         E, L = light_irradiance(light, P, N=n, V=V)
         lit, slope, ratio, nl, vis = ggx_terms(n, t, b, L, V, params)
-        G = np.where(lit, glint_factor(vertices, slope, r * ratio, params), 0.0)
+        G = np.where(lit, glint_factor(vertices, slope, r * ratio, params, debias), 0.0)
         out += (nl * vis * G * (d_max(params) / r))[:, None] * E
     colour = np.asarray(params.color, np.float64) * float(params.intensity)
     if weight is not None:

@@ -78,7 +78,8 @@ def glint_radiance(camera: CameraData, width: int, height: int, world_from_objec
         raise ValueError(f"glint_radiance does not implement method {params.method!r}")
     dist = np.linalg.norm(P - C, axis=-1)
     near = hybrid_near_weight(dist, float(params.hybrid_transition_distance))
-    out = deliot_radiance(P_obj, N_obj, dPx, dPy, P, C, N, T, lights, params, weight=near)
+    out = deliot_radiance(P_obj, N_obj, dPx, dPy, P, C, N, T, lights, params, weight=near,
+                          debias=True)
     kwargs = dict(multigrid_kwargs or {})
     if params.space != "world":
         kwargs["sparkle_from_world"] = np.linalg.inv(np.asarray(world_from_object, np.float64))
@@ -102,7 +103,8 @@ def glint_bound(params: SparkleParams, camera: CameraData, width: int, height: i
     """Upper bound of the Deliot glint radiance at world samples P, N of one instance.
 
     A vertex counts at most max(N_b, 1) microfacets of its N, so G <= max(1, 1 / min N)
-    (a cell holding less than one microfacet on average flashes with 1 / N when it has one);
+    (a cell holding less than one microfacet on average flashes with 1 / N when it has one;
+    the hybrid's debiased counts up to DEBIAS_RANGE[1] times that);
     N.L Vis <= 1 / (4 N.V) with N.V >= NV_MIN; hence radiance <= color intensity
     max(1, 1 / min N) D(n) / r_m / (4 NV_MIN) max sum E."""
     from .deliot2023 import NV_MIN, d_max, glint_vertices
@@ -119,6 +121,9 @@ def glint_bound(params: SparkleParams, camera: CameraData, width: int, height: i
                      / (4.0 * NV_MIN) * np.max(irradiance))
     vertices = glint_vertices(st, dsx, dsy, params)
     g_max = max(1.0, 1.0 / float(vertices.count.min()))
+    if params.method == "hybrid":  # its near parent's counts are scaled by at most this
+        from .deliot2023 import DEBIAS_RANGE
+        g_max *= DEBIAS_RANGE[1]
     return float(max(params.color) * params.intensity * g_max * d_max(params)
                  / params.deliot_microfacet_roughness / (4.0 * NV_MIN) * np.max(irradiance))
 
