@@ -4,6 +4,7 @@ author. Each must exit 0, 1 or 2 without a traceback, leave no partial output, l
 byte-identical (author: unless it succeeded, and then the layer still opens), and validate
 must report every finding render prints, and an error whenever render refuses (exit 1 or 2).
 
+Lights of every kind get their sizes mutated, PointInstancers their positions and indices.
 The examples are derandomized so CI runs the same 25 every time; to search further, drop
 `derandomize` and raise `max_examples` locally (200 random examples found nothing more after
 the string-typed-value fix).
@@ -20,7 +21,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pxr import Usd
 
-from hostile_corpus import _camera, _light, _material, _mesh, scene_text
+from hostile_corpus import _INSTANCER, _camera, _light, _material, _mesh, scene_text
 from test_hostile_inputs import _AT_TIME, render_findings
 from usdsparkle_cli.main import cli
 
@@ -43,7 +44,8 @@ def mutated_scene(draw) -> str:
     """The clean base scene with one to three of its parts mutated."""
     parts = {}
     kinds = draw(st.sets(st.sampled_from(["points", "topology", "normals", "sparkle", "light",
-                                          "camera"]), min_size=1, max_size=3))
+                                          "camera", "shaped_light", "instancer"]),
+                         min_size=1, max_size=3))
     mesh = {}
     if "points" in kinds:
         points = draw(st.lists(st.one_of(st.just(None), POINT), min_size=3, max_size=5))
@@ -80,6 +82,20 @@ def mutated_scene(draw) -> str:
                                   f" = 1\n        float inputs:colorTemperature = "
                                   f"{draw(NUMBERS)}\n        float inputs:intensity")
         parts["light"] = light
+    if "shaped_light" in kinds:  # a light of another kind with its size inputs mutated
+        kind, sizes = draw(st.sampled_from([("RectLight", ("width", "height")),
+                                            ("DiskLight", ("radius",)),
+                                            ("CylinderLight", ("length", "radius")),
+                                            ("DistantLight", ("angle",))]))
+        inputs = "\n".join(f"        float inputs:{name} = {draw(NUMBERS)}" for name in sizes)
+        parts["extra"] = (f'    def {kind} "shaped" {{\n        float inputs:intensity = 20\n'
+                          f"{inputs}\n    }}")
+    if "instancer" in kinds:
+        count = draw(st.integers(0, 3))
+        indices = draw(st.lists(st.integers(-1, 2), min_size=0, max_size=4))
+        positions = ", ".join([f"({draw(NUMBERS)}, 0, 0)"] * count)
+        parts["extra"] = parts.get("extra", "") + _INSTANCER.format(
+            positions=f"[{positions}]", indices="[" + ", ".join(map(str, indices)) + "]")
     if "camera" in kinds:
         parts["camera"] = _camera(focal=draw(NUMBERS), h_aperture=draw(NUMBERS),
                                   scale=draw(st.sampled_from([None, "(1, 1, 1)", "(0, 1, 1)"])))
