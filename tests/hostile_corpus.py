@@ -223,6 +223,11 @@ CASES: tuple[Case, ...] = (
     Case("face_counts_mismatch", scene_text(mesh=_mesh(indices="[0, 1, 2]")),
          0, "faceVertexCounts sum to 4", "faceVertexCounts sum to 4", "/World/quad",
          "faceVertexCounts"),
+    Case("face_index_bad_at_one_key", scene_text(mesh=_mesh(
+        indices="[0, 1, 2, 3]\n        int[] faceVertexIndices.timeSamples = "
+                "{ 1: [0, 1, 2, 3], 1.25: [0, 1, 2, 7], 1.75: [0, 1, 2, 3] }")),
+         0, "outside the 4 points", "faceVertexIndices reach outside the 4 points",
+         "/World/quad", "faceVertexIndices", time=1.25, frames="1.25"),
     Case("nan_points", scene_text(mesh=_mesh(
         points="[(-0.5, -0.5, 0), (nan, -0.5, 0), (0.5, 0.5, 0), (-0.5, 0.5, 0)]")),
          0, "NaN or infinite", "NaN or infinite", "/World/quad", "points"),

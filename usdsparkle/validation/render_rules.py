@@ -23,9 +23,12 @@ from .problems import ERROR, INFO, WARNING, Problem, rule_name
 
 RENDER_READINESS = rule_name("RenderReadiness")
 
-# At most this many time codes are loaded: the start and end of the authored range and
-# evenly spaced frames between them (the sparkle rules check every time sample themselves).
+# The time codes loaded: the start and end of the authored range and evenly spaced frames
+# between them, MAX_TIMES in all; and, on a stage with at most MAX_SAMPLE_TIMES distinct
+# authored time samples (a few keys, not a simulation), every one of those too, so a value
+# that is bad only at one key is found (the sparkle rules check every time sample themselves).
 MAX_TIMES = 3
+MAX_SAMPLE_TIMES = 16
 
 # Phrases of loader/renderer messages about what this renderer or host cannot do.
 LIMITATION_PHRASES = (
@@ -66,10 +69,24 @@ def check_times(stage: Usd.Stage, time_range: UsdValidation.ValidationTimeRange)
     if not interval.IsEmpty() and interval.GetMin() == interval.GetMax():
         return [float(interval.GetMin())]
     start, end = float(stage.GetStartTimeCode()), float(stage.GetEndTimeCode())
+    keys = authored_sample_times(stage, MAX_SAMPLE_TIMES)
     if not stage.HasAuthoredTimeCodeRange() or end <= start:
-        return [start]
+        return sorted({start} | keys)
     steps = min(MAX_TIMES - 1, max(1, int(end - start)))
-    return sorted({start + (end - start) * i / steps for i in range(steps + 1)})
+    return sorted({start + (end - start) * i / steps for i in range(steps + 1)} | keys)
+
+
+def authored_sample_times(stage: Usd.Stage, limit: int) -> set[float]:
+    """Every distinct time sample authored on the stage's prims, or the empty set when there
+    are more than `limit` (then the evenly spaced frames stand for them)."""
+    times: set[float] = set()
+    for prim in stage.Traverse():
+        for attr in prim.GetAttributes():
+            if attr.GetNumTimeSamples():
+                times.update(attr.GetTimeSamples())
+                if len(times) > limit:
+                    return set()
+    return times
 
 
 def _is_path(text: str) -> bool:
