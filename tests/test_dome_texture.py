@@ -295,3 +295,26 @@ def test_sparkle_under_a_textured_dome_matches_the_reference(renderer, tmp_path)
                                                                    texture_file=None)])
     wrong = reference_sparkle(plain, *SIZE, 1, visibility=vis)
     assert relative_l1(wrong, ref) > 10 * 1e-2
+
+
+def test_a_texture_too_bright_for_float32_is_refused_not_inf(tmp_path):
+    """Stiff case: texels of 1e30 under intensity 1e12 would be Inf in every lit pixel."""
+    sky = write_exr(tmp_path / "hot.exr", np.full((8, 16, 3), 1e30))
+    scene = StageScene(_stage(sky, intensity=1e12)).frame()
+    assert scene.lights[0].texture_file is None
+    assert any("beyond what 32-bit floats hold" in w and "/World/sky" in w
+               for w in scene.warnings), scene.warnings
+    ok = StageScene(_stage(sky, intensity=1e-30)).frame()  # 1e30 x 1e-30: fine
+    assert ok.lights[0].texture_file == sky
+
+
+@pytest.mark.gl
+def test_extreme_but_finite_textures_render_finite(renderer, tmp_path):
+    """A one-texel sun of 1e20 on a black sky (a stiff HDR, far below the refusal):
+    the image stays finite (no NaN/Inf, ever)."""
+    big = np.zeros((16, 32, 3))
+    big[3, 7] = 1e20
+    sky = write_exr(tmp_path / "sun.exr", big)
+    image = renderer.render(StageScene(_stage(sky, intensity=1.0, sparkle=True)).frame(),
+                            aovs=("beauty", "sparkle"))
+    assert all(np.isfinite(a).all() for a in image.values())

@@ -285,6 +285,11 @@ def latlong_problem(path: str) -> str | None:
     return None
 
 
+def latlong_peak(path: str) -> float:
+    """The brightest channel value of the image at `path` (as read_latlong reads it)."""
+    return float(np.max(_base(*_version(path))))
+
+
 def _version(path: str) -> tuple[str, int, int]:
     try:
         st = os.stat(path)

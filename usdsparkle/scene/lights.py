@@ -242,7 +242,7 @@ def read_light(prim: Usd.Prim, world: np.ndarray, tc: Usd.TimeCode, mpu: float
         out = LightData(kind="sphere", radiance=_rgb(le), radius=equivalent,
                         range=max(equivalent, _range(le, 2.0 * radius * length)), **data)
     else:  # DomeLight, DomeLight_1
-        texture_file = _dome_texture(prim, path, tc, warnings)
+        texture_file = _dome_texture(prim, path, tc, warnings, le)
         frame = dome_frame(prim, world, tc)
         out = LightData(kind="dome", radiance=_rgb(le), texture_file=texture_file,
                         prim_path=path, position=position,
@@ -284,11 +284,12 @@ def dome_frame(prim: Usd.Prim, world: np.ndarray, tc: Usd.TimeCode) -> np.ndarra
 DOME_TEXTURE_FORMATS = ("automatic", "latlong")
 
 
-def _dome_texture(prim: Usd.Prim, path: str, tc: Usd.TimeCode, warnings: list[str]
-                  ) -> str | None:
+def _dome_texture(prim: Usd.Prim, path: str, tc: Usd.TimeCode, warnings: list[str],
+                  le: np.ndarray) -> str | None:
     """The resolved latlong texture of a dome (None: a uniform dome), with a warning for a
-    texture that is missing, unreadable, not 2:1, or in a format the renderer does not draw."""
-    from .environment import latlong_problem
+    texture that is missing, unreadable, not 2:1, in a format the renderer does not draw, or
+    so bright that with the dome's emission it overflows the renderer's 32-bit floats."""
+    from .environment import latlong_peak, latlong_problem
     texture_attr = prim.GetAttribute("inputs:texture:file")
     texture = texture_attr.Get(tc) if texture_attr else None
     if not (isinstance(texture, Sdf.AssetPath) and texture.path):
@@ -307,6 +308,15 @@ def _dome_texture(prim: Usd.Prim, path: str, tc: Usd.TimeCode, warnings: list[st
     problem = latlong_problem(resolved)
     if problem is not None:
         warnings.append(f"{path}.inputs:texture:file: {problem}; uniform dome used")
+        return None
+    with np.errstate(all="ignore"):
+        peak = latlong_peak(resolved) * float(np.max(np.abs(le))) if np.all(np.isfinite(le)) \
+            else 0.0
+    if not peak <= FLOAT32_MAX * 1e-6:  # (headroom for the BRDF, the sparkle, the sums)
+        warnings.append(f"{path}.inputs:texture:file: its brightest texel "
+                        f"({latlong_peak(resolved):g}) x the dome's emission is {peak:g}, "
+                        f"beyond what 32-bit floats hold: every pixel it lights would be Inf; "
+                        f"uniform dome used. Fix inputs:intensity or the image")
         return None
     return resolved
 
