@@ -200,18 +200,6 @@ def test_footprint_is_the_pixel_step_on_a_facing_plane():
     assert np.linalg.norm(dPx) == pytest.approx(2.0 * step)
 
 
-@pytest.mark.gl
-def test_stiff_cases_pass_for_every_peer_method():
-    from usdsparkle.stability import run_all
-    from usdsparkle.stiff_cases import STIFF_CASES
-    wanted = {"camera-on-surface", "grazing-view", "roughness-1e-4", "zero-length-normals"}
-    cases = tuple(c for c in STIFF_CASES if c.name in wanted)
-    results = run_all(SparkleParams(), 32, 24, cases=cases, methods=("deliot2023", "hybrid"))
-    assert len(results) == 2 * len(cases)
-    failed = [(r.method, r.name, r.why) for r in results if not r.passed]
-    assert not failed, failed
-
-
 def test_author_sets_a_namespaced_input(cli_runner, tmp_path):
     from usdsparkle.material import read_sparkle_params
     from usdsparkle_cli.main import cli

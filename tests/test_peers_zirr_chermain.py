@@ -131,18 +131,6 @@ def test_glints_under_each_light_kind_match_the_reference(renderer, method, kind
 
 
 @pytest.mark.gl
-def test_stiff_cases_pass_for_the_new_methods():
-    from usdsparkle.stability import run_all
-    from usdsparkle.stiff_cases import STIFF_CASES
-    wanted = {"camera-on-surface", "grazing-view", "roughness-1e-4", "zero-length-normals"}
-    cases = tuple(c for c in STIFF_CASES if c.name in wanted)
-    results = run_all(SparkleParams(), 32, 24, cases=cases, methods=NEW_METHODS)
-    assert len(results) == 2 * len(cases)
-    failed = [(r.method, r.name, r.why) for r in results if not r.passed]
-    assert not failed, failed
-
-
-@pytest.mark.gl
 @pytest.mark.parametrize("method", NEW_METHODS)
 def test_uber_program_draws_like_the_specialised_one(renderer, method):
     scene = sparkle_quad_scene(SparkleParams(method=method))

@@ -251,3 +251,20 @@ def test_stability_command_refuses_bad_input(cli_runner, tmp_path):
     from usdsparkle_cli.main import cli
     r = cli_runner.invoke(cli, ["stability", "--material", str(tmp_path / "missing.usda")])
     assert r.exit_code == 2 and "no such file" in r.output and "Traceback" not in r.output
+
+
+PEER_METHODS = ("wang2016", "deliot2023", "hybrid", "zirr2016", "chermain2020")
+
+
+@pytest.mark.parametrize("method", PEER_METHODS)
+def test_every_case_passes_for_every_peer_method(method):
+    """Issue 14: the stiff cases pass on both backends for every method (multigrid above),
+    each reaching its regime and lighting pixels where it should (32 x 24 here; the CLI's
+    96 x 64 is `usdsparkle stability --method M`)."""
+    results = run_all(SparkleParams(), 32, 24, methods=(method,))
+    assert len(results) == len(STIFF_CASES)
+    failed = [(r.name, r.why) for r in results if not r.passed]
+    assert not failed, failed
+    for r in results:
+        if r.name != "tau-tiny" or method in ("deliot2023", "hybrid", "zirr2016", "chermain2020"):
+            assert r.lit_pixels > 0, r.name

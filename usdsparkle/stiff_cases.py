@@ -217,16 +217,23 @@ GRAZING_FOCAL_LENGTH = 240.0
 
 # The grazing plane lies at this height in its own space: at height 0 the grid's y coordinate
 # p_y = p_s l P_y + p_v w_y would be the same at every LOD level, one layer of every cell, and
-# wang2016 (one seed, one grid) missed every flake there.
+# wang2016 (one seed, one grid) missed every flake there. Its pixels are this many times wider
+# than tall (RenderSettings' pixel aspect; the vertical field, which sets N.V, is unchanged):
+# the 240 m lens alone saw a strip 2 cm wide, about one column of cells, which a one-seed
+# method lit in a few pixels or none depending on the seed (now 55-93 of 768 at 32x24 for
+# seeds 0-7).
 GRAZING_HEIGHT = 0.37
+GRAZING_PIXEL_ASPECT = 20.0
 
 
 def _grazing_view_scene(params: SparkleParams) -> Scene:
     y = GRAZING_HEIGHT
     positions, indices = grid_plane(300.0, 8)
-    return plane_scene(params, eye=(0.0, y + 1.0e-4, 2.0), target=(0.0, y + 1.0e-4, -100.0),
-                       light_pos=(0.0, y + 20.0, -200.0), positions=positions + (0.0, y, 0.0),
-                       indices=indices, focal_length=GRAZING_FOCAL_LENGTH)
+    scene = plane_scene(params, eye=(0.0, y + 1.0e-4, 2.0), target=(0.0, y + 1.0e-4, -100.0),
+                        light_pos=(0.0, y + 20.0, -200.0), positions=positions + (0.0, y, 0.0),
+                        indices=indices, focal_length=GRAZING_FOCAL_LENGTH)
+    scene.camera.pixel_aspect = GRAZING_PIXEL_ASPECT
+    return scene
 
 
 def _scaled_tangents(n_vert: int) -> np.ndarray:
