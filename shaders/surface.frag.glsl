@@ -83,7 +83,7 @@ layout(location = 2) out vec4 o_normal;
 layout(location = 3) out vec4 o_depth;
 #endif
 
-Surface evaluateSurface(vec2 st, out float opacity) {
+Surface evaluateSurface(vec2 st, out float opacity, out float opacityThreshold) {
     vec3 diffuse = VERTEX_COLORS != 0 ? v_color : u_diffuseColor;
     vec3 emissive = u_emissiveColor;
     vec3 specularColor = u_specularColor;
@@ -93,6 +93,8 @@ Surface evaluateSurface(vec2 st, out float opacity) {
     float clearcoatRoughness = u_clearcoatRoughness;
     float occlusion = u_occlusion;
     opacity = u_opacity;
+    opacityThreshold = u_opacityThreshold;
+    float ior = u_ior;
 #if WITH_TEX_DIFFUSECOLOR
     if (USE_TEX_DIFFUSECOLOR != 0)
         diffuse = inputColor(sampleInput(u_tex_diffuseColor, SLOT_DIFFUSECOLOR, st), SLOT_DIFFUSECOLOR);
@@ -159,6 +161,12 @@ Surface evaluateSurface(vec2 st, out float opacity) {
 #if PV_OCCLUSION >= 0
     occlusion = primvarScalar(PV_OCCLUSION);
 #endif
+#if PV_IOR >= 0
+    ior = primvarScalar(PV_IOR);
+#endif
+#if PV_OPACITYTHRESHOLD >= 0
+    opacityThreshold = primvarScalar(PV_OPACITYTHRESHOLD);
+#endif
 #endif
     Surface s;
     diffuse = max(diffuse, vec3(0.0));
@@ -168,7 +176,8 @@ Surface evaluateSurface(vec2 st, out float opacity) {
         s.F0 = max(specularColor, vec3(0.0));
         s.F90 = vec3(1.0);
     } else {
-        float r0 = (1.0 - u_ior) / (1.0 + u_ior);
+        ior = clamp(ior, 0.0, 1.0e6);  // a negative or infinite ior: r0 stays in [0, 1]
+        float r0 = (1.0 - ior) / (1.0 + ior);
         r0 *= r0;
         s.diffuseAlbedo = diffuse * (1.0 - metallic);
         s.F0 = mix(vec3(r0), diffuse, metallic);
@@ -187,8 +196,9 @@ Surface evaluateSurface(vec2 st, out float opacity) {
 
 void main() {
     float opacity;
-    Surface surf = evaluateSurface(v_uv, opacity);
-    if (CUTOUT != 0 && opacity < u_opacityThreshold) discard;
+    float opacityThreshold;
+    Surface surf = evaluateSurface(v_uv, opacity, opacityThreshold);
+    if (CUTOUT != 0 && opacity < opacityThreshold) discard;
     float alpha = CUTOUT != 0 ? 1.0 : surf.opacity;
 
     float dist = length(v_rel);

@@ -144,3 +144,94 @@ def test_uber_program_reads_primvars_too():
         special.release()
         uber.release()
     np.testing.assert_allclose(a, b, atol=1e-5)
+
+
+def two_face_card(input_name, input_type, values, reader="UsdPrimvarReader_float",
+                  **inputs):
+    """Two camera-facing quads side by side (face 0 left, face 1 right) whose
+    UsdPreviewSurface `input_name` reads a per-face ("uniform") primvar `values`; the other
+    `inputs` are authored as constants (value, type)."""
+    stage = Usd.Stage.CreateInMemory()
+    UsdGeom.SetStageMetersPerUnit(stage, 1.0)
+    mesh = UsdGeom.Mesh.Define(stage, "/Card")
+    mesh.CreatePointsAttr([(-1, -1, 0), (0, -1, 0), (1, -1, 0), (1, 1, 0), (0, 1, 0),
+                           (-1, 1, 0)])
+    mesh.CreateFaceVertexCountsAttr([4, 4])
+    mesh.CreateFaceVertexIndicesAttr([0, 1, 4, 5, 1, 2, 3, 4])
+    mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
+    kind = _ARRAYS["int"] if reader.endswith("_int") else _ARRAYS[1]
+    UsdGeom.PrimvarsAPI(mesh).CreatePrimvar("perFace", kind, UsdGeom.Tokens.uniform).Set(values)
+    UsdGeom.Camera.Define(stage, "/main_cam").AddTranslateOp().Set((0.0, 0.0, 6.0))
+    material = UsdShade.Material.Define(stage, "/M")
+    surface = UsdShade.Shader.Define(stage, "/M/Surface")
+    surface.CreateIdAttr("UsdPreviewSurface")
+    for name, (value, kind) in inputs.items():
+        surface.CreateInput(name, kind).Set(value)
+    material.CreateSurfaceOutput().ConnectToSource(surface.ConnectableAPI(), "surface")
+    node = UsdShade.Shader.Define(stage, "/M/Reader")
+    node.CreateIdAttr(reader)
+    node.CreateInput("varname", Sdf.ValueTypeNames.String).Set("perFace")
+    out_type = Sdf.ValueTypeNames.Int if reader.endswith("_int") else Sdf.ValueTypeNames.Float
+    surface.CreateInput(input_name, input_type).ConnectToSource(node.CreateOutput("result",
+                                                                                  out_type))
+    UsdShade.MaterialBindingAPI.Apply(mesh.GetPrim()).Bind(material)
+    return stage
+
+
+LEFT, RIGHT = (SIZE // 2, SIZE // 2 - 6), (SIZE // 2, SIZE // 2 + 5)  # face centres (row, col)
+BLACK_METAL_WORKFLOW = {"diffuseColor": ((0.0, 0.0, 0.0), Sdf.ValueTypeNames.Color3f)}
+
+
+def test_per_face_ior_gives_each_face_its_own_reflectance():
+    """ior read per face: each face equals the same card with that ior authored as a
+    constant (the metallic workflow's F0 = ((1 - ior) / (1 + ior))^2; ior 1 reflects
+    nothing, so with a black diffuse that face is black)."""
+    image, stats, _ = render(two_face_card("ior", Sdf.ValueTypeNames.Float, [1.0, 2.0],
+                                           **BLACK_METAL_WORKFLOW))
+    assert stats.variant_keys[0].primvars == ("ior",)
+    for (row, col), ior in ((LEFT, 1.0), (RIGHT, 2.0)):
+        constant = dict(BLACK_METAL_WORKFLOW, ior=(ior, Sdf.ValueTypeNames.Float))
+        expected, _, _ = render(two_face_card("opacity", Sdf.ValueTypeNames.Float, [1.0, 1.0],
+                                              **constant))
+        assert image[row, col, :3] == pytest.approx(expected[row, col, :3], abs=1e-5)
+    assert np.all(image[LEFT][:3] < 1e-6)
+    assert image[RIGHT][0] > 1e-3  # F0 = 1/9 under the headlight
+
+
+def test_per_face_opacity_threshold_cuts_out_only_where_opacity_is_below_it():
+    """opacity 0.4 everywhere, opacityThreshold 0.6 on the left face and 0.2 on the right:
+    the left face is cut away, the right one drawn fully present (masked, not blended)."""
+    image, stats, _ = render(two_face_card(
+        "opacityThreshold", Sdf.ValueTypeNames.Float, [0.6, 0.2],
+        opacity=(0.4, Sdf.ValueTypeNames.Float)))
+    assert stats.variant_keys[0].primvars == ("opacityThreshold",)
+    assert image[LEFT][3] == 0.0
+    assert image[RIGHT][3] == pytest.approx(1.0)
+
+
+def test_varying_primvar_on_use_specular_workflow_takes_its_first_value_with_a_warning():
+    image, stats, _ = render(two_face_card(
+        "useSpecularWorkflow", Sdf.ValueTypeNames.Int, [1, 0], reader="UsdPrimvarReader_int",
+        specularColor=((0.0, 0.0, 0.0), Sdf.ValueTypeNames.Color3f),
+        diffuseColor=((0.5, 0.5, 0.5), Sdf.ValueTypeNames.Color3f)))
+    assert any("useSpecularWorkflow" in w and "first value" in w for w in stats.warnings)
+    # The first value, 1: the specular workflow with specularColor 0 everywhere, both faces
+    # the diffuse alone.
+    for row, col in (LEFT, RIGHT):
+        assert image[row, col, :3] == pytest.approx(diffuse_of((0.5, 0.5, 0.5)), rel=0.01)
+
+
+def test_nan_primvar_values_read_as_zero_with_a_warning():
+    """A NaN in a per-face ior (and in a vertex colour) never reaches a pixel: it reads 0,
+    said once per mesh."""
+    image, stats, _ = render(two_face_card("ior", Sdf.ValueTypeNames.Float,
+                                           [float("nan"), 2.0], **BLACK_METAL_WORKFLOW))
+    assert np.isfinite(image).all()
+    assert any("NaN or infinite" in w and "'perFace'" in w for w in stats.warnings)
+    red = (0.8, 0.05, 0.05)
+    stage = card_stage("UsdPrimvarReader_float3", "diffuseColor", Sdf.ValueTypeNames.Color3f,
+                       primvar=([red, (float("nan"), 0.0, 0.0), red, red], 3),
+                       interpolation="vertex")
+    image, stats, _ = render(stage)
+    assert np.isfinite(image).all()
+    assert any("NaN or infinite" in w for w in stats.warnings)

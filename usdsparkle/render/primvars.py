@@ -10,17 +10,21 @@ from __future__ import annotations
 
 import numpy as np
 
-# Inputs a primvar may feed per vertex, with their widths (shader order).
+# Inputs a primvar may feed per vertex, with their widths (shader order). useSpecularWorkflow
+# switches the whole surface model: it takes a primvar's value only when it is constant.
 PRIMVAR_INPUTS = {"diffuseColor": 3, "emissiveColor": 3, "specularColor": 3, "roughness": 1,
                   "metallic": 1, "clearcoat": 1, "clearcoatRoughness": 1, "opacity": 1,
-                  "occlusion": 1}
-MAX_PRIMVAR_SLOTS = 4  # vec4 attributes: every input above at once (15 floats)
+                  "occlusion": 1, "ior": 1, "opacityThreshold": 1}
+MAX_PRIMVAR_SLOTS = 4  # vec4 attributes: 16 floats, one fewer than every input above at once
 
 
 def as_input(values: np.ndarray, width: int) -> np.ndarray:
     """(V, C) primvar values -> (V, width): a scalar fills a colour, a colour gives a scalar
-    its first component, missing components are 0 (UsdPrimvarReader's own conversions)."""
+    its first component, missing components are 0 (UsdPrimvarReader's own conversions).
+    NaN and infinite values become 0 (the renderer warns about them)."""
     values = np.asarray(values, dtype=np.float32).reshape(len(values), -1)
+    if not np.isfinite(values).all():
+        values = np.where(np.isfinite(values), values, np.float32(0.0))
     if width == 1:
         return values[:, :1]
     if values.shape[1] == 1:

@@ -415,26 +415,46 @@ class Renderer:
         return self._dictionary_texture
 
     @staticmethod
-    def _primvar_inputs(item: MeshItem, material: MaterialData, values: dict
-                        ) -> tuple[tuple[str, str], ...]:
+    def _primvar_inputs(item: MeshItem, material: MaterialData, values: dict,
+                        warnings: list[str] | None = None) -> tuple[tuple[str, str], ...]:
         """Inputs fed by primvar readers: a primvar with one value over the mesh sets the
         input's value here, a varying one is returned as (input, primvar) to draw per
-        vertex; a primvar the mesh lacks leaves the reader's fallback in `values`."""
+        vertex; a primvar the mesh lacks leaves the reader's fallback in `values`. An input
+        that cannot vary per vertex (useSpecularWorkflow), or one beyond the
+        MAX_PRIMVAR_SLOTS packing, takes the primvar's first value, with a warning."""
+        warnings = [] if warnings is None else warnings
         layout = []
         for name, primvar in material.primvar_inputs.items():
             data = item.primvars.get(primvar)
             if data is None or not len(data) or name not in values:
                 continue
             width = 3 if isinstance(values[name], tuple) else 1
+            if not np.isfinite(np.asarray(data, np.float64)).all():
+                warnings.append(f"{item.prim_path}: primvar {primvar!r} holds NaN or infinite "
+                                f"values; {name} reads 0 there")
             column = primvars.as_input(data, width)
             constant = primvars.constant_value(column)
-            if constant is not None:
-                values[name] = tuple(float(c) for c in constant) if width == 3 \
-                    else float(constant[0])
-            elif name in primvars.PRIMVAR_INPUTS:
+            if constant is None and name in primvars.PRIMVAR_INPUTS:
                 layout.append((name, primvar))
+                continue
+            if constant is None:
+                warnings.append(f"{item.prim_path}: material {material.path} input {name} "
+                                f"reads primvar {primvar!r}, which varies over the mesh: "
+                                f"{name} takes one value for a whole surface; its first "
+                                f"value used")
+                constant = column[0]
+            values[name] = tuple(float(c) for c in constant) if width == 3 \
+                else float(constant[0])
         order = list(primvars.PRIMVAR_INPUTS)
-        return tuple(sorted(layout, key=lambda pair: order.index(pair[0])))
+        layout.sort(key=lambda pair: order.index(pair[0]))
+        while primvars.slot_count(tuple(n for n, _ in layout)) > primvars.MAX_PRIMVAR_SLOTS:
+            name, primvar = layout.pop()
+            column = primvars.as_input(item.primvars[primvar], 1)
+            values[name] = float(column[0, 0])
+            warnings.append(f"{item.prim_path}: more per-vertex primvar inputs than "
+                            f"{4 * primvars.MAX_PRIMVAR_SLOTS} floats; {name} takes primvar "
+                            f"{primvar!r}'s first value")
+        return tuple(layout)
 
     def _material_inputs(self, item: MeshItem, material: MaterialData | None,
                          warnings: list[str], with_textures: bool = True) -> tuple[dict, dict]:
@@ -497,7 +517,7 @@ class Renderer:
             mtlx = self._mtlx_program(material, warnings)
             values, textures = self._material_inputs(item, material, warnings,
                                                      with_textures=mtlx is None)
-            layout = self._primvar_inputs(item, material, values) if material else ()
+            layout = self._primvar_inputs(item, material, values, warnings) if material else ()
             fed = tuple(name for name, _ in layout)
             method = effective_method(material, self.method_override)
             sparkle = material.sparkle if method != "none" else None
@@ -524,7 +544,9 @@ class Renderer:
                     and sum(target) <= limit):
                 # culled draws: counts padded to powers of two share a few programs
                 packed, counts = pad_lights(counts, packed, target), target
-            cutout = float(values["opacityThreshold"]) > 0.0 and mtlx is None
+            # A per-vertex threshold cuts the whole mesh out (where it is 0 nothing is cut).
+            cutout = (float(values["opacityThreshold"]) > 0.0 or "opacityThreshold" in fed) \
+                and mtlx is None
             rest = bool(sparkle is not None and item.rest_positions is not None
                         and item.rest_rotations is not None
                         and (sparkle.space == "object" or self.uber))
