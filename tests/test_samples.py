@@ -375,3 +375,83 @@ def test_showroom_scene():
     paint = _bound_material(subsets["paint"].GetPrim())
     assert not has_sparkle(glass.GetPrim()) and has_sparkle(paint.GetPrim())
     assert read_sparkle_params(paint.GetPrim()).color_variation <= 0.1
+
+
+# --- the showroom car's windows (QA F16: a saw-tooth edge where they met the paint) ------------
+
+def _samplegen_car():
+    if str(SAMPLES) not in sys.path:
+        sys.path.insert(0, str(SAMPLES))
+    from samplegen import car
+    return car
+
+
+def test_showroom_side_windows_are_bounded_by_the_belt_line_and_the_roof_rail():
+    """The side windows' lower edge lies on the belt line and their upper edge a roof rail
+    below the roof line, vertex by vertex (up to the glass's lift off the paint): the edges
+    are those curves, not a staircase of the body's grid."""
+    car = _samplegen_car()
+    for name, panel in car.glass_panels().items():
+        if name in ("windscreen", "rear_window"):
+            continue
+        bottom, top = panel.st[:, 1] == 0.0, panel.st[:, 1] == 1.0
+        assert bottom.sum() > 20 and top.sum() > 20, name
+        y, x = panel.points[:, 1], panel.points[:, 0]
+        lift = car.GLASS_LIFT + 1e-5  # rounding to 10 micrometres
+        assert np.abs(y[bottom] - car.BELT_Y).max() <= lift, name
+        # The lift moves x too, and the roof line falls by less than 1 m per m there.
+        rail = np.maximum(car.roof_line(x[top]) - car.ROOF_RAIL, car.BELT_Y)
+        assert np.abs(y[top] - rail).max() <= 2.0 * lift, name
+
+
+def _ray_hits(origins, directions, a, b, c):
+    """(rays, triangles) signed distances along each ray to each triangle, inf on a miss."""
+    e1, e2 = b - a, c - a
+    p = np.cross(directions[:, None, :], e2[None])
+    det = np.einsum("ntk,tk->nt", p, e1)
+    usable = np.abs(det) > 1e-14
+    inv = np.where(usable, 1.0 / np.where(usable, det, 1.0), 0.0)
+    s = origins[:, None, :] - a[None]
+    u = np.einsum("ntk,ntk->nt", s, p) * inv
+    q = np.cross(s, e1[None])
+    v = np.einsum("nk,ntk->nt", directions, q) * inv
+    t = np.einsum("ntk,tk->nt", q, e2) * inv
+    inside = usable & (u >= -1e-9) & (v >= -1e-9) & (u + v <= 1.0 + 1e-9)
+    return np.where(inside, t, np.inf)
+
+
+def test_showroom_glass_lies_above_the_paint_everywhere():
+    """Every glass triangle's centre and edge midpoints see the painted body below them
+    along their normal, never above: the two surfaces never share a depth or cross (the
+    seam QA saw), although both are flat-faceted approximations of the same shape."""
+    car = _samplegen_car()
+    body = car.car_body()
+    points, normals = body.mesh.points, body.mesh.normals
+    glass = body.mesh.triangles[body.window_faces]
+    paint = body.mesh.triangles[body.paint_faces]
+    corners, corner_normals = points[glass], normals[glass]
+    pairs = ((0, 1), (1, 2), (2, 0))
+    samples = np.concatenate([corners.mean(1)] + [0.5 * (corners[:, i] + corners[:, j])
+                                                  for i, j in pairs])
+    directions = -np.concatenate([corner_normals.mean(1)] + [
+        0.5 * (corner_normals[:, i] + corner_normals[:, j]) for i, j in pairs])
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    by_x = np.argsort(samples[:, 0])  # chunks of neighbouring samples meet few triangles
+    samples, directions = samples[by_x], directions[by_x]
+    a, b, c = (points[paint[:, k]] for k in range(3))
+    centre = (a + b + c) / 3.0
+    order = np.argsort(centre[:, 0])
+    along = centre[order, 0]
+    gaps = []
+    for start in range(0, len(samples), 128):
+        s, d = samples[start:start + 128], directions[start:start + 128]
+        near = order[np.searchsorted(along, s[:, 0].min() - 0.05):
+                     np.searchsorted(along, s[:, 0].max() + 0.05)]
+        # the body's rows on its flat sides are up to 17 cm tall: centres within 25 cm
+        near = near[np.abs(centre[near][None, :, 1:] - s[:, None, 1:]).max(-1).min(0) < 0.25]
+        t = _ray_hits(s, d, a[near], b[near], c[near])
+        t = np.where(np.abs(t) < 0.05, t, np.inf)  # the paint right under this sample
+        gaps.append(np.take_along_axis(t, np.argmin(np.abs(t), axis=1)[:, None], 1)[:, 0])
+    gaps = np.concatenate(gaps)
+    assert np.isfinite(gaps).all()  # paint under every sample
+    assert gaps.min() > 0.25 * car.GLASS_LIFT  # above it by a good part of the lift

@@ -1,9 +1,9 @@
 """The showroom sample: a sparkle car paint on a procedural car under studio lights.
 
-Car (in showroom_geometry.usdc): a lofted body whose windows are a GeomSubset bound to a dark
-glossy glass, four wheels (tyre + rim meshes). The .usda holds the floor, the materials, the
+Car (in showroom_geometry.usdc): a lofted body with glass panels 4 mm outside it (a GeomSubset
+of the body mesh bound to a dark glossy glass), four wheels (tyre + rim meshes). The .usda holds the floor, the materials, the
 lights (soft boxes, a dim dome, small point lights that make the flakes glint) and a 3/4 camera.
-About 62k triangles, so a preview render stays quick on a CPU rasteriser.
+About 67k triangles, so a preview render stays quick on a CPU rasteriser.
 """
 from __future__ import annotations
 
