@@ -352,6 +352,8 @@ RENDERER_WARNINGS = {
     "drawn through its UsdPreviewSurface": "exempt: a MaterialX program that fails to "
                                            "generate or compile (issue 16)",
     "too many per-vertex primvar inputs": "exempt: a limit of the GL vertex attributes",
+    "more per-vertex primvar inputs than": "exempt: a limit of the packed vertex attributes "
+                                           "(16 floats; reached only with 11 inputs fed at once)",
     "uniform dome used": "exempt: the loader reads and checks a dome texture (validate "
                          "reports what it finds); the renderer warns only if the file "
                          "changed since (issue 16)",

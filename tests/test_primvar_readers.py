@@ -210,11 +210,11 @@ def test_per_face_opacity_threshold_cuts_out_only_where_opacity_is_below_it():
 
 
 def test_varying_primvar_on_use_specular_workflow_takes_its_first_value_with_a_warning():
-    image, stats, _ = render(two_face_card(
+    image, _, scene = render(two_face_card(
         "useSpecularWorkflow", Sdf.ValueTypeNames.Int, [1, 0], reader="UsdPrimvarReader_int",
         specularColor=((0.0, 0.0, 0.0), Sdf.ValueTypeNames.Color3f),
         diffuseColor=((0.5, 0.5, 0.5), Sdf.ValueTypeNames.Color3f)))
-    assert any("useSpecularWorkflow" in w and "first value" in w for w in stats.warnings)
+    assert any("useSpecularWorkflow" in w and "first value" in w for w in scene.warnings)
     # The first value, 1: the specular workflow with specularColor 0 everywhere, both faces
     # the diffuse alone.
     for row, col in (LEFT, RIGHT):
@@ -223,15 +223,20 @@ def test_varying_primvar_on_use_specular_workflow_takes_its_first_value_with_a_w
 
 def test_nan_primvar_values_read_as_zero_with_a_warning():
     """A NaN in a per-face ior (and in a vertex colour) never reaches a pixel: it reads 0,
-    said once per mesh."""
-    image, stats, _ = render(two_face_card("ior", Sdf.ValueTypeNames.Float,
-                                           [float("nan"), 2.0], **BLACK_METAL_WORKFLOW))
+    said by the loader, so validate reports it too."""
+    from pxr import UsdValidation
+    from usdsparkle.validation.render_rules import check_render_readiness
+    stage = two_face_card("ior", Sdf.ValueTypeNames.Float, [float("nan"), 2.0],
+                          **BLACK_METAL_WORKFLOW)
+    image, _, scene = render(stage)
     assert np.isfinite(image).all()
-    assert any("NaN or infinite" in w and "'perFace'" in w for w in stats.warnings)
+    assert any("NaN or infinite" in w and "'perFace'" in w for w in scene.warnings)
+    found = check_render_readiness(stage, UsdValidation.ValidationTimeRange())
+    assert any("NaN or infinite" in str(p) for p in found)
     red = (0.8, 0.05, 0.05)
     stage = card_stage("UsdPrimvarReader_float3", "diffuseColor", Sdf.ValueTypeNames.Color3f,
                        primvar=([red, (float("nan"), 0.0, 0.0), red, red], 3),
                        interpolation="vertex")
-    image, stats, _ = render(stage)
+    image, _, scene = render(stage)
     assert np.isfinite(image).all()
-    assert any("NaN or infinite" in w for w in stats.warnings)
+    assert any("NaN or infinite" in w for w in scene.warnings)

@@ -420,8 +420,8 @@ class Renderer:
         """Inputs fed by primvar readers: a primvar with one value over the mesh sets the
         input's value here, a varying one is returned as (input, primvar) to draw per
         vertex; a primvar the mesh lacks leaves the reader's fallback in `values`. An input
-        that cannot vary per vertex (useSpecularWorkflow), or one beyond the
-        MAX_PRIMVAR_SLOTS packing, takes the primvar's first value, with a warning."""
+        that cannot vary per vertex (useSpecularWorkflow: the loader warns), or one beyond
+        the MAX_PRIMVAR_SLOTS packing (a warning here), takes the primvar's first value."""
         warnings = [] if warnings is None else warnings
         layout = []
         for name, primvar in material.primvar_inputs.items():
@@ -429,19 +429,12 @@ class Renderer:
             if data is None or not len(data) or name not in values:
                 continue
             width = 3 if isinstance(values[name], tuple) else 1
-            if not np.isfinite(np.asarray(data, np.float64)).all():
-                warnings.append(f"{item.prim_path}: primvar {primvar!r} holds NaN or infinite "
-                                f"values; {name} reads 0 there")
             column = primvars.as_input(data, width)
             constant = primvars.constant_value(column)
             if constant is None and name in primvars.PRIMVAR_INPUTS:
                 layout.append((name, primvar))
                 continue
-            if constant is None:
-                warnings.append(f"{item.prim_path}: material {material.path} input {name} "
-                                f"reads primvar {primvar!r}, which varies over the mesh: "
-                                f"{name} takes one value for a whole surface; its first "
-                                f"value used")
+            if constant is None:  # the loader warns (useSpecularWorkflow varying)
                 constant = column[0]
             values[name] = tuple(float(c) for c in constant) if width == 3 \
                 else float(constant[0])

@@ -202,6 +202,8 @@ class StageScene:
                     uv_set=uv_set, primvars=_primvars_of(s.primvars, data),
                     deforming=g.reader.deforming, rest_positions=s.rest_positions,
                     rest_rotations=s.rest_rotations))
+                warnings.extend(_primvar_input_problems(str(g.prim.GetPath()), s.primvars,
+                                                        data))
 
         for g in self._gprims:
             if shown(g.visibility):
@@ -465,6 +467,27 @@ def load_scene(stage_or_path, time: float | None = None, *, aspect: float | None
     """The Scene of a stage or file at one time code (None: the start time code); `aspect`
     as in StageScene.frame."""
     return StageScene(stage_or_path, **kw).frame(time, aspect=aspect)
+
+
+def _primvar_input_problems(prim_path: str, primvars: dict[str, np.ndarray],
+                            data: MaterialData | None) -> list[str]:
+    """What the renderer must repair in the primvars a material's readers feed: NaN or
+    infinite values (they read 0) and a varying primvar on useSpecularWorkflow, which switches
+    a whole surface's model (its first value is used)."""
+    found = []
+    for name, primvar in (data.primvar_inputs.items() if data is not None else ()):
+        values = primvars.get(primvar)
+        if values is None or not len(values):
+            continue
+        values = np.asarray(values, np.float64).reshape(len(values), -1)
+        if not np.isfinite(values).all():
+            found.append(f"{prim_path}: primvar {primvar!r} holds NaN or infinite values; "
+                         f"{data.path} input {name} reads 0 there")
+        if name == "useSpecularWorkflow" and not np.all(values[:, 0] == values[0, 0]):
+            found.append(f"{prim_path}: {data.path} input {name} reads primvar {primvar!r}, "
+                         f"which varies over the mesh: {name} takes one value for a whole "
+                         f"surface; its first value used")
+    return found
 
 
 def _without_file(error: SceneError) -> str:
