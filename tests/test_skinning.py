@@ -492,3 +492,30 @@ def test_blend_shape_normals_match_bake_skinning(tmp_path):
         normals /= np.linalg.norm(normals, axis=1, keepdims=True)
         np.testing.assert_allclose(item.positions, points, atol=1e-6)
         np.testing.assert_allclose(item.normals, normals, atol=1e-5)
+
+
+def test_blend_shapes_without_joint_influences_deform_as_bake_skinning_does(tmp_path):
+    """A mesh bound to a skeleton only for its blend-shape animation (no joint indices or
+    weights, as face rigs often are): its blend shapes still move it, in its own space, and
+    its points match UsdSkel.BakeSkinning's."""
+    source = tmp_path / "face.usda"
+    _blend_normals_quad(source, "vertex")
+    stage = Usd.Stage.Open(str(source))
+    binding = UsdSkel.BindingAPI(stage.GetPrimAtPath("/Char/Quad"))
+    for attr in (binding.GetJointIndicesAttr(), binding.GetJointWeightsAttr()):
+        stage.GetPrimAtPath("/Char/Quad").RemoveProperty(attr.GetName())
+    stage.GetRootLayer().Save()
+    copy = tmp_path / "baked.usda"
+    Usd.Stage.Open(str(source)).Export(str(copy))
+    baked = Usd.Stage.Open(str(copy))
+    assert UsdSkel.BakeSkinning(baked.Traverse())
+    baked_mesh = UsdGeom.Mesh(baked.GetPrimAtPath("/Char/Quad"))
+    scene = StageScene(str(source))
+    heights = []
+    for frame in (0, 2, 4, 6):
+        (item,) = scene.frame(frame).meshes
+        assert item.deforming
+        np.testing.assert_allclose(item.positions, baked_mesh.GetPointsAttr().Get(frame),
+                                   atol=1e-6)
+        heights.append(float(np.max(item.positions[:, 2])))
+    assert heights == pytest.approx([0.0, 0.1, 0.4, 0.0], abs=1e-6)  # frame 6: -0.2, flat max 0

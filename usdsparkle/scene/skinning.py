@@ -234,6 +234,14 @@ class SkinnedMesh:
         normal_offsets = None
         if self._blend is not None:
             points, normal_offsets = self._apply_blend_shapes(points, tc)
+        if not self.skinning_query.HasJointInfluences():
+            # Blend shapes alone (a face rig bound to a skeleton only for its animation):
+            # the points stay in the mesh's space, as UsdSkel.BakeSkinning leaves them, and
+            # directions need no turning back to the rest pose.
+            rest = np.zeros((n, 4))
+            rest[:, 3] = 1.0
+            return Deformation(points, np.broadcast_to(np.eye(3), (n, 3, 3)), rest,
+                               warnings=warnings, normal_offsets=normal_offsets)
         xforms = _matrices(self.skel_query.ComputeSkinningTransforms(tc))
         bad_joints = ~np.isfinite(xforms).all(axis=(1, 2))
         if bad_joints.any():
@@ -318,7 +326,8 @@ class SkelBindings:
                     continue
                 for target in binding.GetSkinningTargets():
                     target_prim = target.GetPrim()
-                    if target_prim.IsA(UsdGeom.Mesh) and target.HasJointInfluences():
+                    if target_prim.IsA(UsdGeom.Mesh) and (target.HasJointInfluences()
+                                                          or target.HasBlendShapes()):
                         self._targets[str(target_prim.GetPath())] = SkinnedMesh(
                             target_prim, query, target)
 
