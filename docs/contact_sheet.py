@@ -5,8 +5,8 @@ the black renders (run from the repository root).
         [--png docs/images/contact_sheet.png] [--json docs/contact_sheet.json]
     python docs/contact_sheet.py --report BEFORE.json AFTER.json [-o docs/contact_sheet.md]
 
-Each file is opened as `usdsparkle render` opens it (StageScene: default purposes, its primary
-camera or the framing camera, the stage's start time) and drawn at the tile size with the GL
+Each file is opened as `usdsparkle render` opens it (StageScene: default purposes, the camera
+named main_cam or else the framing camera fitted to the tile, the stage's start time) and drawn at the tile size with the GL
 renderer. A tile shows the beauty over a dark grey ground, so an empty render (nothing drawn)
 and a black one (drawn, but unlit) look different. Per file the JSON records: meshes drawn,
 covered fraction, peak sRGB value, whether the render is black (no pixel reaches 2/255 in
@@ -16,6 +16,7 @@ two such runs (before and after a change), with the reason each black render is 
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import sys
 import time
@@ -39,7 +40,8 @@ def usd_files(folder: Path) -> list[Path]:
                   and p.is_file())
 
 
-def render_file(path: Path, renderer) -> tuple[dict, np.ndarray | None]:
+def render_file(path: Path, renderer, aspect: float | None = None
+                ) -> tuple[dict, np.ndarray | None]:
     """One file's record and its beauty (None when it could not be rendered)."""
     from usdsparkle.scene import SceneError, StageScene
 
@@ -49,7 +51,9 @@ def render_file(path: Path, renderer) -> tuple[dict, np.ndarray | None]:
     start = time.perf_counter()
     try:
         stage = StageScene(str(path))
-        scene = stage.frame(None)
+        # The framing camera fits the tile's aspect (older checkouts lack the argument).
+        fit = {"aspect": aspect} if "aspect" in inspect.signature(stage.frame).parameters else {}
+        scene = stage.frame(None, **fit)
         record["meshes"] = len(scene.meshes)
         record["lights"] = sum(1 for light in scene.lights if not light.prim_path.startswith("<"))
         record["camera"] = stage.camera_path
@@ -102,7 +106,7 @@ def run(args) -> int:
     renderer = Renderer(width, height)
     records, tiles = [], []
     for i, path in enumerate(files):
-        record, beauty = render_file(path, renderer)
+        record, beauty = render_file(path, renderer, width / height)
         record["file"] = str(path.relative_to(folder))
         record["index"] = i + 1
         records.append(record)
