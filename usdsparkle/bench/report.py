@@ -100,6 +100,20 @@ def light_culling_section(scenes: Sequence[dict]) -> list[str]:
         lines += _table(["method", "loop", "cutoff", "merge", "list", "light-draw pairs",
                          "programs", "frame ms",
                          "speed-up", "rel. L1", "rel. RMSE", "max / peak"], rows)
+        from ..render.lights import LIGHT_CUTOFF_MAX_ERROR
+        for method in dict.fromkeys(e["method"] for e in study["entries"]):
+            ok = [e for e in study["entries"] if e["method"] == method
+                  and e["relative_l1"] <= LIGHT_CUTOFF_MAX_ERROR and e["speedup"]]
+            if ok:
+                best = max(ok, key=lambda e: e["speedup"])
+                setting = (f"cutoff {best['cutoff']:g}" + (
+                    f", merge {best['merge']:g} (tiled)" if best.get("tiled") else " (flat)"))
+                verdict = "met" if best["speedup"] >= 3.0 else "**not met**"
+                lines += [f"{method}: the fastest setting within "
+                          f"{100 * LIGHT_CUTOFF_MAX_ERROR:g}% relative L1 is {setting}, "
+                          f"{_x(best['speedup'])} the uncut flat frame at "
+                          f"{100 * best['relative_l1']:.3f}%; the goal (>= 3x at <= "
+                          f"{100 * LIGHT_CUTOFF_MAX_ERROR:g}%) is {verdict} in this run.", ""]
     return lines
 
 
