@@ -57,6 +57,9 @@ def draw_panel(ax, title: str, entries: Sequence[dict], methods: Sequence[str]) 
                            facecolors=colour if on_front else "none",
                            label=method if on_front or not any(e.get("pareto") for e in points)
                            else None)
+    if any(not e.get("pareto") for e in usable):  # say what a hollow marker is (QA F4)
+        ax.scatter([], [], s=28, marker="o", edgecolors="0.35", facecolors="none",
+                   label="hollow: dominated (a faster config is as accurate)")
     front = sorted((e for e in usable if e.get("pareto")), key=lambda e: e["frame_ms"])
     if len(front) > 1:
         ax.plot([e["frame_ms"] for e in front], [e["error"] for e in front], color="0.1",
