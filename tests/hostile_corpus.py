@@ -272,6 +272,13 @@ CASES: tuple[Case, ...] = (
         uniform token[] xformOpOrder = ["xformOp:translate"]
     }"""), 0, "nan at time 1 is not finite", "nan at time 1 is not finite", "/World/key",
          "inputs:width"),
+    # 41 keys (more than any sampled subset of a range): the one bad key, 1.3, is none of the
+    # start, middle and end, so validate finds it only by visiting every authored time
+    Case("light_radius_bad_at_one_of_many_keys", scene_text(light=_light(
+        "float inputs:intensity = 300\n        float inputs:radius.timeSamples = { "
+        + ", ".join(f"{1 + i / 40:g}: {-0.1 if i == 12 else 0.1}" for i in range(41)) + " }")),
+         0, "-0.1 at time 1.3 is negative", "-0.1 at time 1.3 is negative", "/World/key",
+         "inputs:radius", time=1.3, frames="1.3"),
     Case("light_negative_distant_angle", scene_text(light="""
     def DistantLight "key" {
         float inputs:intensity = 3

@@ -111,6 +111,8 @@ class StageScene:
         self._gprims: list[_Gprim] = []
         self._instancers: list[_Instancer] = []
         self._lights: list[_Light] = []
+        self._light_reads: dict[str, tuple] = {}
+        self._light_listener = None
         self._skel = SkelBindings(self._stage)
         self._walk()
         self._bind_materials()
@@ -230,7 +232,7 @@ class StageScene:
         lights: list[LightData] = []
         for light in self._lights:
             if shown(light.visibility):
-                data, more = read_light(light.prim, world(light.prim), tc, mpu)
+                data, more = self._light(light.prim, world(light.prim), tc)
                 warnings.extend(more)
                 if data is not None:
                     lights.append(data)
@@ -255,6 +257,22 @@ class StageScene:
                      bounds_min=tuple(float(c) for c in lo),
                      bounds_max=tuple(float(c) for c in hi),
                      warnings=list(dict.fromkeys(warnings)))
+
+    def _light(self, prim: Usd.Prim, local_to_world: np.ndarray, tc: Usd.TimeCode):
+        """read_light, read again for a light without time samples only where it moved (any
+        stage edit forgets what was read): an animation pays for what moves or changes."""
+        if self._light_listener is None:
+            self._light_listener = Tf.Notice.Register(
+                Usd.Notice.ObjectsChanged, lambda *_: self._light_reads.clear(), self._stage)
+        path, place = str(prim.GetPath()), local_to_world.tobytes()
+        if path not in self._light_reads:
+            varies = any(a.ValueMightBeTimeVarying() for a in prim.GetAttributes())
+            self._light_reads[path] = (varies, None, None, ())
+        varies, last_place, data, more = self._light_reads[path]
+        if varies or last_place != place:
+            data, more = read_light(prim, local_to_world, tc, self.meters_per_unit)
+            self._light_reads[path] = (varies, place, data, tuple(more))
+        return data, list(more)
 
     # -- opening ------------------------------------------------------------------------
     def _note(self, message: str, names_its_file: bool = False) -> None:

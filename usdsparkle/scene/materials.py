@@ -17,7 +17,7 @@ import os
 import tempfile
 from pathlib import Path
 
-from pxr import Ar, Sdf, Usd, UsdShade
+from pxr import Ar, Sdf, Tf, Usd, UsdShade
 
 from ..material import (SparkleParamError, has_sparkle, read_sparkle_params,
                         unknown_sparkle_inputs)
@@ -122,11 +122,31 @@ def extract_packaged(resolved: str) -> str:
 
 
 class MaterialReader:
-    """Reads bound materials at a time; remembers per material what it warned about."""
+    """Reads bound materials at a time; remembers per material what it warned about.
+
+    On a stage where no shading prim has time samples, a material reads the same at every
+    time, so it is read once (an animation of many frames, or validate visiting every
+    authored time, pays for what moves only); any edit of the stage forgets what was read."""
 
     def __init__(self, stage: Usd.Stage, source: str):
         self.stage = stage
         self.source = source
+        self._static: bool | None = None  # None: not yet known (or the stage changed)
+        self._read: dict[str, tuple] = {}
+        self._listener = Tf.Notice.Register(Usd.Notice.ObjectsChanged, self._forget, stage)
+
+    def _forget(self, *_):
+        self._static, self._read = None, {}
+
+    def _shading_is_static(self) -> bool:
+        if self._static is None:
+            self._static = not any(
+                attr.ValueMightBeTimeVarying()
+                for prim in self.stage.Traverse(Usd.TraverseInstanceProxies())
+                if prim.IsA(UsdShade.Material) or prim.IsA(UsdShade.Shader)
+                or prim.IsA(UsdShade.NodeGraph)
+                for attr in prim.GetAttributes())
+        return self._static
 
     def surface_shader(self, material: UsdShade.Material) -> tuple[UsdShade.Shader | None, str]:
         """The UsdPreviewSurface of `material`, or None and why not."""
@@ -146,6 +166,16 @@ class MaterialReader:
              ) -> tuple[MaterialData | None, tuple[str, ...], list[str]]:
         """(MaterialData or None for a non-preview material, UV primvar names its textures
         read, warnings). Raises SceneError for a bad sparkle value."""
+        path = str(prim.GetPath())
+        if path in self._read and self._shading_is_static():
+            data, uvs, warnings = self._read[path]
+            return data, uvs, list(warnings)
+        data, uvs, warnings = self._read_at(prim, tc)
+        self._read[path] = (data, uvs, tuple(warnings))
+        return data, uvs, warnings
+
+    def _read_at(self, prim: Usd.Prim, tc: Usd.TimeCode
+                 ) -> tuple[MaterialData | None, tuple[str, ...], list[str]]:
         warnings: list[str] = []
         path = str(prim.GetPath())
         sparkle = self._sparkle(prim, tc)

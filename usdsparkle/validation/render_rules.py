@@ -24,11 +24,12 @@ from .problems import ERROR, INFO, WARNING, Problem, rule_name
 RENDER_READINESS = rule_name("RenderReadiness")
 
 # The time codes loaded: the start and end of the authored range and evenly spaced frames
-# between them, MAX_TIMES in all; and, on a stage with at most MAX_SAMPLE_TIMES distinct
-# authored time samples (a few keys, not a simulation), every one of those too, so a value
-# that is bad only at one key is found (the sparkle rules check every time sample themselves).
+# between them, MAX_TIMES in all, and every distinct time sample authored on the stage (the
+# union over its attributes, prototypes included), so a value that is bad only at one key is
+# found whatever the number of keys. The loader's readers keep what does not vary (a mesh's
+# topology and points without time samples are read once), and textures are read once per
+# run, so a time code costs only what varies at it.
 MAX_TIMES = 3
-MAX_SAMPLE_TIMES = 16
 
 # Phrases of loader/renderer messages about what this renderer or host cannot do.
 LIMITATION_PHRASES = (
@@ -69,23 +70,22 @@ def check_times(stage: Usd.Stage, time_range: UsdValidation.ValidationTimeRange)
     if not interval.IsEmpty() and interval.GetMin() == interval.GetMax():
         return [float(interval.GetMin())]
     start, end = float(stage.GetStartTimeCode()), float(stage.GetEndTimeCode())
-    keys = authored_sample_times(stage, MAX_SAMPLE_TIMES)
+    keys = authored_sample_times(stage)
     if not stage.HasAuthoredTimeCodeRange() or end <= start:
         return sorted({start} | keys)
     steps = min(MAX_TIMES - 1, max(1, int(end - start)))
     return sorted({start + (end - start) * i / steps for i in range(steps + 1)} | keys)
 
 
-def authored_sample_times(stage: Usd.Stage, limit: int) -> set[float]:
-    """Every distinct time sample authored on the stage's prims, or the empty set when there
-    are more than `limit` (then the evenly spaced frames stand for them)."""
+def authored_sample_times(stage: Usd.Stage) -> set[float]:
+    """Every distinct time sample authored on the stage's prims and prototypes."""
     times: set[float] = set()
-    for prim in stage.Traverse():
-        for attr in prim.GetAttributes():
-            if attr.GetNumTimeSamples():
-                times.update(attr.GetTimeSamples())
-                if len(times) > limit:
-                    return set()
+    roots = [stage.GetPseudoRoot(), *stage.GetPrototypes()]
+    for root in roots:
+        for prim in Usd.PrimRange(root):
+            for attr in prim.GetAttributes():
+                if attr.GetNumTimeSamples():
+                    times.update(attr.GetTimeSamples())
     return times
 
 
@@ -121,7 +121,7 @@ def _locate(stage: Usd.Stage, head: str | None, text: str) -> tuple[str | None, 
     return prim_path, best[1] if best else None
 
 
-def _texture_problems(frame) -> list[str]:
+def _texture_problems(frame, read_problems: dict[str, str | None]) -> list[str]:
     """What the renderer says of the frame's textures: unreadable files (read with its
     reader), and textures of a mesh without texture coordinates (ignored), in its words."""
     from ..render.textures import (texture_read_problem, texture_without_uvs_message,
@@ -134,7 +134,9 @@ def _texture_problems(frame) -> list[str]:
         for name, ref in material.textures.items():
             if name not in TEXTURE_INPUTS:
                 continue
-            why = texture_read_problem(ref.file)
+            if ref.file not in read_problems:  # each file read once per run
+                read_problems[ref.file] = texture_read_problem(ref.file)
+            why = read_problems[ref.file]
             if why is not None:
                 found.append(unreadable_texture_message(path, name, why))
     for item in frame.meshes:
@@ -185,6 +187,7 @@ def _render_readiness(stage: Usd.Stage, time_range) -> list[Problem]:
                                 attribute or found_attr, time))
 
     times = check_times(stage, time_range)
+    texture_reads: dict[str, str | None] = {}
     cameras = [p for p in stage.Traverse() if p.IsA(UsdGeom.Camera)]
     for index, t in enumerate(times):
         shown_time = None if index == 0 else t
@@ -196,7 +199,7 @@ def _render_readiness(stage: Usd.Stage, time_range) -> list[Problem]:
                 error.prim, error.attribute)
         for message in frame.warnings:
             add(message, shown_time)
-        for message in _texture_problems(frame):
+        for message in _texture_problems(frame, texture_reads):
             add(message, shown_time)
         tc = Usd.TimeCode(t)
         xf = UsdGeom.XformCache(tc)
