@@ -1,13 +1,13 @@
 """`usdsparkle author`: create or edit a sparkle material in a USD layer."""
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import click
 from pxr import Sdf, Tf, Usd, UsdGeom, UsdShade
 
 from usdsparkle.atomic import editable_layer_problem, save_layer_atomically
+from usdsparkle.framespec import time_code_problem
 from usdsparkle.material import apply_sparkle
 from usdsparkle.params import PARAMETERS, SPEC_BY_NAME, parse_value
 
@@ -122,8 +122,9 @@ def author(file: Path, material_path: str, create: bool, bind_paths: tuple[str, 
             raise InputError(f"--preset {preset!r}: unknown preset; known: {', '.join(PRESETS)}")
         values = preset_values(preset)
     values.update(_parse_sets(sets))
-    if time is not None and not math.isfinite(time):
-        raise InputError(f"--time {time}: a time code must be a finite number")
+    problem = None if time is None else time_code_problem(time)
+    if problem:
+        raise InputError(f"--time {time:g}: {problem}")
     if not Sdf.Path.IsValidPathString(material_path) or not Sdf.Path(material_path).IsAbsolutePath():
         raise InputError(f"--material {material_path!r}: not an absolute prim path")
     stage = _open_stage(file, create)

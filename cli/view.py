@@ -2,10 +2,11 @@
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 import click
+
+from usdsparkle.framespec import time_code_problem
 
 from .errors import InputError, ProblemsFound
 from .outputs import ensure_parent
@@ -48,8 +49,9 @@ def view(scene: str, camera: str | None, layer_arg: str | None, resolution: str,
         raise InputError(f"usdsparkle view needs the viewer extra ({missing}); install it with: "
                          f"{INSTALL_LINE}")
     width, height = parse_resolution(resolution)
-    if time is not None and not math.isfinite(time):
-        raise InputError(f"--time {time}: a time code must be a finite number")
+    problem = None if time is None else time_code_problem(time)
+    if problem:
+        raise InputError(f"--time {time:g}: {problem}")
     if stats_path is not None:
         ensure_parent(stats_path, "--stats", mkdir)
     steps = None

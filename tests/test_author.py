@@ -190,6 +190,7 @@ def test_matching_existing_type_is_edited(cli_runner, tmp_path):
     (["--set", "color=1,1e39,1"], "32-bit float"),
     (["--set", "intensity=inf"], "finite"),
     (["--time", "nan", "--set", "scale=3"], "finite"),
+    (["--time", "1e30", "--set", "scale=3"], "time code 1e+30 is outside +-1e+09"),
 ])
 def test_values_beyond_float32_are_refused(cli_runner, tmp_path, args, message):
     target = _scene(tmp_path / "scene.usda")

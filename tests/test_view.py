@@ -139,6 +139,7 @@ def test_bad_script_exits_2_naming_the_step(cli_runner, showroom, tmp_path, step
 
 @pytest.mark.parametrize("args, message", [
     (["--time", "nan"], "--time nan: a time code must be a finite number"),
+    (["--time", "1e30"], "--time 1e+30: time code 1e+30 is outside +-1e+09"),
     (["--stats", "missing-folder/s.json"], "does not exist"),
 ])
 def test_bad_options_exit_2_before_a_window_opens(cli_runner, showroom, tmp_path, monkeypatch,

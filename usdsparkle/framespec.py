@@ -94,6 +94,16 @@ def _parse_part(part: str) -> FrameRange:
     return rng
 
 
+def time_code_problem(t: float) -> str | None:
+    """Why one time code (`view --time`, `author --time`) is refused, as a frame spec's time
+    would be; None when it is usable."""
+    if not math.isfinite(t):
+        return "a time code must be a finite number"
+    if abs(t) > MAX_ABS_TIME:
+        return f"time code {t:g} is outside +-{MAX_ABS_TIME:g}"
+    return None
+
+
 def parse_ranges(spec: str, max_frames: int = MAX_FRAMES) -> list[FrameRange]:
     """The ranges of `spec` in order; raises FrameSpecError for anything unbounded or
     malformed, or when the spec selects more than `max_frames` time codes."""
