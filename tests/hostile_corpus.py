@@ -279,6 +279,19 @@ CASES: tuple[Case, ...] = (
         + ", ".join(f"{1 + i / 40:g}: {-0.1 if i == 12 else 0.1}" for i in range(41)) + " }")),
          0, "-0.1 at time 1.3 is negative", "-0.1 at time 1.3 is negative", "/World/key",
          "inputs:radius", time=1.3, frames="1.3"),
+    # more lights reach the quad than a program holds (rect lights are never tiled): render
+    # keeps the strongest MAX_LIGHTS, validate counts them as render does and says so
+    Case("lights_beyond_one_draw", scene_text(light="".join(f"""
+    def RectLight "rect{i}" {{
+        float inputs:intensity = 20
+        float inputs:width = 0.05
+        float inputs:height = 0.05
+        double3 xformOp:translate = ({(i % 20) * 0.05 - 0.5:.2f}, {(i // 20) * 0.05 - 0.4:.2f}, 1)
+        uniform token[] xformOpOrder = ["xformOp:translate"]
+    }}""" for i in range(300))),
+         0, "300 lights reach it, only the 256 strongest are used",
+         "300 lights reach it, only the 256 strongest are used", "/World/quad",
+         severity="warning"),
     Case("light_negative_distant_angle", scene_text(light="""
     def DistantLight "key" {
         float inputs:intensity = 3

@@ -345,8 +345,7 @@ def test_author_on_bad_input_never_corrupts_the_layer(cli_runner, corpus, tmp_pa
 RENDERER_WARNINGS = {
     "texture_without_uvs_message": "case texture_without_st",
     "unreadable_texture_message": "case corrupt_texture",
-    "lights reach it": "exempt: more than MAX_LIGHTS (256) lights reaching one draw is a "
-                       "renderer limit, found by its GL-side light culling",
+    "too_many_lights_message": "case lights_beyond_one_draw",
     "MaterialX shading uses the first": "exempt: MaterialX drawing (issue 16)",
     "MaterialX image unreadable": "exempt: MaterialX drawing (issue 16)",
     "drawn through its UsdPreviewSurface": "exempt: a MaterialX program that fails to "
@@ -383,3 +382,31 @@ def test_every_renderer_warning_has_a_validate_counterpart():
         assert any(key in s for s in sites), f"{key!r} is no longer a renderer warning"
         if where.startswith("case "):  # its one-rule test shows validate reports it
             assert where[len("case "):] in CASE_BY_NAME, where
+
+
+def test_tiled_sphere_lights_are_not_reported_as_beyond_one_draw(tmp_path):
+    """300 sphere lights on one draw are tiled by render (each tile a cut of the light tree),
+    so none is left out and validate must not say so; 300 rect lights are not tiled."""
+    from hostile_corpus import scene_text
+    from pxr import Usd, UsdValidation
+    from usdsparkle.validation.render_rules import check_render_readiness
+
+    def lights(kind: str, size: str) -> str:
+        return "".join(f"""
+    def {kind} "l{i}" {{
+        float inputs:intensity = 20
+        {size}
+        double3 xformOp:translate = ({(i % 20) * 0.05 - 0.5:.2f}, {(i // 20) * 0.05 - 0.4:.2f}, 1)
+        uniform token[] xformOpOrder = ["xformOp:translate"]
+    }}""" for i in range(300))
+
+    said = {}
+    for kind, size in (("SphereLight", "float inputs:radius = 0.02"),
+                       ("RectLight", "float inputs:width = 0.05\n        float inputs:height = 0.05")):
+        path = tmp_path / f"{kind}.usda"
+        path.write_text(scene_text(light=lights(kind, size)))
+        problems = check_render_readiness(Usd.Stage.Open(str(path)),
+                                          UsdValidation.ValidationTimeRange())
+        said[kind] = [p.message for p in problems if "lights reach it" in p.message]
+    assert said["SphereLight"] == []
+    assert said["RectLight"] == ["300 lights reach it, only the 256 strongest are used"]

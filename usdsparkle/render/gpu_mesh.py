@@ -14,6 +14,7 @@ import weakref
 import moderngl
 import numpy as np
 
+from ..scene.light_reach import box_through
 from ..scene.types import CameraData, MeshItem
 from . import primvars
 from .camera import camera_relative
@@ -148,11 +149,7 @@ class GpuMesh:
         self.instances.write(raw)
         self.instance_count = len(world)
         self.mirrored = bool(np.linalg.det(linear[0]) < 0) if len(linear) else False
-        corners = np.array([[x, y, z, 1.0] for x in (self.local_min[0], self.local_max[0])
-                            for y in (self.local_min[1], self.local_max[1])
-                            for z in (self.local_min[2], self.local_max[2])])
-        pts = (world @ corners.T).transpose(0, 2, 1)[..., :3].reshape(-1, 3)
-        return pts.min(axis=0), pts.max(axis=0)
+        return box_through(world, self.local_min, self.local_max)  # as validate's draw_bounds
 
     def vertex_array(self, program: moderngl.Program, tangents: bool, uvs: bool,
                      colors: bool, primvar_layout: tuple[tuple[str, str], ...] = (),

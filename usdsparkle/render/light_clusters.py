@@ -42,8 +42,8 @@ import numpy as np
 
 from ..scene.types import CameraData, LightData
 from .lights import pack_lights
+from .variants import TILED_MIN_LIGHTS  # noqa: F401  (a draw reached by more is tiled)
 
-TILED_MIN_LIGHTS = 16     # a draw reached by more local lights than this is tiled
 TILE_COLUMNS = 8          # screen tiles across (square tiles)
 TILE_MAX_TRIANGLES = 2048 # a draw with more (triangles x instances) is not split in tiles
 TILE_LIST_STEP = 8        # a tile's list is padded to a multiple of this (programs shared)

@@ -12,6 +12,8 @@ import math
 import numpy as np
 
 from ..scene.lights import default_camera_light as scene_default_light
+from ..scene.light_reach import (LIGHT_CUTOFF, NO_REACH, aabb_distance,  # noqa: F401
+                                 cull_lights, light_power, light_reaches)
 from ..scene.types import LightData, Scene
 from .variants import LIGHT_GROUPS
 
@@ -32,35 +34,10 @@ def default_camera_light(scene: Scene) -> LightData:
     return scene_default_light(scene.camera.camera_to_world)
 
 
-# Light culling by bounded contribution (issue 17): a light is left out wherever its
-# irradiance is below LIGHT_CUTOFF times E_ref (light_reaches). The default is the largest
-# cutoff of the bench's light study (docs/benchmarks.md) whose beauty error on the animated
-# sample stays far below LIGHT_CUTOFF_MAX_ERROR (relative L1 against the uncut render) for
-# base shading and multigrid alike; tests/test_light_culling.py checks that bound.
-LIGHT_CUTOFF = 0.001
+# Light culling by bounded contribution: scene/light_reach.py (validate counts with it too).
+# LIGHT_CUTOFF_MAX_ERROR bounds the default cutoff's beauty error (relative L1 against the
+# uncut render) on the animated sample; tests/test_light_culling.py checks that bound.
 LIGHT_CUTOFF_MAX_ERROR = 0.005
-NO_REACH = float("inf")
-
-
-def light_power(light: LightData) -> float:
-    """The far-field numerator of the light's irradiance, brightest channel: E = power / d^2
-    for sphere/point (Le pi r^2), rect and disk (Le A, times the emitter cosine <= 1)."""
-    le = float(np.max(light.radiance))
-    if light.kind in ("point", "sphere"):
-        return le * math.pi * float(light.radius) ** 2
-    if light.kind == "rect":
-        return le * float(light.width) * float(light.height)
-    if light.kind == "disk":
-        return le * math.pi * float(light.radius) ** 2
-    return math.inf
-
-
-def _floor_d2(light: LightData) -> float:
-    if light.kind in ("point", "sphere"):
-        return float(light.radius) ** 2
-    area = (float(light.width) * float(light.height) if light.kind == "rect"
-            else math.pi * float(light.radius) ** 2)
-    return area / math.pi
 
 
 def light_cutoff_problem(cutoff: float) -> str | None:
@@ -69,56 +46,6 @@ def light_cutoff_problem(cutoff: float) -> str | None:
     if not (math.isfinite(cutoff) and 0.0 <= cutoff < 1.0):
         return "expected a fraction in [0, 1) of the brightest light's irradiance (0: no culling)"
     return None
-
-
-def light_reaches(lights: list[LightData], boxes: list[tuple[np.ndarray, np.ndarray]],
-                  cutoff: float) -> list[float]:
-    """Per light, the distance beyond which its irradiance is below `cutoff` x E_ref (issue 17).
-
-    E_ref is the brightest irradiance a single light gives at the centre of a drawn box: a
-    local light's far-field power / max(d^2, its floor), a distant light's E, a dome's Le pi.
-    A box centre stands for the surface the box holds; the box's nearest point would let a
-    light that touches a surface set E_ref. Distant and dome lights, and every light when
-    cutoff <= 0 (or nothing is drawn), reach everywhere."""
-    if cutoff <= 0.0 or not boxes:
-        return [NO_REACH] * len(lights)
-    centres = np.array([0.5 * (np.asarray(lo, float) + np.asarray(hi, float))
-                        for lo, hi in boxes])
-    e_ref = 0.0
-    for light in lights:
-        if light.kind == "distant":
-            theta = math.radians(float(light.angle))
-            factor = 2.0 * math.pi * (1.0 - math.cos(theta / 2.0)) if theta > 0 else 1.0
-            e_ref = max(e_ref, float(np.max(light.radiance)) * factor)
-        elif light.kind == "dome":
-            e_ref = max(e_ref, float(np.max(light.radiance)) * math.pi)
-        else:
-            d2 = float(np.min(np.sum((centres - np.asarray(light.position, float)) ** 2, -1)))
-            e_ref = max(e_ref, light_power(light) / max(d2, _floor_d2(light), 1e-12))
-    if not e_ref > 0.0 or not math.isfinite(e_ref):
-        return [NO_REACH] * len(lights)
-    return [NO_REACH if light.kind in ("distant", "dome")
-            else math.sqrt(light_power(light) / (cutoff * e_ref)) for light in lights]
-
-
-def aabb_distance(point: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
-    """Distance from `point` to the box [lo, hi] (0 inside)."""
-    d = np.maximum(np.maximum(lo - point, 0.0), point - hi)
-    return float(np.sqrt(np.dot(d, d)))
-
-
-def cull_lights(lights: list[LightData], lo: np.ndarray, hi: np.ndarray,
-                reaches: list[float] | None = None) -> list[LightData]:
-    """The lights whose `range` (and reach, one per light from light_reaches) reaches the
-    world box [lo, hi] (distant and dome always do)."""
-    kept = []
-    for k, light in enumerate(lights):
-        reach = min(light.range, reaches[k]) if reaches is not None else light.range
-        if light.kind in ("distant", "dome") or not math.isfinite(reach):
-            kept.append(light)
-        elif aabb_distance(np.asarray(light.position, float), lo, hi) <= reach:
-            kept.append(light)
-    return kept
 
 
 def strongest_lights(lights: list[LightData], lo: np.ndarray, hi: np.ndarray, limit: int

@@ -27,6 +27,7 @@ import numpy as np
 from ..params import METHODS, SparkleParams
 from ..peers.methods import PURE_GLINT_METHODS
 from ..peers.uniforms import footprint_uniforms, glint_uniforms, hybrid_uniforms
+from ..scene.light_reach import too_many_lights_message
 from ..scene.types import MaterialData, MeshItem, Scene
 from .camera import clip_range, projection, view_rotation
 from .context import gl_context
@@ -524,8 +525,7 @@ class Renderer:
                 tree = tree or self._light_tree(local)
             limit = UBER_LIGHT_SLOTS if self.uber else MAX_LIGHTS
             if len(culled) > limit:
-                warnings.append(f"{item.prim_path}: {len(culled)} lights reach it, "
-                                f"only the {limit} strongest are used")
+                warnings.append(too_many_lights_message(item.prim_path, len(culled), limit))
                 culled = strongest_lights(culled, lo, hi, limit)
             counts, packed = pack_lights(culled, cam, [reach_of[id(x)] for x in culled])
             if mtlx is not None:  # the MaterialX program shades; the variant adds the sparkle

@@ -32,6 +32,7 @@ TEXTURE_INPUTS = ("diffuseColor", "emissiveColor", "specularColor", "roughness",
 LIGHT_GROUPS = ("sphere", "distant", "rect", "disk", "dome")
 UBER_LIGHT_SLOTS = 256 # per-kind counts are uniforms in the uber shader, up to this many lights
 MAX_LIGHTS = 256       # a specialised variant's light array holds all lights of a draw
+TILED_MIN_LIGHTS = 16  # a draw reached by more local lights than this is tiled
 
 
 @dataclass(frozen=True)

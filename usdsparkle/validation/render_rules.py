@@ -149,6 +149,31 @@ def _texture_problems(frame, read_problems: dict[str, str | None]) -> list[str]:
     return found
 
 
+def _light_limit_problems(frame) -> list[str]:
+    """The draws render would give only the MAX_LIGHTS strongest of the lights reaching
+    them, counted as the renderer counts at its default settings (scene/light_reach.py:
+    the default light cutoff; a draw reached by more than TILED_MIN_LIGHTS sphere lights is
+    tiled, those lights then not in its list; a MaterialX draw is not tiled), in its words."""
+    from ..render.variants import MAX_LIGHTS, TILED_MIN_LIGHTS
+    from ..scene.light_reach import (LIGHT_CUTOFF, cull_lights, draw_bounds, light_reaches,
+                                     too_many_lights_message)
+    if len(frame.lights) <= MAX_LIGHTS:
+        return []
+    items = [item for item in frame.meshes if len(item.indices)]
+    boxes = [draw_bounds(item) for item in items]
+    reaches = light_reaches(frame.lights, boxes, LIGHT_CUTOFF)
+    found = []
+    for item, (lo, hi) in zip(items, boxes):
+        material = frame.materials.get(item.material_path) if item.material_path else None
+        culled = cull_lights(frame.lights, lo, hi, reaches)
+        local = [x for x in culled if x.kind in ("point", "sphere")]
+        if (material is None or material.mtlx is None) and len(local) > TILED_MIN_LIGHTS:
+            culled = [x for x in culled if x.kind not in ("point", "sphere")]
+        if len(culled) > MAX_LIGHTS:
+            found.append(too_many_lights_message(item.prim_path, len(culled), MAX_LIGHTS))
+    return found
+
+
 def check_render_readiness(stage: Usd.Stage, time_range: UsdValidation.ValidationTimeRange
                            ) -> list[Problem]:
     """Every warning and error of the frames render would make of `stage` (see module doc)."""
@@ -201,6 +226,8 @@ def _render_readiness(stage: Usd.Stage, time_range) -> list[Problem]:
             add(message, shown_time)
         for message in _texture_problems(frame, texture_reads):
             add(message, shown_time)
+        for message in _light_limit_problems(frame):  # lights left out of the image
+            add(message, shown_time, WARNING)
         tc = Usd.TimeCode(t)
         xf = UsdGeom.XformCache(tc)
         for camera in cameras:

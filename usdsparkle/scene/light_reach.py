@@ -1,0 +1,119 @@
+"""Which lights reach a drawn box: light culling by bounded contribution (issue 17).
+
+It lives below render and validate so both count the lights of a draw the same way: the
+renderer to cull and to cap a draw's list (render/renderer.py), validate to report, in the
+renderer's words, a draw that more lights reach than a program holds (validation/render_rules).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .types import LightData, MeshItem
+
+# Light culling by bounded contribution (issue 17): a light is left out wherever its
+# irradiance is below LIGHT_CUTOFF times E_ref (light_reaches). The default is the largest
+# cutoff of the bench's light study (docs/benchmarks.md) whose beauty error on the animated
+# sample stays far below LIGHT_CUTOFF_MAX_ERROR (relative L1 against the uncut render) for
+# base shading and multigrid alike; tests/test_light_culling.py checks that bound.
+LIGHT_CUTOFF = 0.001
+NO_REACH = float("inf")
+
+
+def light_power(light: LightData) -> float:
+    """The far-field numerator of the light's irradiance, brightest channel: E = power / d^2
+    for sphere/point (Le pi r^2), rect and disk (Le A, times the emitter cosine <= 1)."""
+    le = float(np.max(light.radiance))
+    if light.kind in ("point", "sphere"):
+        return le * math.pi * float(light.radius) ** 2
+    if light.kind == "rect":
+        return le * float(light.width) * float(light.height)
+    if light.kind == "disk":
+        return le * math.pi * float(light.radius) ** 2
+    return math.inf
+
+
+def _floor_d2(light: LightData) -> float:
+    if light.kind in ("point", "sphere"):
+        return float(light.radius) ** 2
+    area = (float(light.width) * float(light.height) if light.kind == "rect"
+            else math.pi * float(light.radius) ** 2)
+    return area / math.pi
+
+
+def light_reaches(lights: list[LightData], boxes: list[tuple[np.ndarray, np.ndarray]],
+                  cutoff: float) -> list[float]:
+    """Per light, the distance beyond which its irradiance is below `cutoff` x E_ref (issue 17).
+
+    E_ref is the brightest irradiance a single light gives at the centre of a drawn box: a
+    local light's far-field power / max(d^2, its floor), a distant light's E, a dome's Le pi.
+    A box centre stands for the surface the box holds; the box's nearest point would let a
+    light that touches a surface set E_ref. Distant and dome lights, and every light when
+    cutoff <= 0 (or nothing is drawn), reach everywhere."""
+    if cutoff <= 0.0 or not boxes:
+        return [NO_REACH] * len(lights)
+    centres = np.array([0.5 * (np.asarray(lo, float) + np.asarray(hi, float))
+                        for lo, hi in boxes])
+    e_ref = 0.0
+    for light in lights:
+        if light.kind == "distant":
+            theta = math.radians(float(light.angle))
+            factor = 2.0 * math.pi * (1.0 - math.cos(theta / 2.0)) if theta > 0 else 1.0
+            e_ref = max(e_ref, float(np.max(light.radiance)) * factor)
+        elif light.kind == "dome":
+            e_ref = max(e_ref, float(np.max(light.radiance)) * math.pi)
+        else:
+            d2 = float(np.min(np.sum((centres - np.asarray(light.position, float)) ** 2, -1)))
+            e_ref = max(e_ref, light_power(light) / max(d2, _floor_d2(light), 1e-12))
+    if not e_ref > 0.0 or not math.isfinite(e_ref):
+        return [NO_REACH] * len(lights)
+    return [NO_REACH if light.kind in ("distant", "dome")
+            else math.sqrt(light_power(light) / (cutoff * e_ref)) for light in lights]
+
+
+def aabb_distance(point: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
+    """Distance from `point` to the box [lo, hi] (0 inside)."""
+    d = np.maximum(np.maximum(lo - point, 0.0), point - hi)
+    return float(np.sqrt(np.dot(d, d)))
+
+
+def cull_lights(lights: list[LightData], lo: np.ndarray, hi: np.ndarray,
+                reaches: list[float] | None = None) -> list[LightData]:
+    """The lights whose `range` (and reach, one per light from light_reaches) reaches the
+    world box [lo, hi] (distant and dome always do)."""
+    kept = []
+    for k, light in enumerate(lights):
+        reach = min(light.range, reaches[k]) if reaches is not None else light.range
+        if light.kind in ("distant", "dome") or not math.isfinite(reach):
+            kept.append(light)
+        elif aabb_distance(np.asarray(light.position, float), lo, hi) <= reach:
+            kept.append(light)
+    return kept
+
+
+def draw_bounds(item: MeshItem) -> tuple[np.ndarray, np.ndarray]:
+    """World bounds (lo, hi) of a draw: its local box's corners through the item's
+    local-to-world and each instance's transform."""
+    positions = np.asarray(item.positions, dtype=np.float64).reshape(-1, 3)
+    local_min, local_max = ((positions.min(axis=0), positions.max(axis=0)) if len(positions)
+                            else (np.zeros(3), np.zeros(3)))
+    inst = (np.eye(4)[None] if item.instance_transforms is None
+            else np.asarray(item.instance_transforms, dtype=np.float64).reshape(-1, 4, 4))
+    world = np.asarray(item.local_to_world, dtype=np.float64)[None] @ inst
+    return box_through(world, local_min, local_max)
+
+
+def box_through(world: np.ndarray, local_min: np.ndarray, local_max: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """World bounds of the box [local_min, local_max] under each (K, 4, 4) matrix."""
+    corners = np.array([[x, y, z, 1.0] for x in (local_min[0], local_max[0])
+                        for y in (local_min[1], local_max[1])
+                        for z in (local_min[2], local_max[2])])
+    pts = (world @ corners.T).transpose(0, 2, 1)[..., :3].reshape(-1, 3)
+    return pts.min(axis=0), pts.max(axis=0)
+
+
+def too_many_lights_message(prim_path: str, reaching: int, limit: int) -> str:
+    """The renderer's words for a draw reached by more lights than its program holds."""
+    return f"{prim_path}: {reaching} lights reach it, only the {limit} strongest are used"
