@@ -7,6 +7,7 @@ uniform sampler2D u_envRadiance;
 uniform sampler2D u_envIrradiance;
 uniform mat3 u_envFromWorld;   // world direction -> the dome's frame
 uniform float u_envLevels;     // levels of the radiance chain
+uniform float u_spEnvAlpha;    // the sparkle's Ward roughness sqrt(ax ay): its lookup level
 
 vec2 envLatlongUV(vec3 worldDir) {
     vec3 d = normalize(u_envFromWorld * worldDir);

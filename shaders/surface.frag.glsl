@@ -299,8 +299,9 @@ void main() {
         if (ENV_MAP != 0 && domeTextured(i)) {
             shadeEnvironment(surf, N, V, Le, color, specular);
 #if WITH_SPARKLE
-            // The sparkle's mirror-direction light sees the texture there (level 0).
-            if (SPARKLE != 0) Le *= envRadiance(reflect(-V, N), 0.0);
+            // The sparkle's mirror-direction light sees the texture there, prefiltered at
+            // the Ward lobe's roughness (a sun smaller than the lobe does not alias).
+            if (SPARKLE != 0) Le *= envRadiance(reflect(-V, N), u_spEnvAlpha);
 #endif
         } else {
             shadeDome(surf, N, V, Le, color, specular);

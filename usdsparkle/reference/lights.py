@@ -11,8 +11,9 @@ irradiance on a plane facing the light, and `L` (..., 3), the unit vector toward
 - distant (angular diameter theta): `E = Le 2 pi (1 - cos(theta/2))` (evaluated as
   4 pi sin^2(theta/4) for precision), `E = Le` for theta = 0; L = -direction.
 - dome: a light from the mirror direction `L = reflect(-V, N) = 2 (N.V) N - V`, `E = Le pi`;
-  a textured dome multiplies Le by its texture in that direction (level 0 of the map that
-  scene/environment.py builds, bilinear, in the dome's frame), as the shader does.
+  a textured dome multiplies Le by its texture in that direction, in the dome's frame, read
+  from the prefiltered chain scene/environment.py builds at the level of `env_alpha` (the
+  sparkle's Ward roughness), trilinear as the shader's textureLod.
 A point at the light's centre (d = 0) gets L = 0, hence no sparkle (N.L = 0). `range` is
 ignored: culling by range is an optimisation of the renderer.
 """
@@ -22,7 +23,7 @@ import math
 
 import numpy as np
 
-from ..scene.environment import environment_map, sample
+from ..scene.environment import alpha_level, environment_map, sample_level
 from ..scene.types import LightData
 from .vec import as_vectors, dot, safe_normalize
 
@@ -31,7 +32,8 @@ _TINY = 1.0e-300  # floor of squared distances: turns 0/0 (no power at d = 0) in
 
 
 def light_irradiance(light: LightData, P: np.ndarray, *, N: np.ndarray | None = None,
-                     V: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+                     V: np.ndarray | None = None, env_alpha: float = 0.0
+                     ) -> tuple[np.ndarray, np.ndarray]:
     """(E rgb (..., 3), L unit (..., 3)) of `light` at world points P (..., 3).
 
     A dome light needs the unit normal N and view vector V (towards the camera) for its
@@ -77,7 +79,8 @@ def light_irradiance(light: LightData, P: np.ndarray, *, N: np.ndarray | None = 
             frame = np.stack([np.asarray(light.axis_u, np.float64),
                               np.asarray(light.axis_v, np.float64),
                               -np.asarray(light.direction, np.float64)], axis=1)
-            texture = sample(env.radiance[0], mirror @ frame)  # frame^T m, row vectors
+            texture = sample_level(env, mirror @ frame,  # frame^T m, row vectors
+                                   alpha_level(env_alpha, env.levels))
             return math.pi * le * texture, mirror
         return np.broadcast_to(math.pi * le, shape).copy(), mirror
     raise ValueError(f"{light.prim_path}: unknown light kind {kind!r} "

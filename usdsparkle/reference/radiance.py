@@ -7,6 +7,7 @@ images. I_total comes from `sparkle_intensity` (in sparkle space), s from `ward`
 """
 from __future__ import annotations
 
+import math
 from typing import Sequence
 
 import numpy as np
@@ -16,7 +17,7 @@ from ..scene.types import LightData
 from .lights import light_irradiance
 from .sparkle import sparkle_intensity
 from .vec import as_vectors, safe_normalize
-from .ward import ward
+from .ward import ROUGHNESS_MIN, ward
 
 
 def _transform_points(m: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -78,9 +79,12 @@ def sparkle_radiance(P: np.ndarray, C: np.ndarray, N: np.ndarray, T: np.ndarray,
         # Wang & Bowles 2016: the sparkle is added independently of the lights.
         color = np.asarray(params.color, dtype=np.float64)
         return color * np.float64(params.intensity) * intensity
+    # a textured dome is read at the Ward lobe's roughness (renderer.sparkle_env_alpha)
+    env_alpha = math.sqrt(max(float(params.roughness_x), ROUGHNESS_MIN)
+                          * max(float(params.roughness_y), ROUGHNESS_MIN))
     lit = np.zeros(shape, dtype=np.float64)
     for light in lights:
-        E, L = light_irradiance(light, P, N=N, V=V)
+        E, L = light_irradiance(light, P, N=N, V=V, env_alpha=env_alpha)
         factor = ward(N, T, L, V, params) if light_term is None else light_term(N, T, L, V)
         lit += factor[..., None] * E
     color = np.asarray(params.color, dtype=np.float64)

@@ -155,6 +155,16 @@ def shading_label(material: MaterialData, mtlx: MtlxProgram | None) -> str:
     return material.shading
 
 
+def sparkle_env_alpha(params: SparkleParams | None) -> float:
+    """The roughness at which the sparkle reads a textured dome (its Ward lobe's, sqrt(ax ay),
+    each clamped as the Ward term clamps it); 0 without a sparkle."""
+    if params is None:
+        return 0.0
+    ax = max(float(params.roughness_x), MIN_SPARKLE_ROUGHNESS)
+    ay = max(float(params.roughness_y), MIN_SPARKLE_ROUGHNESS)
+    return math.sqrt(ax * ay)
+
+
 def finish_aov(aov: str, mean: np.ndarray) -> np.ndarray:
     """The AOV image from the per-pixel mean of its raw RGBA samples: beauty as is, depth
     divided by the covered fraction (kept in alpha), the others' RGB."""
@@ -867,6 +877,7 @@ class Renderer:
                 program[name].value = unit
         _write(program, "u_envFromWorld", dome_from_world(light).T)
         _write(program, "u_envLevels", float(env.levels))
+        _write(program, "u_spEnvAlpha", sparkle_env_alpha(d.sparkle))
 
     def _bind_textures(self, program: moderngl.Program, d: _Draw) -> None:
         n = len(TEXTURE_INPUTS)
