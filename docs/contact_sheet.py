@@ -60,6 +60,9 @@ def render_file(path: Path, renderer, aspect: float | None = None
         record["warnings"] = len(stage.warnings)
         record["composition_errors"] = sum(1 for w in stage.warnings
                                            if w.startswith("composition error"))
+        # Prims the stage defines (overs and classes are not traversed): none in a layer of
+        # overrides, which is meant to be composed over another.
+        record["defined_prims"] = sum(1 for _ in stage.stage.Traverse())
         beauty = renderer.render(scene)["beauty"]
     except SceneError as exc:
         record["error"] = str(exc)
@@ -131,6 +134,10 @@ def black_reason(record: dict) -> str:
     """Why a render is black, from its record (by design when nothing drawable is there)."""
     if record["error"]:
         return "not rendered: " + record["error"].splitlines()[0][:120]
+    if record["meshes"] == 0 and record.get("defined_prims") == 0:
+        return ("by design: an override layer (only overs, nothing defined)"
+                + ("; it also references files absent from this copy"
+                   if record.get("composition_errors") else ""))
     if record["meshes"] == 0 and record.get("composition_errors"):
         return "its geometry is in referenced files absent from this copy (composition errors)"
     if record["meshes"] == 0:
