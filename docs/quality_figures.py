@@ -25,7 +25,7 @@ from usdsparkle.reference.image import reference_sparkle
 from usdsparkle.render.imagefile import write_image
 from usdsparkle.render.renderer import Renderer
 from usdsparkle.scene.loader import load_scene
-from usdsparkle.metrics import relative_l1
+from usdsparkle.core.metrics import relative_l1
 
 PLANE = "samples/paper/plane_1light.usda"
 ANIMATED = "samples/paper/animated.usda"

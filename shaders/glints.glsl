@@ -29,7 +29,7 @@ uniform vec3 u_glColor;            // sparkle colour x intensity
 #if HYBRID
 uniform float u_hyTransition;      // transition distance D, metres
 // E[I_total] / (peak seeds grids) at c = |Vdir.N| = i / 16: the flake sum's volume mean
-// (usdsparkle.reference.footprint.fourier_table, column 0), times peak seeds grids.
+// (usdsparkle.core.footprint.fourier_table, column 0), times peak seeds grids.
 #define HYBRID_MEAN_NODES 17
 uniform float u_hyMeanI[HYBRID_MEAN_NODES];
 #endif

@@ -2,7 +2,7 @@
 // (included after it; uses its uniforms and its noise helpers):
 //   QUALITY_FOOTPRINT: each (level, seed, instance) term is alpha' X + (1 - alpha') E, X the
 //     paper's flake intensity, E its expected value over the pixel footprint (a table
-//     computed on the CPU, usdsparkle/reference/footprint.py), alpha' the point-sample weight
+//     computed on the CPU, usdsparkle/core/footprint.py), alpha' the point-sample weight
 //     from the footprint area in cells; X (its noise and cell) is not evaluated where
 //     alpha' = 0 and QUALITY_SKIP_ZERO_WEIGHT is 1 (always, but for the bench's measure of
 //     what the skip saves): alpha' X is then 0 exactly, so the skip changes no pixel.

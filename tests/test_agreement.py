@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from usdsparkle.reference.image import reference_sparkle
-from usdsparkle.metrics import onoff_disagreement, relative_l1
+from usdsparkle.core.metrics import onoff_disagreement, relative_l1
 
 SAMPLES = Path(__file__).resolve().parents[1] / "samples"
 WIDTH, HEIGHT = 128, 72
@@ -71,7 +71,7 @@ def _mutated(scene, vis, **kw):
                                  "roughness swapped", "light lost"])
 def test_thresholds_catch_real_bugs(renderer, bug):
     """Each bug, applied to the reference, moves it from the GL image far past the threshold."""
-    from usdsparkle.reference.pcg import seed_vectors
+    from usdsparkle.core.pcg import seed_vectors
     scene = _frame("paper/plane_3light.usda")
     material = next(m for m in scene.materials.values() if m.sparkle is not None)
     if bug == "roughness swapped":

@@ -11,7 +11,7 @@ import OpenImageIO as oiio
 import pytest
 
 from usdsparkle.bench.errors import ReferenceCache, measure_errors
-from usdsparkle.metrics import relative_rmse
+from usdsparkle.core.metrics import relative_rmse
 from usdsparkle.bench.pool import RendererPool
 from usdsparkle.bench.quality import (QualityConfig, configs_for, with_default_sparkle,
                                       with_sparkle_params)

@@ -79,7 +79,7 @@ def test_wang_pattern_moves_with_the_camera_as_theirs(dist):
     """Wang & Bowles' view term p_v normalize(zeta Vdir) turns with the view direction: the
     pattern moves p_v cells per radian of camera rotation (here 8), within 10%, at every
     distance; the multi-grid view term p_v normalize(v + r_s) moves it more slowly."""
-    from usdsparkle.reference.pcg import seed_vectors
+    from usdsparkle.core.pcg import seed_vectors
     r0 = seed_vectors(0, 1)[0]
     wang = SparkleParams(method="wang2016")
     speed = _pattern_speed(wang, dist, r0)

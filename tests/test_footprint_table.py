@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from usdsparkle.params import SparkleParams
-from usdsparkle.reference import footprint as fp
+from usdsparkle.core import footprint as fp
 
 
 @pytest.mark.parametrize("tau, falloff, jitter, noise_density", [

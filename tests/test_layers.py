@@ -17,8 +17,8 @@ REPO = Path(__file__).resolve().parents[1]
 # Module-name prefix -> (layer rank, group). Longest prefix wins. Within the engine rank, the
 # three groups must not import one another.
 LAYERS: dict[str, tuple[int, str]] = {
+    "usdsparkle.core": (0, "core"),
     "usdsparkle.params": (0, "core"),
-    "usdsparkle.metrics": (0, "core"),
     "usdsparkle.resources": (0, "core"),
     "usdsparkle.framespec": (0, "core"),
     "usdsparkle.atomic": (0, "core"),
@@ -57,12 +57,8 @@ LAYERS: dict[str, tuple[int, str]] = {
 
 # (importer module, imported module): today's back edges, each a #12 item.
 KNOWN_BACK_EDGES: set[tuple[str, str]] = {
-    # the default quality mode's layer-mean table lives in the reference (belongs in core)
-    ("usdsparkle.render.renderer", "usdsparkle.reference.footprint"),
     # the reference runs the GL visibility pass itself (only the tools should join them)
     ("usdsparkle.reference.image", "usdsparkle.render.visibility"),
-    # the hybrid's mean flake intensity reads the same table (core, with the item above)
-    ("usdsparkle.peers.uniforms", "usdsparkle.reference.footprint"),
     # validate's RenderReadiness shares render's texture reader and variant limits; those
     # checks belong below both (scene), so validation need not import the renderer
     ("usdsparkle.validation.render_rules", "usdsparkle.render.textures"),

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from usdsparkle.params import QUALITIES, SparkleParams
-from usdsparkle.reference import footprint as fp
+from usdsparkle.core import footprint as fp
 from usdsparkle.reference.sparkle import LOG2_1_3, lod_levels, sparkle_intensity
 from usdsparkle.resources import shaders_dir
-from usdsparkle.metrics import relative_l1
+from usdsparkle.core.metrics import relative_l1
 from usdsparkle.stability import run_all
 from usdsparkle.stiff_cases import CASE_BY_NAME, plane_scene
 

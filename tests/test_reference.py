@@ -19,7 +19,7 @@ from usdsparkle.reference import (
     pcg3d, perlin3,
     remapped_view, seed_vectors, sparkle_intensity, sparkle_radiance, tangent_frame,
     texture_noise, ward)
-from usdsparkle.reference.perlin import fade, grad
+from usdsparkle.core.perlin import fade, grad
 from usdsparkle.reference.ward import NV_MIN, ROUGHNESS_MIN, S_MAX
 from usdsparkle.scene.types import LightData
 

@@ -278,7 +278,7 @@ void main() {
 
 
 def test_glsl_pcg3d_matches_numpy(tmp_path):
-    from usdsparkle.render.pcg import pcg3d
+    from usdsparkle.core.pcg import pcg3d
 
     out = _run_fragment(tmp_path, '''#include "pcg.glsl"
 out vec4 o;

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from usdsparkle.params import SparkleParams
-from usdsparkle.metrics import relative_l1
+from usdsparkle.core.metrics import relative_l1
 from usdsparkle.stability import run_all, run_case
 from usdsparkle.stiff_cases import CASE_BY_NAME, STIFF_CASES
 

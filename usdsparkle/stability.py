@@ -12,7 +12,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from .metrics import (mean_difference_z, onoff_disagreement, relative_l1,
+from .core.metrics import (mean_difference_z, onoff_disagreement, relative_l1,
                       relative_mean_difference)
 from .params import SparkleParams
 from .reference.image import (_world_from_instance, effective_params, reference_sparkle,

@@ -20,7 +20,7 @@ import numpy as np
 from ..reference.image import reference_sparkle
 from ..render.visibility import render_visibility
 from ..scene.types import Scene
-from ..metrics import relative_rmse
+from ..core.metrics import relative_rmse
 from .pool import RendererPool
 from .quality import QualityConfig, authored_params, with_sparkle_params
 

@@ -21,7 +21,7 @@ from pxr import Gf, Sdf, Usd, UsdGeom, UsdLux, UsdShade
 
 from ..material import apply_sparkle
 from ..params import SparkleParams
-from ..reference import footprint
+from ..core import footprint
 from ..render.renderer import Renderer
 from ..scene.testscenes import look_at
 from ..scene import StageScene

@@ -17,7 +17,7 @@ import sys
 
 import numpy as np
 
-from ..metrics import relative_l1
+from ..core.metrics import relative_l1
 from ..params import METHODS
 
 OBJECTS = ("plane", "cube", "sphere", "model")

@@ -51,9 +51,9 @@ def glint_uniforms(params: SparkleParams) -> dict[str, tuple]:
 def hybrid_mean_intensity(params: SparkleParams) -> np.ndarray:
     """E[I_total] of the multi-grid flakes at view cosines c = |Vdir.N| = i / 16 (17 values,
     without the fade): peak x seeds x grids x the volume mean of one instance's I / peak
-    (usdsparkle.reference.footprint). The hybrid divides the flakes by it (brightness match,
+    (usdsparkle.core.footprint). The hybrid divides the flakes by it (brightness match,
     docs/methods.md); eq 8's stretch off uses the c = 1 row."""
-    from ..reference.footprint import fourier_table
+    from ..core.footprint import fourier_table
     mean = np.array(fourier_table(params)[:, 0], np.float64)
     return float(params.peak) * params.seed_count * params.grid_count * mean
 

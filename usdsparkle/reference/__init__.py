@@ -4,8 +4,8 @@ Tests compare the shader against these functions; see sparkle.py for the stiff-c
 ward.py for the guards of eq 11 and perlin.py for the noise texture mapping.
 """
 from .lights import LIGHT_KINDS, light_irradiance
-from .pcg import pcg3d, seed_vectors
-from .perlin import (NOISE_TEXTURE_PERIOD, NOISE_TEXTURE_RESOLUTION, PERMUTATION,
+from ..core.pcg import pcg3d, seed_vectors
+from ..core.perlin import (NOISE_TEXTURE_PERIOD, NOISE_TEXTURE_RESOLUTION, PERMUTATION,
                      make_noise_texture, perlin3, texture_noise)
 from .radiance import sparkle_radiance
 from .sparkle import (INSTANCE_ORDER, fade_factor, flake_intensity, flake_tint, grid_level,

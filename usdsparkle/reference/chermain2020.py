@@ -41,7 +41,7 @@ from ..peers.footprint import surface_coords
 from ..peers.methods import DIRECTIONAL_LIGHT_KINDS
 from ..scene.types import LightData
 from .patches import NV_MIN, delta_light_sum
-from .pcg import gaussian, pcg3d, unit24
+from ..core.pcg import gaussian, pcg3d, unit24
 
 SALT = 2
 TOP = LEVELS - 1

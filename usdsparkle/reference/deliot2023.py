@@ -42,7 +42,7 @@ from ..peers.footprint import surface_coords
 from ..peers.methods import POINT_LIGHT_KINDS
 from ..scene.types import LightData
 from .lights import light_irradiance
-from .pcg import gaussian, pcg3d, unit24
+from ..core.pcg import gaussian, pcg3d, unit24
 from .vec import dot, safe_normalize
 from .ward import tangent_frame
 

@@ -18,7 +18,7 @@ import numpy as np
 from ..params import SparkleParams
 from ..peers.methods import GLINT_METHODS
 from ..scene.types import CameraData, MeshItem, Scene
-from .footprint import plane_hits, quad_neighbours
+from ..core.footprint import plane_hits, quad_neighbours
 from .radiance import sparkle_radiance
 
 # Samples shaded per batch: bounds the memory of the vectorised evaluation.
@@ -185,7 +185,7 @@ def reference_sparkle(scene: Scene, width: int, height: int, ssaa: int = 1, *,
                          f"{width * ssaa}x{height * ssaa}")
     texels = None
     if noise == "texture":
-        from .perlin import make_noise_texture
+        from ..core.perlin import make_noise_texture
         texels = make_noise_texture()
     samples = np.zeros((sh, sw, 3), np.float64)
     C = np.asarray(scene.camera.position, np.float64)

@@ -27,7 +27,7 @@ import numpy as np
 
 from ..peers.methods import POINT_LIGHT_KINDS
 from .lights import light_irradiance
-from .pcg import pcg3d
+from ..core.pcg import pcg3d
 from .vec import dot, safe_normalize
 from .ward import tangent_frame
 

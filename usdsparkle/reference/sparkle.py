@@ -35,8 +35,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import SparkleParams
-from . import pcg
-from .perlin import perlin3, texture_noise
+from ..core import pcg
+from ..core.perlin import perlin3, texture_noise
 from .vec import as_vectors, dot, safe_normalize
 
 LOG2_1_3 = 0.37851162325  # the paper's constant for log2(1.3) (eq 2)
@@ -292,7 +292,7 @@ def quality_intensity(view: _View, r: np.ndarray, params: SparkleParams,
     alpha' = `footprint.point_weight(k^2 |dP/dx x dP/dy|, |Vdir.N|, tau)` (1 without
     footprint awareness). The smooth LOD sums the levels of `lod_levels` with their weights.
     """
-    from . import footprint as fp
+    from ..core import footprint as fp
     aware = params.quality in ("footprint", "filtered")
     smooth = params.quality in ("smoothlod", "filtered")
     shape = view.dist.shape

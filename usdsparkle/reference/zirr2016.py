@@ -42,8 +42,8 @@ from ..peers.footprint import surface_coords
 from ..peers.methods import DIRECTIONAL_LIGHT_KINDS
 from ..scene.types import LightData
 from .patches import PatchSet, delta_light_sum, patch_set
+from ..core.pcg import gaussian, pcg3d, unit24
 from ..peers.uniforms import zirr_cone
-from .pcg import gaussian, pcg3d, unit24
 
 SALT = 1
 POISSON_BELOW = 6.0

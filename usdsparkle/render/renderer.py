@@ -44,7 +44,7 @@ from .mtlx_draw import (MAX_MTLX_LIGHTS, EnvironmentMaps, MtlxProgram, MtlxProgr
                         light_data, object_from_world, set_lights)
 from .noise_texture import RESOLUTION, noise_texture_data
 from . import primvars
-from .pcg import seed_vectors
+from ..core.pcg import seed_vectors
 from .textures import (CHANNEL_CODES, WRAP_CODES, TextureCache, TextureReadError, resolve_wrap,
                        texture_without_uvs_message, transform_rows,
                        unreadable_texture_message)
@@ -957,7 +957,7 @@ class Renderer:
             for name, (value, dtype) in hybrid_uniforms(params).items():
                 _write(program, name, value, dtype)
         if key.quality in ("footprint", "filtered"):
-            from ..reference.footprint import fourier_table  # CPU table, like 1.3^z above
+            from ..core.footprint import fourier_table  # CPU table, like 1.3^z above
             _write(program, "u_spLayerFourier", fourier_table(params))
 
     # ---------------------------------------------------------------- read-back

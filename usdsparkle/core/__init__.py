@@ -1,0 +1,9 @@
+"""The numpy-only core of usdsparkle: what every layer above shares and nothing below it
+provides. It imports neither pxr nor moderngl (tests/test_layers.py checks it), so the stiff
+cases, the reference and the tools can use it without a USD or GL stack.
+
+- `methods`: the method registry, one record per sparkle method;
+- `pcg`, `perlin`: the hash and the noise (one copy each, the shaders mirror them);
+- `footprint`: the quality modes' precomputed layer-mean tables;
+- `metrics`: the error metrics (one relative RMSE).
+"""
