@@ -9,13 +9,14 @@ from pathlib import Path
 
 import click
 
+from usdsparkle.core import methods as registry
 from usdsparkle.params import METHODS
 
 from .errors import InputError, ProblemsFound
 from .outputs import ensure_parent
 from .render import parse_frames, parse_resolution
 
-DEFAULT_METHODS = ("multigrid", "wang2016", "none")
+DEFAULT_METHODS = tuple(m.name for m in registry.all_methods() if m.bench_default)
 
 
 def parse_methods(text: str) -> tuple[str, ...]:

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import click
 
+from usdsparkle.core import methods as registry
 from usdsparkle.params import METHODS, QUALITIES, SparkleParams
 
 from .errors import InputError, ProblemsFound
@@ -91,7 +92,7 @@ def stability(materials: tuple[str, ...], json_path: str | None, resolution: str
             err = "n/a" if r.max_rel_error != r.max_rel_error else f"{r.max_rel_error:.4f}"
             verdict = "pass" if r.passed else f"FAIL ({r.why})"
             name = (f"{r.method}:" if methods else "") + (
-                f"{r.quality}:" if r.method == "multigrid" else "") + r.name
+                f"{r.quality}:" if registry.get(r.method).qualities else "") + r.name
             click.echo(f"  {name:32s} {r.nan_count:5d} {r.inf_count:5d} {r.max_value:10.4g} "
                        f"{err:>9s}  {verdict}")
             failed += not r.passed

@@ -5,7 +5,7 @@
 // GLINT_LIGHT_AREA (rect, disk: from their centre); domes are not passed. Deliot takes point
 // lights only (the paper's restriction; under the hybrid the multi-grid term takes the others:
 // surface.frag.glsl, MULTIGRID_POINT_TERM); zirr2016 and chermain2020 take both kinds
-// (usdsparkle/peers/methods.py, DIRECTIONAL_LIGHT_KINDS).
+// (usdsparkle/core/methods.py, DIRECTIONAL_LIGHT_KINDS).
 #include "pcg.glsl"
 #include "hashrand.glsl"
 #include "footprint.glsl"

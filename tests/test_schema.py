@@ -45,8 +45,12 @@ def test_fallbacks_in_schema_equal_python_defaults():
 
 
 def _run(code: str) -> subprocess.CompletedProcess:
+    """Run `code` in a fresh process, as a user's: without the PXR_PLUGINPATH_NAME that this
+    process's `import usdsparkle` put in its environment (the children would inherit it)."""
+    import os
+    env = {k: v for k, v in os.environ.items() if k != "PXR_PLUGINPATH_NAME"}
     return subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True,
-                          text=True, timeout=120)
+                          text=True, timeout=120, env=env)
 
 
 def test_import_before_registry_use_makes_schema_valid():

@@ -11,13 +11,16 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from .core import methods
+
 SPACES = ("object", "world")
 SWITCHES = ("on", "off")
 # wang2016's lighting: ward (the 2025 paper's baseline: the flakes times the Ward term of each
 # light) or unlit (Wang & Bowles 2016: the sparkle is added independently of the lights).
 WANG_LIGHTINGS = ("ward", "unlit")
-# Methods the renderer implements. "none" renders base shading only.
-METHODS = ("multigrid", "wang2016", "deliot2023", "hybrid", "zirr2016", "chermain2020", "none")
+# Methods the renderer implements, in the registry's order (core/methods.py). "none" renders
+# base shading only.
+METHODS = methods.names()
 # Quality modes of the multigrid method (docs/quality.md): paper is the paper's method exactly.
 QUALITIES = ("paper", "footprint", "smoothlod", "filtered")
 
@@ -215,12 +218,9 @@ PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec("space", "space", "token", "object",
               "Sparkle space of the grid lookup: object (flakes stick to the moving prim, "
               "precise far from the origin) or world (the paper's choice).", tokens=SPACES),
-    ParamSpec("method", "method", "token", "multigrid",
-              "Sparkle method: multigrid (the paper), wang2016 (single grid, one instance), "
-              "deliot2023 (Deliot & Belcour 2023 binomial glints, point and distant lights), "
-              "hybrid (deliot2023 near the camera, multigrid far away and under other lights), "
-              "zirr2016 (Zirr & Kaplanyan 2016 biscale glints), chermain2020 (Chermain et al. "
-              "2020 dictionary glints) or none (base shading only).", tokens=METHODS),
+    ParamSpec("method", "method", "token", methods.PAPER.name,
+              "Sparkle method: " + ", ".join(m.summary for m in methods.all_methods()[:-1])
+              + " or " + methods.all_methods()[-1].summary + ".", tokens=METHODS),
 )
 
 SPEC_BY_NAME: dict[str, ParamSpec] = {p.name: p for p in PARAMETERS}
@@ -264,7 +264,7 @@ class SparkleParams:
     chermain_density_randomization: float = 2.0
     wang_lighting: str = "ward"
     space: str = "object"
-    method: str = "multigrid"
+    method: str = methods.PAPER.name
 
     def __post_init__(self) -> None:
         if not isinstance(self.color, tuple):

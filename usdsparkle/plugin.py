@@ -22,9 +22,7 @@ SCHEMA_TYPE_NAME = "UsdSparkleSparkleMaterialAPI"
 _registered = False
 
 
-def plugin_paths() -> list[str]:
-    """Folders holding the package's plugInfo.json files."""
-    return [str(resources.schemas_dir()), str(resources.validators_plugin_dir())]
+plugin_paths = resources.plugin_paths
 
 
 def register() -> None:

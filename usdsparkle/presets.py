@@ -8,30 +8,12 @@ from __future__ import annotations
 
 from types import MappingProxyType
 
+from .core import methods
 from .params import SPEC_BY_NAME
 
-PRESETS = MappingProxyType({
-    # usdsparkle's defaults for the Deliot & Belcour method (params.py fallbacks).
-    "deliot2023": MappingProxyType({"method": "deliot2023"}),
-    # The constants of Deliot & Belcour's own code: microfacet roughness 0.005, log density 16
-    # (per UV^2 there, per m^2 here), screen-space scale 1.5, density randomisation 2.
-    "deliot2023-authors": MappingProxyType({
-        "method": "deliot2023", "deliot:screenSpaceScale": 1.5,
-        "deliot:logMicrofacetDensity": 16.0, "deliot:microfacetRoughness": 0.005,
-        "deliot:densityRandomization": 2.0}),
-    # The defaults of Zirr & Kaplanyan's shading code ("snow"): total roughness 0.6 (meso
-    # sqrt(0.6^2 - mu^2) = 0.5998), microfacet roughness 0.0144, density 5e8 (per UV^2 there,
-    # per m^2 here: ln 5e8 = 20.03), size variation 100, dynamic range 5e4. Their search cone
-    # (0.01) is not implemented.
-    "zirr2016-authors": MappingProxyType({
-        "method": "zirr2016", "roughnessX": 0.5998, "roughnessY": 0.5998,
-        "zirr:microRoughness": 0.0144, "zirr:logMicrodetailDensity": 20.03,
-        "zirr:sizeVariation": 100.0, "zirr:dynamicRange": 5.0e4}),
-    # Wang & Bowles 2016 as published: sparkle added whatever the lights.
-    "wang2016-unlit": MappingProxyType({"method": "wang2016", "wang:lighting": "unlit"}),
-    # The 2025 paper's Wang & Bowles baseline: lit by the Ward term like the multigrid model.
-    "wang2016-ward": MappingProxyType({"method": "wang2016", "wang:lighting": "ward"}),
-})
+# Each method's presets live in its registry record (core/methods.py), in registry order.
+PRESETS = MappingProxyType({name: values for method in methods.all_methods()
+                            for name, values in method.presets.items()})
 
 
 def preset_values(name: str) -> dict:

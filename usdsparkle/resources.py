@@ -34,3 +34,8 @@ def schemas_dir() -> Path:
 def validators_plugin_dir() -> Path:
     """Folder of the plugInfo.json that declares the sparkle UsdValidation validators."""
     return _PACKAGE_DIR / "validation"
+
+
+def plugin_paths() -> list[str]:
+    """Folders holding the package's plugInfo.json files (schema and validators)."""
+    return [str(schemas_dir()), str(validators_plugin_dir())]

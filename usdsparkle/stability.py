@@ -17,7 +17,7 @@ from .core.metrics import (mean_difference_z, onoff_disagreement, relative_l1,
 from .params import SparkleParams
 from .reference.image import (_world_from_instance, effective_params, reference_sparkle,
                               sample_geometry)
-from .peers.methods import GLINT_METHODS
+from .core import methods
 from .reference.glints import glint_bound
 from .reference.lights import light_irradiance
 from .scene.types import Scene
@@ -41,7 +41,7 @@ class CaseResult:
     passed: bool
     why: str = ""
     quality: str = "paper"  # the multigrid quality mode the case ran with
-    method: str = "multigrid"  # the sparkle method the case ran with (docs/methods.md)
+    method: str = methods.PAPER.name  # the sparkle method the case ran with (docs/methods.md)
     reached: dict = field(default_factory=dict)  # reached_extremes of the case's samples
     lit_pixels: int = 0  # pixels where the GL sparkle is > 0
     lit_pixels_reference: int = 0  # pixels where the reference's sparkle is > 0
@@ -60,17 +60,18 @@ def sparkle_bound(scene: Scene, visibility: dict[str, np.ndarray], width: int | 
         geo = sample_geometry(scene, visibility, index) if params is not None else None
         if geo is None:
             continue
-        if params.method in GLINT_METHODS:
+        method = methods.get(params.method)
+        if method.glint:
             h, w = visibility["item"].shape
             world = _world_from_instance(item)
             for k in np.unique(geo.instance):  # the footprint uses the output pixel size
                 sel = geo.instance == k
                 bound = max(bound, glint_bound(params, scene.camera, width or w, height or h,
                                                world[k], geo.P[sel], geo.N[sel], scene.lights))
-            if params.method != "hybrid":
+            if not method.multigrid:
                 continue
         flakes = params.peak * params.seed_count * params.grid_count * (1 + params.color_variation)
-        if params.method == "wang2016" and params.wang_lighting == "unlit":
+        if method.wang_view and params.wang_lighting == "unlit":
             bound = max(bound, flakes * max(params.color) * params.intensity)
             continue
         ward_max = (np.sqrt(params.specular / NV_MIN)
@@ -78,12 +79,12 @@ def sparkle_bound(scene: Scene, visibility: dict[str, np.ndarray], width: int | 
         irradiance = sum(light_irradiance(light, geo.P, N=geo.N)[0].max(axis=-1)
                          for light in scene.lights) if scene.lights else np.zeros(1)
         far = 0.0
-        if params.method == "hybrid":
+        if method.glint:  # a multi-grid part beside glints: the hybrid
             # The brightness-matched far parent: I_total / E[I_total] <= max I / min E times
             # (N.L) Vis D_GGX(h) <= D(n) / (4 NV_MIN) (usdsparkle.reference.glints).
             from .peers.uniforms import hybrid_mean_intensity
             from .reference.deliot2023 import d_max
-            grid = params.replace(method="multigrid")
+            grid = params.replace(method=methods.PAPER.name)
             mean = float(np.min(hybrid_mean_intensity(grid)))
             if mean > 1e-30:
                 far = (flakes / mean * max(params.color) * params.intensity * d_max(params)

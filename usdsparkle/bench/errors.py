@@ -20,6 +20,7 @@ import numpy as np
 from ..reference.image import reference_sparkle
 from ..render.visibility import render_visibility
 from ..scene.types import Scene
+from ..core import methods as registry
 from ..core.metrics import relative_rmse
 from .pool import RendererPool
 from .quality import QualityConfig, authored_params, with_sparkle_params
@@ -83,7 +84,8 @@ def measure_errors(scene: Scene, configs: list[QualityConfig], pool: RendererPoo
     w, h = references.width, references.height
     base_rgb = None
     if use_flip:
-        base = pool.get(w, h, ssaa=references.ssaa, method="none").render(scene, ("beauty",))
+        base = pool.get(w, h, ssaa=references.ssaa, method=registry.NONE.name).render(
+            scene, ("beauty",))
         base_rgb = base["beauty"][..., :3].astype(np.float64)
     authored = authored_params(scene)
     out = []

@@ -5,6 +5,8 @@ import fnmatch
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..core import methods as registry
+
 # Converged reference: K x K stratified samples per pixel, box filtered (usdsparkle.reference).
 DEFAULT_REFERENCE_SSAA = 8
 # The temporal reference is one image per frame: fewer samples keep it affordable.
@@ -18,7 +20,7 @@ class BenchOptions:
     affordable (it shades ~1e5 samples/s in numpy)."""
 
     resolution: tuple[int, int] = (960, 540)
-    methods: tuple[str, ...] = ("multigrid", "wang2016", "none")
+    methods: tuple[str, ...] = tuple(m.name for m in registry.all_methods() if m.bench_default)
     frames: list[float] | None = None        # time codes; None: the stage's whole range
     max_frames: int | None = None            # evenly thin the range to at most this many
     warmup: int = 1                          # untimed renders per variant and frame

@@ -11,14 +11,12 @@ import dataclasses
 from dataclasses import dataclass
 
 from ..params import SPEC_BY_FIELD, SparkleParams
-from ..peers.methods import PURE_GLINT_METHODS
+from ..core import methods
 from ..scene.types import Scene
 
 NOISE_SETTINGS = ("runtime", "texture", "off")
 SEED_COUNTS = (1, 3, 6)
 GRID_COUNTS = (1, 3)
-# Methods whose seeds and grids are fixed by the method itself (usdsparkle.reference.image).
-FIXED_GRID_METHODS = ("wang2016",)
 
 
 def quality_tokens() -> tuple[str, ...]:
@@ -86,16 +84,17 @@ class QualityConfig:
         """The config dict of the JSON: every setting spelled out (authored values filled in
         from `authored`), `quality` and `ssaa` always present for multigrid."""
         seeds, grids = self.seed_count, self.grid_count
-        if self.method in FIXED_GRID_METHODS:
-            seeds, grids = 1, 1
-        elif self.method in PURE_GLINT_METHODS:
+        method = methods.get(self.method)
+        if method.layers is not None:  # fixed by the method itself (the registry)
+            grids, seeds = method.layers
+        elif method.pure_glint:
             seeds, grids = None, None  # no multi-grid flakes: the counts do not apply
         elif authored is not None:
             seeds = authored.seed_count if seeds is None else seeds
             grids = authored.grid_count if grids is None else grids
         out = {"method": self.method, "ssaa": self.ssaa, "seedCount": seeds,
                "gridCount": grids, "noise": self.noise}
-        if self.method == "multigrid" or self.quality is not None:
+        if method.qualities or self.quality is not None:
             out["quality"] = self.quality or _authored_quality(authored)
         return out
 
@@ -114,14 +113,15 @@ def configs_for(method: str, ssaa_levels: tuple[int, ...] = (1, 2, 4)) -> list[Q
     zirr2016, chermain2020) only the SSAA levels: seeds, grids and noise are not theirs, and
     sweeping them would time the same image several times."""
     variants: list[dict] = [{}]
-    if method in PURE_GLINT_METHODS:
+    spec = methods.get(method)
+    if spec.pure_glint:
         return [QualityConfig(method, ssaa=s) for s in ssaa_levels]
-    if method not in FIXED_GRID_METHODS:
+    if spec.layers is None:
         variants += [{"seed_count": s} for s in SEED_COUNTS if s != 3]
         variants += [{"grid_count": g} for g in GRID_COUNTS if g != 3]
     variants += [{"noise": n} for n in NOISE_SETTINGS if n != "runtime"]
     configs = [QualityConfig(method, ssaa=s, **v) for v in variants for s in ssaa_levels]
-    if method == "multigrid":
+    if spec.qualities:
         # Every mode: the one the scene authors coincides with the base config and is
         # dropped as a duplicate by the runner (which sees the authored params).
         configs += [QualityConfig(method, ssaa=1, quality=t) for t in quality_tokens()]

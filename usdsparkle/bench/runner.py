@@ -9,6 +9,7 @@ from typing import Sequence
 
 import numpy as np
 
+from ..core import methods as registry
 from ..scene import StageScene
 from ..scene.types import Scene
 from .device import device_info
@@ -92,19 +93,19 @@ def _timing_variants(pool: RendererPool, options: BenchOptions, sparkle: bool
                      ) -> list[TimingVariant]:
     w, h = options.resolution
     variants = [TimingVariant(m, pool.get(w, h, method=m)) for m in options.methods]
-    if sparkle and "multigrid" in options.methods:
+    if sparkle and registry.PAPER.name in options.methods:
         variants.append(TimingVariant(
-            "multigrid:noise=off", pool.get(w, h, method="multigrid", tag="noise=off"),
+            "multigrid:noise=off", pool.get(w, h, method=registry.PAPER.name, tag="noise=off"),
             prepare=lambda scene: with_sparkle_params(scene, jitter=0.0)))
         variants.append(TimingVariant("multigrid:noise=texture",
-                                      pool.get(w, h, method="multigrid", noise="texture")))
+                                      pool.get(w, h, method=registry.PAPER.name, noise="texture")))
         # the default quality mode against the paper mode, and without its exact skip
         default = default_quality()
         if default != "paper":
             for quality, skip in (("paper", True), (default, True), (default, False)):
                 name = f"multigrid:quality={quality}" + ("" if skip else ":skip=off")
                 variants.append(TimingVariant(
-                    name, pool.get(w, h, method="multigrid", tag=name, zero_weight_skip=skip),
+                    name, pool.get(w, h, method=registry.PAPER.name, tag=name, zero_weight_skip=skip),
                     prepare=lambda scene, q=quality: with_sparkle_params(scene, quality=q)))
     if options.uber:
         variants += [TimingVariant(f"{m}:uber", pool.get(w, h, method=m, uber=True))
@@ -119,17 +120,17 @@ def scene_ratios(methods: dict, variants: dict) -> dict:
         return entry["frame_ms"]["median"] if entry else None
 
     out = {
-        "multigrid/wang2016": ratio(mean(methods, "multigrid"), mean(methods, "wang2016")),
-        "multigrid/none": ratio(mean(methods, "multigrid"), mean(methods, "none")),
-        "noise_on/noise_off": ratio(mean(methods, "multigrid"),
+        "multigrid/wang2016": ratio(mean(methods, registry.PAPER.name), mean(methods, registry.WANG.name)),
+        "multigrid/none": ratio(mean(methods, registry.PAPER.name), mean(methods, registry.NONE.name)),
+        "noise_on/noise_off": ratio(mean(methods, registry.PAPER.name),
                                     mean(variants, "multigrid:noise=off")),
         "noise_texture/noise_runtime": ratio(mean(variants, "multigrid:noise=texture"),
-                                             mean(methods, "multigrid")),
-        "uber/specialised": ratio(mean(variants, "multigrid:uber"), mean(methods, "multigrid")),
+                                             mean(methods, registry.PAPER.name)),
+        "uber/specialised": ratio(mean(variants, "multigrid:uber"), mean(methods, registry.PAPER.name)),
         "default/paper": ratio(mean(variants, f"multigrid:quality={default_quality()}"),
                                mean(variants, "multigrid:quality=paper")),
         "default/wang2016": ratio(mean(variants, f"multigrid:quality={default_quality()}"),
-                                  mean(methods, "wang2016")),
+                                  mean(methods, registry.WANG.name)),
         "skip/no_skip": ratio(mean(variants, f"multigrid:quality={default_quality()}"),
                               mean(variants, f"multigrid:quality={default_quality()}:skip=off")),
     }
@@ -142,7 +143,7 @@ def scene_ratios(methods: dict, variants: dict) -> dict:
 def _error_vs_time(frame: Scene, options: BenchOptions, progress: Progress) -> dict:
     """Errors at the error resolution, then frame times of the same configs at the bench
     resolution (interleaved within each SSAA level, whose renderers are freed after it)."""
-    sparkle_methods = [m for m in options.methods if m != "none"]
+    sparkle_methods = [m for m in options.methods if m != registry.NONE.name]
     configs: list[QualityConfig] = []
     seen = set()
     for method in sparkle_methods:
@@ -221,7 +222,7 @@ def _temporal(stage: StageScene, first: Scene, options: BenchOptions, progress: 
         frames = dolly(first, count)
         source = (f"dolly: the camera backs away by {DOLLY_STEP:.0%} of its distance to the "
                   f"scene centre per frame, {count} frames")
-    methods = [m for m in options.methods if m != "none"]
+    methods = [m for m in options.methods if m != registry.NONE.name]
     progress.plan(len(methods) * len(frames))
     progress.note("temporal")
     tw, th = options.temporal_resolution
@@ -285,7 +286,7 @@ def bench_scene(path: str, options: BenchOptions, progress: Progress | None = No
     if options.sparkle_all:
         result["notes"] = result.get("notes", []) + [
             "--sparkle-all: every surface drawn with the paper's default sparkle params"]
-    if sparkle and options.wants_error(path) and any(m != "none" for m in options.methods):
+    if sparkle and options.wants_error(path) and any(m != registry.NONE.name for m in options.methods):
         progress.note(f"{Path(path).name}: error vs time")
         study = _error_vs_time(first, options, progress)
         result["error_vs_time"] = study.pop("entries")
@@ -294,11 +295,11 @@ def bench_scene(path: str, options: BenchOptions, progress: Progress | None = No
     if options.wants_light_study(path) and len(first.lights) > 1:
         from .lightcull import light_cull_study
         progress.note(f"{Path(path).name}: light culling")
-        methods = [m for m in options.methods if m in ("none", "multigrid")] or ["none"]
+        methods = [m for m in options.methods if m in (registry.NONE.name, registry.PAPER.name)] or [registry.NONE.name]
         result["light_culling"] = light_cull_study(
             first, methods, options.light_study, options.resolution, options.warmup,
             options.repeat, options.settle, tick=progress.tick)
-    if sparkle and options.wants_temporal(path) and any(m != "none" for m in options.methods):
+    if sparkle and options.wants_temporal(path) and any(m != registry.NONE.name for m in options.methods):
         progress.note(f"{Path(path).name}: temporal")
         result["temporal"] = _temporal(stage, first, options, progress)
     return result
@@ -353,7 +354,7 @@ def targets(scenes: Sequence[dict], lights: dict) -> list[dict]:
     base = next((s for s in scenes if s["name"] == TARGET_SCENE), scenes[0])
     stem = base["name"].rsplit("_1light", 1)[0] if base["name"].endswith("_1light") else None
     values = dict(base["ratios"])
-    values["3light/1light"] = (lights.get(stem, {}).get("multigrid") if stem else None)
+    values["3light/1light"] = (lights.get(stem, {}).get(registry.PAPER.name) if stem else None)
     out = []
     for key, label, target, paper in TARGETS:
         measured = values.get(key)

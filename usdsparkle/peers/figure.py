@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core import methods as registry
 from ..params import METHODS
 
 DEFAULT_SCENE = "samples/paper/sphere_1light.usda"
@@ -25,7 +26,7 @@ LABEL_HEIGHT = 22  # pixels of the caption strip under each panel
 
 def figure_methods() -> tuple[str, ...]:
     """The methods shown: every implemented one except `none`."""
-    return tuple(m for m in METHODS if m != "none")
+    return tuple(m for m in METHODS if registry.get(m).sparkles)
 
 
 def render_panels(scene_path: str, width: int, height: int, ssaa: int = 2,

@@ -17,6 +17,7 @@ import sys
 
 import numpy as np
 
+from ..core import methods as registry
 from ..core.metrics import relative_l1
 from ..params import METHODS
 
@@ -52,13 +53,13 @@ def hybrid_errors(width: int, height: int, ssaa: int, repeats: int) -> list[tupl
     for obj in ("plane", "sphere"):
         scene = load_scene(f"samples/paper/{obj}_1light.usda")
         refs = {m: reference_sparkle(scene, width, height, ssaa, method_override=m)
-                for m in ("deliot2023", "multigrid")}
-        for method in ("deliot2023", "multigrid", "hybrid"):
+                for m in (registry.DELIOT.name, registry.PAPER.name)}
+        for method in (registry.DELIOT.name, registry.PAPER.name, registry.HYBRID.name):
             images, times = Renderer(width, height, method_override=method).render_timed(
                 scene, aovs=("sparkle",), repeats=repeats)
             sp = images["sparkle"].astype(np.float64)
-            rows.append((obj, method, float(np.mean(times)), relative_l1(sp, refs["deliot2023"]),
-                         relative_l1(sp, refs["multigrid"])))
+            rows.append((obj, method, float(np.mean(times)), relative_l1(sp, refs[registry.DELIOT.name]),
+                         relative_l1(sp, refs[registry.PAPER.name])))
     return rows
 
 

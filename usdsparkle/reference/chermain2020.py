@@ -26,7 +26,7 @@ G = min(1, 2 h.N N.V / V.h) min(1, 2 h.N N.L / L.h); no Fresnel term (the sparkl
 reflectance); radiance = color intensity sum_l E_l G D / (4 N.V), N.V >= 1e-4, over point,
 sphere, distant, rect and disk lights (beyond the paper's point lights: rect and disk lights
 from their centre, as the multi-grid model has them); domes give no glints
-(`usdsparkle.peers.methods.DIRECTIONAL_LIGHT_KINDS`).
+(`usdsparkle.core.methods.DIRECTIONAL_LIGHT_KINDS`).
 """
 from __future__ import annotations
 
@@ -38,7 +38,7 @@ import numpy as np
 from ..params import SparkleParams
 from ..peers.dictionary import ALPHA_DICT, DISTRIBUTIONS, LEVELS, SLOPE_MAX, TEXELS, dictionary
 from ..peers.footprint import surface_coords
-from ..peers.methods import DIRECTIONAL_LIGHT_KINDS
+from ..core.methods import DIRECTIONAL_LIGHT_KINDS
 from ..scene.types import LightData
 from .patches import NV_MIN, delta_light_sum
 from ..core.pcg import gaussian, pcg3d, unit24

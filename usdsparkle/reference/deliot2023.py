@@ -39,7 +39,7 @@ import numpy as np
 
 from ..params import SparkleParams
 from ..peers.footprint import surface_coords
-from ..peers.methods import POINT_LIGHT_KINDS
+from ..core.methods import POINT_LIGHT_KINDS
 from ..scene.types import LightData
 from .lights import light_irradiance
 from ..core.pcg import gaussian, pcg3d, unit24

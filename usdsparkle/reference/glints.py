@@ -20,7 +20,8 @@ import numpy as np
 
 from ..params import SparkleParams
 from ..peers.footprint import footprint, pixel_axes
-from ..peers.methods import POINT_LIGHT_KINDS
+from ..core import methods
+from ..core.methods import POINT_LIGHT_KINDS
 from ..scene.types import CameraData, LightData
 from .deliot2023 import deliot_mean_term, deliot_radiance
 from .lights import light_irradiance
@@ -60,22 +61,29 @@ def glint_radiance(camera: CameraData, width: int, height: int, world_from_objec
                    P: np.ndarray, N: np.ndarray, T: np.ndarray, lights: Sequence[LightData],
                    params: SparkleParams, multigrid_kwargs: dict[str, Any] | None = None
                    ) -> np.ndarray:
-    """Sparkle radiance (S, 3) of `params.method` (deliot2023, hybrid, zirr2016 or
-    chermain2020) at world samples.
-    `multigrid_kwargs` go to `sparkle_radiance` for the hybrid's multi-grid part."""
+    """Sparkle radiance (S, 3) of the glint method `params.method` at world samples: the
+    registry's `reference` function, given the samples' object-space footprint.
+    `multigrid_kwargs` go to `sparkle_radiance` for a multi-grid part (the hybrid's)."""
+    method = methods.get(params.method)
+    if method.reference is None:
+        raise ValueError(f"glint_radiance does not implement method {params.method!r}")
     C = np.asarray(camera.position, np.float64)
     P_obj, N_obj, dPx, dPy = object_space_footprint(camera, width, height, world_from_object,
                                                     P, N)
-    if params.method == "deliot2023":
-        return deliot_radiance(P_obj, N_obj, dPx, dPy, P, C, N, T, lights, params)
-    if params.method == "zirr2016":
-        from .zirr2016 import zirr_radiance
-        return zirr_radiance(P_obj, N_obj, dPx, dPy, P, C, N, T, lights, params)
-    if params.method == "chermain2020":
-        from .chermain2020 import chermain_radiance
-        return chermain_radiance(P_obj, N_obj, dPx, dPy, P, C, N, T, lights, params)
-    if params.method != "hybrid":
-        raise ValueError(f"glint_radiance does not implement method {params.method!r}")
+    reference = methods.resolve(method.reference)
+    if method.multigrid:
+        return reference(P_obj, N_obj, dPx, dPy, P, C, N, T, lights, params,
+                         world_from_object=world_from_object, multigrid_kwargs=multigrid_kwargs)
+    return reference(P_obj, N_obj, dPx, dPy, P, C, N, T, lights, params)
+
+
+def hybrid_radiance(P_obj: np.ndarray, N_obj: np.ndarray, dPx: np.ndarray, dPy: np.ndarray,
+                    P: np.ndarray, C: np.ndarray, N: np.ndarray, T: np.ndarray,
+                    lights: Sequence[LightData], params: SparkleParams, *,
+                    world_from_object: np.ndarray,
+                    multigrid_kwargs: dict[str, Any] | None = None) -> np.ndarray:
+    """The hybrid: Deliot glints near the camera, the brightness-matched multi-grid flakes
+    far away and under the lights the glints do not take (docs/methods.md)."""
     dist = np.linalg.norm(P - C, axis=-1)
     near = hybrid_near_weight(dist, float(params.hybrid_transition_distance))
     out = deliot_radiance(P_obj, N_obj, dPx, dPy, P, C, N, T, lights, params, weight=near,
@@ -83,7 +91,7 @@ def glint_radiance(camera: CameraData, width: int, height: int, world_from_objec
     kwargs = dict(multigrid_kwargs or {})
     if params.space != "world":
         kwargs["sparkle_from_world"] = np.linalg.inv(np.asarray(world_from_object, np.float64))
-    grid_params = params.replace(method="multigrid", quality="paper")
+    grid_params = params.replace(method=methods.PAPER.name, quality="paper")
     point = [light for light in lights if light.kind in POINT_LIGHT_KINDS]
     other = [light for light in lights if light.kind not in POINT_LIGHT_KINDS]
     if point:
@@ -116,7 +124,7 @@ def glint_bound(params: SparkleParams, camera: CameraData, width: int, height: i
                                                     P, N)
     st, dsx, dsy = surface_coords(P_obj, N_obj, dPx, dPy)
     irradiance = sum(light_irradiance(light, P, N=N)[0].max(axis=-1) for light in point)
-    if params.method in ("zirr2016", "chermain2020"):
+    if params.method in (methods.ZIRR.name, methods.CHERMAIN.name):
         return float(max(params.color) * params.intensity * _patch_ndf_max(st, dsx, dsy, params)
                      / (4.0 * NV_MIN) * np.max(irradiance))
     vertices = glint_vertices(st, dsx, dsy, params)
@@ -137,7 +145,7 @@ def _patch_ndf_max(st, dsx, dsy, params: SparkleParams) -> float:
     D <= max of the two / h.N^4.
     """
     from .patches import MIN_COS_H
-    if params.method == "zirr2016":
+    if params.method == methods.ZIRR.name:
         from .zirr2016 import lobe_alphas, zirr_patches
         mu = lobe_alphas(params)[0]
         counts = zirr_patches(st, dsx, dsy, params).count

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..params import SparkleParams
-from ..peers.methods import GLINT_METHODS
+from ..core import methods
 from ..scene.types import CameraData, MeshItem, Scene
 from ..core.footprint import plane_hits, quad_neighbours
 from .radiance import sparkle_radiance
@@ -48,20 +48,24 @@ def effective_params(scene: Scene, item: MeshItem, method_override: str | None
                      ) -> SparkleParams | None:
     """The sparkle params a draw is shaded with, or None when it has no sparkle.
 
-    `wang2016` is the single-grid method as the paper describes it: instance 0 only, one seed.
+    A method with fixed counts (wang2016, the single-grid method as the paper describes it:
+    instance 0 only, one seed) draws those, in the paper's quality.
     """
     material = scene.materials.get(item.material_path) if item.material_path else None
     if material is None or material.sparkle is None:
         return None
     params = material.sparkle
-    method = method_override or params.method
-    if method == "none":
+    method = methods.get(method_override or params.method)
+    if not method.sparkles:
         return None
-    if method in GLINT_METHODS:  # peers (docs/methods.md): the method travels with the params
-        return params.replace(method=method)
-    if method == "wang2016":
-        return params.replace(grid_count=1, seed_count=1, quality="paper")
-    return params
+    if method.glint:  # peers (docs/methods.md): the method travels with the params
+        return params.replace(method=method.name)
+    if method.layers is not None:
+        grids, seeds = method.layers
+        return params.replace(method=method.name, grid_count=grids, seed_count=seeds,
+                              quality="paper")
+    # an override is the method the GL draws too (a wang2016 material drawn as multigrid)
+    return params if params.method == method.name else params.replace(method=method.name)
 
 
 def rays_through(camera: CameraData, width: int, height: int, cols: np.ndarray,
@@ -203,7 +207,7 @@ def reference_sparkle(scene: Scene, width: int, height: int, ssaa: int = 1, *,
             radiance = np.zeros((len(geo.rows[sl]), 3))
             for k in np.unique(geo.instance[sl]):
                 sel = geo.instance[sl] == k
-                if params.method in GLINT_METHODS:
+                if methods.get(params.method).glint:
                     from .glints import glint_radiance
                     radiance[sel] = glint_radiance(
                         scene.camera, width, height, world[k], geo.P[sl][sel], geo.N[sl][sel],

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..peers.methods import POINT_LIGHT_KINDS
+from ..core.methods import POINT_LIGHT_KINDS
 from .lights import light_irradiance
 from ..core.pcg import pcg3d
 from .vec import dot, safe_normalize

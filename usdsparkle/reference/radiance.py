@@ -12,6 +12,7 @@ from typing import Sequence
 
 import numpy as np
 
+from ..core import methods
 from ..params import SparkleParams
 from ..scene.types import LightData
 from .lights import light_irradiance
@@ -75,7 +76,7 @@ def sparkle_radiance(P: np.ndarray, C: np.ndarray, N: np.ndarray, T: np.ndarray,
         mean = table[i0] * (1.0 - (ci - i0)) + table[i0 + 1] * (ci - i0)
         scale = np.divide(1.0, mean, out=np.zeros_like(mean), where=mean > 1e-30)
         intensity = intensity * scale[..., None]
-    if params.method == "wang2016" and params.wang_lighting == "unlit":
+    if methods.get(params.method).wang_view and params.wang_lighting == "unlit":
         # Wang & Bowles 2016: the sparkle is added independently of the lights.
         color = np.asarray(params.color, dtype=np.float64)
         return color * np.float64(params.intensity) * intensity

@@ -35,7 +35,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import SparkleParams
-from ..core import pcg
+from ..core import methods, pcg
 from ..core.perlin import perlin3, texture_noise
 from .vec import as_vectors, dot, safe_normalize
 
@@ -129,7 +129,7 @@ def grid_position(view: _View, r_s: np.ndarray, instance: int, params: SparklePa
     wang2016 uses Wang & Bowles' view term `p_v v / |v|`, without the per-seed r_s."""
     p_s = np.float64(params.scale)
     level = instance_level(view.zeta, instance)
-    offset = 0.0 if params.method == "wang2016" else np.asarray(r_s, dtype=np.float64)
+    offset = 0.0 if methods.get(params.method).wang_view else np.asarray(r_s, dtype=np.float64)
     w, _ = safe_normalize(view.v + offset)
     with np.errstate(over="ignore"):  # overflow to inf is clamped on the next lines
         spatial = np.clip(p_s * level, -COEFF_LIMIT, COEFF_LIMIT)[..., None] * view.P

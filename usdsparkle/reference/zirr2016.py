@@ -39,7 +39,7 @@ import numpy as np
 
 from ..params import SparkleParams
 from ..peers.footprint import surface_coords
-from ..peers.methods import DIRECTIONAL_LIGHT_KINDS
+from ..core.methods import DIRECTIONAL_LIGHT_KINDS
 from ..scene.types import LightData
 from .patches import PatchSet, delta_light_sum, patch_set
 from ..core.pcg import gaussian, pcg3d, unit24

@@ -19,7 +19,7 @@ import moderngl
 import numpy as np
 
 from ..params import SparkleParams
-from ..peers.methods import GLINT_METHODS
+from ..core import methods
 from ..scene.types import CameraData, LightData, MaterialData, MeshItem, Scene
 from .renderer import (DICTIONARY_UNIT, NOISE_UNIT, Renderer, UnwrittenUniformError, _write,
                        _written, sparkle_variant_fields, unwritten_uniforms)
@@ -150,13 +150,14 @@ def reference_points(params: SparkleParams, point: EvalPoint, P: np.ndarray, N: 
                   camera=_camera(point), meshes=[item], materials={"/M": material}, lights=[light])
     run = effective_params(scene, item, None)
     terms = np.zeros((len(P), 4))
-    if run.method in GLINT_METHODS:
+    method = methods.get(run.method)
+    if method.glint:
         from ..reference.glints import glint_radiance
         radiance = glint_radiance(scene.camera, width, height, np.eye(4), P, N, T, [light], run)
     else:
         radiance = sparkle_radiance(P, C, N, T, [light], run)
-    if run.method in ("multigrid", "wang2016", "hybrid"):
-        grid = run.replace(method="multigrid", quality="paper") if run.method == "hybrid" else run
+    if method.multigrid:
+        grid = run.replace(method=methods.PAPER.name, quality="paper") if method.glint else run
         V = C - P
         V /= np.linalg.norm(V, axis=-1, keepdims=True)
         terms[:, 0] = ward(N, T, np.broadcast_to(np.asarray(point.L, np.float64), P.shape), V,
@@ -257,11 +258,11 @@ def lobe_widths(params: SparkleParams) -> tuple[float, float | None]:
     roughness, a dictionary lobe), None for the multi-grid family."""
     from ..peers.dictionary import ALPHA_DICT, LOBE_SIGMA
     a = max(min(params.roughness_x, params.roughness_y), 1e-6)
-    if params.method in ("deliot2023", "hybrid"):
+    if params.method in (methods.DELIOT.name, methods.HYBRID.name):
         return a, params.deliot_microfacet_roughness
-    if params.method == "zirr2016":
+    if params.method == methods.ZIRR.name:
         return float(np.hypot(a, params.zirr_micro_roughness)), params.zirr_micro_roughness
-    if params.method == "chermain2020":
+    if params.method == methods.CHERMAIN.name:
         return np.inf, a * LOBE_SIGMA / ALPHA_DICT
     return a, None
 

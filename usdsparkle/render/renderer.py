@@ -24,9 +24,9 @@ from dataclasses import dataclass, field
 import moderngl
 import numpy as np
 
-from ..params import METHODS, SparkleParams
-from ..peers.methods import PURE_GLINT_METHODS
-from ..peers.uniforms import footprint_uniforms, glint_uniforms, hybrid_uniforms
+from ..params import SparkleParams
+from ..core import methods
+from ..peers.uniforms import footprint_uniforms, glint_uniforms
 from ..scene.light_reach import too_many_lights_message
 from ..scene.types import MaterialData, MeshItem, Scene
 from .camera import clip_range, projection, view_rotation
@@ -182,30 +182,32 @@ def effective_method(material: MaterialData | None, override: str | None) -> str
     """The sparkle method a draw uses: the material's, replaced by the override (which only
     applies to materials that have SparkleMaterialAPI)."""
     if material is None or material.sparkle is None:
-        return "none"
+        return methods.NONE.name
     return override if override is not None else material.sparkle.method
 
 
 def sparkle_variant_fields(params: SparkleParams, method: str) -> dict:
-    """The VariantKey fields a sparkle material contributes (wang2016: 1 grid, 1 seed)."""
-    if method == "none":
+    """The VariantKey fields a sparkle material contributes (the method's fixed counts, e.g.
+    wang2016's one grid and one seed, replace the authored ones)."""
+    spec = methods.get(method)
+    if not spec.sparkles:
         return {}
-    if method in PURE_GLINT_METHODS:  # no multi-grid code: only what the glint shader reads
+    if spec.pure_glint:  # no multi-grid code: only what the glint shader reads
         return dict(method=method, anisotropic=params.roughness_x != params.roughness_y)
-    single = method == "wang2016"
+    grid_count, seed_count = spec.drawn_layers(params.grid_count, params.seed_count)
     return dict(
         method=method,
         anisotropic=params.roughness_x != params.roughness_y,
         jitter=params.jitter != 0.0 and params.noise_density != 0.0,
-        grid_count=1 if single else params.grid_count,
-        seed_count=1 if single else params.seed_count,
+        grid_count=grid_count,
+        seed_count=seed_count,
         color_variation=params.color_variation > 0.0,
         fade=params.fade_distance > 0.0,
         space=params.space,
-        quality=params.quality if method == "multigrid" else "paper",
+        quality=params.quality if spec.qualities else "paper",
         stretch=params.grazing_stretch == "on",
-        wang_view=single,
-        unlit=single and params.wang_lighting == "unlit",
+        wang_view=spec.wang_view,
+        unlit=spec.wang_view and params.wang_lighting == "unlit",
     )
 
 
@@ -231,7 +233,7 @@ class Renderer:
             raise ValueError(f"bad render size {width}x{height} ssaa {ssaa}")
         if noise not in NOISE_MODES:
             raise ValueError(f"noise must be one of {NOISE_MODES}, got {noise!r}")
-        if method_override is not None and method_override not in METHODS:
+        if method_override is not None and method_override not in methods.names():
             raise ValueError(f"unknown sparkle method {method_override!r}")
         self.width, self.height, self.ssaa = int(width), int(height), int(ssaa)
         self.method_override = method_override
@@ -524,7 +526,7 @@ class Renderer:
             layout = self._primvar_inputs(item, material, values, warnings) if material else ()
             fed = tuple(name for name, _ in layout)
             method = effective_method(material, self.method_override)
-            sparkle = material.sparkle if method != "none" else None
+            sparkle = material.sparkle if methods.get(method).sparkles else None
             culled = cull_lights(lights, lo, hi, reaches)
             # many local lights: drawn per screen tile, the sphere group from the tile's cut
             tiled = (self.light_tiles and not self.uber and mtlx is None and sum(
@@ -953,8 +955,9 @@ class Renderer:
         if key.glints:
             for name, (value, dtype) in glint_uniforms(params).items():
                 _write(program, name, value, dtype)
-        if key.method == "hybrid":
-            for name, (value, dtype) in hybrid_uniforms(params).items():
+        extra = methods.get(key.method).uniforms
+        if extra is not None:
+            for name, (value, dtype) in methods.resolve(extra)(params).items():
                 _write(program, name, value, dtype)
         if key.quality in ("footprint", "filtered"):
             from ..core.footprint import fourier_table  # CPU table, like 1.3^z above

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import moderngl
 
-from ..peers.methods import GLINT_METHODS, MULTIGRID_METHODS
+from ..core import methods
 from ..resources import shaders_dir
 from .primvars import PRIMVAR_INPUTS, offsets, slot_count
 from .preprocess import ShaderCompileError, ShaderSource, preprocess, translate_log
@@ -40,7 +40,7 @@ class VariantKey:
     """Everything that selects a program. Fields irrelevant to a draw hold neutral values
     (e.g. a `none` draw has grid_count 0), so keys differ only by what the scene uses."""
 
-    method: str = "none"                          # a params.METHODS token
+    method: str = methods.NONE.name               # a registered method (core/methods.py)
     lights: tuple[int, int, int, int, int] = (0, 0, 0, 0, 0)  # per LIGHT_GROUPS
     textures: tuple[str, ...] = ()                # texture-fed inputs (normal: see normal_map)
     normal_map: bool = False
@@ -70,17 +70,17 @@ class VariantKey:
 
     @property
     def sparkle(self) -> bool:
-        return self.method != "none"
+        return methods.get(self.method).sparkles
 
     @property
     def multigrid(self) -> bool:
-        """Whether the multi-grid flake code (sparkle.glsl) runs: multigrid, wang2016, hybrid."""
-        return self.method in MULTIGRID_METHODS
+        """Whether the multi-grid flake code (sparkle.glsl) runs (the registry's `multigrid`)."""
+        return methods.get(self.method).multigrid
 
     @property
     def glints(self) -> bool:
         """Whether a glint (peer) method's code runs (docs/methods.md)."""
-        return self.method in GLINT_METHODS
+        return methods.get(self.method).glint
 
     @property
     def tangents(self) -> bool:
@@ -113,10 +113,8 @@ class VariantKey:
             "N_MERGED": 0 if self.uber else self.merged_lights,
             "SPARKLE_ONLY": int(self.sparkle_only and not self.uber),
             "WITH_GLINTS": int(self.glints),
-            "GLINT_DELIOT": int(self.method in ("deliot2023", "hybrid")),
-            "HYBRID": int(self.method == "hybrid"),
-            "GLINT_ZIRR": int(self.method == "zirr2016"),
-            "GLINT_CHERMAIN": int(self.method == "chermain2020"),
+            **{switch: int(switch in methods.get(self.method).shader_defines)
+               for switch in methods.shader_switches()},
         }
         for name in TEXTURE_INPUTS:
             used = name in self.textures or (name == "normal" and self.normal_map)
@@ -182,7 +180,7 @@ class VariantKey:
         """The key of the one uber program that can draw what this key describes."""
         # Glint methods keep their own block switches: one uber program per glint method.
         # Primvar-fed inputs read vertex attributes: the uber program keeps their layout.
-        method = self.method if self.glints else "none"
+        method = self.method if self.glints else methods.NONE.name
         return VariantKey(method=method, noise=self.noise, aovs=self.aovs, uber=True,
                           primvars=self.primvars, rest_positions=self.rest_positions)
 

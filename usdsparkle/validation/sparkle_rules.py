@@ -14,7 +14,7 @@ from pxr import Sdf, Usd, UsdShade, UsdValidation
 
 from ..material import has_sparkle
 from ..params import PARAMETERS, SPEC_BY_NAME, ParamSpec
-from ..peers.methods import PURE_GLINT_METHODS
+from ..core import methods
 from ..plugin import SCHEMA_NAME
 from .opinions import (api_schema_layer, attribute_layer, authored_times, authored_type_name,
                        declaring_layer, has_authored_default, prim_layer, time_value)
@@ -239,7 +239,13 @@ def check_input_ranges(prim: Usd.Prim, time_range: UsdValidation.ValidationTimeR
 
 
 def _method_draws_flakes(inputs: _Inputs, time: Usd.TimeCode) -> bool:
-    return inputs.value("method", time) != "none"
+    return _draws_sparkle(inputs.value("method", time))
+
+
+def _draws_sparkle(method: str) -> bool:
+    """Whether `method` draws a sparkle; an unknown token (reported by the range rule) counts
+    as one, so the other rules still look at the material."""
+    return method not in methods.names() or methods.get(method).sparkles
 
 
 def tau_of(scale: float, size: float) -> float:
@@ -300,13 +306,12 @@ def _zero_factor(name: str, what: str) -> tuple[tuple[str, ...], Callable[[dict]
 
 def drawn_flake_layers(method: str, seed_count: int, grid_count: int) -> tuple[int, int]:
     """(seeds, grid instances) of multi-grid flakes the renderer really draws for `method`:
-    wang2016 draws one seed on one instance whatever seedCount and gridCount say (as
-    usdsparkle.render.renderer.sparkle_variant_fields), the glint methods none."""
-    if method in PURE_GLINT_METHODS:
-        return 0, 0
-    if method == "wang2016":
-        return 1, 1
-    return seed_count, grid_count
+    the registry's fixed counts (wang2016 draws one seed on one instance whatever seedCount
+    and gridCount say), the glint methods none, as the renderer and the reference."""
+    if method not in methods.names():
+        return seed_count, grid_count
+    grids, seeds = methods.get(method).drawn_layers(grid_count, seed_count)
+    return seeds, grids
 
 
 def _tiny_flakes(values: dict) -> str | None:
@@ -358,7 +363,7 @@ def check_invisible(prim: Usd.Prim, time_range: UsdValidation.ValidationTimeRang
         needed = names + ("method",)
         for time in inputs.times(needed, time_range):
             values = inputs.valid_values(needed, time)
-            if values is None or values["method"] == "none":
+            if values is None or not _draws_sparkle(values["method"]):
                 continue
             reason = why(values)
             if reason is None:

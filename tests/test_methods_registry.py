@@ -1,0 +1,111 @@
+"""The method registry (usdsparkle/core/methods.py) is the one place a method is described: its
+names appear as string literals nowhere else in the library, the core loads neither pxr nor
+moderngl, and what the registry says is what the renderer, the reference and validation do."""
+from __future__ import annotations
+
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from usdsparkle.core import methods
+
+REPO = Path(__file__).resolve().parents[1]
+REGISTRY = REPO / "usdsparkle" / "core" / "methods.py"
+# "none" is also plain English in USD (subdivisionScheme "none", a colour of "none"), so only
+# the names of methods that draw a sparkle are held to the rule.
+NAMES = {m.name for m in methods.all_methods() if m.sparkles}
+
+
+def _literals(path: Path) -> list[tuple[int, str]]:
+    """(line, value) of every string constant equal to a method name (f-string parts too)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    return [(node.lineno, node.value) for node in ast.walk(tree)
+            if isinstance(node, ast.Constant) and isinstance(node.value, str)
+            and node.value in NAMES]
+
+
+def _library_files() -> list[Path]:
+    return sorted(list((REPO / "usdsparkle").rglob("*.py")) + list((REPO / "cli").rglob("*.py")))
+
+
+def test_method_names_are_literals_only_in_the_registry():
+    found = [f"{p.relative_to(REPO)}:{line}: {value!r}" for p in _library_files()
+             if p != REGISTRY for line, value in _literals(p)]
+    assert not found, ("a method name written out outside usdsparkle/core/methods.py: read it "
+                       "from the registry (methods.get(name), a record's fields):\n"
+                       + "\n".join(found))
+
+
+def test_the_literal_check_can_fail(tmp_path):
+    bad = tmp_path / "bad.py"
+    bad.write_text('if method == "wang2016":\n    pass\nlabel = f"x{1}"\n')
+    assert _literals(bad) == [(1, "wang2016")]
+    assert len(_literals(REGISTRY)) >= len(NAMES)
+
+
+@pytest.mark.parametrize("module", ["usdsparkle.core", "usdsparkle.core.methods",
+                                    "usdsparkle.core.footprint", "usdsparkle.core.metrics",
+                                    "usdsparkle.core.pcg", "usdsparkle.core.perlin",
+                                    "usdsparkle.stiff_cases"])
+def test_core_and_stiff_cases_load_neither_pxr_nor_moderngl(module):
+    code = (f"import sys, {module}; print(sorted({{m.split('.')[0] for m in sys.modules}} & "
+            "{'pxr', 'moderngl', 'glcontext'}))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]", f"{module} loads {out.stdout.strip()}"
+
+
+def test_the_schema_tokens_are_the_registry():
+    from usdsparkle.params import METHODS, SPEC_BY_NAME
+    assert METHODS == methods.names()
+    assert SPEC_BY_NAME["method"].tokens == methods.names()
+    text = (REPO / "schemas" / "schema.usda").read_text()
+    assert f"allowedTokens = [{', '.join(repr(n).replace(chr(39), chr(34)) for n in METHODS)}]" \
+        in text
+
+
+def test_every_method_record_points_at_what_exists():
+    shaders = REPO / "shaders"
+    for m in methods.all_methods():
+        if m.shader is not None:
+            assert (shaders / m.shader).is_file(), m
+            body = "".join(p.read_text() for p in shaders.glob("*.glsl"))
+            for switch in m.shader_defines:
+                assert f"#if {switch}" in body or f"&& {switch}" in body, (m.name, switch)
+        for target in (m.reference, m.uniforms):
+            if target is not None:
+                assert callable(methods.resolve(target)), (m.name, target)
+        assert not m.layers or m.multigrid, m.name
+
+
+def test_fixed_counts_agree_between_renderer_reference_and_validation():
+    """wang2016's one grid and one seed (the drift issue 12 found: validation counted
+    seedCount seeds) come from one record for all three."""
+    from usdsparkle.params import SparkleParams
+    from usdsparkle.reference.image import effective_params
+    from usdsparkle.scene.testscenes import sparkle_quad_scene
+    from usdsparkle.validation.sparkle_rules import drawn_flake_layers
+    from usdsparkle.render.renderer import sparkle_variant_fields
+
+    authored = SparkleParams(seed_count=5, grid_count=2)
+    for m in methods.all_methods():
+        fields = sparkle_variant_fields(authored, m.name)
+        seeds, grids = drawn_flake_layers(m.name, 5, 2)
+        if m.multigrid:
+            assert (fields["grid_count"], fields["seed_count"]) == (grids, seeds), m.name
+            scene = sparkle_quad_scene(authored.replace(method=m.name))
+            run = effective_params(scene, scene.meshes[0], None)
+            if not m.glint:
+                assert (run.grid_count, run.seed_count) == (grids, seeds), m.name
+        else:
+            assert (seeds, grids) == (0, 0)
+    assert drawn_flake_layers(methods.WANG.name, 5, 2) == (1, 1)
+
+
+def test_register_refuses_a_known_name():
+    with pytest.raises(ValueError, match="already registered"):
+        methods.register(methods.PAPER)
+    with pytest.raises(KeyError, match="known: multigrid"):
+        methods.get("nosuchmethod")
