@@ -31,7 +31,6 @@ LAYERS: dict[str, tuple[int, str]] = {
     "usdsparkle.scene": (2, "scene"),
     "usdsparkle.mtlx": (2, "scene"),
     "usdsparkle.rendersettings": (2, "scene"),
-    "usdsparkle.peers.methods": (3, "method data"),
     "usdsparkle.peers.dictionary": (3, "method data"),
     "usdsparkle.peers.footprint": (3, "method data"),
     "usdsparkle.peers.uniforms": (3, "method data"),
