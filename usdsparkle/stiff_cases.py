@@ -190,8 +190,8 @@ def _tau_tiny_lit(params: SparkleParams, reached: dict) -> float | None:
     eq 8 shrinks rho's view-tangent part by c = |Vdir.N| only, so dp must lie in an
     ellipsoid of volume (4/3) pi tau^(3/2) / c of its unit cell, at most that fraction of
     the evaluations (seeds x instances per sample). None for the glint methods (no tau)."""
-    from .peers.methods import GLINT_METHODS
-    if params.method in GLINT_METHODS:  # the hybrid's near parent is Deliot's glints
+    from .core import methods
+    if methods.get(params.method).glint:  # the hybrid's near parent is Deliot's glints
         return None
     per_eval = 4.0 / 3.0 * np.pi * params.tau ** 1.5 / max(reached.get("min_nv", 1.0), 1e-6)
     evaluations = reached.get("samples", 0.0) * params.seed_count * params.grid_count
