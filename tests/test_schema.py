@@ -17,11 +17,43 @@ def test_generated_files_match_schema_usda(tmp_path):
     pytest.importorskip("jinja2", reason="usdGenSchema needs jinja2 (in the [test] extras)")
     from usdsparkle.schema_gen import generate
     generate(tmp_path)
-    for name in ("generatedSchema.usda", "plugInfo.json"):
+    for name in ("schema.usda", "generatedSchema.usda", "plugInfo.json"):
         committed = (resources.schemas_dir() / name).read_text()
         fresh = (tmp_path / name).read_text()
         assert fresh == committed, (
             f"schemas/{name} is stale: run `python -m usdsparkle.schema_gen` and commit it")
+
+
+def test_schema_usda_is_written_from_the_parameter_table():
+    """One table: schemas/schema.usda is the text `schema_gen.schema_usda()` makes from
+    PARAMETERS (needs no jinja2, so it runs everywhere)."""
+    from usdsparkle.schema_gen import schema_usda
+    committed = (resources.schemas_dir() / "schema.usda").read_text()
+    assert schema_usda() == committed, (
+        "schemas/schema.usda disagrees with usdsparkle.params.PARAMETERS: run "
+        "`python -m usdsparkle.schema_gen` and commit the three files")
+
+
+def test_registered_schema_agrees_with_the_table_on_every_field():
+    """Type, fallback, allowed tokens and doc (with the valid range) of every input, as USD's
+    schema registry sees them."""
+    from pxr import Sdf
+    definition = Usd.SchemaRegistry().FindAppliedAPIPrimDefinition(SCHEMA_NAME)
+    # usdGenSchema keeps no docs in generatedSchema.usda: read them from schema.usda as USD does
+    layer = Sdf.Layer.FindOrOpen(str(resources.schemas_dir() / "schema.usda"))
+    for spec in PARAMETERS:
+        attr = definition.GetSchemaAttributeSpec(spec.attr_name)
+        assert str(attr.typeName) == spec.usd_type, spec.name
+        assert list(attr.allowedTokens or []) == list(spec.tokens), spec.name
+        generated = layer.GetAttributeAtPath(f"/{SCHEMA_NAME}.{spec.attr_name}")
+        assert generated.documentation == f"{spec.doc} Valid: {spec.range_text()}.", spec.name
+        fallback = definition.GetAttributeFallbackValue(spec.attr_name)
+        if spec.usd_type == "color3f":
+            assert tuple(fallback) == pytest.approx(spec.default), spec.name
+        elif spec.usd_type == "token":
+            assert fallback == spec.default, spec.name
+        else:
+            assert fallback == pytest.approx(spec.default, rel=1e-6), spec.name
 
 
 def test_schema_registered_on_import():

@@ -25,6 +25,16 @@ METHODS = methods.names()
 QUALITIES = ("paper", "footprint", "smoothlod", "filtered")
 
 
+# tau = size * scale^2 / TAU_DIVISOR (eq 10 with the size multiplier; paper: 75000).
+TAU_DIVISOR = 75000.0
+
+
+def tau_of(scale, size):
+    """Squared flake radius in grid-cell units (eq 10 with the size multiplier): the one formula
+    the renderer's uniform, the reference and validation share. Float overflow gives inf."""
+    return size * (scale * scale) / TAU_DIVISOR
+
+
 # The largest finite float32: float and color3f inputs are stored as 32-bit floats, so a
 # larger value would be written to the layer as inf.
 FLOAT32_MAX = 3.4028234663852886e38
@@ -43,6 +53,8 @@ class ParamSpec:
     exclusive_min: bool = False  # True: value must be strictly greater than minimum
     maximum: float | None = None  # inclusive upper bound
     tokens: tuple[str, ...] = ()
+    # what an out-of-range value does to the model (validate says it next to the fix)
+    consequence: str = "the model cannot use it"
 
     @property
     def attr_name(self) -> str:
@@ -101,58 +113,78 @@ PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec("scale", "scale", "float", 75.0,
               "Grid scale p_s (eq 4): flake density relative to the model, in flakes per metre "
               "at LOD level 1. Also sets the flake radius through tau = size * scale^2 / 75000.",
-              minimum=0.0, exclusive_min=True),
+              minimum=0.0, exclusive_min=True,
+              consequence="the grid scale p_s sets the flake density and tau: without a positive "
+              "scale there is no grid"),
     ParamSpec("viewInfluence", "view_influence", "float", 8.0,
               "View influence p_v (eq 4): how far the remapped view vector moves the grid, "
-              "so the sparkle pattern changes as the camera moves.", minimum=0.0),
+              "so the sparkle pattern changes as the camera moves.", minimum=0.0,
+              consequence="a negative view influence moves the grid against the view"),
     ParamSpec("jitter", "jitter", "float", 100.0,
               "Jitter amount p_n (eq 6): Perlin-noise offset of each cell's flake along (1,1,1). "
-              "0 turns the noise off (and leaves the noise code out of the shader).", minimum=0.0),
+              "0 turns the noise off (and leaves the noise code out of the shader).", minimum=0.0,
+              consequence="the model's jitter amount p_n is a non-negative noise amplitude"),
     ParamSpec("noiseDensity", "noise_density", "float", 7.5,
               "Noise density p_d (eq 7): frequency of the Perlin noise that jitters the cells.",
-              minimum=0.0),
+              minimum=0.0,
+              consequence="the model's noise density p_d is a non-negative frequency"),
     ParamSpec("roughnessX", "roughness_x", "float", 0.5,
               "Ward roughness a_x along the tangent (eq 11): width of the sparkle lobe.",
-              minimum=0.0, exclusive_min=True),
+              minimum=0.0, exclusive_min=True,
+              consequence="the Ward lobe divides by the roughness: 0 gives Inf/NaN radiance"),
     ParamSpec("roughnessY", "roughness_y", "float", 0.5,
-              "Ward roughness a_y along the bitangent (eq 11).", minimum=0.0, exclusive_min=True),
+              "Ward roughness a_y along the bitangent (eq 11).", minimum=0.0, exclusive_min=True,
+              consequence="the Ward lobe divides by the roughness: 0 gives Inf/NaN radiance"),
     ParamSpec("specular", "specular", "float", 0.045,
-              "Specular coefficient k_s of the Ward term (eq 11).", minimum=0.0),
+              "Specular coefficient k_s of the Ward term (eq 11).", minimum=0.0,
+              consequence="a negative specular coefficient gives negative radiance"),
     ParamSpec("peak", "peak", "float", 20.0,
-              "Peak flake intensity (eq 9: the paper's constant 20).", minimum=0.0),
+              "Peak flake intensity (eq 9: the paper's constant 20).", minimum=0.0,
+              consequence="a negative peak gives negative radiance"),
     ParamSpec("falloff", "falloff", "float", 1.0,
               "Exponent of the flake profile ((tau - delta)/tau)^falloff: 1 is the paper's cone, "
-              "larger values give sharper, pin-point flakes.", minimum=0.0, exclusive_min=True),
+              "larger values give sharper, pin-point flakes.", minimum=0.0, exclusive_min=True,
+              consequence="the flake profile ((tau - delta)/tau)^falloff needs a positive "
+              "exponent"),
     ParamSpec("size", "size", "float", 1.0,
               "Flake size multiplier: tau = size * scale^2 / 75000 (eq 10, paper: 1). "
-              "tau >= 1 makes every pixel sparkle.", minimum=0.0, exclusive_min=True),
+              "tau >= 1 makes every pixel sparkle.", minimum=0.0, exclusive_min=True,
+              consequence="tau = size * scale^2 / 75000 must be positive for any flake to exist"),
     ParamSpec("color", "color", "color3f", (1.0, 1.0, 1.0),
-              "Sparkle colour (linear RGB), multiplied with the flake intensity.", minimum=0.0),
+              "Sparkle colour (linear RGB), multiplied with the flake intensity.", minimum=0.0,
+              consequence="a negative colour gives negative radiance"),
     ParamSpec("intensity", "intensity", "float", 1.0,
-              "Overall multiplier of the sparkle radiance.", minimum=0.0),
+              "Overall multiplier of the sparkle radiance.", minimum=0.0,
+              consequence="a negative intensity gives negative radiance"),
     ParamSpec("seedCount", "seed_count", "int", 3,
               "Number of random seeds r_s summed (paper: 3). More seeds, denser flakes.",
-              minimum=1, maximum=16),
+              minimum=1, maximum=16,
+              consequence="the renderer sums 1 to 16 random seeds"),
     ParamSpec("gridCount", "grid_count", "int", 3,
               "Number of grid instances i summed, taken from {0, -1, +1} in that order (paper: 3).",
-              minimum=1, maximum=3),
+              minimum=1, maximum=3,
+              consequence="the renderer sums 1 to 3 grid instances"),
     ParamSpec("seed", "seed", "int", 0,
               "Material seed for the per-seed vectors r_s = pcg3d(seed, s, 0): two materials "
-              "with different seeds get different flake patterns.", minimum=0, maximum=2**31 - 1),
+              "with different seeds get different flake patterns.", minimum=0, maximum=2**31 - 1,
+              consequence="the seed feeds a 31-bit hash"),
     ParamSpec("colorVariation", "color_variation", "float", 0.0,
               "Per-flake colour variation in [0, 1]: each flake's colour is mixed towards a "
               "random hue by this amount (0: every flake has `color`, the paper).",
-              minimum=0.0, maximum=1.0),
+              minimum=0.0, maximum=1.0,
+              consequence="the variation mixes towards a random hue by a fraction in [0, 1]"),
     ParamSpec("fadeDistance", "fade_distance", "float", 0.0,
               "Distance fade in metres: flake brightness halves every fadeDistance metres from "
               "the camera, calming distant sparkle. 0 turns the fade off (the paper).",
-              minimum=0.0),
+              minimum=0.0,
+              consequence="a negative fade distance brightens flakes with distance"),
     ParamSpec("quality", "quality", "token", "footprint",
               "Quality mode of the multigrid method: paper (the paper's method exactly), "
               "footprint (grid instances whose cells fall below the pixel footprint blend to "
               "their expected value), smoothlod (neighbouring LOD levels blended, no popping) "
               "or filtered (both); footprint, the fallback, has the best error for its frame time "
-              "(docs/quality.md).", tokens=QUALITIES),
+              "(docs/quality.md).", tokens=QUALITIES,
+              consequence="the renderer implements only these multigrid quality modes"),
     ParamSpec("grazingStretch", "grazing_stretch", "token", "on",
               "Eq 8's grazing-angle stretch of the flakes along the view direction: on (the "
               "paper's reading) or off (the authors' HDRP code, where it is off by default).",
@@ -160,32 +192,45 @@ PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec("deliot:screenSpaceScale", "deliot_screen_space_scale", "float", 1.5,
               "deliot2023 and hybrid: screen-space glint scale s. Grid cells are about s/2 "
               "pixel footprints wide: larger values give larger, sparser glints.",
-              minimum=0.0, exclusive_min=True),
+              minimum=0.0, exclusive_min=True,
+              consequence="the Deliot grid cells are s/2 pixel footprints wide: s must be "
+              "positive"),
     ParamSpec("deliot:logMicrofacetDensity", "deliot_log_microfacet_density", "float", 10.0,
               "deliot2023 and hybrid: natural log of the microfacet density per square metre "
               "of surface. Low values give few, isolated glints; high values converge to the "
-              "smooth GGX lobe (roughnessX, roughnessY).", minimum=0.0, maximum=50.0),
+              "smooth GGX lobe (roughnessX, roughnessY).", minimum=0.0, maximum=50.0,
+              consequence="the Deliot per-cell log density is clamped to [0, 50] (the paper's "
+              "range)"),
     ParamSpec("deliot:microfacetRoughness", "deliot_microfacet_roughness", "float", 0.05,
               "deliot2023 and hybrid: microfacet roughness r_m, the slope-space size of one "
               "glint: small values give glints that flash over a small range of view and light "
-              "directions.", minimum=0.001, maximum=1.0),
+              "directions.", minimum=0.001, maximum=1.0,
+              consequence="the Deliot slope lattice divides by the microfacet roughness, a "
+              "probability factor in (0, 1]"),
     ParamSpec("deliot:densityRandomization", "deliot_density_randomization", "float", 2.0,
               "deliot2023 and hybrid: standard deviation of the per-cell log microfacet "
               "density, breaking up the regularity of the glint pattern.",
-              minimum=0.0, maximum=20.0),
+              minimum=0.0, maximum=20.0,
+              consequence="the spread of the Deliot log density is a non-negative standard "
+              "deviation"),
     ParamSpec("hybrid:transitionDistance", "hybrid_transition_distance", "float", 5.0,
               "hybrid: camera distance in metres where the Deliot glints (near) hand over to "
               "the multigrid flakes (far); the blend runs over one octave of distance, from "
-              "D/sqrt(2) to D*sqrt(2).", minimum=0.0, exclusive_min=True),
+              "D/sqrt(2) to D*sqrt(2).", minimum=0.0, exclusive_min=True,
+              consequence="the hybrid divides the camera distance by the transition distance"),
     ParamSpec("zirr:microRoughness", "zirr_micro_roughness", "float", 0.1,
               "zirr2016: Beckmann roughness of one microdetail (the small scale of the biscale "
               "NDF): the angular size of each glint. The details' orientations follow "
               "roughnessX, roughnessY; the glints converge to a Beckmann lobe of roughness "
-              "sqrt(roughness^2 + microRoughness^2).", minimum=0.001, maximum=1.0),
+              "sqrt(roughness^2 + microRoughness^2).", minimum=0.001, maximum=1.0,
+              consequence="the Zirr glint peak divides by the squared microdetail roughness, a "
+              "Beckmann roughness in (0, 1]"),
     ParamSpec("zirr:logMicrodetailDensity", "zirr_log_microdetail_density", "float", 11.0,
               "zirr2016: natural log of the microdetails per square metre of surface. Low "
               "values give few, isolated glints; high values converge to the smooth biscale "
-              "lobe.", minimum=0.0, maximum=50.0),
+              "lobe.", minimum=0.0, maximum=50.0,
+              consequence="the Zirr log microdetail density is a count per m^2 in the range [0, "
+              "50]"),
     ParamSpec("zirr:sizeVariation", "zirr_size_variation", "float", 0.0,
               "zirr2016: glint-size variation v, as the authors' code: each patch and "
               "half-vector bin scales its microdetail count by m = 1 + v g / sqrt(2) (g a "
@@ -200,27 +245,34 @@ PARAMETERS: tuple[ParamSpec, ...] = (
               "chermain2020: natural log of the microfacets per square metre of surface; it "
               "picks the level of the multiscale dictionary of 1D slope distributions. High "
               "values converge to the smooth Beckmann lobe (roughnessX, roughnessY).",
-              minimum=0.0, maximum=50.0),
+              minimum=0.0, maximum=50.0,
+              consequence="the Chermain log microfacet density is a count per m^2 in the range "
+              "[0, 50]"),
     ParamSpec("chermain:microfacetRelativeArea", "chermain_microfacet_relative_area", "float",
               1.0,
               "chermain2020: fraction of the surface cells that carry glinty microfacets; the "
               "others reflect nothing, so the mean is this fraction of the smooth lobe (the "
               "paper's choice). Small values give sparser glints on a darker surface.",
-              minimum=0.0, exclusive_min=True, maximum=1.0),
+              minimum=0.0, exclusive_min=True, maximum=1.0,
+              consequence="the Chermain relative area of the glinty cells is a fraction in (0, 1]"),
     ParamSpec("chermain:densityRandomization", "chermain_density_randomization", "float", 2.0,
               "chermain2020: standard deviation, in dictionary levels, of the per-cell "
               "randomisation of the microfacet count (the paper's zeta): it mixes cells of "
-              "sparse and dense glints.", minimum=0.0, maximum=20.0),
+              "sparse and dense glints.", minimum=0.0, maximum=20.0,
+              consequence="the spread of the Chermain dictionary level is a non-negative standard "
+              "deviation"),
     ParamSpec("wang:lighting", "wang_lighting", "token", "ward",
               "wang2016: ward (the 2025 paper's baseline: flakes times the Ward term of each "
               "light) or unlit (Wang & Bowles 2016: the sparkle is added whatever the lights, "
               "so it shows in shadow; color x intensity x I_total).", tokens=WANG_LIGHTINGS),
     ParamSpec("space", "space", "token", "object",
               "Sparkle space of the grid lookup: object (flakes stick to the moving prim, "
-              "precise far from the origin) or world (the paper's choice).", tokens=SPACES),
+              "precise far from the origin) or world (the paper's choice).", tokens=SPACES,
+              consequence="the renderer knows only these sparkle spaces"),
     ParamSpec("method", "method", "token", methods.PAPER.name,
               "Sparkle method: " + ", ".join(m.summary for m in methods.all_methods()[:-1])
-              + " or " + methods.all_methods()[-1].summary + ".", tokens=METHODS),
+              + " or " + methods.all_methods()[-1].summary + ".", tokens=METHODS,
+              consequence="the renderer implements only these methods"),
 )
 
 SPEC_BY_NAME: dict[str, ParamSpec] = {p.name: p for p in PARAMETERS}
@@ -277,7 +329,7 @@ class SparkleParams:
     @property
     def tau(self) -> float:
         """Squared flake radius in cell units (eq 10 with the size multiplier)."""
-        return self.size * (self.scale * self.scale) / 75000.0  # float overflow gives inf, not an error
+        return tau_of(self.scale, self.size)
 
     def replace(self, **changes: Any) -> "SparkleParams":
         """A copy with some fields changed (validated again)."""

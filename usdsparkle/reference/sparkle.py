@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..params import SparkleParams
+from ..params import SparkleParams, tau_of
 from ..core import methods, pcg
 from ..core.perlin import perlin3, texture_noise
 from .vec import as_vectors, dot, safe_normalize
@@ -171,7 +171,7 @@ def _flake(view: _View, r_s: np.ndarray, instance: int, params: SparkleParams, n
     # Eqs 9-10 with size, peak and falloff.
     delta = dot(rho, rho)
     with np.errstate(over="ignore"):
-        tau = np.float64(params.size) * p_s * p_s / 75000.0
+        tau = tau_of(p_s, np.float64(params.size))
     if np.isinf(tau):
         return np.full(delta.shape, np.float64(params.peak)), cell
     inside = delta < tau

@@ -13,7 +13,7 @@ from typing import Any, Callable
 from pxr import Sdf, Usd, UsdShade, UsdValidation
 
 from ..material import has_sparkle
-from ..params import PARAMETERS, SPEC_BY_NAME, ParamSpec
+from ..params import PARAMETERS, ParamSpec, SPEC_BY_NAME, TAU_DIVISOR, tau_of
 from ..core import methods
 from ..plugin import SCHEMA_NAME
 from .opinions import (api_schema_layer, attribute_layer, authored_times, authored_type_name,
@@ -27,57 +27,12 @@ INVISIBLE = rule_name("SparkleInvisible")
 ON_NON_MATERIAL = rule_name("SparkleOnNonMaterial")
 UNKNOWN_INPUT = rule_name("SparkleUnknownInput")
 
-TAU_DIVISOR = 75000.0  # tau = size * scale^2 / 75000 (eq 10)
 # "Nothing can sparkle": fewer than one sparkling pixel expected in a 4K UHD frame filled with
 # the material.
 FRAME_PIXELS = 3840 * 2160
 # A fade that dims flakes to 1/1000 within 10 cm of the camera hides them at any usable distance.
 MIN_FADE_DISTANCE = 0.01  # metres: 2^(-0.1 / 0.01) < 1e-3
 
-# What an out-of-range value does to the model, said in the message next to the fix.
-_RANGE_CONSEQUENCE = {
-    "scale": "the grid scale p_s sets the flake density and tau: without a positive scale "
-             "there is no grid",
-    "viewInfluence": "a negative view influence moves the grid against the view",
-    "jitter": "the model's jitter amount p_n is a non-negative noise amplitude",
-    "noiseDensity": "the model's noise density p_d is a non-negative frequency",
-    "roughnessX": "the Ward lobe divides by the roughness: 0 gives Inf/NaN radiance",
-    "roughnessY": "the Ward lobe divides by the roughness: 0 gives Inf/NaN radiance",
-    "specular": "a negative specular coefficient gives negative radiance",
-    "peak": "a negative peak gives negative radiance",
-    "falloff": "the flake profile ((tau - delta)/tau)^falloff needs a positive exponent",
-    "size": "tau = size * scale^2 / 75000 must be positive for any flake to exist",
-    "color": "a negative colour gives negative radiance",
-    "intensity": "a negative intensity gives negative radiance",
-    "seedCount": "the renderer sums 1 to 16 random seeds",
-    "gridCount": "the renderer sums 1 to 3 grid instances",
-    "seed": "the seed feeds a 31-bit hash",
-    "colorVariation": "the variation mixes towards a random hue by a fraction in [0, 1]",
-    "fadeDistance": "a negative fade distance brightens flakes with distance",
-    "space": "the renderer knows only these sparkle spaces",
-    "method": "the renderer implements only these methods",
-    "quality": "the renderer implements only these multigrid quality modes",
-    "deliot:screenSpaceScale": "the Deliot grid cells are s/2 pixel footprints wide: s must be "
-                               "positive",
-    "deliot:logMicrofacetDensity": "the Deliot per-cell log density is clamped to [0, 50] (the "
-                                   "paper's range)",
-    "deliot:microfacetRoughness": "the Deliot slope lattice divides by the microfacet "
-                                  "roughness, a probability factor in (0, 1]",
-    "deliot:densityRandomization": "the spread of the Deliot log density is a non-negative "
-                                   "standard deviation",
-    "hybrid:transitionDistance": "the hybrid divides the camera distance by the transition "
-                                 "distance",
-    "zirr:microRoughness": "the Zirr glint peak divides by the squared microdetail roughness, "
-                           "a Beckmann roughness in (0, 1]",
-    "zirr:logMicrodetailDensity": "the Zirr log microdetail density is a count per m^2 in the "
-                                  "range [0, 50]",
-    "chermain:logMicrofacetDensity": "the Chermain log microfacet density is a count per m^2 in "
-                                     "the range [0, 50]",
-    "chermain:microfacetRelativeArea": "the Chermain relative area of the glinty cells is a "
-                                       "fraction in (0, 1]",
-    "chermain:densityRandomization": "the spread of the Chermain dictionary level is a "
-                                     "non-negative standard deviation",
-}
 
 
 _ARTICLE = {"float": "a float", "int": "an int", "color3f": "a color3f", "token": "a token"}
@@ -227,8 +182,7 @@ def check_input_ranges(prim: Usd.Prim, time_range: UsdValidation.ValidationTimeR
             why = spec.check(value)
             if why is None:
                 continue
-            consequence = _RANGE_CONSEQUENCE.get(name, "the model cannot use it")
-            message = (f"{spec.name} {why}: {consequence}; the "
+            message = (f"{spec.name} {why}: {spec.consequence}; the "
                        f"renderer refuses the material (read_sparkle_params raises). Fix: "
                        f"author a value {spec.range_text()} (schema fallback "
                        f"{spec.default!r}).")
@@ -246,11 +200,6 @@ def _draws_sparkle(method: str) -> bool:
     """Whether `method` draws a sparkle; an unknown token (reported by the range rule) counts
     as one, so the other rules still look at the material."""
     return method not in methods.names() or methods.get(method).sparkles
-
-
-def tau_of(scale: float, size: float) -> float:
-    """Squared flake radius in grid-cell units (eq 10 with the size multiplier)."""
-    return size * scale * scale / TAU_DIVISOR
 
 
 def sparkle_fraction(tau: float, seed_count: int, instance_count: int) -> float:
