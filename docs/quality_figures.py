@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from usdsparkle.params import QUALITIES
-from usdsparkle.reference.image import reference_sparkle
+from usdsparkle.gl_reference import reference_sparkle
 from usdsparkle.render.imagefile import write_image
 from usdsparkle.render.renderer import Renderer
 from usdsparkle.scene.loader import load_scene

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from usdsparkle.reference.image import reference_sparkle
+from usdsparkle.gl_reference import reference_sparkle
 from usdsparkle.core.metrics import onoff_disagreement, relative_l1
 
 SAMPLES = Path(__file__).resolve().parents[1] / "samples"

@@ -10,7 +10,7 @@ from usdsparkle.params import SparkleParams
 from usdsparkle.peers import dictionary as dic
 from usdsparkle.reference.chermain2020 import (MAX_ANISOTROPY, MAX_CELLS, chermain_cells,
                                                footprint_axes, glint_ndf)
-from usdsparkle.reference.image import reference_sparkle
+from usdsparkle.gl_reference import reference_sparkle
 from usdsparkle.render import Renderer
 from usdsparkle.scene.testscenes import sparkle_quad_scene
 

@@ -92,7 +92,7 @@ def test_wang_pattern_moves_with_the_camera_as_theirs(dist):
 def test_wang_unlit_sparkles_in_shadow_and_ward_does_not(lighting):
     """With the only light below the surface, Wang & Bowles' unlit sparkle still shows (both
     backends, the same image); the 2025 paper's Ward-lit baseline is black."""
-    from usdsparkle.reference.image import reference_sparkle
+    from usdsparkle.gl_reference import reference_sparkle
     from usdsparkle.render.renderer import Renderer
     from usdsparkle.render.visibility import render_visibility
     from usdsparkle.stability import relative_l1
@@ -346,7 +346,7 @@ def test_zirr_size_variation_spreads_the_glints_and_the_dynamic_range_caps_them(
 def test_zirr_authors_preset_renders_alike_on_both_backends():
     from usdsparkle.params import SPEC_BY_NAME
     from usdsparkle.presets import preset_values
-    from usdsparkle.reference.image import reference_sparkle
+    from usdsparkle.gl_reference import reference_sparkle
     from usdsparkle.render.renderer import Renderer
     from usdsparkle.scene.testscenes import sparkle_quad_scene
     values = {SPEC_BY_NAME[k].field: v for k, v in preset_values("zirr2016-authors").items()}

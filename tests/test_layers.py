@@ -1,9 +1,9 @@
 """The layer contract: imports go one way, core <- schema <- scene <- method data <- {render,
 reference, validation} <- tools <- cli. A back edge fails here.
 
-The edges that break the contract today are listed in KNOWN_BACK_EDGES, each to be removed by
-issue #12; the list may only shrink: a new back edge fails, and so does an entry that no longer
-exists (delete it when you fix it). The import graph is read from the source with `ast`
+Issue #12 removed the last back edges (the reference takes sample points, and only the tools
+join the GL visibility pass to it, usdsparkle/gl_reference.py): KNOWN_BACK_EDGES is empty and
+must stay so. The import graph is read from the source with `ast`
 (imports inside functions count too: a lazy import is still a dependency)."""
 from __future__ import annotations
 
@@ -42,6 +42,7 @@ LAYERS: dict[str, tuple[int, str]] = {
     "usdsparkle.peers.measure": (5, "tools"),
     "usdsparkle.stiff_cases": (5, "tools"),
     "usdsparkle.stability": (5, "tools"),
+    "usdsparkle.gl_reference": (5, "tools"),
     "usdsparkle.bench": (5, "tools"),
     "usdsparkle.batch": (5, "tools"),
     "usdsparkle.farm": (5, "tools"),
@@ -54,15 +55,8 @@ LAYERS: dict[str, tuple[int, str]] = {
     "usdsparkle_cli": (6, "cli"),
 }
 
-# (importer module, imported module): today's back edges, each a #12 item.
-KNOWN_BACK_EDGES: set[tuple[str, str]] = {
-    # the reference runs the GL visibility pass itself (only the tools should join them)
-    ("usdsparkle.reference.image", "usdsparkle.render.visibility"),
-    # validate's RenderReadiness shares render's texture reader and variant limits; those
-    # checks belong below both (scene), so validation need not import the renderer
-    ("usdsparkle.validation.render_rules", "usdsparkle.render.textures"),
-    ("usdsparkle.validation.render_rules", "usdsparkle.render.variants"),
-}
+# (importer module, imported module) pairs allowed against the contract: none.
+KNOWN_BACK_EDGES: set[tuple[str, str]] = set()
 
 
 def _module_name(path: Path) -> str:
@@ -167,3 +161,11 @@ def test_stiff_cases_do_not_load_the_gl_stack():
             "print(sorted(m for m in sys.modules if m.split('.')[0] in ('moderngl', 'glcontext')))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]", out.stdout
+
+
+def test_every_import_names_a_module_that_exists():
+    """A lazy import inside a function of a module that was moved or removed fails only when
+    the function runs: catch it here for every import, however deep."""
+    missing = sorted((importer, target) for importer, targets in _graph().items()
+                     for target in targets if not _is_module(target))
+    assert not missing, f"imports of modules that do not exist: {missing}"

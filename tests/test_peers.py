@@ -15,7 +15,7 @@ from usdsparkle.peers.figure import compose
 from usdsparkle.peers.footprint import footprint, pixel_axes
 from usdsparkle.reference.deliot2023 import glint_factor, glint_vertices
 from usdsparkle.reference.glints import hybrid_near_weight
-from usdsparkle.reference.image import reference_sparkle
+from usdsparkle.gl_reference import reference_sparkle
 from usdsparkle.render import Renderer, VariantKey
 from usdsparkle.scene.testscenes import sparkle_quad_scene
 from usdsparkle.resources import shaders_dir

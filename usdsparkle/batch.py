@@ -218,7 +218,7 @@ def render_frame(job: RenderJob, stage_scene, renderer, time: float, path: str |
             frame = dataclasses.replace(
                 frame, camera=dataclasses.replace(frame.camera, pixel_aspect=job.pixel_aspect))
         if job.backend == "reference":
-            from .reference.image import reference_sparkle
+            from .gl_reference import reference_sparkle
             images = {"sparkle": reference_sparkle(
                 frame, job.width, job.height, job.ssaa, method_override=job.method,
                 noise="texture" if job.noise == "texture" else "perlin").astype(np.float32)}

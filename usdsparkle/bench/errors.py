@@ -17,7 +17,7 @@ from typing import Callable
 
 import numpy as np
 
-from ..reference.image import reference_sparkle
+from ..gl_reference import reference_sparkle
 from ..render.visibility import render_visibility
 from ..scene.types import Scene
 from ..core import methods as registry

@@ -14,7 +14,7 @@ from typing import Callable
 
 import numpy as np
 
-from ..reference.image import reference_sparkle
+from ..gl_reference import reference_sparkle
 from ..scene.types import Scene
 from .pool import RendererPool
 

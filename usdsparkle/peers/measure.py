@@ -46,7 +46,7 @@ def frame_times(lights: int, width: int, height: int, repeats: int,
 
 def hybrid_errors(width: int, height: int, ssaa: int, repeats: int) -> list[tuple]:
     """[(object, method, ms, err vs deliot ref, err vs multigrid ref)] for plane and sphere."""
-    from ..reference.image import reference_sparkle
+    from ..gl_reference import reference_sparkle
     from ..render import Renderer
     from ..scene.loader import load_scene
     rows = []

@@ -1,7 +1,7 @@
-"""Float64 reference images of the sparkle AOV, at the GL renderer's sample positions.
+"""Float64 reference images of the sparkle AOV, at given sample points.
 
-The GL visibility pass says only *which* triangle each sample sees (mesh item, instance,
-triangle). Everything else is rebuilt here in float64 from the scene arrays: the sample's
+The sample points say only *which* triangle each sample sees (mesh item, instance, triangle;
+the GL visibility pass makes them, joined to this module only by usdsparkle/gl_reference.py). Everything else is rebuilt here in float64 from the scene arrays: the sample's
 camera ray through the centre of its cell of the (W*ssaa x H*ssaa) sample grid, its exact
 intersection with that triangle (Moller-Trumbore), the interpolated normal and tangent, and the
 sparkle radiance of `radiance.sparkle_radiance`. So the reference and the GL image are
@@ -168,21 +168,21 @@ def sample_geometry(scene: Scene, visibility: dict[str, np.ndarray], item_index:
                           normal_length=normal_length, triangle=visibility["triangle"][rows, cols])
 
 
-def reference_sparkle(scene: Scene, width: int, height: int, ssaa: int = 1, *,
-                      method_override: str | None = None, noise: str = "perlin",
-                      visibility: dict[str, np.ndarray] | None = None,
-                      per_sample: bool = False, seed_vectors: np.ndarray | None = None,
-                      params_override: SparkleParams | None = None) -> np.ndarray:
-    """The sparkle AOV (H, W, 3) float64 at the GL renderer's sample positions.
+def sparkle_at_samples(scene: Scene, visibility: dict[str, np.ndarray], width: int,
+                       height: int, ssaa: int = 1, *, method_override: str | None = None,
+                       noise: str = "perlin", per_sample: bool = False,
+                       seed_vectors: np.ndarray | None = None,
+                       params_override: SparkleParams | None = None) -> np.ndarray:
+    """The sparkle AOV (H, W, 3) float64 at the given sample points.
 
-    `visibility` is `usdsparkle.render.visibility.render_visibility(scene, width, height,
-    ssaa)`; it is rendered here when not given. `per_sample=True` returns the (H*ssaa,
-    W*ssaa, 3) samples before the box filter. `seed_vectors` and `params_override` replace
-    every sparkle material's r_s and params (tests use them to show what a bug would cost).
+    `visibility` holds, per sample of the (W*ssaa x H*ssaa) grid, the mesh item, instance and
+    triangle it sees and the rasteriser's barycentrics (arrays "item", "instance",
+    "triangle", "barycentrics"; the GL pass `usdsparkle.render.visibility` makes them, and
+    `usdsparkle.gl_reference.reference_sparkle` joins the two). `per_sample=True` returns the
+    (H*ssaa, W*ssaa, 3) samples before the box filter. `seed_vectors` and `params_override`
+    replace every sparkle material's r_s and params (tests use them to show what a bug would
+    cost).
     """
-    if visibility is None:
-        from ..render.visibility import render_visibility
-        visibility = render_visibility(scene, width, height, ssaa)
     sh, sw = visibility["item"].shape
     if (sh, sw) != (height * ssaa, width * ssaa):
         raise ValueError(f"visibility buffer is {sw}x{sh}, expected "

@@ -19,7 +19,8 @@ import moderngl
 import numpy as np
 import OpenImageIO as oiio
 
-from ..scene.images import open_texture
+from ..scene.images import (open_texture, texture_read_problem,  # noqa: F401 (the renderer's words)
+                            texture_without_uvs_message, unreadable_texture_message)
 from ..scene.types import TextureRef
 
 GL_SRGB8_ALPHA8 = 0x8C43
@@ -54,30 +55,6 @@ def _expand_rgba(pixels: np.ndarray) -> np.ndarray:
         alpha = np.full((h, w, 1), 255 if pixels.dtype == np.uint8 else 1, pixels.dtype)
         return np.concatenate([pixels, alpha], axis=2)
     return pixels[..., :4]
-
-
-def unreadable_texture_message(material_path: str, input_name: str, why) -> str:
-    """The words the renderer warns with when a texture cannot be read, and validate reports."""
-    return f"{material_path}: {input_name} texture unreadable ({why}); using its fallback"
-
-
-def texture_without_uvs_message(prim_path: str, input_name: str) -> str:
-    """The words the renderer warns with when a mesh has no texture coordinates for a texture
-    its material reads (the texture is ignored), and validate reports."""
-    return f"{prim_path}: no primvars:st, texture for {input_name} ignored"
-
-
-def texture_read_problem(path: str) -> str | None:
-    """Why OpenImageIO cannot read the pixels of `path` as load_texture does (None when it
-    can); for validate, which has no GL context to upload to."""
-    buf = oiio.ImageBuf(path)
-    if buf.has_error:
-        return f"{path}: {buf.geterror()}"
-    eight_bit = buf.spec().format.basetype in (oiio.UINT8, oiio.INT8)
-    pixels = buf.get_pixels(oiio.UINT8 if eight_bit else oiio.FLOAT)
-    if pixels is None or buf.has_error:
-        return f"{path}: {buf.geterror() or 'no pixels'}"
-    return None
 
 
 def load_texture(ctx: moderngl.Context, path: str, color_space: str) -> GpuTexture:

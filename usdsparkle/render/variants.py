@@ -22,12 +22,10 @@ import moderngl
 
 from ..core import methods
 from ..resources import shaders_dir
+from ..scene.images import TEXTURE_INPUTS
 from .primvars import PRIMVAR_INPUTS, offsets, slot_count
 from .preprocess import ShaderCompileError, ShaderSource, preprocess, translate_log
 
-# UsdPreviewSurface inputs a UsdUVTexture may feed, in shader slot order (textures.glsl).
-TEXTURE_INPUTS = ("diffuseColor", "emissiveColor", "specularColor", "roughness", "metallic",
-                  "clearcoat", "clearcoatRoughness", "opacity", "occlusion", "normal")
 # Light groups of the shader, in array order; "point" shares the sphere formula.
 LIGHT_GROUPS = ("sphere", "distant", "rect", "disk", "dome")
 UBER_LIGHT_SLOTS = 256 # per-kind counts are uniforms in the uber shader, up to this many lights

@@ -124,9 +124,8 @@ def _locate(stage: Usd.Stage, head: str | None, text: str) -> tuple[str | None, 
 def _texture_problems(frame, read_problems: dict[str, str | None]) -> list[str]:
     """What the renderer says of the frame's textures: unreadable files (read with its
     reader), and textures of a mesh without texture coordinates (ignored), in its words."""
-    from ..render.textures import (texture_read_problem, texture_without_uvs_message,
-                                   unreadable_texture_message)
-    from ..render.variants import TEXTURE_INPUTS
+    from ..scene.images import (TEXTURE_INPUTS, texture_read_problem,
+                                texture_without_uvs_message, unreadable_texture_message)
     found = []
     for path, material in frame.materials.items():
         if material.mtlx_shader is not None:
