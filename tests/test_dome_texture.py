@@ -278,8 +278,8 @@ def test_sparkle_under_a_textured_dome_matches_the_reference(renderer, tmp_path)
     far off (the check can fail)."""
     import dataclasses
 
-    from usdsparkle.metrics import onoff_disagreement
-    from usdsparkle.reference.image import reference_sparkle
+    from usdsparkle.core.metrics import onoff_disagreement
+    from usdsparkle.gl_reference import reference_sparkle
     from usdsparkle.render.visibility import render_visibility
     d = env.latlong_directions(32, 64)
     image = spot_image((0.5, 0.4, 0.77), radiance=30.0) + np.repeat(
