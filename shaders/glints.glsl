@@ -1,6 +1,7 @@
 // Glint (peer) methods of docs/methods.md: the per-pixel setup before the light loops and the
 // per-light term. Block switches: GLINT_DELIOT (deliot2023, hybrid), HYBRID (hybrid),
-// GLINT_ZIRR (zirr2016), GLINT_CHERMAIN (chermain2020).
+// GLINT_ZIRR (zirr2016), GLINT_CHERMAIN (chermain2020), GLINT_METHOD (a registered method's
+// own file METHOD_FILE, docs/adding-a-method.md: MethodPixel, methodSetup, methodLight).
 // Light kinds: GLINT_LIGHT_POINT (sphere/point and distant lights: delta directions),
 // GLINT_LIGHT_AREA (rect, disk: from their centre); domes are not passed. Deliot takes point
 // lights only (the paper's restriction; under the hybrid the multi-grid term takes the others:
@@ -20,6 +21,9 @@
 #endif
 #if GLINT_CHERMAIN
 #include "chermain2020.glsl"
+#endif
+#if GLINT_METHOD
+#include METHOD_FILE
 #endif
 
 #define GLINT_LIGHT_POINT 0
@@ -43,6 +47,9 @@ struct GlintPixel {
 #endif
 #if GLINT_CHERMAIN
     ChermainPixel chermain;
+#endif
+#if GLINT_METHOD
+    MethodPixel method;
 #endif
     float nearWeight;              // weight of the glint term (1 - the hybrid's far weight)
 #if HYBRID
@@ -90,7 +97,7 @@ GlintPixel glintSetup(vec3 Pobj, vec3 Nobj, vec3 relObj, vec3 relWorld, float di
         gp.deliot = deliotSetup(st, dsx, dsy);
     }
 #endif
-#if GLINT_ZIRR || GLINT_CHERMAIN
+#if GLINT_ZIRR || GLINT_CHERMAIN || GLINT_METHOD
     vec3 dPx, dPy;
     pixelFootprint(relObj, Nobj, relWorld, ortho, dPx, dPy);
     vec2 st, dsx, dsy;
@@ -100,6 +107,9 @@ GlintPixel glintSetup(vec3 Pobj, vec3 Nobj, vec3 relObj, vec3 relWorld, float di
 #endif
 #if GLINT_CHERMAIN
     gp.chermain = chermainSetup(st, dsx, dsy);
+#endif
+#if GLINT_METHOD
+    gp.method = methodSetup(st, dsx, dsy);
 #endif
 #endif
     return gp;
@@ -116,6 +126,9 @@ vec3 glintLight(GlintPixel gp, vec3 N, vec3 T, vec3 B, vec3 V, vec3 L, vec3 E, i
 #endif
 #if GLINT_CHERMAIN
     return chermainLight(gp.chermain, N, T, B, V, L) * E;
+#endif
+#if GLINT_METHOD
+    return methodLight(gp.method, N, T, B, V, L) * E;
 #endif
     return vec3(0.0);
 }

@@ -9,7 +9,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Callable
 
 from .core import methods
 
@@ -53,8 +53,14 @@ class ParamSpec:
     exclusive_min: bool = False  # True: value must be strictly greater than minimum
     maximum: float | None = None  # inclusive upper bound
     tokens: tuple[str, ...] = ()
+    # tokens known only at run time (the method registry, which a plug-in may extend)
+    tokens_of: Callable[[], tuple[str, ...]] | None = None
     # what an out-of-range value does to the model (validate says it next to the fix)
     consequence: str = "the model cannot use it"
+
+    @property
+    def allowed_tokens(self) -> tuple[str, ...]:
+        return self.tokens_of() if self.tokens_of is not None else self.tokens
 
     @property
     def attr_name(self) -> str:
@@ -63,7 +69,7 @@ class ParamSpec:
     def range_text(self) -> str:
         """Human-readable valid range, used in error messages."""
         if self.tokens:
-            return "one of " + ", ".join(self.tokens)
+            return "one of " + ", ".join(self.allowed_tokens)
         parts = []
         if self.minimum is not None:
             parts.append(("> " if self.exclusive_min else ">= ") + _fmt(self.minimum))
@@ -74,7 +80,8 @@ class ParamSpec:
     def check(self, value: Any) -> str | None:
         """Return why `value` is invalid for this input, or None when it is valid."""
         if self.usd_type == "token":
-            return None if value in self.tokens else f"must be {self.range_text()}, got {value!r}"
+            return (None if value in self.allowed_tokens
+                    else f"must be {self.range_text()}, got {value!r}")
         comps = value if self.usd_type == "color3f" else (value,)
         if self.usd_type == "color3f" and len(comps) != 3:
             return f"must have 3 components, got {len(comps)}"
@@ -272,6 +279,7 @@ PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec("method", "method", "token", methods.PAPER.name,
               "Sparkle method: " + ", ".join(m.summary for m in methods.all_methods()[:-1])
               + " or " + methods.all_methods()[-1].summary + ".", tokens=METHODS,
+              tokens_of=methods.names,
               consequence="the renderer implements only these methods"),
 )
 

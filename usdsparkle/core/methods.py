@@ -27,6 +27,9 @@ POINT_LIGHT_KINDS = ("point", "sphere", "distant")
 # seeing a uniform environment average out to the smooth lobe.
 DIRECTIONAL_LIGHT_KINDS = POINT_LIGHT_KINDS + ("rect", "disk")
 ALL_LIGHT_KINDS = DIRECTIONAL_LIGHT_KINDS + ("dome",)
+# The block switch of the generic method slot of shaders/glints.glsl: a method whose record
+# turns it on has its `shader` file included there (docs/adding-a-method.md).
+METHOD_SLOT = "GLINT_METHOD"
 
 
 @dataclass(frozen=True)

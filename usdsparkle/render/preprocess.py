@@ -21,6 +21,9 @@ from pathlib import Path
 LINE_STRIDE = 100000  # a shader file never has this many lines
 
 _INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"\s*$')
+# `#include NAME` where the define NAME holds a quoted file name (a registered method's shader)
+_INCLUDE_MACRO = re.compile(r'^\s*#\s*include\s+([A-Za-z_]\w*)\s*$')
+_STRING = re.compile(r'^"([^"]+)"$')
 _DIRECTIVE = re.compile(r"^\s*#\s*(if|ifdef|ifndef|elif|else|endif|define|undef|version)\b(.*)$")
 _OBJECT_DEFINE = re.compile(r"^\s*([A-Za-z_]\w*)(?:\s+(.*?))?\s*$")
 
@@ -85,12 +88,14 @@ def preprocess(entry: str, defines: dict[str, object], search_dir: Path,
 
     `defines` are emitted as `#define NAME VALUE` lines after `#version` and seed the
     conditional evaluation; `#define`s inside files are seen too. Each file is included once.
+    A define whose value is a quoted file name is not emitted (GLSL has no strings): it names
+    a file for `#include NAME`, relative to `search_dir` or absolute.
     """
     search_dir = Path(search_dir)
     files = ["<defines>"]
     macros: dict[str, str] = {k: str(v) for k, v in defines.items()}
     out = [f"#version {version}"]
-    out += [f"#define {k} {v}" for k, v in macros.items()]
+    out += [f"#define {k} {v}" for k, v in macros.items() if not _STRING.match(v)]
     included: set[Path] = set()
 
     def emit_file(name: str, where: str) -> None:
@@ -161,6 +166,13 @@ def preprocess(entry: str, defines: dict[str, object], search_dir: Path,
                 out.append(line)
             elif (im := _INCLUDE.match(line)) is not None:
                 emit_file(im.group(1), here)
+                resync(lineno + 1)
+            elif (im := _INCLUDE_MACRO.match(line)) is not None:
+                named = _STRING.match(macros.get(im.group(1), ""))
+                if named is None:
+                    raise ShaderSourceError(f"{here}: #include {im.group(1)} needs a define "
+                                            "holding a quoted file name")
+                emit_file(named.group(1), here)
                 resync(lineno + 1)
             else:
                 out.append(line)

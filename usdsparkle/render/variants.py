@@ -114,6 +114,9 @@ class VariantKey:
             **{switch: int(switch in methods.get(self.method).shader_defines)
                for switch in methods.shader_switches()},
         }
+        spec = methods.get(self.method)
+        if methods.METHOD_SLOT in spec.shader_defines:  # a registered method's own file
+            d["METHOD_FILE"] = f'"{spec.shader}"'  # a string: #include only, not emitted
         for name in TEXTURE_INPUTS:
             used = name in self.textures or (name == "normal" and self.normal_map)
             d[f"WITH_TEX_{name.upper()}"] = int(self.uber or used)

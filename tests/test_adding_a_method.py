@@ -1,0 +1,95 @@
+"""docs/adding-a-method.md, done from this file: a toy method is registered (a record, its
+shader file tests/toy_method.glsl and its reference `toy_radiance` below), rendered by the GL
+renderer and by the float64 reference, and the two agree. Nothing in the library names it."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from usdsparkle.core import methods
+from usdsparkle.core.methods import DIRECTIONAL_LIGHT_KINDS
+from usdsparkle.core.pcg import pcg3d
+from usdsparkle.gl_reference import reference_sparkle
+from usdsparkle.params import SparkleParams
+from usdsparkle.peers.footprint import surface_coords
+from usdsparkle.reference.lights import light_irradiance
+from usdsparkle.reference.vec import dot
+from usdsparkle.scene.testscenes import sparkle_quad_scene
+
+SIZE = 48
+TOY_CELLS = 12.0  # cells per metre
+SHADER = Path(__file__).resolve().parent / "toy_method.glsl"
+
+
+def toy_uniforms(params: SparkleParams) -> dict[str, tuple]:
+    """The toy's own uniforms (the registry's `uniforms` function)."""
+    return {"u_toyCells": (TOY_CELLS, "f4")}
+
+
+def toy_radiance(P_obj, N_obj, dPx, dPy, P, C, N, T, lights, params) -> np.ndarray:
+    """The toy's float64 reference (the registry's `reference` function): colour x intensity
+    x sum over lights of E max(N.L, 0) in the lit cells."""
+    st, _, _ = surface_coords(P_obj, N_obj, dPx, dPy)
+    cell = np.floor(st * TOY_CELLS).astype(np.int64)
+    keys = np.stack([cell[:, 0], cell[:, 1], np.full(len(cell), 7)], axis=-1)
+    on = (pcg3d(keys)[:, 0] & 1).astype(np.float64)
+    out = np.zeros(P.shape)
+    for light in lights:
+        if light.kind in DIRECTIONAL_LIGHT_KINDS:
+            E, L = light_irradiance(light, P, N=N)
+            out += (on * np.maximum(dot(N, L), 0.0))[:, None] * E
+    return np.asarray(params.color, np.float64) * float(params.intensity) * out
+
+
+TOY = methods.Method(
+    "toycells", "toycells (a test's toy: hashed lit cells)", shader=str(SHADER),
+    shader_defines=(methods.METHOD_SLOT,), light_kinds=DIRECTIONAL_LIGHT_KINDS,
+    reference=f"{__name__}:toy_radiance", uniforms=f"{__name__}:toy_uniforms")
+
+
+@pytest.fixture
+def toy():
+    methods.register(TOY)
+    try:
+        yield TOY
+    finally:
+        methods.unregister(TOY.name)
+
+
+def _rel_l1(a, b):
+    return float(np.abs(a - b).sum() / max(np.abs(b).sum(), 1e-12))
+
+
+@pytest.mark.gl
+def test_a_method_registered_from_a_test_file_renders_on_gl_and_the_reference(toy):
+    from usdsparkle.render import Renderer
+
+    scene = sparkle_quad_scene(SparkleParams(method=toy.name, color=(1.0, 0.8, 0.6)))
+    renderer = Renderer(SIZE, SIZE)
+    try:
+        gl = renderer.render(scene, aovs=("beauty", "sparkle"))
+        key = renderer.stats.variant_keys[0]
+        source = renderer.programs.get(key).fragment.text
+    finally:
+        renderer.release()
+    ref = reference_sparkle(scene, SIZE, SIZE)
+    assert key.method == toy.name and "methodSetup" in source and "u_toyCells" in source
+    lit = ref.max(axis=-1) > 0
+    assert 0.2 < lit.mean() < 0.8  # about half the cells are lit: a pattern, not a sheen
+    assert np.isfinite(gl["sparkle"]).all()
+    assert _rel_l1(gl["sparkle"], ref) < 1e-4, _rel_l1(gl["sparkle"], ref)
+    # the comparison can fail: the same pattern moved by three pixels disagrees
+    assert _rel_l1(gl["sparkle"], np.roll(ref, 3, axis=1)) > 0.1
+
+
+def test_the_registry_is_back_to_its_methods_after_the_toy(toy):
+    assert toy.name in methods.names()
+    assert SparkleParams(method=toy.name).method == toy.name
+
+
+def test_an_unregistered_method_is_refused():
+    assert TOY.name not in methods.names()
+    with pytest.raises(ValueError, match="method"):
+        SparkleParams(method=TOY.name)
