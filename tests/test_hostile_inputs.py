@@ -231,13 +231,12 @@ def test_crash_inside_a_rule_is_an_internal_error_and_the_run_goes_on(cli_runner
     import xml.etree.ElementTree as ET
 
     from usdsparkle.validation import rules as rules_module
-    from usdsparkle.validation import runner
 
     def crash(prim, time_range):
         raise KeyError("quality")
     broken = tuple(dataclasses.replace(r, function=crash) if r.short_name == "SparkleInputRange"
                    else r for r in rules_module.RULES)
-    monkeypatch.setattr(runner, "RULES", broken)
+    monkeypatch.setattr(rules_module, "RULES", broken)  # the registered validators run these
     report = tmp_path / "report.xml"
     scenes = [corpus[1]["clean/base"], corpus[1]["bad/sparkle_misspelled_input"]]
     result = invoke(cli_runner, "validate", "--format", "junit", "-o", report, *scenes)

@@ -12,14 +12,14 @@ import re
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterable, Sequence
+from typing import Sequence
 
-from pxr import Sdf, Tf, Usd, UsdGeom, UsdValidation
+from pxr import Sdf, Tf, Usd, UsdValidation
 
-from ..material import has_sparkle
 from .opinions import full_time_range
 from .problems import ERROR, INFO, WARNING, Problem
-from .rules import READABLE_LAYER, RULES, Rule
+from .registration import INTERNAL_ERROR, collecting, internal_error, register_validators
+from .rules import READABLE_LAYER, RULES
 from .usd_rules import to_problem, usd_validators
 
 USD_EXTENSIONS = (".usd", ".usda", ".usdc", ".usdz")
@@ -110,55 +110,52 @@ def open_stage(path: Path) -> tuple[Usd.Stage | None, Problem | None]:
     return stage, None
 
 
-def _prim_rules(prim: Usd.Prim) -> Iterable[Rule]:
-    sparkle = has_sparkle(prim)
-    gprim = prim.IsA(UsdGeom.Gprim)
-    for rule in RULES:
-        if rule.kind != "prim":
-            continue
-        if (sparkle and "UsdSparkleSparkleMaterialAPI" in rule.schema_types) or \
-                (gprim and "UsdGeomGprim" in rule.schema_types):
-            yield rule
+def _contexts() -> dict[str, UsdValidation.ValidationContext]:
+    """Validation contexts of our registered validators: all of them, the prim ones, the
+    stage ones (the same validators any other UsdValidation host gets by name)."""
+    global _CONTEXTS
+    if _CONTEXTS is None:
+        register_validators()
+        registry = UsdValidation.ValidationRegistry()
+
+        def context(rules):
+            validators = registry.GetOrLoadValidatorsByName([rule.name for rule in rules])
+            found = {v.GetMetadata().name for v in validators}
+            missing = [rule.name for rule in rules if rule.name not in found]
+            if missing:  # a rule plugInfo.json does not declare would silently not run
+                raise RuntimeError(f"validators not registered with USD: {missing} (declare "
+                                   "them in usdsparkle/validation/plugInfo.json)")
+            return UsdValidation.ValidationContext(validators)
+        _CONTEXTS = {"all": context(RULES),
+                     "prim": context([r for r in RULES if r.kind == "prim"]),
+                     "stage": context([r for r in RULES if r.kind == "stage"])}
+    return _CONTEXTS
 
 
-INTERNAL_ERROR = "usdsparkle.validation:InternalError"
-
-
-def internal_error(what: str, exc: BaseException, prim: str | None = None) -> Problem:
-    """A crash inside usdsparkle's own checking, reported as a problem of the file (so the
-    run goes on and the report is still written) instead of a traceback."""
-    return Problem(INTERNAL_ERROR, ERROR,
-                   f"internal error in {what}: {type(exc).__name__}: {exc}. This is a bug in "
-                   f"usdsparkle, not necessarily in the file; the other rules still ran. "
-                   f"Please report it with the file.", prim)
-
-
-def _run_rule(rule: Rule, target, time_range, where: str | None) -> list[Problem]:
-    try:
-        return list(rule.function(target, time_range))
-    except Tf.ErrorException as exc:
-        return [Problem(rule.name, ERROR, f"could not be checked: USD failed to read the data "
-                        f"({_tf_message(exc)}). The file may be corrupt.", where)]
-    except Exception as exc:  # noqa: BLE001 - one rule's crash must not end the run
-        return [internal_error(rule.name, exc, where)]
+_CONTEXTS: dict | None = None
 
 
 def sparkle_problems(stage: Usd.Stage,
                      time_range: UsdValidation.ValidationTimeRange | None = None,
                      root: Usd.Prim | None = None) -> list[Problem]:
-    """Every problem our rules find on `stage` (prims inside instances included); with
-    `root`, the prim rules run on its subtree only (the stage rules still see the stage)."""
+    """Every problem our rules find on `stage` (prims inside instances included), run through
+    `UsdValidation.ValidationContext` as usdchecker runs its validators; with `root`, the
+    prim rules run on its subtree only (the stage rules still see the stage)."""
     time_range = time_range or full_time_range()
-    problems: list[Problem] = []
     predicate = Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)
-    prims = Usd.PrimRange(root, predicate) if root is not None else stage.Traverse(predicate)
-    for prim in prims:
-        for rule in _prim_rules(prim):
-            problems.extend(_run_rule(rule, prim, time_range, str(prim.GetPath())))
-    for rule in RULES:
-        if rule.kind == "stage":
-            problems.extend(_run_rule(rule, stage, time_range, None))
-    return _merge_instances(stage, problems)
+    contexts = _contexts()
+    with collecting() as collected:
+        if root is None:
+            errors = list(contexts["all"].Validate(stage, predicate, time_range))
+        else:
+            errors = (list(contexts["prim"].Validate(list(Usd.PrimRange(root, predicate)),
+                                                     time_range))
+                      + list(contexts["stage"].Validate(stage, predicate, time_range)))
+        problems = [collected.take(error) or to_problem(stage, error) for error in errors
+                    if not error.HasNoError()]
+    # the context runs validators in parallel: order as a serial traversal would not matter,
+    # but which instance of a prototype is named must not depend on the threads
+    return _merge_instances(stage, sorted(problems, key=_sort_key))
 
 
 def _merge_instances(stage: Usd.Stage, problems: list[Problem]) -> list[Problem]:
