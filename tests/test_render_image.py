@@ -12,7 +12,8 @@ import pytest
 from imagecompare import assert_images_close, compare_images
 from usdsparkle.params import SparkleParams
 from usdsparkle.render import Renderer, render_visibility
-from usdsparkle.render.noise_texture import PERIOD, RESOLUTION, noise_texture_data, perlin_periodic
+from usdsparkle.core.perlin import perlin3
+from usdsparkle.render.noise_texture import PERIOD, RESOLUTION, noise_texture_data
 from usdsparkle.scene.testscenes import (cube, look_at, quad, scene_with, sparkle_material,
                                           sparkle_quad_scene, translate, uv_sphere)
 from usdsparkle.scene.types import LightData, MaterialData, TextureRef
@@ -221,7 +222,7 @@ def test_noise_texture_mapping_and_render():
     # Texel (i, j, k) = periodic Perlin at the texel centre (i + 0.5) * PERIOD / RESOLUTION.
     i, j, k = 5, 77, 120
     c = lambda n: (n + 0.5) * PERIOD / RESOLUTION  # noqa: E731
-    expected = perlin_periodic(np.array(c(i)), np.array(c(j)), np.array(c(k)), period=PERIOD)
+    expected = perlin3(np.array([c(i), c(j), c(k)]), period=PERIOD)
     assert float(data[k, j, i]) == pytest.approx(float(expected), abs=1e-3)
     assert np.abs(data).max() > 0.3
     renderer = Renderer(SIZE, SIZE, noise="texture")
@@ -272,7 +273,7 @@ void main() {
 }
 ''')
     q = out[..., 1:]
-    expected = perlin_periodic(q[..., 0], q[..., 1], q[..., 2], period=256)
+    expected = perlin3(q.astype(np.float64), period=256)
     assert np.abs(expected).max() > 0.3
     np.testing.assert_allclose(out[..., 0], expected, atol=2e-5)
 

@@ -10,7 +10,7 @@ import pytest
 from usdsparkle.params import SparkleParams
 from usdsparkle.render import Renderer, VariantKey
 from usdsparkle.render.context import gl_context
-from usdsparkle.render.noise_texture import PERMUTATION
+from usdsparkle.core.perlin import PERMUTATION
 from usdsparkle.render.preprocess import (LINE_STRIDE, ShaderCompileError, ShaderSourceError,
                                           preprocess)
 from usdsparkle.scene.testscenes import quad, scene_with, sparkle_material, sparkle_quad_scene
