@@ -32,12 +32,30 @@
 #if WITH_GLINTS
 #include "glints.glsl"
 #endif
-// The multi-grid term's factor of a point or distant light (the hybrid: glints.glsl).
+// The multi-grid term's factor of a point or distant light (the hybrid: glints.glsl), and of a
+// rect or disk light.
 #if WITH_SPARKLE && HYBRID
 #define MULTIGRID_POINT_TERM(N, T, B, V, L) hybridFarLight(glints, N, T, B, V, L)
 #elif WITH_SPARKLE
 #define MULTIGRID_POINT_TERM(N, T, B, V, L) sparkleWard(N, T, B, V, L)
 #endif
+#if WITH_SPARKLE
+#define MULTIGRID_AREA_TERM(N, T, B, V, L) sparkleWard(N, T, B, V, L)
+#endif
+// One light of irradiance E along L, the one accumulation every light loop below shares: the
+// surface shading, the multi-grid Ward sum (its factor `mgTerm`) and the glints (`kind`).
+#if WITH_SPARKLE
+#define ACCUMULATE_SPARKLE(mgTerm) if (SPARKLE != 0) wardSum += mgTerm * E;
+#else
+#define ACCUMULATE_SPARKLE(mgTerm)
+#endif
+#if WITH_GLINTS
+#define ACCUMULATE_GLINTS(kind) glintSum += glintLight(glints, N, T, B, V, L, E, kind);
+#else
+#define ACCUMULATE_GLINTS(kind)
+#endif
+#define ACCUMULATE_LIGHT(mgTerm, kind) \
+    shadeLight(surf, N, V, L, E, color, specular); ACCUMULATE_SPARKLE(mgTerm) ACCUMULATE_GLINTS(kind)
 
 in vec3 v_rel;
 in vec3 v_normal;
@@ -241,13 +259,7 @@ void main() {
         if (lightOutOfReach(i, v_rel)) continue;
         vec3 L, E;
         sphereLight(i, v_rel, L, E);
-        shadeLight(surf, N, V, L, E, color, specular);
-#if WITH_SPARKLE
-        if (SPARKLE != 0) wardSum += MULTIGRID_POINT_TERM(N, T, B, V, L) * E;
-#endif
-#if WITH_GLINTS
-        glintSum += glintLight(glints, N, T, B, V, L, E, GLINT_LIGHT_POINT);
-#endif
+        ACCUMULATE_LIGHT(MULTIGRID_POINT_TERM(N, T, B, V, L), GLINT_LIGHT_POINT)
     }
 #if LIGHT_MERGED
     // Representatives of merged far lights (tiled draws): the sphere loop's body with the
@@ -273,25 +285,13 @@ void main() {
     for (int i = DISTANT_BEGIN; i < DISTANT_BEGIN + N_DISTANT; ++i) {
         vec3 L, E;
         distantLight(i, L, E);
-        shadeLight(surf, N, V, L, E, color, specular);
-#if WITH_SPARKLE
-        if (SPARKLE != 0) wardSum += MULTIGRID_POINT_TERM(N, T, B, V, L) * E;
-#endif
-#if WITH_GLINTS
-        glintSum += glintLight(glints, N, T, B, V, L, E, GLINT_LIGHT_POINT);
-#endif
+        ACCUMULATE_LIGHT(MULTIGRID_POINT_TERM(N, T, B, V, L), GLINT_LIGHT_POINT)
     }
     for (int i = RECT_BEGIN; i < DISK_BEGIN + N_DISK; ++i) {  // rect and disk: same formula
         if (lightOutOfReach(i, v_rel)) continue;
         vec3 L, E;
         areaLight(i, v_rel, L, E);
-        shadeLight(surf, N, V, L, E, color, specular);
-#if WITH_SPARKLE
-        if (SPARKLE != 0) wardSum += sparkleWard(N, T, B, V, L) * E;
-#endif
-#if WITH_GLINTS
-        glintSum += glintLight(glints, N, T, B, V, L, E, GLINT_LIGHT_AREA);
-#endif
+        ACCUMULATE_LIGHT(MULTIGRID_AREA_TERM(N, T, B, V, L), GLINT_LIGHT_AREA)
     }
     for (int i = DOME_BEGIN; i < DOME_BEGIN + N_DOME; ++i) {
         vec3 Le = domeRadiance(i);
