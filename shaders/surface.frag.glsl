@@ -113,42 +113,35 @@ Surface evaluateSurface(vec2 st, out float opacity, out float opacityThreshold) 
     opacity = u_opacity;
     opacityThreshold = u_opacityThreshold;
     float ior = u_ior;
+// One texture-fed input: `target` = the input's value read from its texture (slot NAME).
+#define TEXTURE_INPUT(NAME, target, read, sampler) \
+    if (USE_TEX_##NAME != 0) target = read(sampleInput(sampler, SLOT_##NAME, st), SLOT_##NAME);
 #if WITH_TEX_DIFFUSECOLOR
-    if (USE_TEX_DIFFUSECOLOR != 0)
-        diffuse = inputColor(sampleInput(u_tex_diffuseColor, SLOT_DIFFUSECOLOR, st), SLOT_DIFFUSECOLOR);
+    TEXTURE_INPUT(DIFFUSECOLOR, diffuse, inputColor, u_tex_diffuseColor)
 #endif
 #if WITH_TEX_EMISSIVECOLOR
-    if (USE_TEX_EMISSIVECOLOR != 0)
-        emissive = inputColor(sampleInput(u_tex_emissiveColor, SLOT_EMISSIVECOLOR, st), SLOT_EMISSIVECOLOR);
+    TEXTURE_INPUT(EMISSIVECOLOR, emissive, inputColor, u_tex_emissiveColor)
 #endif
 #if WITH_TEX_SPECULARCOLOR
-    if (USE_TEX_SPECULARCOLOR != 0)
-        specularColor = inputColor(sampleInput(u_tex_specularColor, SLOT_SPECULARCOLOR, st), SLOT_SPECULARCOLOR);
+    TEXTURE_INPUT(SPECULARCOLOR, specularColor, inputColor, u_tex_specularColor)
 #endif
 #if WITH_TEX_ROUGHNESS
-    if (USE_TEX_ROUGHNESS != 0)
-        roughness = inputScalar(sampleInput(u_tex_roughness, SLOT_ROUGHNESS, st), SLOT_ROUGHNESS);
+    TEXTURE_INPUT(ROUGHNESS, roughness, inputScalar, u_tex_roughness)
 #endif
 #if WITH_TEX_METALLIC
-    if (USE_TEX_METALLIC != 0)
-        metallic = inputScalar(sampleInput(u_tex_metallic, SLOT_METALLIC, st), SLOT_METALLIC);
+    TEXTURE_INPUT(METALLIC, metallic, inputScalar, u_tex_metallic)
 #endif
 #if WITH_TEX_CLEARCOAT
-    if (USE_TEX_CLEARCOAT != 0)
-        clearcoat = inputScalar(sampleInput(u_tex_clearcoat, SLOT_CLEARCOAT, st), SLOT_CLEARCOAT);
+    TEXTURE_INPUT(CLEARCOAT, clearcoat, inputScalar, u_tex_clearcoat)
 #endif
 #if WITH_TEX_CLEARCOATROUGHNESS
-    if (USE_TEX_CLEARCOATROUGHNESS != 0)
-        clearcoatRoughness = inputScalar(sampleInput(u_tex_clearcoatRoughness, SLOT_CLEARCOATROUGHNESS, st),
-                                         SLOT_CLEARCOATROUGHNESS);
+    TEXTURE_INPUT(CLEARCOATROUGHNESS, clearcoatRoughness, inputScalar, u_tex_clearcoatRoughness)
 #endif
 #if WITH_TEX_OPACITY
-    if (USE_TEX_OPACITY != 0)
-        opacity = inputScalar(sampleInput(u_tex_opacity, SLOT_OPACITY, st), SLOT_OPACITY);
+    TEXTURE_INPUT(OPACITY, opacity, inputScalar, u_tex_opacity)
 #endif
 #if WITH_TEX_OCCLUSION
-    if (USE_TEX_OCCLUSION != 0)
-        occlusion = inputScalar(sampleInput(u_tex_occlusion, SLOT_OCCLUSION, st), SLOT_OCCLUSION);
+    TEXTURE_INPUT(OCCLUSION, occlusion, inputScalar, u_tex_occlusion)
 #endif
 #if WITH_PRIMVARS
     // Inputs fed per vertex by primvar readers (an input has one source: no texture here).
