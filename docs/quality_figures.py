@@ -25,17 +25,11 @@ from usdsparkle.gl_reference import reference_sparkle
 from usdsparkle.render.imagefile import write_image
 from usdsparkle.render.renderer import Renderer
 from usdsparkle.scene.loader import load_scene
-from usdsparkle.core.metrics import relative_l1
+from usdsparkle.core.metrics import relative_l1, relative_rmse
 
 PLANE = "samples/paper/plane_1light.usda"
 ANIMATED = "samples/paper/animated.usda"
 CACHE = Path("/tmp/usdsparkle_quality_cache")
-
-
-def relative_rmse(image: np.ndarray, reference: np.ndarray) -> float:
-    """sqrt(mean((image - reference)^2)) / mean(reference), over pixels and channels."""
-    return float(np.sqrt(np.mean((image.astype(np.float64) - reference) ** 2))
-                 / max(float(np.mean(reference)), 1e-12))
 
 
 def with_quality(scene, quality: str):
