@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import moderngl
 import numpy as np
 
-from ..params import SparkleParams
+from ..params import SparkleParams, sparkle_bound
 from ..core import methods
 from ..peers.uniforms import footprint_uniforms, glint_uniforms
 from ..scene.light_reach import too_many_lights_message
@@ -926,8 +926,7 @@ class Renderer:
         rs = seed_vectors(params.seed, 16)
         pow13 = 1.3 ** np.arange(SPARKLE_LEVELS, dtype=np.float64)
         colour = np.asarray(params.color, float) * float(params.intensity)
-        bound = (float(params.peak) * key.grid_count * key.seed_count
-                 * (1.0 + float(params.color_variation)) * float(np.max(colour)))
+        bound = sparkle_bound(params, (key.grid_count, key.seed_count))
         _write(program, "u_spScale", ps)
         _write(program, "u_spViewInfluence", float(params.view_influence))
         _write(program, "u_spJitter", float(params.jitter))
