@@ -6,6 +6,7 @@ sublayers) come from USD's composition validator and are reported against the fi
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
 import re
@@ -14,7 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
 
-from pxr import Sdf, Tf, Usd, UsdValidation
+from pxr import Sdf, Tf, Usd, UsdValidation, Work
 
 from .opinions import full_time_range
 from .problems import ERROR, INFO, WARNING, Problem
@@ -144,7 +145,7 @@ def sparkle_problems(stage: Usd.Stage,
     time_range = time_range or full_time_range()
     predicate = Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)
     contexts = _contexts()
-    with collecting() as collected:
+    with collecting() as collected, _one_thread():
         if root is None:
             errors = list(contexts["all"].Validate(stage, predicate, time_range))
         else:
@@ -153,9 +154,22 @@ def sparkle_problems(stage: Usd.Stage,
                       + list(contexts["stage"].Validate(stage, predicate, time_range)))
         problems = [collected.take(error) or to_problem(stage, error) for error in errors
                     if not error.HasNoError()]
-    # the context runs validators in parallel: order as a serial traversal would not matter,
-    # but which instance of a prototype is named must not depend on the threads
+    # which instance of a prototype is named must not depend on the order the errors came in
     return _merge_instances(stage, sorted(problems, key=_sort_key))
+
+
+@contextlib.contextmanager
+def _one_thread():
+    """Run the validation context's tasks on this thread: our validators are Python (the GIL
+    serialises them anyway) and share process state a worker thread must not contend for
+    (RenderReadiness opens the stage through the loader, which captures USD's stderr under
+    a lock that validate_file already holds)."""
+    previous = Work.GetConcurrencyLimit()
+    Work.SetConcurrencyLimit(1)
+    try:
+        yield
+    finally:
+        Work.SetConcurrencyLimit(previous)
 
 
 def _merge_instances(stage: Usd.Stage, problems: list[Problem]) -> list[Problem]:
