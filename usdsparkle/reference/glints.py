@@ -129,7 +129,7 @@ def glint_bound(params: SparkleParams, camera: CameraData, width: int, height: i
                      / (4.0 * NV_MIN) * np.max(irradiance))
     vertices = glint_vertices(st, dsx, dsy, params)
     g_max = max(1.0, 1.0 / float(vertices.count.min()))
-    if params.method == "hybrid":  # its near parent's counts are scaled by at most this
+    if params.method == methods.HYBRID.name:  # its near parent's counts are scaled by at most this
         from .deliot2023 import DEBIAS_RANGE
         g_max *= DEBIAS_RANGE[1]
     return float(max(params.color) * params.intensity * g_max * d_max(params)
