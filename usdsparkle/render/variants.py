@@ -23,14 +23,14 @@ import moderngl
 from ..core import methods
 from ..resources import shaders_dir
 from ..scene.images import TEXTURE_INPUTS
+# the light limits live with the reach test that validate shares (scene/light_reach.py)
+from ..scene.light_reach import MAX_LIGHTS, TILED_MIN_LIGHTS  # noqa: F401
 from .primvars import PRIMVAR_INPUTS, offsets, slot_count
 from .preprocess import ShaderCompileError, ShaderSource, preprocess, translate_log
 
 # Light groups of the shader, in array order; "point" shares the sphere formula.
 LIGHT_GROUPS = ("sphere", "distant", "rect", "disk", "dome")
 UBER_LIGHT_SLOTS = 256 # per-kind counts are uniforms in the uber shader, up to this many lights
-MAX_LIGHTS = 256       # a specialised variant's light array holds all lights of a draw
-TILED_MIN_LIGHTS = 16  # a draw reached by more local lights than this is tiled
 
 
 @dataclass(frozen=True)

@@ -19,6 +19,8 @@ from .types import LightData, MeshItem
 # base shading and multigrid alike; tests/test_light_culling.py checks that bound.
 LIGHT_CUTOFF = 0.001
 NO_REACH = float("inf")
+MAX_LIGHTS = 256       # a specialised variant's light array holds all lights of a draw
+TILED_MIN_LIGHTS = 16  # a draw reached by more local lights than this is tiled
 
 
 def light_power(light: LightData) -> float:

@@ -153,9 +153,8 @@ def _light_limit_problems(frame) -> list[str]:
     them, counted as the renderer counts at its default settings (scene/light_reach.py:
     the default light cutoff; a draw reached by more than TILED_MIN_LIGHTS sphere lights is
     tiled, those lights then not in its list; a MaterialX draw is not tiled), in its words."""
-    from ..render.variants import MAX_LIGHTS, TILED_MIN_LIGHTS
-    from ..scene.light_reach import (LIGHT_CUTOFF, cull_lights, draw_bounds, light_reaches,
-                                     too_many_lights_message)
+    from ..scene.light_reach import (LIGHT_CUTOFF, MAX_LIGHTS, TILED_MIN_LIGHTS, cull_lights,
+                                     draw_bounds, light_reaches, too_many_lights_message)
     if len(frame.lights) <= MAX_LIGHTS:
         return []
     items = [item for item in frame.meshes if len(item.indices)]
