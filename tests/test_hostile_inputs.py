@@ -349,9 +349,7 @@ RENDERER_WARNINGS = {
     "MaterialX image unreadable": "exempt: MaterialX drawing (issue 16)",
     "drawn through its UsdPreviewSurface": "exempt: a MaterialX program that fails to "
                                            "generate or compile (issue 16)",
-    "too many per-vertex primvar inputs": "exempt: a limit of the GL vertex attributes",
-    "more per-vertex primvar inputs than": "exempt: a limit of the packed vertex attributes "
-                                           "(16 floats; reached only with 11 inputs fed at once)",
+    "rest_pose_problem": "test test_primvar_limits_are_reported_as_render_says_them",
     "uniform dome used": "exempt: the loader reads and checks a dome texture (validate "
                          "reports what it finds); the renderer warns only if the file "
                          "changed since (issue 16)",
@@ -409,3 +407,61 @@ def test_tiled_sphere_lights_are_not_reported_as_beyond_one_draw(tmp_path):
         said[kind] = [p.message for p in problems if "lights reach it" in p.message]
     assert said["SphereLight"] == []
     assert said["RectLight"] == ["300 lights reach it, only the 256 strongest are used"]
+
+
+@pytest.mark.gl
+def test_primvar_limits_are_reported_as_render_says_them(tmp_path):
+    """A skinned mesh with an object-space sparkle and N varying primvar inputs. 5 inputs
+    (11 floats) fit; 7 (13 floats, 4 vec4 attributes) leave no room for the rest pose, so the
+    sparkle follows the deformed mesh; 11 (17 floats) also overflow the packing, so the last
+    input takes its primvar's first value. Render warns, and validate says the same words."""
+    import numpy as np
+    from pxr import Sdf, UsdGeom, UsdShade, UsdValidation
+    from test_skinning import skinned_bar_stage
+    from usdsparkle.material import apply_sparkle
+    from usdsparkle.render.primvars import PRIMVAR_INPUTS
+    from usdsparkle.render.renderer import Renderer
+    from usdsparkle.scene import StageScene
+    from usdsparkle.validation.render_rules import check_render_readiness
+
+    inputs = list(PRIMVAR_INPUTS.items())
+    said = {}
+    for count in (5, 7, len(inputs)):
+        stage = skinned_bar_stage(tmp_path / f"bar{count}.usda", blend_shape=False)
+        material = UsdShade.Material.Define(stage, "/Char/Mat")
+        apply_sparkle(material.GetPrim(), {})
+        surface = UsdShade.Shader.Define(stage, "/Char/Mat/PS")
+        surface.CreateIdAttr("UsdPreviewSurface")
+        material.CreateSurfaceOutput().ConnectToSource(surface.ConnectableAPI(), "surface")
+        mesh = UsdGeom.Mesh(stage.GetPrimAtPath("/Char/Bar"))
+        n = len(mesh.GetPointsAttr().Get())
+        for k, (name, width) in enumerate(inputs[:count]):
+            kind = Sdf.ValueTypeNames.Float3 if width == 3 else Sdf.ValueTypeNames.Float
+            reader = UsdShade.Shader.Define(stage, f"/Char/Mat/read_{name}")
+            reader.CreateIdAttr(f"UsdPrimvarReader_float{3 if width == 3 else ''}")
+            reader.CreateInput("varname", Sdf.ValueTypeNames.String).Set(f"pv{k}")
+            surface.CreateInput(name, Sdf.ValueTypeNames.Color3f if width == 3
+                                else Sdf.ValueTypeNames.Float).ConnectToSource(
+                reader.CreateOutput("result", kind))
+            values = np.linspace(0.1, 0.9, n)  # varying: fed per vertex
+            pv = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar(
+                f"pv{k}", Sdf.ValueTypeNames.Float3Array if width == 3
+                else Sdf.ValueTypeNames.FloatArray, UsdGeom.Tokens.vertex)
+            pv.Set([(v, v, v) for v in values] if width == 3 else list(values))
+        UsdShade.MaterialBindingAPI.Apply(mesh.GetPrim()).Bind(material)
+        scene = StageScene(stage).frame(5.0)
+        renderer = Renderer(32, 32)
+        try:
+            renderer.render(scene)
+            render_says = sorted(w for w in renderer.stats.warnings if "per-vertex primvar" in w)
+        finally:
+            renderer.release()
+        problems = check_render_readiness(stage, UsdValidation.ValidationTimeRange())
+        said[count] = (render_says, sorted(f"{p.prim}: {p.message}" for p in problems
+                                           if "per-vertex primvar" in p.message))
+    assert said[5] == ([], []), said
+    for count, phrases in ((7, ["rest pose"]), (len(inputs), ["rest pose", "first value"])):
+        render_says, validate_says = said[count]
+        assert len(render_says) == len(phrases) and all(
+            any(p in w for w in render_says) for p in phrases), said
+        assert render_says == validate_says, said

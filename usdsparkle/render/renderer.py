@@ -430,37 +430,8 @@ class Renderer:
     @staticmethod
     def _primvar_inputs(item: MeshItem, material: MaterialData, values: dict,
                         warnings: list[str] | None = None) -> tuple[tuple[str, str], ...]:
-        """Inputs fed by primvar readers: a primvar with one value over the mesh sets the
-        input's value here, a varying one is returned as (input, primvar) to draw per
-        vertex; a primvar the mesh lacks leaves the reader's fallback in `values`. An input
-        that cannot vary per vertex (useSpecularWorkflow: the loader warns), or one beyond
-        the MAX_PRIMVAR_SLOTS packing (a warning here), takes the primvar's first value."""
-        warnings = [] if warnings is None else warnings
-        layout = []
-        for name, primvar in material.primvar_inputs.items():
-            data = item.primvars.get(primvar)
-            if data is None or not len(data) or name not in values:
-                continue
-            width = 3 if isinstance(values[name], tuple) else 1
-            column = primvars.as_input(data, width)
-            constant = primvars.constant_value(column)
-            if constant is None and name in primvars.PRIMVAR_INPUTS:
-                layout.append((name, primvar))
-                continue
-            if constant is None:  # the loader warns (useSpecularWorkflow varying)
-                constant = column[0]
-            values[name] = tuple(float(c) for c in constant) if width == 3 \
-                else float(constant[0])
-        order = list(primvars.PRIMVAR_INPUTS)
-        layout.sort(key=lambda pair: order.index(pair[0]))
-        while primvars.slot_count(tuple(n for n, _ in layout)) > primvars.MAX_PRIMVAR_SLOTS:
-            name, primvar = layout.pop()
-            column = primvars.as_input(item.primvars[primvar], 1)
-            values[name] = float(column[0, 0])
-            warnings.append(f"{item.prim_path}: more per-vertex primvar inputs than "
-                            f"{4 * primvars.MAX_PRIMVAR_SLOTS} floats; {name} takes primvar "
-                            f"{primvar!r}'s first value")
-        return tuple(layout)
+        """Inputs fed by primvar readers (scene/primvar_inputs.primvar_layout)."""
+        return primvars.primvar_layout(item, material, values, warnings)
 
     def _material_inputs(self, item: MeshItem, material: MaterialData | None,
                          warnings: list[str], with_textures: bool = True) -> tuple[dict, dict]:
@@ -555,10 +526,8 @@ class Renderer:
             rest = bool(sparkle is not None and item.rest_positions is not None
                         and item.rest_rotations is not None
                         and (sparkle.space == "object" or self.uber))
-            if rest and primvars.slot_count(fed) > 3:  # 16 vertex attributes at most
-                warnings.append(f"{item.prim_path}: too many per-vertex primvar inputs to "
-                                f"also keep the sparkle on the rest pose; it follows the skin "
-                                f"only as the deformed mesh")
+            if rest and primvars.rest_pose_problem(item.prim_path, fed):  # 16 attributes
+                warnings.append(primvars.rest_pose_problem(item.prim_path, fed))
                 rest = False
             blended = mtlx is None and not cutout and ("opacity" in textures or "opacity" in fed
                                                        or float(values["opacity"]) < 1.0)

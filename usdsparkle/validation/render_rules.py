@@ -172,6 +172,28 @@ def _light_limit_problems(frame) -> list[str]:
     return found
 
 
+def _primvar_problems(frame) -> list[str]:
+    """What render says of a draw's per-vertex primvar inputs (scene/primvar_inputs): inputs
+    beyond the packed attributes take their primvar's first value, and a skinned draw whose
+    inputs leave no room for the rest pose has its object-space sparkle follow the deformed
+    mesh; in its words."""
+    from ..scene.primvar_inputs import primvar_layout, rest_pose_problem
+    found: list[str] = []
+    for item in frame.meshes:
+        material = frame.materials.get(item.material_path) if item.material_path else None
+        if material is None or not len(item.indices):
+            continue
+        layout = primvar_layout(item, material, dict(material.inputs), found)
+        sparkle = material.sparkle
+        if (sparkle is None or sparkle.method == "none" or sparkle.space != "object"
+                or item.rest_positions is None or item.rest_rotations is None):
+            continue
+        problem = rest_pose_problem(item.prim_path, tuple(name for name, _ in layout))
+        if problem:
+            found.append(problem)
+    return found
+
+
 def check_render_readiness(stage: Usd.Stage, time_range: UsdValidation.ValidationTimeRange
                            ) -> list[Problem]:
     """Every warning and error of the frames render would make of `stage` (see module doc)."""
@@ -225,6 +247,8 @@ def _render_readiness(stage: Usd.Stage, time_range) -> list[Problem]:
         for message in _texture_problems(frame, texture_reads):
             add(message, shown_time)
         for message in _light_limit_problems(frame):  # lights left out of the image
+            add(message, shown_time, WARNING)
+        for message in _primvar_problems(frame):  # inputs not drawn per vertex
             add(message, shown_time, WARNING)
         tc = Usd.TimeCode(t)
         xf = UsdGeom.XformCache(tc)
