@@ -13,15 +13,17 @@ uniform uint u_ptSeed;             // material seed
 #if GLINT_ZIRR
 // The footprint of a zirr2016 pixel (Zirr & Kaplanyan's design, our weights): square patches
 // sized by the footprint's short axis at two LOD levels, marched along its long axis.
-#define PATCH_MAX_ANISOTROPY 16.0  // long / short axis at most (the authors' limit)
-#define PATCH_MARCH_MAX 64         // marched samples per level at most (2 a + 3 <= 63)
+#define PATCH_MAX_ANISOTROPY 4.0   // long / short axis at most (the authors: 16)
+#define PATCH_MARCH_MAX 16         // marched samples per level at most (2 a + 3 <= 9)
+#define PATCH_MARCH_STEP 2.0       // march step, patch sides (each sample's bilinear patches
+                                   // reach one side either way, so the steps leave no gap)
 struct PatchFootprint {
     vec2 st;                       // the point, metres
     vec2 axis;                     // unit long axis u
     float lod0;                    // the finer level: patch side 2^lod0 m
     float lodF;                    // weight of the coarser level lod0 + 1
     float major;                   // long-axis radius A, metres
-    float minor;                   // short-axis radius x = max(minor, A / 16)
+    float minor;                   // short-axis radius x = max(minor, A / 4)
 };
 #endif
 
@@ -55,7 +57,7 @@ uvec3 ptCoherentKey(uvec2 id, float level) {
 }
 
 // The footprint ellipse of J = [dsx dsy] (metres per output pixel): long axis u with radius
-// A = sqrt(lambda_max(J J^T)), short radius |det J| / A clamped to >= A / 16; the patches are
+// A = sqrt(lambda_max(J J^T)), short radius |det J| / A clamped to >= A / 4; the patches are
 // sized by the short radius, lod = clamp(log2 x, -40, 40).
 PatchFootprint patchFootprint(vec2 st, vec2 dsx, vec2 dsy) {
     PatchFootprint fp;
@@ -90,18 +92,18 @@ float ptMarchWeight(float tau, float a) {
                     : (ptTentIntegral(tau + a) - ptTentIntegral(tau - a)) / (2.0 * a);
 }
 
-// One level of the footprint: the march along u. Level weight wl; the box half-length
-// a = (A - x) / L patch sides beyond the tent of the bilinear patches; the march takes the
-// lattice positions k L along u (k - c in [-(a + 1), a + 1], c = st.u / L) with weights
+// One level of the footprint: the march along u in steps S = PATCH_MARCH_STEP L. Level weight
+// wl; the box half-length a = (A - x) / S steps beyond the tent; the march takes the lattice
+// positions k S along u (k - c in [-(a + 1), a + 1], c = st.u / S) with weights
 // ptMarchWeight, blended with the point itself by s = min(a, 1) (so that near an isotropic
 // footprint, where u is ill-defined, the march fades out). Returns the sample count.
 void patchLevel(PatchFootprint fp, int l, out float level, out float wl, out float a,
                 out float c, out float kMin, out int count) {
     level = fp.lod0 + float(l);
     wl = l == 0 ? 1.0 - fp.lodF : fp.lodF;
-    float side = exp2(level);
-    a = max(fp.major - fp.minor, 0.0) / side;
-    c = dot(fp.st, fp.axis) / side;
+    float step = PATCH_MARCH_STEP * exp2(level);
+    a = max(fp.major - fp.minor, 0.0) / step;
+    c = dot(fp.st, fp.axis) / step;
     kMin = ceil(c - a - 1.0);
     count = a > 0.0 ? min(int(floor(c + a + 1.0) - kMin) + 1, PATCH_MARCH_MAX) : 0;
 }
@@ -116,7 +118,7 @@ void patchSample(PatchFootprint fp, float level, float wl, float a, float c, flo
         return;
     }
     float tau = kMin + float(j) - c;
-    q = fp.st + (tau * exp2(level)) * fp.axis;
+    q = fp.st + (tau * PATCH_MARCH_STEP * exp2(level)) * fp.axis;
     w = wl * s * ptMarchWeight(tau, a);
 }
 

@@ -362,7 +362,7 @@ def test_zirr_authors_preset_renders_alike_on_both_backends():
 def test_zirr_patches_follow_the_short_axis_and_march_along_the_long():
     """The authors' footprint: patches sized by the short axis, marched along the long one.
     The weights of every point sum to 1; the patches are the short axis's level; and an
-    elongated footprint is far less sensitive to a small shift along its long axis than a
+    elongated (4:1) footprint is far less sensitive to a small shift along its long axis than a
     round one (the grazing case's float32 positions err along the view: 0.077 relative L1
     before, with area-sized patches and one bilinear sample)."""
     from usdsparkle.reference.zirr2016 import glint_ndf, zirr_patches
@@ -375,18 +375,18 @@ def test_zirr_patches_follow_the_short_axis_and_march_along_the_long():
     v = np.stack([-u[:, 1], u[:, 0]], -1)
     slope, hz = np.broadcast_to([0.05, 0.02], (n, 2)), np.full(n, 0.95)
     change = {}
-    for ratio in (1.0, 16.0):
+    for ratio in (1.0, 4.0):  # 4: the anisotropy limit (patches.MAX_ANISOTROPY)
         dsx, dsy = u * short * ratio, v * short
         zp = zirr_patches(st, dsx, dsy, params)
         np.testing.assert_allclose(zp.patches.weight.sum(axis=1), 1.0, atol=1e-12)
         used = zp.patches.weight > 0
         levels = zp.patches.log_area[used] / np.log(4.0)
         assert set(np.round(levels)) <= {np.floor(np.log2(short)), np.floor(np.log2(short)) + 1}
-        assert used.sum(axis=1).mean() > (40 if ratio > 1 else 0)
+        assert used.sum(axis=1).mean() > (20 if ratio > 1 else 0)
         moved = zirr_patches(st + u * (1e-2 * short), dsx, dsy, params)
         D0, D1 = glint_ndf(zp, slope, hz, params), glint_ndf(moved, slope, hz, params)
         change[ratio] = np.abs(D1 - D0).mean() / D0.mean()
-    assert change[16.0] < 0.1 * change[1.0], change
+    assert change[4.0] < 0.2 * change[1.0], change
 
 
 @pytest.mark.gl

@@ -7,14 +7,16 @@ Patches are squares of side 2^level metres in the metric triplanar coordinates s
 along its long axis, as Zirr & Kaplanyan's design (the weights are ours):
 1. The footprint ellipse of J = [dsx dsy]: long axis u (the major eigenvector of J J^T, angle
    theta = atan2(2b, a - c) / 2, 0 where J J^T is isotropic) of radius
-   A = sqrt(lambda_max), short radius x = max(|det J| / A, A / 16) (anisotropy <= 16).
+   A = sqrt(lambda_max), short radius x = max(|det J| / A, A / 4) (anisotropy <= 4; the
+   authors allow 16, at 4x our cost here).
 2. lod = clamp(log2 x, -40, 40); the levels floor(lod) and floor(lod) + 1 get weights 1 - f, f.
-3. Per level (side L): the box half-length a = (A - x) / L patch sides beyond the bilinear
-   tent; with c = st.u / L, the march takes the lattice positions q_k = st + (k - c) L u for
-   the integers k with |k - c| < a + 1, weighted by the box of half-length a convolved with
-   the unit tent, / 2a (ptMarchWeight; the weights of all k sum to 1), times s = min(a, 1);
-   the point st itself takes 1 - s (the march fades out near an isotropic footprint, where
-   u is ill-defined).
+3. Per level (side L, march step S = 2 L): the box half-length a = (A - x) / S steps beyond
+   the tent; with c = st.u / S, the march takes the lattice positions q_k = st + (k - c) S u
+   for the integers k with |k - c| < a + 1, weighted by the box of half-length a convolved
+   with the unit tent, / 2a (`march_weight`; the weights of all k sum to 1), times
+   s = min(a, 1); the point st itself takes 1 - s (the march fades out near an isotropic
+   footprint, where u is ill-defined). Each sample's bilinear patches reach one patch side
+   either way, so steps of 2 L leave no gap.
 4. Each sample q: the bilinear weights of its 4 nearest patch centres; patch (i, j) (indices
    mod 2^24) hashes its coherent multilevel index (`coherent_key`):
    pcg3d(key.xy, pcg3d(key.z, salt, seed).x).
@@ -36,8 +38,9 @@ WRAP = 16777216.0
 LN4 = 1.38629436112
 NV_MIN = 1.0e-4
 MIN_COS_H = 0.01  # no glint where h.N <= this (GLINT_MIN_COS_H)
-MAX_ANISOTROPY = 16.0
-MARCH_MAX = 64
+MAX_ANISOTROPY = 4.0  # the authors: 16 (docs/methods.md)
+MARCH_MAX = 16
+MARCH_STEP = 2.0  # march step in patch sides (each sample's bilinear patches reach one side)
 
 
 @dataclass
@@ -125,9 +128,9 @@ def patch_set(st: np.ndarray, dsx: np.ndarray, dsy: np.ndarray, salt: int, seed:
     for lv in (0, 1):
         level = lod0 + lv
         w_level = 1.0 - lod_f if lv == 0 else lod_f
-        side = np.exp2(level)
-        a = np.maximum(major - minor, 0.0) / side
-        c = np.sum(st * axis, axis=-1) / side
+        step = MARCH_STEP * np.exp2(level)
+        a = np.maximum(major - minor, 0.0) / step
+        c = np.sum(st * axis, axis=-1) / step
         k_min = np.ceil(c - a - 1.0)
         count = np.where(a > 0.0, np.minimum(np.floor(c + a + 1.0) - k_min + 1, MARCH_MAX), 0)
         s = np.minimum(a, 1.0)
@@ -135,7 +138,7 @@ def patch_set(st: np.ndarray, dsx: np.ndarray, dsy: np.ndarray, salt: int, seed:
         for j in range(int(count.max(initial=0))):
             tau = k_min + j - c
             w = np.where(j < count, w_level * s * march_weight(tau, a), 0.0)
-            samples.append((st + (tau * side)[:, None] * axis, w))
+            samples.append((st + (tau * step)[:, None] * axis, w))
         for q, w in samples:
             for weight, h in _corners(q, level, salt, seed):
                 weights.append(w * weight)
