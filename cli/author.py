@@ -9,7 +9,7 @@ from pxr import Sdf, Tf, Usd, UsdGeom, UsdShade
 from usdsparkle.atomic import editable_layer_problem, save_layer_atomically
 from usdsparkle.framespec import time_code_problem
 from usdsparkle.material import apply_sparkle
-from usdsparkle.params import PARAMETERS, SPEC_BY_NAME, parse_value
+from usdsparkle.core.params import PARAMETERS, SPEC_BY_NAME, parse_value
 
 from .errors import InputError
 from .outputs import ensure_parent

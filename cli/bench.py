@@ -10,7 +10,7 @@ from pathlib import Path
 import click
 
 from usdsparkle.core import methods as registry
-from usdsparkle.params import METHODS
+from usdsparkle.core.params import METHODS
 
 from .errors import InputError, ProblemsFound
 from .outputs import ensure_parent

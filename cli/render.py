@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 
 from usdsparkle.batch import RenderJob, frame_metadata, scene_mtime_ns
-from usdsparkle.params import METHODS
+from usdsparkle.core.params import METHODS
 
 from . import render_checks
 from .errors import InputError, ProblemsFound, located_warning

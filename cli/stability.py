@@ -7,7 +7,7 @@ from pathlib import Path
 import click
 
 from usdsparkle.core import methods as registry
-from usdsparkle.params import METHODS, QUALITIES, SparkleParams
+from usdsparkle.core.params import METHODS, QUALITIES, SparkleParams
 
 from .errors import InputError, ProblemsFound
 from .outputs import ensure_parent

@@ -33,7 +33,7 @@ def _teapot(assets: Path, sparkle: bool, variant: str = "BrassTiled"):
     from pxr import Sdf, Usd
 
     from usdsparkle.material import apply_sparkle
-    from usdsparkle.params import SparkleParams
+    from usdsparkle.core.params import SparkleParams
 
     root = Sdf.Layer.CreateAnonymous("teapot.usda")
     root.subLayerPaths.append(str(assets / "test_assets/MaterialXTest/basicTextured.usda"))

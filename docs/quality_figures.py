@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from usdsparkle.params import QUALITIES
+from usdsparkle.core.params import QUALITIES
 from usdsparkle.gl_reference import reference_sparkle
 from usdsparkle.render.imagefile import write_image
 from usdsparkle.render.renderer import Renderer

@@ -12,7 +12,7 @@ from usdsparkle.core import methods
 from usdsparkle.core.methods import DIRECTIONAL_LIGHT_KINDS
 from usdsparkle.core.pcg import pcg3d
 from usdsparkle.gl_reference import reference_sparkle
-from usdsparkle.params import SparkleParams
+from usdsparkle.core.params import SparkleParams
 from usdsparkle.peers.footprint import surface_coords
 from usdsparkle.reference.lights import light_irradiance
 from usdsparkle.reference.vec import dot

@@ -18,7 +18,7 @@ from usdsparkle.bench.quality import (QualityConfig, configs_for, with_default_s
 from usdsparkle.bench.stats import frame_time_stats, pareto_front
 from usdsparkle.bench.temporal import change_figures, dolly, lod_level
 from usdsparkle.bench.timing import TimingVariant, interleaved_order, time_variants
-from usdsparkle.params import SparkleParams
+from usdsparkle.core.params import SparkleParams
 from usdsparkle.scene.testscenes import sparkle_quad_scene
 from usdsparkle_cli.main import cli
 
@@ -121,7 +121,7 @@ def test_configs_cover_the_issue_settings():
 
 
 def test_quality_tokens_become_configs_when_params_have_them():
-    from usdsparkle.params import SPEC_BY_FIELD
+    from usdsparkle.core.params import SPEC_BY_FIELD
 
     spec = SPEC_BY_FIELD.get("quality")
     if spec is None:

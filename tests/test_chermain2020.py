@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from usdsparkle.params import SparkleParams
+from usdsparkle.core.params import SparkleParams
 from usdsparkle.peers import dictionary as dic
 from usdsparkle.reference.chermain2020 import (MAX_ANISOTROPY, MAX_CELLS, chermain_cells,
                                                footprint_axes, glint_ndf)

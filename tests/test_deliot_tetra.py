@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from usdsparkle.params import SparkleParams
+from usdsparkle.core.params import SparkleParams
 from usdsparkle.reference.deliot2023 import MAX_ANISOTROPY, prism_weights, tetra_grids
 from usdsparkle.gl_reference import reference_sparkle
 from usdsparkle.render import Renderer

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from usdsparkle.params import SparkleParams
+from usdsparkle.core.params import SparkleParams
 
 MODEL_PAGE = Path(__file__).resolve().parents[1] / "docs" / "model.md"
 

@@ -78,7 +78,7 @@ def _stage(texture=None, rotate_y=0.0, mtlx=False, sparkle=False, diffuse_only=F
         material.CreateSurfaceOutput().ConnectToSource(shader.ConnectableAPI(), "surface")
     if sparkle:
         from usdsparkle.material import apply_sparkle
-        from usdsparkle.params import SparkleParams
+        from usdsparkle.core.params import SparkleParams
         apply_sparkle(material, SparkleParams(scale=60.0, intensity=2.0))
     UsdShade.MaterialBindingAPI.Apply(stage.GetPrimAtPath("/World/ball")).Bind(material)
     return stage

@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from usdsparkle.params import SparkleParams
+from usdsparkle.core.params import SparkleParams
 
 
 # ---------------------------------------------------------------- deliot2023
@@ -344,7 +344,7 @@ def test_zirr_size_variation_spreads_the_glints_and_the_dynamic_range_caps_them(
 
 
 def test_zirr_authors_preset_renders_alike_on_both_backends():
-    from usdsparkle.params import SPEC_BY_NAME
+    from usdsparkle.core.params import SPEC_BY_NAME
     from usdsparkle.presets import preset_values
     from usdsparkle.gl_reference import reference_sparkle
     from usdsparkle.render.renderer import Renderer

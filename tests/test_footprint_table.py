@@ -3,7 +3,7 @@ the plain quadrature it replaces, and the cache key of the table."""
 import numpy as np
 import pytest
 
-from usdsparkle.params import SparkleParams
+from usdsparkle.core.params import SparkleParams
 from usdsparkle.core import footprint as fp
 
 

@@ -24,7 +24,7 @@ import pytest
 import usdsparkle  # noqa: F401  (registers the schema before any other USD use)
 
 from imagecompare import assert_images_close
-from usdsparkle.params import METHODS, QUALITIES
+from usdsparkle.core.params import METHODS, QUALITIES
 from usdsparkle.render import Renderer
 from usdsparkle.scene import StageScene
 

@@ -2,7 +2,7 @@
 GLSL point harness agrees with the float64 reference at chosen extreme (N, V, L, T)."""
 import pytest
 
-from usdsparkle.params import SparkleParams
+from usdsparkle.core.params import SparkleParams
 from usdsparkle.stiff_cases import plane_scene
 
 

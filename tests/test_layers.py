@@ -18,7 +18,6 @@ REPO = Path(__file__).resolve().parents[1]
 # three groups must not import one another.
 LAYERS: dict[str, tuple[int, str]] = {
     "usdsparkle.core": (0, "core"),
-    "usdsparkle.params": (0, "core"),
     "usdsparkle.resources": (0, "core"),
     "usdsparkle.framespec": (0, "core"),
     "usdsparkle.atomic": (0, "core"),
@@ -144,7 +143,7 @@ def test_known_back_edges_still_exist():
 @pytest.mark.parametrize("importer, target, expected", [
     ("usdsparkle.render.renderer", "usdsparkle.reference.sparkle", True),   # sibling engines
     ("usdsparkle.scene.loader", "usdsparkle.render", True),                 # up a layer
-    ("usdsparkle.params", "usdsparkle.scene.types", True),                  # core -> scene
+    ("usdsparkle.core.params", "usdsparkle.scene.types", True),             # core -> scene
     ("usdsparkle_cli.render", "usdsparkle.render", False),                  # down: fine
     ("usdsparkle.bench.runner", "usdsparkle.reference.image", False),       # tools -> engines
 ])

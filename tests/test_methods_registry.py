@@ -48,6 +48,7 @@ def test_the_literal_check_can_fail(tmp_path):
 
 @pytest.mark.parametrize("module", ["usdsparkle.core", "usdsparkle.core.methods",
                                     "usdsparkle.core.footprint", "usdsparkle.core.metrics",
+                                    "usdsparkle.core.params",
                                     "usdsparkle.core.pcg", "usdsparkle.core.perlin",
                                     "usdsparkle.stiff_cases"])
 def test_core_and_stiff_cases_load_neither_pxr_nor_moderngl(module):
@@ -58,7 +59,7 @@ def test_core_and_stiff_cases_load_neither_pxr_nor_moderngl(module):
 
 
 def test_the_schema_tokens_are_the_registry():
-    from usdsparkle.params import METHODS, SPEC_BY_NAME
+    from usdsparkle.core.params import METHODS, SPEC_BY_NAME
     assert METHODS == methods.names()
     assert SPEC_BY_NAME["method"].tokens == methods.names()
     text = (REPO / "schemas" / "schema.usda").read_text()
@@ -83,7 +84,7 @@ def test_every_method_record_points_at_what_exists():
 def test_fixed_counts_agree_between_renderer_reference_and_validation():
     """wang2016's one grid and one seed (the drift issue 12 found: validation counted
     seedCount seeds) come from one record for all three."""
-    from usdsparkle.params import SparkleParams
+    from usdsparkle.core.params import SparkleParams
     from usdsparkle.reference.image import effective_params
     from usdsparkle.scene.testscenes import sparkle_quad_scene
     from usdsparkle.validation.sparkle_rules import drawn_flake_layers

@@ -11,7 +11,7 @@ from pxr import Gf, Sdf, Usd, UsdGeom, UsdLux, UsdShade
 
 from usdsparkle.mtlx import nodelib_build
 from usdsparkle.mtlx.library import nodelib_dir, standard_library
-from usdsparkle.params import PARAMETERS
+from usdsparkle.core.params import PARAMETERS
 
 REPO = Path(__file__).resolve().parents[1]
 EXAMPLE = REPO / "docs/examples/sparkle_over_standard_surface.mtlx"
@@ -19,7 +19,7 @@ EXAMPLE = REPO / "docs/examples/sparkle_over_standard_surface.mtlx"
 
 def test_committed_node_library_is_what_the_build_writes():
     assert nodelib_build.stale_files() == [], (
-        "the shaders or params.py changed: run python -m usdsparkle.mtlx.nodelib_build and "
+        "the shaders or core/params.py changed: run python -m usdsparkle.mtlx.nodelib_build and "
         "commit usdsparkle/mtlx/nodelib")
 
 
@@ -107,7 +107,7 @@ def test_plane_with_the_example_matches_usdsparkles_own_sparkle():
     """The sparkle the example's node adds (its beauty minus the same document with the
     flakes' intensity 0) against usdsparkle's sparkle AOV of the equivalent USD material."""
     from usdsparkle.material import apply_sparkle
-    from usdsparkle.params import SparkleParams
+    from usdsparkle.core.params import SparkleParams
     from usdsparkle.render.renderer import Renderer
     from usdsparkle.scene import StageScene
 

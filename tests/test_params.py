@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from usdsparkle.params import PARAMETERS, SPEC_BY_FIELD, SPEC_BY_NAME, SparkleParams, parse_value
+from usdsparkle.core.params import PARAMETERS, SPEC_BY_FIELD, SPEC_BY_NAME, SparkleParams, parse_value
 
 
 def test_defaults_are_the_paper_table_one():

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from usdsparkle.params import METHODS, PARAMETERS, ParamSpec, SparkleParams
+from usdsparkle.core.params import METHODS, PARAMETERS, ParamSpec, SparkleParams
 from usdsparkle.stiff_cases import plane_scene
 
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from pxr import Usd
 
-from usdsparkle.params import METHODS, PARAMETERS, SPEC_BY_NAME, SparkleParams
+from usdsparkle.core.params import METHODS, PARAMETERS, SPEC_BY_NAME, SparkleParams
 from usdsparkle.peers.figure import compose
 from usdsparkle.peers.footprint import footprint, pixel_axes
 from usdsparkle.reference.deliot2023 import glint_factor, glint_vertices

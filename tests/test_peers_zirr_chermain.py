@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from usdsparkle.params import METHODS, PARAMETERS, SPEC_BY_NAME, SparkleParams
+from usdsparkle.core.params import METHODS, PARAMETERS, SPEC_BY_NAME, SparkleParams
 from usdsparkle.gl_reference import reference_sparkle
 from usdsparkle.reference.zirr2016 import glint_ndf as zirr_ndf
 from usdsparkle.reference.zirr2016 import lobe_alphas, zirr_patches

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from usdsparkle.params import METHODS, SparkleParams
+from usdsparkle.core.params import METHODS, SparkleParams
 from usdsparkle.render.point_eval import PointEvaluator, compare_points, extreme_points
 
 SHADERS = Path(__file__).resolve().parents[1] / "shaders"

@@ -9,7 +9,7 @@ import re
 import numpy as np
 import pytest
 
-from usdsparkle.params import QUALITIES, SparkleParams
+from usdsparkle.core.params import QUALITIES, SparkleParams
 from usdsparkle.core import footprint as fp
 from usdsparkle.reference.sparkle import LOG2_1_3, lod_levels, sparkle_intensity
 from usdsparkle.resources import shaders_dir
@@ -21,7 +21,7 @@ NEW_MODES = tuple(q for q in QUALITIES if q != "paper")
 
 
 def test_qualities_are_the_schema_tokens():
-    from usdsparkle.params import SPEC_BY_NAME
+    from usdsparkle.core.params import SPEC_BY_NAME
     assert QUALITIES[0] == "paper"
     assert SPEC_BY_NAME["quality"].tokens == QUALITIES
     with pytest.raises(ValueError, match="quality"):

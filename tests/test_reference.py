@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from usdsparkle.params import SparkleParams
+from usdsparkle.core.params import SparkleParams
 from usdsparkle.reference import (
     INSTANCE_ORDER, NOISE_TEXTURE_PERIOD, NOISE_TEXTURE_RESOLUTION, PERMUTATION, fade_factor,
     flake_intensity, flake_tint, grid_level, instance_level, light_irradiance, make_noise_texture,

@@ -10,7 +10,7 @@ import OpenImageIO as oiio
 import pytest
 
 from imagecompare import assert_images_close, compare_images
-from usdsparkle.params import SparkleParams
+from usdsparkle.core.params import SparkleParams
 from usdsparkle.render import Renderer, render_visibility
 from usdsparkle.core.perlin import perlin3
 from usdsparkle.render.noise_texture import PERIOD, RESOLUTION, noise_texture_data

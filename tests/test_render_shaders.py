@@ -7,7 +7,7 @@ import re
 import numpy as np
 import pytest
 
-from usdsparkle.params import SparkleParams
+from usdsparkle.core.params import SparkleParams
 from usdsparkle.render import Renderer, VariantKey
 from usdsparkle.render.context import gl_context
 from usdsparkle.core.perlin import PERMUTATION

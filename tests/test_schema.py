@@ -9,7 +9,7 @@ from pxr import Sdf, Usd, UsdGeom, UsdShade
 import usdsparkle
 from usdsparkle import resources
 from usdsparkle.material import SparkleParamError, apply_sparkle, has_sparkle, read_sparkle_params
-from usdsparkle.params import PARAMETERS, SparkleParams
+from usdsparkle.core.params import PARAMETERS, SparkleParams
 from usdsparkle.plugin import SCHEMA_NAME, schema_is_valid
 
 
@@ -30,7 +30,7 @@ def test_schema_usda_is_written_from_the_parameter_table():
     from usdsparkle.schema_gen import schema_usda
     committed = (resources.schemas_dir() / "schema.usda").read_text()
     assert schema_usda() == committed, (
-        "schemas/schema.usda disagrees with usdsparkle.params.PARAMETERS: run "
+        "schemas/schema.usda disagrees with usdsparkle.core.params.PARAMETERS: run "
         "`python -m usdsparkle.schema_gen` and commit the three files")
 
 

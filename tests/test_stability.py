@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from usdsparkle.params import SparkleParams
+from usdsparkle.core.params import SparkleParams
 from usdsparkle.core.metrics import relative_l1
 from usdsparkle.stability import run_all, run_case
 from usdsparkle.stiff_cases import CASE_BY_NAME, STIFF_CASES
@@ -229,7 +229,7 @@ def test_stability_command_on_the_showroom_paint(cli_runner, tmp_path):
     import json
     from pathlib import Path
 
-    from usdsparkle.params import QUALITIES
+    from usdsparkle.core.params import QUALITIES
     from usdsparkle_cli.main import cli
     showroom = Path(__file__).resolve().parents[1] / "samples" / "showroom.usda"
     out = tmp_path / "stability.json"

@@ -114,7 +114,7 @@ def test_clean_scene_has_no_problem(tmp_path):
 
 
 def test_clean_scene_with_every_input_authored_has_no_problem(tmp_path):
-    from usdsparkle.params import PARAMETERS
+    from usdsparkle.core.params import PARAMETERS
     lines = []
     for spec in PARAMETERS:
         value = spec.default

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from usdsparkle.params import SparkleParams
+from usdsparkle.core.params import SparkleParams
 from usdsparkle.core import footprint as fp
 from usdsparkle.render.renderer import Renderer
 from usdsparkle.scene.testscenes import sparkle_quad_scene

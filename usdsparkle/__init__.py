@@ -26,7 +26,7 @@ def _register() -> None:
 
 _register()
 
-from .params import PARAMETERS, SparkleParams  # noqa: E402
+from .core.params import PARAMETERS, SparkleParams  # noqa: E402
 
 __version__ = "0.1.0"
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .params import SparkleParams
+from .core.params import SparkleParams
 from .reference.image import sparkle_at_samples
 from .scene.types import Scene
 

@@ -6,7 +6,7 @@ from typing import Any, Mapping
 
 from pxr import Gf, Sdf, Usd, UsdShade
 
-from .params import PARAMETERS, SPEC_BY_FIELD, SPEC_BY_NAME, ParamSpec, SparkleParams
+from .core.params import PARAMETERS, SPEC_BY_FIELD, SPEC_BY_NAME, ParamSpec, SparkleParams
 from .plugin import SCHEMA_NAME
 
 _SDF_TYPES = {

@@ -9,7 +9,7 @@ from __future__ import annotations
 from types import MappingProxyType
 
 from .core import methods
-from .params import SPEC_BY_NAME
+from .core.params import SPEC_BY_NAME
 
 # Each method's presets live in its registry record (core/methods.py), in registry order.
 PRESETS = MappingProxyType({name: values for method in methods.all_methods()

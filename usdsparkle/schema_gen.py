@@ -1,4 +1,4 @@
-"""Generate the schema files from the parameter table (`usdsparkle.params.PARAMETERS`).
+"""Generate the schema files from the parameter table (`usdsparkle.core.params.PARAMETERS`).
 
 `schemas/schema.usda` is written from the table (type, fallback, doc with the valid range,
 allowed tokens of every input), then usdGenSchema makes `generatedSchema.usda` and
@@ -14,7 +14,7 @@ import tempfile
 from pathlib import Path
 
 from . import resources
-from .params import PARAMETERS, ParamSpec
+from .core.params import PARAMETERS, ParamSpec
 
 # usdGenSchema leaves these for a build system to fill; a codeless schema's plugInfo sits beside
 # its generatedSchema.usda and has no library.

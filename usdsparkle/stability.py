@@ -14,7 +14,7 @@ import numpy as np
 
 from .core.metrics import (mean_difference_z, onoff_disagreement, relative_l1,
                       relative_mean_difference)
-from .params import SparkleParams
+from .core.params import SparkleParams
 from .gl_reference import reference_sparkle
 from .reference.image import _world_from_instance, effective_params, sample_geometry
 from .core import methods

@@ -14,7 +14,7 @@ from typing import Callable
 
 import numpy as np
 
-from .params import SparkleParams
+from .core.params import SparkleParams
 from .scene.testscenes import look_at
 from .scene.types import CameraData, LightData, MaterialData, MeshItem, Scene
 

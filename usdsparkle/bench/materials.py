@@ -20,7 +20,7 @@ import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdLux, UsdShade
 
 from ..material import apply_sparkle
-from ..params import SparkleParams
+from ..core.params import SparkleParams
 from ..core import footprint
 from ..render.renderer import Renderer
 from ..scene.testscenes import look_at

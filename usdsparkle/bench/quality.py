@@ -10,7 +10,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
-from ..params import SPEC_BY_FIELD, SparkleParams
+from ..core.params import SPEC_BY_FIELD, SparkleParams
 from ..core import methods
 from ..scene.types import Scene
 

@@ -2,6 +2,8 @@
 provides. It imports neither pxr nor moderngl (tests/test_layers.py checks it), so the stiff
 cases, the reference and the tools can use it without a USD or GL stack.
 
+- `params`: the parameter table (one ParamSpec per input; schemas/schema.usda is written
+  from it) and `SparkleParams`;
 - `methods`: the method registry, one record per sparkle method;
 - `pcg`, `perlin`: the hash and the noise (one copy each, the shaders mirror them);
 - `footprint`: the quality modes' precomputed layer-mean tables;

@@ -94,7 +94,7 @@ DELIOT = Method(
     shader="deliot2023.glsl", shader_defines=("GLINT_DELIOT",), light_kinds=POINT_LIGHT_KINDS,
     reference="usdsparkle.reference.deliot2023:deliot_radiance", inputs=("deliot:",),
     presets={
-        # usdsparkle's defaults for the Deliot & Belcour method (params.py fallbacks).
+        # usdsparkle's defaults for the Deliot & Belcour method (core/params.py fallbacks).
         "deliot2023": _preset(method="deliot2023"),
         # The constants of Deliot & Belcour's own code: microfacet roughness 0.005, log density
         # 16 (per UV^2 there, per m^2 here), screen-space scale 1.5, density randomisation 2.

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core import methods as registry
-from ..params import METHODS
+from ..core.params import METHODS
 
 DEFAULT_SCENE = "samples/paper/sphere_1light.usda"
 DEFAULT_OUTPUT = "docs/images/methods_side_by_side.png"

@@ -19,7 +19,7 @@ import numpy as np
 
 from ..core import methods as registry
 from ..core.metrics import relative_l1
-from ..params import METHODS
+from ..core.params import METHODS
 
 OBJECTS = ("plane", "cube", "sphere", "model")
 

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from ..params import SparkleParams
+from ..core.params import SparkleParams
 from ..scene.types import CameraData
 from .footprint import pixel_axes
 

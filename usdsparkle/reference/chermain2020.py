@@ -35,7 +35,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..params import SparkleParams
+from ..core.params import SparkleParams
 from ..peers.dictionary import ALPHA_DICT, DISTRIBUTIONS, LEVELS, SLOPE_MAX, TEXELS, dictionary
 from ..peers.footprint import surface_coords
 from ..core.methods import DIRECTIONAL_LIGHT_KINDS

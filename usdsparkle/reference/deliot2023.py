@@ -37,7 +37,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..params import SparkleParams
+from ..core.params import SparkleParams
 from ..peers.footprint import surface_coords
 from ..core.methods import POINT_LIGHT_KINDS
 from ..scene.types import LightData

@@ -18,7 +18,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ..params import SparkleParams
+from ..core.params import SparkleParams
 from ..peers.footprint import footprint, pixel_axes
 from ..core import methods
 from ..core.methods import POINT_LIGHT_KINDS

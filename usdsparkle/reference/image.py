@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..params import SparkleParams
+from ..core.params import SparkleParams
 from ..core import methods
 from ..scene.types import CameraData, MeshItem, Scene
 from ..core.footprint import plane_hits, quad_neighbours

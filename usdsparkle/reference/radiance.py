@@ -13,7 +13,7 @@ from typing import Sequence
 import numpy as np
 
 from ..core import methods
-from ..params import SparkleParams
+from ..core.params import SparkleParams
 from ..scene.types import LightData
 from .lights import light_irradiance
 from .sparkle import sparkle_intensity

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..params import SparkleParams, tau_of
+from ..core.params import SparkleParams, tau_of
 from ..core import methods, pcg
 from ..core.perlin import perlin3, texture_noise
 from .vec import as_vectors, dot, safe_normalize

@@ -30,7 +30,7 @@ import math
 
 import numpy as np
 
-from ..params import SparkleParams
+from ..core.params import SparkleParams
 from .vec import as_vectors, dot, safe_normalize
 
 NV_MIN = 1.0e-4

@@ -8,7 +8,7 @@ from contextlib import contextmanager
 
 import numpy as np
 
-from ..params import FLOAT32_MAX, sparkle_bound, sparkle_overflow
+from ..core.params import FLOAT32_MAX, sparkle_bound, sparkle_overflow
 from ..scene.types import Scene
 
 HALF_MAX = 65504.0  # largest finite half float (EXR --half)

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import moderngl
 import numpy as np
 
-from ..params import SparkleParams
+from ..core.params import SparkleParams
 from ..core import methods
 from ..scene.types import CameraData, LightData, MaterialData, MeshItem, Scene
 from .renderer import (DICTIONARY_UNIT, NOISE_UNIT, Renderer, UnwrittenUniformError, _write,

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import moderngl
 import numpy as np
 
-from ..params import SparkleParams, sparkle_bound
+from ..core.params import SparkleParams, sparkle_bound
 from ..core import methods
 from ..peers.uniforms import footprint_uniforms, glint_uniforms
 from ..scene.light_reach import too_many_lights_message

@@ -21,7 +21,7 @@ from pxr import Ar, Sdf, Tf, Usd, UsdShade
 
 from ..material import (SparkleParamError, has_sparkle, read_sparkle_params,
                         unknown_sparkle_inputs)
-from ..params import SparkleParams, sparkle_overflow
+from ..core.params import SparkleParams, sparkle_overflow
 from .errors import SceneError
 from .images import open_texture
 from .mtlx_materials import mtlx_surface, read_mtlx_material, shader_id

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..params import SparkleParams
+from ..core.params import SparkleParams
 from ..scene.types import CameraData, LightData, MaterialData, MeshItem, Scene, TextureRef
 
 

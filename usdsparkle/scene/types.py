@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..params import SparkleParams
+from ..core.params import SparkleParams
 
 
 @dataclass

@@ -13,7 +13,7 @@ from typing import Any, Callable
 from pxr import Sdf, Usd, UsdShade, UsdValidation
 
 from ..material import has_sparkle
-from ..params import PARAMETERS, ParamSpec, SPEC_BY_NAME, TAU_DIVISOR, tau_of
+from ..core.params import PARAMETERS, ParamSpec, SPEC_BY_NAME, TAU_DIVISOR, tau_of
 from ..core import methods
 from ..plugin import SCHEMA_NAME
 from .opinions import (api_schema_layer, attribute_layer, authored_times, authored_type_name,

@@ -17,7 +17,7 @@ from pathlib import Path
 import moderngl
 import numpy as np
 
-from ..params import METHODS, PARAMETERS, QUALITIES
+from ..core.params import METHODS, PARAMETERS, QUALITIES
 from ..render.context import adopt_context
 from ..render.variants import compile_program
 from .session import AOVS, EditError, ViewerSession

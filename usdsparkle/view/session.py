@@ -28,7 +28,7 @@ from pxr import Sdf, Tf, Usd, UsdGeom, UsdShade
 
 from ..atomic import save_layer_atomically
 from ..material import author_sparkle_input, authoring_clashes, has_sparkle
-from ..params import METHODS, QUALITIES, SPEC_BY_NAME, parse_value
+from ..core.params import METHODS, QUALITIES, SPEC_BY_NAME, parse_value
 from ..render import Renderer
 from ..batch import RenderJob, aov_pixels, frame_metadata, scene_mtime_ns
 from ..render.imagefile import write_image

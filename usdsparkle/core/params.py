@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass
 from typing import Any, Callable
 
-from .core import methods
+from . import methods
 
 SPACES = ("object", "world")
 SWITCHES = ("on", "off")
