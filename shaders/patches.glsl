@@ -13,8 +13,8 @@ uniform uint u_ptSeed;             // material seed
 #if GLINT_ZIRR
 // The footprint of a zirr2016 pixel (Zirr & Kaplanyan's design, our weights): square patches
 // sized by the footprint's short axis at two LOD levels, marched along its long axis.
-#define PATCH_MAX_ANISOTROPY 4.0   // long / short axis at most (the authors: 16)
-#define PATCH_MARCH_MAX 16         // marched samples per level at most (2 a + 3 <= 9)
+#define PATCH_MAX_ANISOTROPY 16.0  // long / short axis at most (the authors' limit)
+#define PATCH_MARCH_MAX 33         // marched samples per level at most (2 a + 3 <= 33)
 #define PATCH_MARCH_STEP 2.0       // march step, patch sides (each sample's bilinear patches
                                    // reach one side either way, so the steps leave no gap)
 struct PatchFootprint {
@@ -23,7 +23,7 @@ struct PatchFootprint {
     float lod0;                    // the finer level: patch side 2^lod0 m
     float lodF;                    // weight of the coarser level lod0 + 1
     float major;                   // long-axis radius A, metres
-    float minor;                   // short-axis radius x = max(minor, A / 4)
+    float minor;                   // short-axis radius x = max(minor, A / 16)
 };
 #endif
 
@@ -57,7 +57,7 @@ uvec3 ptCoherentKey(uvec2 id, float level) {
 }
 
 // The footprint ellipse of J = [dsx dsy] (metres per output pixel): long axis u with radius
-// A = sqrt(lambda_max(J J^T)), short radius |det J| / A clamped to >= A / 4; the patches are
+// A = sqrt(lambda_max(J J^T)), short radius |det J| / A clamped to >= A / 16; the patches are
 // sized by the short radius, lod = clamp(log2 x, -40, 40).
 PatchFootprint patchFootprint(vec2 st, vec2 dsx, vec2 dsy) {
     PatchFootprint fp;

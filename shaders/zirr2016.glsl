@@ -2,12 +2,12 @@
 // docs/methods.md reads it: a biscale NDF (microdetail orientations ~ Beckmann(roughnessX/Y),
 // each detail a Beckmann micro-lobe of roughness alpha_mu) evaluated stochastically: per patch
 // of the multiscale lattice (sized by the footprint's short axis, marched along its long
-// axis) and per half-vector cone of the paraboloid map, a binomial / normal count of the
-// details that reflect. The float64 twin is usdsparkle/reference/zirr2016.py.
+// axis), at the half vector's nearest cone of the paraboloid map, a binomial / normal count of
+// the details that reflect. The float64 twin is usdsparkle/reference/zirr2016.py.
 // Needs: pcg.glsl, hashrand.glsl, patches.glsl, common.glsl.
 
-#define ZIRR_POISSON_BELOW 6.0     // Poisson inverse CDF below this mean, normal above
-#define ZIRR_POISSON_TERMS 24
+#define ZIRR_POISSON_BELOW 6.0     // binomial inverse CDF below this mean, normal above
+#define ZIRR_POISSON_TERMS 24      // at most this many details counted by the inverse CDF
 #define ZIRR_Q 0.9                 // probabilities quantised to powers of 0.9
 #define ZIRR_LOG_Q -0.105360515658
 #define ZIRR_INV_LOG_Q -9.49122158102
@@ -34,94 +34,66 @@ ZirrPixel zirrSetup(vec2 st, vec2 dsx, vec2 dsy) {
 
 float zirrLog1m(float p) { return p < 1e-4 ? -p * (1.0 + 0.5 * p) : log(1.0 - p); }
 
-// Binomial(n, p) by its inverse CDF at u, n a whole number < ZIRR_POISSON_TERMS.
-float zirrBinomialSmall(float n, float p, float u) {
-    float term = exp(n * zirrLog1m(p));
-    float cdf = term;
-    float odds = p / (1.0 - p);
-    float k = 0.0;
+// Binomial(N, p.x) and Binomial(N, p.y) (N a whole number, p < 1) by their inverse CDFs at the
+// same u, in one loop (the authors compute their two quantised binomials together), at most
+// ZIRR_POISSON_TERMS; `want` says which of the two are wanted.
+vec2 zirrBinomialPair(float N, vec2 p, float u, bvec2 want) {
+    vec2 term = exp(N * vec2(zirrLog1m(p.x), zirrLog1m(p.y)));
+    vec2 cdf = term;
+    vec2 odds = p / (1.0 - p);
+    vec2 k = vec2(0.0);
+    bvec2 going = bvec2(want.x && u >= cdf.x, want.y && u >= cdf.y);
     for (int i = 1; i <= ZIRR_POISSON_TERMS; ++i) {
-        if (u < cdf || float(i) > n) break;
-        term *= (n - float(i) + 1.0) / float(i) * odds;
+        if (!any(going) || float(i) > N) break;
+        term *= (N - float(i) + 1.0) / float(i) * odds;
         cdf += term;
-        k = float(i);
+        k = mix(k, vec2(float(i)), vec2(going));
+        going = bvec2(going.x && u >= cdf.x, going.y && u >= cdf.y);
     }
     return k;
 }
 
-// Reflecting details of a patch bin among n, each with probability p (p <= 1 - 1e-6):
-// ~ Binomial(n, p) by its inverse CDF at u while n p < ZIRR_POISSON_BELOW (below
-// ZIRR_POISSON_TERMS details the two whole numbers around n, blended by the fraction of n, so
-// that the mean is n p exactly), else the normal approximation floor(n p + sqrt(n p (1 - p)) g
-// + 1/2) >= 0; at most `cap`.
-float zirrCount(float n, float p, float u, float g, float cap) {
-    float lambda = n * p;
-    float k;
-    if (lambda < ZIRR_POISSON_BELOW) {
-        if (n < float(ZIRR_POISSON_TERMS)) {
-            float n0 = floor(n);
-            float k0 = zirrBinomialSmall(n0, p, u);
-            k = n > n0 ? mix(k0, zirrBinomialSmall(n0 + 1.0, p, u), n - n0) : k0;
-        } else {
-            float term = exp(n * zirrLog1m(p));
-            float cdf = term;
-            float odds = p / (1.0 - p);
-            k = 0.0;
-            for (int i = 1; i <= ZIRR_POISSON_TERMS; ++i) {
-                if (u < cdf) break;
-                term *= (n - float(i) + 1.0) / float(i) * odds;
-                cdf += term;
-                k = float(i);
-            }
-        }
-    } else {
-        k = max(0.0, floor(lambda + sqrt(lambda * (1.0 - p)) * g + 0.5));
-    }
-    return min(k, cap);
-}
-
-// The count at probability p, interpolated between the two neighbouring powers of 0.9 with
-// the same random numbers (Zirr & Kaplanyan quantise p "for stability"): continuous in p, so
-// a half vector that moves, or float32 rounding of p, no longer flips a count by one detail.
-// E[X] = n p still (the count's mean is linear in p).
+// The count at probability p of a bin of n details (p <= 1 - 1e-6), interpolated between the
+// two neighbouring powers of 0.9 with the same random numbers (Zirr & Kaplanyan quantise p
+// "for stability"): continuous in p, so a half vector that moves, or float32 rounding of p, no
+// longer flips a count by one detail. At each power q: while n q < ZIRR_POISSON_BELOW,
+// Binomial(ceil(n), q n / ceil(n)) (the authors' whole number of details with the same mean)
+// by its inverse CDF at u; else the normal approximation floor(n q + sqrt(n q (1 - q)) g + 1/2)
+// >= 0; at most `cap`. E[X] = n p (the count's mean is linear in p).
 float zirrCountSmooth(float n, float p, float u, float g, float cap) {
     p = min(p, ZIRR_P_MAX);
     float k = floor(log(max(p, 1e-30)) * ZIRR_INV_LOG_Q);
-    float pHi = min(exp(k * ZIRR_LOG_Q), ZIRR_P_MAX);  // 0.9^k >= p
-    float pLo = exp(k * ZIRR_LOG_Q) * ZIRR_Q;
-    float t = clamp((p - pLo) / (pHi - pLo), 0.0, 1.0);
-    return mix(zirrCount(n, pLo, u, g, cap), zirrCount(n, pHi, u, g, cap), t);
+    vec2 q = vec2(exp(k * ZIRR_LOG_Q) * ZIRR_Q, min(exp(k * ZIRR_LOG_Q), ZIRR_P_MAX));
+    float t = clamp((p - q.x) / (q.y - q.x), 0.0, 1.0);
+    vec2 lambda = n * q;
+    bvec2 small = lessThan(lambda, vec2(ZIRR_POISSON_BELOW));
+    float whole = max(ceil(n), 1.0);
+    vec2 drawn = zirrBinomialPair(whole, q * (n / whole), u, small);
+    vec2 normal = max(vec2(0.0), floor(lambda + sqrt(lambda * (1.0 - q)) * g + 0.5));
+    vec2 counts = min(mix(normal, drawn, vec2(small)), vec2(cap));
+    return mix(counts.x, counts.y, t);
 }
 
-// Sum over the bin corners of one patch (hash `ph`, n details) of w_c X / (m n).
+// w_c X / (m n) of a patch (hash `ph`, n details) at the half vector's nearest cone.
 float zirrPatchBins(uvec3 ph, float n, vec2 cone0, float p) {
-    // Each patch's cones are jittered by its own phase (the authors jitter their cones per
-    // cell): one lattice for all patches made the contrast pulse.
+    // The authors' nearest cone on the paraboloid map, its lattice jittered by the patch's
+    // own phase: one lattice for all patches would re-draw every patch at once.
     vec2 bin = cone0 + vec2(hashUnit24(ph.y), hashUnit24(ph.z));
-    vec2 base = floor(bin);
-    vec2 f = bin - base;
-    ivec2 ib = ivec2(base);
-    float sum = 0.0;
-    for (int c = 0; c < 4; ++c) {
-        int cx = c & 1, cy = c >> 1;
-        float wc = (cx == 1 ? f.x : 1.0 - f.x) * (cy == 1 ? f.y : 1.0 - f.y);
-        uvec3 h = pcg3d(uvec3(uvec2(ib + ivec2(cx, cy)), ph.x));
-        // Glint-size variation (the authors' code): this bin's count multiplier m.
-        float m = 1.0;
-        if (u_zrVariation > 0.0) {
-            uvec3 hm = pcg3d(h);
-            m = 1.0 + u_zrVariation * 0.70710678118 * hashGaussian(hm.x, hm.y);
-            if (m <= 0.0) m = fract(m) / (1.0 - m);
-            m = max(m, 1e-12);
-        }
-        float expected = n * m;
-        float drawn = max(expected, min(1.0, n));
-        float ratio = zirrCountSmooth(drawn, p, hashUnit24(h.x), hashGaussian(h.y, h.z),
-                                      max(drawn, 1.0)) / expected;
-        if (u_zrDynamicRange > 0.0) ratio = min(ratio, u_zrDynamicRange * p);
-        sum += wc * ratio;
+    uvec3 h = pcg3d(uvec3(uvec2(ivec2(floor(bin))), ph.x));
+    // Glint-size variation (the authors' code): this bin's count multiplier m.
+    float m = 1.0;
+    if (u_zrVariation > 0.0) {
+        uvec3 hm = pcg3d(h);
+        m = 1.0 + u_zrVariation * 0.70710678118 * hashGaussian(hm.x, hm.y);
+        if (m <= 0.0) m = fract(m) / (1.0 - m);
+        m = max(m, 1e-12);
     }
-    return sum;
+    float expected = n * m;
+    float drawn = max(expected, min(1.0, n));
+    float ratio = zirrCountSmooth(drawn, p, hashUnit24(h.x), hashGaussian(h.y, h.z),
+                                  max(drawn, 1.0)) / expected;
+    if (u_zrDynamicRange > 0.0) ratio = min(ratio, u_zrDynamicRange * p);
+    return ratio;
 }
 
 // (N.L) Vis D_glint of one delta light.

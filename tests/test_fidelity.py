@@ -267,24 +267,39 @@ def _zirr_contrast(zp, slope, params):
 
 
 def test_zirr_surface_contrast_is_steady_as_the_half_vector_moves(zirr_surface):
-    """Each patch jitters its half-vector cones by its own phase (the authors jitter their
-    cones per cell): the surface-wide relative spread of D stays within 10% as h crosses a
-    cone; with one lattice for every patch it pulsed (checked below)."""
+    """Each patch takes the half vector's nearest cone on a lattice jittered by its own phase
+    (the authors jitter their cones per cell): the surface-wide relative spread of D stays
+    within 10% as h crosses a cone, and every quarter of a cone re-draws about a quarter of
+    the patches; with one lattice for every patch the surface froze inside a cone and
+    re-drew everywhere at once at its edge (checked below)."""
     import dataclasses
+    from usdsparkle.reference.zirr2016 import glint_ndf
     from usdsparkle.peers.uniforms import zirr_cone
     params, zp = zirr_surface
     params = params.replace(roughness_x=2.0, roughness_y=2.0)  # p steady (< 2%) over a cone
     # From the lobe's peak across one cone of the paraboloid map 0.75 h.xy / (1 + h.z)
     # (h.N = 0.95 in _zirr_contrast): the slope that moves h by one cone.
     width = zirr_cone(params) / (0.75 * 0.95 / 1.95)
-    sweep = [np.array([f, 0.0]) * width for f in (0.0, 0.25, 0.5, 0.75)]
+    sweep = [np.array([f, 0.0]) * width for f in (0.0, 0.25, 0.5, 0.75, 1.0)]
     contrast = [_zirr_contrast(zp, s, params) for s in sweep]
     assert max(contrast) / min(contrast) < 1.10, contrast
+
+    def redrawn(patches):
+        n = patches.count.shape[0]
+        D = [glint_ndf(patches, np.broadcast_to(s, (n, 2)), np.full(n, 0.95), params)
+             for s in sweep]
+        # Points whose D changed by half or more: a patch drew another count (p's own drift
+        # over the sweep moves the interpolated counts far less).
+        return [float(np.mean(np.abs(a - b) > 0.5 * np.maximum(a, b))) for a, b in zip(D, D[1:])]
+
+    steps = redrawn(zp)
+    assert min(steps) > 0.1 and max(steps) / min(steps) < 1.3, steps
     hashes = zp.patches.hash.copy()
     hashes[..., 1:] = 0  # phase 0 for every patch: one shared lattice
-    shared = dataclasses.replace(zp, patches=dataclasses.replace(zp.patches, hash=hashes))
-    pulsing = [_zirr_contrast(shared, s, params) for s in sweep]
-    assert max(pulsing) / min(pulsing) > 1.3, pulsing
+    shared = redrawn(dataclasses.replace(zp, patches=dataclasses.replace(zp.patches,
+                                                                         hash=hashes)))
+    mean = float(np.mean(steps))
+    assert min(shared) < 0.25 * mean and max(shared) > 2.5 * mean, (shared, steps)
 
 
 def test_zirr_levels_share_the_random_numbers_of_shared_corners():
@@ -314,16 +329,19 @@ def test_zirr_count_is_continuous_in_the_probability():
 
 def test_zirr_count_is_binomial_with_mean_n_p():
     """The authors' binomial counts: over many draws the count of n details with probability
-    p each has mean n p and variance n p (1 - p) (not the Poisson's n p), also for a
-    fractional n below 24 (the two whole numbers around it, blended)."""
+    p each has mean n p and variance n p (1 - p) (not the Poisson's n p); a fractional n is
+    drawn, as theirs, from ceil(n) details of probability p n / ceil(n): the same mean, the
+    variance of that binomial."""
     from usdsparkle.reference.zirr2016 import count
     rng = np.random.default_rng(11)
     u, g = rng.uniform(size=200000), rng.standard_normal(200000)
-    for n, p in ((10.0, 0.4), (7.3, 0.5), (60.0, 0.05), (400.0, 0.3)):
-        x = count(np.full(u.shape, n), np.full(u.shape, p), u, g, np.full(u.shape, n))
+    for n, p in ((10.0, 0.4), (7.3, 0.5), (0.4, 0.9), (60.0, 0.05), (400.0, 0.3)):
+        x = count(np.full(u.shape, n), np.full(u.shape, p), u, g, np.full(u.shape, max(n, 1.0)))
+        whole = np.ceil(n)
+        drawn = p * n / whole
         assert x.mean() == pytest.approx(n * p, rel=0.01), (n, p)
-        assert x.var() == pytest.approx(n * p * (1 - p), rel=0.08), (n, p)
-        assert x.max() <= n
+        assert x.var() == pytest.approx(whole * drawn * (1 - drawn), rel=0.03), (n, p)
+        assert x.max() <= max(n, 1.0)
 
 
 def test_zirr_size_variation_spreads_the_glints_and_the_dynamic_range_caps_them(zirr_surface):
@@ -362,10 +380,12 @@ def test_zirr_authors_preset_renders_alike_on_both_backends():
 def test_zirr_patches_follow_the_short_axis_and_march_along_the_long():
     """The authors' footprint: patches sized by the short axis, marched along the long one.
     The weights of every point sum to 1; the patches are the short axis's level; and an
-    elongated (4:1) footprint is far less sensitive to a small shift along its long axis than a
-    round one (the grazing case's float32 positions err along the view: 0.077 relative L1
+    elongated (4:1, and 16:1, the authors' limit) footprint is far less sensitive to a small
+    shift along its long axis than a round one (the grazing case's float32 positions err along the view: 0.077 relative L1
     before, with area-sized patches and one bilinear sample)."""
+    from usdsparkle.reference.patches import MAX_ANISOTROPY
     from usdsparkle.reference.zirr2016 import glint_ndf, zirr_patches
+    assert MAX_ANISOTROPY == 16.0
     params = SparkleParams(method="zirr2016")
     rng = np.random.default_rng(4)
     n, short = 1500, 0.01
@@ -375,7 +395,7 @@ def test_zirr_patches_follow_the_short_axis_and_march_along_the_long():
     v = np.stack([-u[:, 1], u[:, 0]], -1)
     slope, hz = np.broadcast_to([0.05, 0.02], (n, 2)), np.full(n, 0.95)
     change = {}
-    for ratio in (1.0, 4.0):  # 4: the anisotropy limit (patches.MAX_ANISOTROPY)
+    for ratio in (1.0, 4.0, MAX_ANISOTROPY):
         dsx, dsy = u * short * ratio, v * short
         zp = zirr_patches(st, dsx, dsy, params)
         np.testing.assert_allclose(zp.patches.weight.sum(axis=1), 1.0, atol=1e-12)
@@ -387,6 +407,7 @@ def test_zirr_patches_follow_the_short_axis_and_march_along_the_long():
         D0, D1 = glint_ndf(zp, slope, hz, params), glint_ndf(moved, slope, hz, params)
         change[ratio] = np.abs(D1 - D0).mean() / D0.mean()
     assert change[4.0] < 0.2 * change[1.0], change
+    assert change[MAX_ANISOTROPY] < 0.5 * change[4.0], change
 
 
 @pytest.mark.gl

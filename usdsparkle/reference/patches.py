@@ -7,8 +7,8 @@ Patches are squares of side 2^level metres in the metric triplanar coordinates s
 along its long axis, as Zirr & Kaplanyan's design (the weights are ours):
 1. The footprint ellipse of J = [dsx dsy]: long axis u (the major eigenvector of J J^T, angle
    theta = atan2(2b, a - c) / 2, 0 where J J^T is isotropic) of radius
-   A = sqrt(lambda_max), short radius x = max(|det J| / A, A / 4) (anisotropy <= 4; the
-   authors allow 16, at 4x our cost here).
+   A = sqrt(lambda_max), short radius x = max(|det J| / A, A / 16) (anisotropy <= 16, the
+   authors' limit).
 2. lod = clamp(log2 x, -40, 40); the levels floor(lod) and floor(lod) + 1 get weights 1 - f, f.
 3. Per level (side L, march step S = 2 L): the box half-length a = (A - x) / S steps beyond
    the tent; with c = st.u / S, the march takes the lattice positions q_k = st + (k - c) S u
@@ -38,8 +38,8 @@ WRAP = 16777216.0
 LN4 = 1.38629436112
 NV_MIN = 1.0e-4
 MIN_COS_H = 0.01  # no glint where h.N <= this (GLINT_MIN_COS_H)
-MAX_ANISOTROPY = 4.0  # the authors: 16 (docs/methods.md)
-MARCH_MAX = 16
+MAX_ANISOTROPY = 16.0  # the authors' limit
+MARCH_MAX = 33  # 2 a + 3 with a = (A - x) / (2 L) <= 15
 MARCH_STEP = 2.0  # march step in patch sides (each sample's bilinear patches reach one side)
 
 

@@ -13,19 +13,20 @@ random number is a pcg3d hash, so both draw the same counts. Summary:
 3. Patches of the multiscale lattice (`reference.patches`, salt 1: sized by the footprint's
    short axis, marched along its long axis, coherent multilevel indices) hold
    N = area x exp(logDensity) details (ln N clamped to [-80, 80]).
-4. Per patch and per half-vector cone corner (the authors' paraboloid map
-   0.75 h.xy / (1 + h.z) in cones of mu + their search cone 0.01 (`zirr_cone`), shifted by the
-   patch's phase (unit24(hash.y), unit24(hash.z)), bilinear weights), the count X of
-   reflecting details: Binomial(N, p) by its inverse CDF at u (mean below 6, at most 24 terms;
-   for N < 24 the whole numbers around N blended by N's fraction), else
-   floor(N p + sqrt(N p (1 - p)) g + 1/2) clamped at 0; X <= max(N, 1); p <= 1 - 1e-6.
-   u = unit24(h.x), g = Box-Muller(h.y, h.z), h = pcg3d(cone corner, patch hash.x); the count
+4. Per patch, at the half vector's nearest cone (the authors' paraboloid map
+   0.75 h.xy / (1 + h.z) in cones of mu + their search cone 0.01 (`zirr_cone`), the lattice
+   shifted by the patch's phase (unit24(hash.y), unit24(hash.z)): cone = floor(map / cone size
+   + phase)), the count X of reflecting details: while N p < 6, Binomial(ceil(N),
+   p N / ceil(N)) (the authors' whole number of details, same mean) by its inverse CDF at u
+   (at most 24 terms), else floor(N p + sqrt(N p (1 - p)) g + 1/2) clamped at 0;
+   X <= max(N, 1); p <= 1 - 1e-6.
+   u = unit24(h.x), g = Box-Muller(h.y, h.z), h = pcg3d(cone, patch hash.x); the count
    is interpolated between p's neighbouring powers of 0.9 with the same u, g (`count_smooth`,
    the authors' quantised probabilities), so it is continuous in p. With `zirr:sizeVariation`
    v > 0 the bin draws its count multiplier m = 1 + v g' / sqrt 2 (g' = Box-Muller of
    pcg3d(h).xy; m <= 0 folded to fract(m) / (1 - m)): X is drawn from max(m N, min(1, N))
    details and divided by m N; `zirr:dynamicRange` R > 0 caps that ratio at R p.
-5. D_glint = sum_patches w (sum_corners w_c X) / N / (pi alpha_mu^2 (h.N)^4): each reflecting
+5. D_glint = sum_patches w X / N / (pi alpha_mu^2 (h.N)^4): each reflecting
    detail adds its micro-lobe's peak, so E[D_glint] = D_t(h), the smooth biscale lobe.
    Radiance = color intensity sum_l E_l G2 / (4 N.V) D_glint over point and distant lights
    (h.N > 0.01), G2 the height-correlated Smith term of Beckmann(alpha_t).
@@ -79,17 +80,16 @@ def _log1m(p: np.ndarray) -> np.ndarray:
     return np.where(p < 1e-4, -p * (1.0 + 0.5 * p), np.log1p(-np.minimum(p, P_MAX)))
 
 
-def _binomial_inverse(n: np.ndarray, p: np.ndarray, u: np.ndarray, whole: bool) -> np.ndarray:
-    """k with CDF(k - 1) <= u < CDF(k) of Binomial(n, p), at most POISSON_TERMS (`whole`:
-    n is a whole number and k <= n)."""
+def _binomial_inverse(n: np.ndarray, p: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """k with CDF(k - 1) <= u < CDF(k) of Binomial(n, p), n a whole number, k <= n and at most
+    POISSON_TERMS."""
     term = np.exp(n * _log1m(p))
     cdf = term.copy()
     odds = p / (1.0 - p)
     k = np.zeros(n.shape)
     going = u >= cdf
     for i in range(1, POISSON_TERMS + 1):
-        if whole:
-            going = going & (i <= n)
+        going = going & (i <= n)
         term = term * (n - i + 1.0) / i * odds
         cdf = np.where(going, cdf + term, cdf)
         k = np.where(going, float(i), k)
@@ -99,18 +99,14 @@ def _binomial_inverse(n: np.ndarray, p: np.ndarray, u: np.ndarray, whole: bool) 
 
 def count(n: np.ndarray, p: np.ndarray, u: np.ndarray, g: np.ndarray, cap: np.ndarray
           ) -> np.ndarray:
-    """Step 4's count X of n details with probability p each (arrays broadcast): Binomial(n,
-    p) by its inverse CDF while n p < 6 (for n < 24 the whole numbers around n blended by n's
-    fraction, so that E[X] = n p), else floor(n p + sqrt(n p (1 - p)) g + 1/2) >= 0; <= cap."""
+    """Step 4's count X of n details with probability p each (arrays broadcast): while
+    n p < 6, Binomial(ceil(n), p n / ceil(n)) (the authors' whole number of details with the
+    same mean n p) by its inverse CDF at u, else floor(n p + sqrt(n p (1 - p)) g + 1/2) >= 0;
+    <= cap."""
     n, p, u, g, cap = np.broadcast_arrays(*(np.asarray(a, np.float64) for a in (n, p, u, g, cap)))
     lam = n * p
-    small = n < POISSON_TERMS
-    n0 = np.floor(n)
-    k0 = _binomial_inverse(n0, p, u, True)
-    k1 = _binomial_inverse(n0 + 1.0, p, u, True)
-    blended = k0 + (n - n0) * (k1 - k0)
-    general = _binomial_inverse(np.maximum(n, POISSON_TERMS), p, u, False)
-    k = np.where(small, blended, general)
+    whole = np.maximum(np.ceil(n), 1.0)
+    k = _binomial_inverse(whole, p * (n / whole), u)
     normal = np.maximum(0.0, np.floor(lam + np.sqrt(lam * (1.0 - p)) * g + 0.5))
     return np.minimum(np.where(lam < POISSON_BELOW, k, normal), cap)
 
@@ -137,37 +133,32 @@ def glint_ndf(zp: ZirrPatches, slope: np.ndarray, hz: np.ndarray, params: Sparkl
     z2 = (slope[:, 0] / atx) ** 2 + (slope[:, 1] / aty) ** 2
     p = (mu * mu / (atx * aty)) * np.exp(-z2)
     phase = np.stack([unit24(zp.patches.hash[..., 1]), unit24(zp.patches.hash[..., 2])], -1)
-    # The paraboloid map 0.75 h.xy / (1 + h.z) (h.xy = slope h.z), in cones of zirr_cone.
+    # The paraboloid map 0.75 h.xy / (1 + h.z) (h.xy = slope h.z), in cones of zirr_cone; each
+    # patch takes its nearest cone on its own jittered lattice.
     cone = (0.75 * hz / (1.0 + hz))[:, None] * slope / zirr_cone(params)
-    bins = cone[:, None, :] + phase  # (S, SLOTS, 2): each patch's jittered cones
-    base = np.floor(bins)
-    f = bins - base
-    ib = base.astype(np.int64)
+    cones = np.floor(cone[:, None, :] + phase).astype(np.int64)  # (S, SLOTS, 2)
     prob = np.broadcast_to(p[:, None], zp.count.shape)
     variation = float(params.zirr_size_variation)
     dynamic_range = float(params.zirr_dynamic_range)
     used = zp.patches.weight > 0.0
     sums = np.zeros_like(zp.count)
-    for c in range(4):
-        cx, cy = c & 1, c >> 1
-        wc = (f[..., 0] if cx else 1.0 - f[..., 0]) * (f[..., 1] if cy else 1.0 - f[..., 1])
-        ids = np.stack([ib[..., 0] + cx, ib[..., 1] + cy,
-                        zp.patches.hash[..., 0].astype(np.int64)], axis=-1)
-        h = pcg3d(ids[used]).astype(np.int64)
-        m = np.ones(len(h))
-        n = zp.count[used]
-        if variation > 0.0:  # glint-size variation: this bin's count multiplier
-            hm = pcg3d(h)
-            m = 1.0 + variation * np.sqrt(0.5) * gaussian(hm[..., 0], hm[..., 1])
-            m = np.where(m <= 0.0, (m - np.floor(m)) / (1.0 - m), m)
-            m = np.maximum(m, 1e-12)
-        expected = n * m
-        drawn = np.maximum(expected, np.minimum(1.0, n))
-        ratio = count_smooth(drawn, prob[used], unit24(h[..., 0]), gaussian(h[..., 1], h[..., 2]),
-                             np.maximum(drawn, 1.0)) / expected
-        if dynamic_range > 0.0:
-            ratio = np.minimum(ratio, dynamic_range * prob[used])
-        sums[used] += wc[used] * ratio
+    ids = np.stack([cones[..., 0], cones[..., 1], zp.patches.hash[..., 0].astype(np.int64)],
+                   axis=-1)
+    h = pcg3d(ids[used]).astype(np.int64)
+    m = np.ones(len(h))
+    n = zp.count[used]
+    if variation > 0.0:  # glint-size variation: this bin's count multiplier
+        hm = pcg3d(h)
+        m = 1.0 + variation * np.sqrt(0.5) * gaussian(hm[..., 0], hm[..., 1])
+        m = np.where(m <= 0.0, (m - np.floor(m)) / (1.0 - m), m)
+        m = np.maximum(m, 1e-12)
+    expected = n * m
+    drawn = np.maximum(expected, np.minimum(1.0, n))
+    ratio = count_smooth(drawn, prob[used], unit24(h[..., 0]), gaussian(h[..., 1], h[..., 2]),
+                         np.maximum(drawn, 1.0)) / expected
+    if dynamic_range > 0.0:
+        ratio = np.minimum(ratio, dynamic_range * prob[used])
+    sums[used] = ratio
     total = np.sum(zp.patches.weight * sums, axis=1)
     return total / (np.pi * mu * mu * hz ** 4)
 
