@@ -114,8 +114,9 @@ class _Draw:
 # Debug check (the test suite turns it on through this variable, tests/conftest.py): after a
 # draw's uniforms are set, every uniform its program declares must have been written, so a
 # uniform renamed on one side only fails loudly instead of silently keeping its zero default.
-# Specialised variants only: the uber program declares every uniform by design and reads each
-# behind a runtime switch, so a draw legitimately leaves the switched-off ones unwritten.
+# The uber program declares every uniform and reads each behind a runtime switch: its draws
+# write the switched-off ones too (neutral values: no dome, no sparkle, no layer table), so the
+# same check holds for it.
 CHECK_UNIFORMS_ENV = "USDSPARKLE_CHECK_UNIFORMS"
 _written: dict[int, set[str]] = {}  # program.glo -> uniform names written since the last reset
 
@@ -763,7 +764,7 @@ class Renderer:
         self._set_draw_uniforms(program, d, scene, lights)
         if merged is not None and len(merged):
             _write(program, "u_merged", merged)
-        if self.check_uniforms and not self.uber:
+        if self.check_uniforms:
             missing = unwritten_uniforms(program)
             if missing:
                 raise UnwrittenUniformError(
@@ -838,7 +839,10 @@ class Renderer:
         if self.uber:
             _write(program, "u_envMapOn", int(d.environment is not None), "i4")
         _written.setdefault(program.glo, set()).update(("u_envRadiance", "u_envIrradiance"))
-        if d.environment is None:
+        if d.environment is None:  # uber without a dome: its lookups are switched off
+            _write(program, "u_envFromWorld", np.eye(3))
+            _write(program, "u_envLevels", 1.0)
+            _write(program, "u_spEnvAlpha", 0.0)
             return
         light, env = d.environment
         for name, unit, tex in (("u_envRadiance", ENV_RADIANCE_UNIT, env.radiance),
@@ -886,16 +890,20 @@ class Renderer:
     def _set_sparkle_uniforms(self, program: moderngl.Program, params: SparkleParams | None,
                               key: VariantKey) -> None:
         if params is None:
-            if self.uber:
-                _write(program, "u_spBound", 0.0)
-            return
+            if not self.uber:
+                return
+            # uber: u_sparkleOn = 0 switches the sparkle off; its uniforms get the defaults
+            # (the bound 0 below), so that every declared uniform is written
+            params, switched_off = SparkleParams(), True
+        else:
+            switched_off = False
         ps = float(params.scale)
         ax = max(float(params.roughness_x), MIN_SPARKLE_ROUGHNESS)
         ay = max(float(params.roughness_y), MIN_SPARKLE_ROUGHNESS)
         rs = seed_vectors(params.seed, 16)
         pow13 = 1.3 ** np.arange(SPARKLE_LEVELS, dtype=np.float64)
         colour = np.asarray(params.color, float) * float(params.intensity)
-        bound = sparkle_bound(params, (key.grid_count, key.seed_count))
+        bound = 0.0 if switched_off else sparkle_bound(params, (key.grid_count, key.seed_count))
         _write(program, "u_spScale", ps)
         _write(program, "u_spViewInfluence", float(params.view_influence))
         _write(program, "u_spJitter", float(params.jitter))
@@ -930,6 +938,8 @@ class Renderer:
         if key.quality in ("footprint", "filtered"):
             from ..core.footprint import fourier_table  # CPU table, like 1.3^z above
             _write(program, "u_spLayerFourier", fourier_table(params))
+        elif self.uber:  # its quality switches leave the table unread
+            _write(program, "u_spLayerFourier", 0.0)
 
     # ---------------------------------------------------------------- read-back
     def _read(self, targets: list[moderngl.Texture], aovs: tuple[str, ...]) -> dict[str, np.ndarray]:
