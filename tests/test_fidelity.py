@@ -156,8 +156,9 @@ def test_hybrid_parents_have_one_mean(light, view):
     above the binomial mean it approximates, so the hybrid divides each vertex's counts by
     their expectation (without any match the parents differed by 0.88-1.75x). Light and view
     are given by their
-    tangential components (sines); the same camera and points are seen once with the band
-    beyond them (Deliot alone) and once with it before them (the flakes alone)."""
+    tangential components (sines); the same camera and points are seen with the band beyond
+    them (Deliot alone), with its middle at them (both blended) and with it before them (the
+    flakes alone)."""
     from usdsparkle.reference.glints import glint_radiance, hybrid_near_weight
     from usdsparkle.scene.testscenes import look_at
     from usdsparkle.scene.types import CameraData, LightData
@@ -178,8 +179,9 @@ def test_hybrid_parents_have_one_mean(light, view):
     sun = LightData(prim_path="/L", kind="distant", radiance=(1.0, 1.0, 1.0),
                     direction=tuple(-direction(light)), angle=0.0)
     means = {}
-    for side, transition in (("near", 4.0 * dist), ("far", dist / 4.0)):
-        assert hybrid_near_weight(dist, transition) == (1.0 if side == "near" else 0.0)
+    weights = {"near": 1.0, "band": 0.5, "far": 0.0}
+    for side, transition in (("near", 4.0 * dist), ("band", dist), ("far", dist / 4.0)):
+        assert hybrid_near_weight(dist, transition) == weights[side]
         params = SparkleParams(method="hybrid", hybrid_transition_distance=transition)
         out = glint_radiance(camera, 64, 64, np.eye(4), P, N, T, [sun], params)
         means[side] = float(out[:, 0].mean())
@@ -191,6 +193,9 @@ def test_hybrid_parents_have_one_mean(light, view):
     assert means["near"] > 0
     assert means["far"] == pytest.approx(smooth, rel=0.04), (means, smooth)
     assert means["far"] == pytest.approx(means["near"], rel=0.05), means
+    # Mid-band (weight 1/2, both parents drawn): the same mean within 5%, no step.
+    for side in ("near", "far"):
+        assert means["band"] == pytest.approx(means[side], rel=0.05), means
     # Without the near parent's debiasing Deliot's own mean sits above the lobe (measured
     # 1-6%): the hybrid's near side must be closer to the lobe than that.
     plain = float(deliot_radiance_mean(camera, P, N, T, sun))
