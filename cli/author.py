@@ -8,7 +8,9 @@ from pxr import Sdf, Tf, Usd, UsdGeom, UsdShade
 
 from usdsparkle.atomic import editable_layer_problem, save_layer_atomically
 from usdsparkle.framespec import time_code_problem
+from usdsparkle.core import methods
 from usdsparkle.material import apply_sparkle
+from usdsparkle.plugin import SCHEMA_NAME
 from usdsparkle.core.params import PARAMETERS, SPEC_BY_NAME, parse_value
 
 from .errors import InputError
@@ -190,5 +192,7 @@ def author(file: Path, material_path: str, create: bool, bind_paths: tuple[str, 
                    f"gprims are drawn with displayColor under the sparkle{instead} (connect "
                    f"outputs:surface to a UsdPreviewSurface for a look)", err=True)
     what = ", ".join(f"{k}={v}" for k, v in values.items()) or "fallbacks"
-    click.echo(f"{file}: {material_path} has SparkleMaterialAPI ({what})"
+    ours = {SCHEMA_NAME, *(m.api for m in methods.method_apis())}
+    apis = ", ".join(a for a in material.GetPrim().GetAppliedSchemas() if a in ours)
+    click.echo(f"{file}: {material_path} has {apis} ({what})"
                + (f", bound to {', '.join(bind_paths)}" if bind_paths else ""))

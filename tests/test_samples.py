@@ -15,6 +15,8 @@ import pytest
 import usdsparkle
 from pxr import Sdf, Usd, UsdGeom, UsdLux, UsdShade, UsdUtils
 from usdsparkle import SparkleParams, has_sparkle, read_sparkle_params
+from usdsparkle.core.params import SPEC_BY_NAME
+from usdsparkle.plugin import SCHEMA_NAME
 
 REPO = Path(__file__).resolve().parents[1]
 SAMPLES = REPO / "samples"
@@ -281,13 +283,21 @@ def _as_float32(value):
 
 
 def test_paper_sparkle_is_the_paper_default():
-    # Table I values with the paper's method exactly (quality paper).
-    default = {k: _as_float32(v) for k, v in
+    # Table I values with the paper's method exactly (quality paper). The paper's inputs are
+    # authored (float attributes); the peer methods' are not (no peer knobs on a paper-method
+    # material), so they read as the table's defaults.
+    default = {k: _as_float32(v) if SPEC_BY_NAME[k].api == SCHEMA_NAME else v for k, v in
                SparkleParams(quality="paper").to_schema_dict().items()}
     for name in PAPER_SCENES:
         materials = _sparkle_materials(open_stage(name))
         assert len(materials) == 1, name
         assert read_sparkle_params(materials[0]).to_schema_dict() == default, name
+        # a paper-method material carries no research knobs: no peer API, no peer input
+        assert list(materials[0].GetAppliedSchemas()) == [SCHEMA_NAME], name
+        authored = [a.GetName() for a in materials[0].GetAuthoredAttributes()
+                    if a.GetName().startswith("inputs:sparkle:")]
+        assert authored and all(SPEC_BY_NAME[n.split(":", 2)[2]].api == SCHEMA_NAME
+                                for n in authored), name
 
 
 def test_paper_model_is_complex():

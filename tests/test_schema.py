@@ -9,7 +9,8 @@ from pxr import Sdf, Usd, UsdGeom, UsdShade
 import usdsparkle
 from usdsparkle import resources
 from usdsparkle.material import SparkleParamError, apply_sparkle, has_sparkle, read_sparkle_params
-from usdsparkle.core.params import PARAMETERS, SparkleParams
+from usdsparkle.core import methods
+from usdsparkle.core.params import PARAMETERS, SparkleParams, inputs_of_api, inputs_of_method
 from usdsparkle.plugin import SCHEMA_NAME, schema_is_valid
 
 
@@ -34,18 +35,22 @@ def test_schema_usda_is_written_from_the_parameter_table():
         "`python -m usdsparkle.schema_gen` and commit the three files")
 
 
+def _every_api():
+    return (SCHEMA_NAME,) + tuple(m.api for m in methods.method_apis())
+
+
 def test_registered_schema_agrees_with_the_table_on_every_field():
-    """Type, fallback, allowed tokens and doc (with the valid range) of every input, as USD's
-    schema registry sees them."""
+    """Type, fallback, allowed tokens and doc (with the valid range) of every input, in the
+    applied API its ParamSpec names, as USD's schema registry sees them."""
     from pxr import Sdf
-    definition = Usd.SchemaRegistry().FindAppliedAPIPrimDefinition(SCHEMA_NAME)
     # usdGenSchema keeps no docs in generatedSchema.usda: read them from schema.usda as USD does
     layer = Sdf.Layer.FindOrOpen(str(resources.schemas_dir() / "schema.usda"))
     for spec in PARAMETERS:
+        definition = Usd.SchemaRegistry().FindAppliedAPIPrimDefinition(spec.api)
         attr = definition.GetSchemaAttributeSpec(spec.attr_name)
         assert str(attr.typeName) == spec.usd_type, spec.name
         assert list(attr.allowedTokens or []) == list(spec.tokens), spec.name
-        generated = layer.GetAttributeAtPath(f"/{SCHEMA_NAME}.{spec.attr_name}")
+        generated = layer.GetAttributeAtPath(f"/{spec.api}.{spec.attr_name}")
         assert generated.documentation == f"{spec.doc} Valid: {spec.range_text()}.", spec.name
         fallback = definition.GetAttributeFallbackValue(spec.attr_name)
         if spec.usd_type == "color3f":
@@ -56,16 +61,41 @@ def test_registered_schema_agrees_with_the_table_on_every_field():
             assert fallback == pytest.approx(spec.default, rel=1e-6), spec.name
 
 
+def test_each_api_holds_its_own_inputs_and_the_apis_it_includes():
+    """SparkleMaterialAPI holds exactly the paper's inputs (no peer knob), each method's API
+    exactly the inputs under the prefixes it owns plus those of the APIs it includes (the
+    hybrid's includes SparkleDeliot2023API), and every input is in exactly one API."""
+    registry = Usd.SchemaRegistry()
+    main = set(registry.FindAppliedAPIPrimDefinition(SCHEMA_NAME).GetPropertyNames())
+    assert main == {p.attr_name for p in PARAMETERS if ":" not in p.name}
+    assert "inputs:sparkle:method" in main
+    owners = {}
+    for api in _every_api():
+        for spec in inputs_of_api(api):
+            owners.setdefault(spec.name, []).append(api)
+    assert sorted(owners) == sorted(p.name for p in PARAMETERS)
+    assert all(len(apis) == 1 for apis in owners.values()), owners
+    for method in methods.method_apis():
+        names = set(registry.FindAppliedAPIPrimDefinition(method.api).GetPropertyNames())
+        want = {s.attr_name for api in (method.api,) + methods.included_apis(method)
+                for s in inputs_of_api(api)}
+        assert names == want, method.name
+        assert want == {s.attr_name for s in inputs_of_method(method) if ":" in s.name}
+    hybrid = registry.FindAppliedAPIPrimDefinition(methods.get("hybrid").api)
+    assert "inputs:sparkle:deliot:screenSpaceScale" in hybrid.GetPropertyNames()
+    assert list(hybrid.GetAppliedAPISchemas())[:2] == ["SparkleHybridAPI", "SparkleDeliot2023API"]
+
+
 def test_schema_registered_on_import():
     assert schema_is_valid()
-    definition = Usd.SchemaRegistry().FindAppliedAPIPrimDefinition(SCHEMA_NAME)
-    names = set(definition.GetPropertyNames())
-    assert names == {p.attr_name for p in PARAMETERS}
+    for api in _every_api():
+        definition = Usd.SchemaRegistry().FindAppliedAPIPrimDefinition(api)
+        assert definition is not None and definition.GetPropertyNames(), api
 
 
 def test_fallbacks_in_schema_equal_python_defaults():
-    definition = Usd.SchemaRegistry().FindAppliedAPIPrimDefinition(SCHEMA_NAME)
     for spec in PARAMETERS:
+        definition = Usd.SchemaRegistry().FindAppliedAPIPrimDefinition(spec.api)
         fallback = definition.GetAttributeFallbackValue(spec.attr_name)
         if spec.usd_type == "color3f":
             assert tuple(fallback) == pytest.approx(spec.default), spec.name
@@ -152,14 +182,88 @@ def test_apply_and_read_back_with_time_samples():
     assert p10.view_influence == 8 and p10.seed_count == 3
 
 
-def test_apply_sparkle_params_authors_everything():
+def test_apply_sparkle_params_authors_every_input_of_its_method():
     stage = Usd.Stage.CreateInMemory()
     mat = UsdShade.Material.Define(stage, "/M")
-    want = SparkleParams(scale=50, seed_count=6, method="wang2016", color_variation=0.5)
+    want = SparkleParams(scale=50, seed_count=6, method="wang2016", color_variation=0.5,
+                         wang_lighting="unlit")
     apply_sparkle(mat, want)
     got = read_sparkle_params(mat)
     assert got.scale == 50 and got.seed_count == 6 and got.method == "wang2016"
-    assert got.color_variation == 0.5
+    assert got.color_variation == 0.5 and got.wang_lighting == "unlit"
+    prim = mat.GetPrim()
+    assert list(prim.GetAppliedSchemas()) == [SCHEMA_NAME, "SparkleWang2016API"]
+    authored = {a.GetName() for a in prim.GetAuthoredAttributes()}
+    assert authored == {s.attr_name for s in inputs_of_method(methods.get("wang2016"))}
+
+
+def test_paper_method_material_carries_no_peer_knobs():
+    """SparkleParams() authors the paper's inputs only, under SparkleMaterialAPI alone; its
+    peer fields (even changed ones) are not written."""
+    stage = Usd.Stage.CreateInMemory()
+    mat = UsdShade.Material.Define(stage, "/M")
+    apply_sparkle(mat, SparkleParams(deliot_screen_space_scale=3.0))
+    prim = mat.GetPrim()
+    assert list(prim.GetAppliedSchemas()) == [SCHEMA_NAME]
+    authored = {a.GetName() for a in prim.GetAuthoredAttributes()}
+    assert authored == {p.attr_name for p in PARAMETERS if ":" not in p.name}
+    assert not mat.GetInput("sparkle:deliot:screenSpaceScale")  # not even a fallback
+
+
+def test_choosing_a_method_applies_its_api_and_the_apis_it_includes():
+    stage = Usd.Stage.CreateInMemory()
+    mat = UsdShade.Material.Define(stage, "/M")
+    apply_sparkle(mat, {"scale": 60})
+    assert list(mat.GetPrim().GetAppliedSchemas()) == [SCHEMA_NAME]
+    apply_sparkle(mat, {"method": "hybrid", "deliot:screenSpaceScale": 2.5})
+    prim = mat.GetPrim()
+    assert prim.HasAPI("SparkleHybridAPI") and prim.HasAPI("SparkleDeliot2023API")
+    assert stage.GetRootLayer().GetPrimAtPath("/M").GetInfo("apiSchemas").prependedItems == [
+        SCHEMA_NAME, "SparkleHybridAPI"]
+    # the applied API gives the unauthored inputs of the method their schema fallbacks
+    assert mat.GetInput("sparkle:hybrid:transitionDistance").Get() == 5.0
+    got = read_sparkle_params(mat)
+    assert got.method == "hybrid" and got.deliot_screen_space_scale == 2.5
+
+
+def test_peer_input_of_another_method_is_refused_before_writing():
+    stage = Usd.Stage.CreateInMemory()
+    mat = UsdShade.Material.Define(stage, "/M")
+    apply_sparkle(mat, {"scale": 60})
+    before = stage.GetRootLayer().ExportToString()
+    with pytest.raises(ValueError, match=r"/M: zirr:microRoughness is an input of zirr2016 "
+                                         r"\(SparkleZirr2016API\).*method multigrid.*"
+                                         r"--set method=zirr2016"):
+        apply_sparkle(mat, {"zirr:microRoughness": 0.2})
+    with pytest.raises(ValueError, match="deliot:screenSpaceScale is an input of deliot2023 "
+                                         "and hybrid"):
+        apply_sparkle(mat, {"method": "zirr2016", "deliot:screenSpaceScale": 2.0})
+    assert stage.GetRootLayer().ExportToString() == before
+
+
+def test_inputs_on_a_prim_without_the_method_api_are_still_read():
+    """An asset authored before the method APIs existed: the peer inputs sit under
+    SparkleMaterialAPI alone. The renderer reads them as before; authoring the method's input
+    again applies the missing API."""
+    stage = Usd.Stage.CreateInMemory()
+    stage.GetRootLayer().ImportFromString(textwrap.dedent("""\
+        #usda 1.0
+        def Material "Old" (prepend apiSchemas = ["SparkleMaterialAPI"])
+        {
+            token inputs:sparkle:method = "deliot2023"
+            float inputs:sparkle:deliot:screenSpaceScale = 2.5
+            float inputs:sparkle:zirr:microRoughness = 0.3
+        }
+        """))
+    prim = stage.GetPrimAtPath("/Old")
+    assert not prim.HasAPI("SparkleDeliot2023API")
+    got = read_sparkle_params(prim)
+    assert got.method == "deliot2023" and got.deliot_screen_space_scale == 2.5
+    assert got.zirr_micro_roughness == pytest.approx(0.3)
+    assert got.deliot_log_microfacet_density == 10.0  # unauthored: the table's fallback
+    apply_sparkle(prim, {"deliot:logMicrofacetDensity": 12.0})
+    assert prim.HasAPI("SparkleDeliot2023API")
+    assert read_sparkle_params(prim).deliot_log_microfacet_density == 12.0
 
 
 def test_out_of_range_authored_value_names_prim_and_attribute():

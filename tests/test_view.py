@@ -253,15 +253,32 @@ def test_edit_undo_redo_and_refused_value(session, showroom):
 
 @pytest.mark.gl
 def test_new_opinion_undone_leaves_no_spec(session):
+    """A method edit applies the method's API on the edit layer (as `author` does), a peer
+    input is refused until the method reads it, and undo takes each opinion off again."""
+    from usdsparkle.view.session import EditError
     layer = session.stage.GetRootLayer()
     path = f"{CAR_PAINT}.inputs:sparkle:zirr:microRoughness"
-    prim_spec = layer.GetPrimAtPath(CAR_PAINT)
-    prim_spec.RemoveProperty(layer.GetAttributeAtPath(path))  # the sample authors every input
-    assert layer.GetAttributeAtPath(path) is None
+    prim = session.stage.GetPrimAtPath(CAR_PAINT)
+    assert layer.GetAttributeAtPath(path) is None  # a paper-method material: no peer knobs
+    assert "zirr:microRoughness" not in session.method_inputs(CAR_PAINT)
+    with pytest.raises(EditError, match="zirr:microRoughness is an input of zirr2016 "
+                                        r"\(SparkleZirr2016API\), not of the material's "
+                                        "method multigrid"):
+        session.set_input(CAR_PAINT, "zirr:microRoughness", 0.2)
+    session.set_input(CAR_PAINT, "method", "zirr2016")
+    assert prim.HasAPI("SparkleZirr2016API")
+    assert "zirr:microRoughness" in session.method_inputs(CAR_PAINT)
     session.set_input(CAR_PAINT, "zirr:microRoughness", 0.2)
     assert layer.GetAttributeAtPath(path).default == pytest.approx(0.2)
     session.undo()
     assert layer.GetAttributeAtPath(path) is None
+    session.undo()
+    assert not prim.HasAPI("SparkleZirr2016API")
+    assert layer.GetPrimAtPath(CAR_PAINT).GetInfo("apiSchemas").prependedItems == [
+        "SparkleMaterialAPI"]
+    session.redo()
+    assert prim.HasAPI("SparkleZirr2016API") and session.input_value(CAR_PAINT, "method") == \
+        "zirr2016"
 
 
 @pytest.mark.gl

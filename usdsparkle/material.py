@@ -6,7 +6,9 @@ from typing import Any, Mapping
 
 from pxr import Gf, Sdf, Usd, UsdShade
 
-from .core.params import PARAMETERS, SPEC_BY_FIELD, SPEC_BY_NAME, ParamSpec, SparkleParams
+from .core import methods
+from .core.params import (PARAMETERS, SPEC_BY_FIELD, SPEC_BY_NAME, ParamSpec, SparkleParams,
+                     inputs_of_method)
 from .plugin import SCHEMA_NAME
 
 _SDF_TYPES = {
@@ -75,14 +77,16 @@ def _to_usd(spec: ParamSpec, value: Any) -> Any:
 def apply_sparkle(material: UsdShade.Material | Usd.Prim,
                   values: SparkleParams | Mapping[str, Any] | None = None,
                   time: Usd.TimeCode | float | None = None) -> UsdShade.Material:
-    """Apply SparkleMaterialAPI to `material` and author the given values.
+    """Apply SparkleMaterialAPI to `material`, and the applied API of its method where the
+    method has inputs of its own (SparkleDeliot2023API for deliot2023), and author the values.
 
-    `values` is a SparkleParams (every input is authored) or a mapping keyed by schema short
-    name (`roughnessX`) or field name (`roughness_x`), of which only the given keys are
-    authored; the rest keep the schema fallbacks. `time` authors time samples instead of
-    defaults. Raises ValueError for a prim that is not a Material, an unknown name, an
-    out-of-range value or an input whose existing opinion has another type
-    (`authoring_clashes`), before anything is written.
+    `values` is a SparkleParams (every input its method reads is authored: the paper's, and
+    the method's own; a paper-method material carries no peer knobs) or a mapping keyed by
+    schema short name (`roughnessX`) or field name (`roughness_x`), of which only the given
+    keys are authored; the rest keep the schema fallbacks. `time` authors time samples instead
+    of defaults. Raises ValueError for a prim that is not a Material, an unknown name, an
+    out-of-range value, a peer input the material's method does not read, or an input whose
+    existing opinion has another type (`authoring_clashes`), before anything is written.
     """
     prim = material.GetPrim() if isinstance(material, UsdShade.Material) else material
     if not prim.IsA(UsdShade.Material):
@@ -91,7 +95,8 @@ def apply_sparkle(material: UsdShade.Material | Usd.Prim,
     if values is None:
         items: dict[str, Any] = {}
     elif isinstance(values, SparkleParams):
-        items = values.to_schema_dict()
+        method = methods.get(values.method)
+        items = {spec.name: getattr(values, spec.field) for spec in inputs_of_method(method)}
     else:
         items = {}
         for key, value in values.items():
@@ -104,14 +109,78 @@ def apply_sparkle(material: UsdShade.Material | Usd.Prim,
         why = SPEC_BY_NAME[name].check_storable(value)
         if why is not None:
             raise ValueError(f"{name}: {why}")
+    method = _method_after(prim, items, time)
+    if method is not None:
+        unread = [name for name in items if not methods.reads_input(method, name)]
+        if unread:
+            raise ValueError(unread_inputs_message(prim, method, unread))
     clashes = authoring_clashes(prim, items)
     if clashes:
         raise ValueError("; ".join(clashes))
-    prim.AddAppliedSchema(SCHEMA_NAME)
+    if SCHEMA_NAME not in prim.GetAppliedSchemas():
+        prim.AddAppliedSchema(SCHEMA_NAME)
+    if method is not None:
+        apply_method_apis(prim, method)
     mat = UsdShade.Material(prim)
     for name, value in items.items():
         author_sparkle_input(mat, SPEC_BY_NAME[name], value, time)
     return mat
+
+
+def material_method(prim: Usd.Prim, time: Usd.TimeCode | float | None = None
+                    ) -> methods.Method | None:
+    """The registry record of the material's `inputs:sparkle:method` at `time` (the default
+    when None; the fallback when unauthored); None for a token no registered method has."""
+    inp = UsdShade.Material(prim).GetInput("sparkle:method")
+    value = None
+    if inp:
+        tc = Usd.TimeCode.Default() if time is None else Usd.TimeCode(time)
+        attrs = inp.GetValueProducingAttributes()
+        value = (attrs[0] if attrs else inp.GetAttr()).Get(tc)
+    name = SPEC_BY_NAME["method"].default if value is None else str(value)
+    return methods.get(name) if name in methods.names() else None
+
+
+def _method_after(prim: Usd.Prim, items: Mapping[str, Any],
+                  time: Usd.TimeCode | float | None) -> methods.Method | None:
+    """The method the material has once `items` are authored."""
+    if "method" in items:
+        return methods.get(items["method"])
+    return material_method(prim, time)
+
+
+def unread_inputs_message(prim: Usd.Prim, method: methods.Method, names) -> str:
+    """Why peer inputs are refused on a material whose method does not read them (the words of
+    `author` and the viewer)."""
+    parts = []
+    for name in names:
+        readers = [m.name for m in methods.all_methods() if methods.reads_input(m, name)]
+        parts.append(f"{name} is an input of {' and '.join(readers)} "
+                     f"({methods.api_of_input(name)})")
+    owner = methods.input_owner(names[0])
+    return (f"{prim.GetPath()}: " + "; ".join(parts) + f", not of the material's method "
+            f"{method.name}: a material carries only the inputs its method reads. Set "
+            f"method={owner.name} with it (e.g. usdsparkle author FILE --material "
+            f"{prim.GetPath()} --set method={owner.name} --set {names[0]}=...)")
+
+
+def missing_method_apis(prim: Usd.Prim, method: methods.Method) -> list[str]:
+    """The applied APIs `method` needs that `prim` lacks (empty when all are applied)."""
+    applied = set(prim.GetAppliedSchemas())
+    return [api for api in methods.required_apis(method) if api not in applied]
+
+
+def apply_method_apis(prim: Usd.Prim, method: methods.Method) -> tuple[str, ...]:
+    """Apply the APIs `method` needs and `prim` lacks, on the stage's edit target; returns the
+    names added (the viewer's undo removes them again)."""
+    added = []
+    if missing_method_apis(prim, method):
+        applied = set(prim.GetAppliedSchemas())
+        for api in methods.apis_to_apply(method):
+            if api not in applied:
+                prim.AddAppliedSchema(api)
+                added.append(api)
+    return tuple(added)
 
 
 def author_sparkle_input(material: UsdShade.Material, spec: ParamSpec, value: Any,

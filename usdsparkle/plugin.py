@@ -15,9 +15,16 @@ import os
 from pxr import Plug, Usd
 
 from . import resources
+from .core import methods
 
-SCHEMA_NAME = "SparkleMaterialAPI"
-SCHEMA_TYPE_NAME = "UsdSparkleSparkleMaterialAPI"
+SCHEMA_NAME = methods.MATERIAL_API
+SCHEMA_TYPE_NAME = "UsdSparkle" + SCHEMA_NAME  # the TfType: the library prefix + class name
+
+
+def type_name(api: str) -> str:
+    """The TfType name of one of the package's applied APIs (what validators' schemaTypes
+    name)."""
+    return "UsdSparkle" + api
 
 _registered = False
 
@@ -35,10 +42,15 @@ def register() -> None:
 
 
 def schema_is_valid() -> bool:
-    """True when the registry knows SparkleMaterialAPI as an applied API schema with its
-    properties (False means it was registered too late, after the schema registry existed)."""
-    definition = Usd.SchemaRegistry().FindAppliedAPIPrimDefinition(SCHEMA_NAME)
-    return definition is not None and bool(definition.GetPropertyNames())
+    """True when the registry knows SparkleMaterialAPI and every method's API as applied API
+    schemas with their properties (False means they were registered too late, after the schema
+    registry existed)."""
+    registry = Usd.SchemaRegistry()
+    for api in (SCHEMA_NAME,) + tuple(m.api for m in methods.method_apis()):
+        definition = registry.FindAppliedAPIPrimDefinition(api)
+        if definition is None or not definition.GetPropertyNames():
+            return False
+    return True
 
 
 def pluginpath_env() -> str:

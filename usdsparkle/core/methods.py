@@ -30,6 +30,10 @@ ALL_LIGHT_KINDS = DIRECTIONAL_LIGHT_KINDS + ("dome",)
 # The block switch of the generic method slot of shaders/glints.glsl: a method whose record
 # turns it on has its `shader` file included there (docs/adding-a-method.md).
 METHOD_SLOT = "GLINT_METHOD"
+# The applied API that holds the paper's inputs and the method token. A method with inputs of
+# its own gets an applied API of its own beside it (`Method.api`), so that a material using the
+# paper's method carries none of the peer methods' knobs.
+MATERIAL_API = "SparkleMaterialAPI"
 
 
 @dataclass(frozen=True)
@@ -48,7 +52,9 @@ class Method:
     light_kinds: tuple[str, ...] = ALL_LIGHT_KINDS  # lights its own (glint) term takes
     reference: str | None = None               # "module:function" of its float64 glint term
     uniforms: str | None = None                # "module:function": its extra per-draw uniforms
-    inputs: tuple[str, ...] = ()               # schema-name prefixes of its own inputs
+    # Schema-name prefixes ("deliot:") of the inputs it reads beyond the paper's. The first
+    # registered method that reads a prefix owns it: its applied API (`api`) declares them.
+    inputs: tuple[str, ...] = ()
     presets: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     bench_default: bool = False                # timed by `usdsparkle bench` by default
 
@@ -66,6 +72,20 @@ class Method:
     def pure_glint(self) -> bool:
         """A glint method without any multi-grid code."""
         return self.glint and not self.multigrid
+
+    @property
+    def api(self) -> str | None:
+        """Name of the applied API schema that holds this method's own inputs
+        (SparkleDeliot2023API for deliot2023); None for a method that owns none."""
+        if not self.own_inputs:
+            return None
+        return f"Sparkle{self.name[:1].upper()}{self.name[1:]}API"
+
+    @property
+    def own_inputs(self) -> tuple[str, ...]:
+        """The prefixes of `inputs` that this method owns (no method registered before it
+        reads them): its API declares the inputs under them."""
+        return tuple(p for p in self.inputs if input_owner(p) is self)
 
     def drawn_layers(self, grid_count: int, seed_count: int) -> tuple[int, int]:
         """(grid instances, seeds) of multi-grid flakes the renderer draws for authored counts."""
@@ -168,6 +188,63 @@ def get(name: str) -> Method:
 def shader_switches() -> tuple[str, ...]:
     """Every method block switch, in a fixed order: a variant sets each to 0 or 1."""
     return tuple(dict.fromkeys(d for m in _REGISTRY.values() for d in m.shader_defines))
+
+
+def input_prefix(input_name: str) -> str:
+    """The method prefix of a schema input name ("deliot:" for "deliot:screenSpaceScale"; ""
+    for the paper's inputs, which SparkleMaterialAPI holds)."""
+    head, sep, _ = input_name.rpartition(":")
+    return head + sep
+
+
+def input_owner(input_name: str) -> Method | None:
+    """The method whose applied API declares the input (or every input under the prefix):
+    the first registered method that reads its prefix; None for the paper's inputs."""
+    prefix = input_prefix(input_name)
+    if not prefix:
+        return None
+    for method in _REGISTRY.values():
+        if prefix in method.inputs:
+            return method
+    raise KeyError(f"no registered method reads the inputs {prefix}*")
+
+
+def api_of_input(input_name: str) -> str:
+    """The applied API schema that declares a schema input."""
+    owner = input_owner(input_name)
+    return MATERIAL_API if owner is None else owner.api
+
+
+def reads_input(method: Method, input_name: str) -> bool:
+    """Whether `method` reads the input (every method reads the paper's inputs' values from
+    the same material; the prefixed ones only the methods listing the prefix)."""
+    prefix = input_prefix(input_name)
+    return not prefix or prefix in method.inputs
+
+
+def required_apis(method: Method) -> tuple[str, ...]:
+    """The applied APIs (beside SparkleMaterialAPI) whose inputs `method` reads, in the order
+    of its `inputs`: a material with this method needs every one of them."""
+    return tuple(dict.fromkeys(input_owner(p).api for p in method.inputs))
+
+
+def included_apis(method: Method) -> tuple[str, ...]:
+    """The APIs `method`'s own API includes (built-in API schemas): those of the inputs it
+    reads but another method owns (the hybrid's API includes SparkleDeliot2023API)."""
+    if method.api is None:
+        return ()
+    return tuple(api for api in required_apis(method) if api != method.api)
+
+
+def apis_to_apply(method: Method) -> tuple[str, ...]:
+    """What authoring applies for `method`: its own API, which includes the others it needs,
+    or, for a method that owns no inputs, the APIs of the inputs it reads."""
+    return (method.api,) if method.api is not None else required_apis(method)
+
+
+def method_apis() -> tuple[Method, ...]:
+    """The methods that own inputs, hence have an applied API, in registration order."""
+    return tuple(m for m in _REGISTRY.values() if m.api is not None)
 
 
 def resolve(target: str) -> Callable:

@@ -66,6 +66,12 @@ class ParamSpec:
     def attr_name(self) -> str:
         return f"inputs:sparkle:{self.name}"
 
+    @property
+    def api(self) -> str:
+        """The applied API schema that declares this input: SparkleMaterialAPI for the paper's
+        inputs, the owning method's API (core/methods.py) for a prefixed one."""
+        return methods.api_of_input(self.name)
+
     def range_text(self) -> str:
         """Human-readable valid range, used in error messages."""
         if self.tokens:
@@ -284,6 +290,16 @@ PARAMETERS: tuple[ParamSpec, ...] = (
 )
 
 SPEC_BY_NAME: dict[str, ParamSpec] = {p.name: p for p in PARAMETERS}
+
+
+def inputs_of_api(api: str) -> tuple[ParamSpec, ...]:
+    """The inputs an applied API declares itself (not those of the APIs it includes)."""
+    return tuple(spec for spec in PARAMETERS if spec.api == api)
+
+
+def inputs_of_method(method: methods.Method) -> tuple[ParamSpec, ...]:
+    """Every input `method` reads: the paper's and those under its prefixes."""
+    return tuple(spec for spec in PARAMETERS if methods.reads_input(method, spec.name))
 SPEC_BY_FIELD: dict[str, ParamSpec] = {p.field: p for p in PARAMETERS}
 
 

@@ -19,6 +19,7 @@ import sys
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
+from ..core import methods
 from ..core.params import PARAMETERS
 from ..render.preprocess import preprocess
 from ..resources import shaders_dir
@@ -28,9 +29,9 @@ NODEDEF = "ND_usdsparkle_sparkle_bsdf"
 NODE = "usdsparkle_sparkle"
 # Not on the node: the token inputs (they select code paths: method, quality, space, ...; the
 # node is the multigrid method in object space, paper quality, with the grazing stretch) and
-# the namespaced inputs of the peer methods.
+# the peer methods' inputs (those of their own applied APIs, not SparkleMaterialAPI's).
 def node_excluded(spec) -> bool:
-    return spec.usd_type == "token" or ":" in spec.name
+    return spec.usd_type == "token" or spec.api != methods.MATERIAL_API
 _MX_TYPES = {"float": "float", "int": "integer", "color3f": "color3"}
 # Defines of the genglsl build: parameters as globals, switches as runtime values.
 BUILD_DEFINES = {

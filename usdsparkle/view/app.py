@@ -357,7 +357,8 @@ class ViewerWindow:
         self._material_index = min(self._material_index, len(materials) - 1)
         _, self._material_index = imgui.combo("material", self._material_index, materials)
         path = materials[self._material_index]
-        for spec in PARAMETERS:
+        shown = set(s.method_inputs(path))  # the paper's inputs and the method's own
+        for spec in (spec for spec in PARAMETERS if spec.name in shown):
             value = s.input_value(path, spec.name)
             label = spec.name + (" (t)" if s.is_time_sampled(path, spec.name) else "")
             changed, new = self._widget(spec, label, value)

@@ -27,8 +27,10 @@ import numpy as np
 from pxr import Sdf, Tf, Usd, UsdGeom, UsdShade
 
 from ..atomic import save_layer_atomically
-from ..material import author_sparkle_input, authoring_clashes, has_sparkle
-from ..core.params import METHODS, QUALITIES, SPEC_BY_NAME, parse_value
+from ..core import methods
+from ..material import (apply_method_apis, author_sparkle_input, authoring_clashes, has_sparkle,
+                        material_method, unread_inputs_message)
+from ..core.params import METHODS, PARAMETERS, QUALITIES, SPEC_BY_NAME, parse_value
 from ..render import Renderer
 from ..batch import RenderJob, aov_pixels, frame_metadata, scene_mtime_ns
 from ..render.imagefile import write_image
@@ -68,6 +70,7 @@ class Edit:
     before: Any = None              # the layer's previous opinion (None: there was none)
     spec_existed: bool = True       # the attribute spec was on the layer before
     new_prim_specs: tuple[str, ...] = ()  # prim specs the edit created on the layer (overs)
+    added_apis: tuple[str, ...] = ()  # method APIs the edit applied (a method edit)
 
 
 @dataclass
@@ -178,10 +181,21 @@ class ViewerSession:
             parsed = parse_value(spec, value_text(value))
         except ValueError as exc:
             raise EditError(f"{material}: {exc}") from None
+        method = methods.get(parsed) if name == "method" else \
+            material_method(prim, self._time_code())
+        if method is not None and not methods.reads_input(method, name):
+            raise EditError(unread_inputs_message(prim, method, [name]))
         clashes = authoring_clashes(prim, [name])
         if clashes:
             raise EditError("; ".join(clashes))
         return parsed, prim
+
+    def method_inputs(self, material: str) -> list[str]:
+        """The inputs the material's method reads (what the panel shows): the paper's and the
+        method's own; the paper's alone for an unknown method token."""
+        method = material_method(self.stage.GetPrimAtPath(material), self._time_code())
+        return [spec.name for spec in PARAMETERS
+                if methods.reads_input(method or methods.PAPER, spec.name)]
 
     def set_input(self, material: str, name: str, value: Any, coalesce: bool = False) -> Edit:
         """Author a sparkle input on the edit layer (at the current time if it is time-sampled,
@@ -192,7 +206,7 @@ class ViewerSession:
         edit = Edit(material, name, parsed,
                     self.time if self.is_time_sampled(material, name) else None)
         last = self.undo_stack[-1] if self.undo_stack else None
-        if coalesce and last is not None and not self.redo_stack and \
+        if coalesce and name != "method" and last is not None and not self.redo_stack and \
                 (last.material, last.name, last.time) == (edit.material, edit.name, edit.time):
             last.value = parsed
             self._author(last)
@@ -217,6 +231,8 @@ class ViewerSession:
         attr_path = Sdf.Path(edit.material).AppendProperty(SPEC_BY_NAME[edit.name].attr_name)
         spec = self.layer.GetAttributeAtPath(attr_path)
         with Sdf.ChangeBlock():
+            if edit.added_apis:
+                self._remove_applied(edit.material, edit.added_apis)
             if edit.time is not None:
                 if edit.before is None:
                     self.layer.EraseTimeSample(attr_path, edit.time)
@@ -248,8 +264,23 @@ class ViewerSession:
 
     def _author(self, edit: Edit) -> None:
         material = UsdShade.Material(self.stage.GetPrimAtPath(edit.material))
+        if edit.name == "method":  # the method's API, as `author` applies it
+            edit.added_apis = apply_method_apis(material.GetPrim(), methods.get(edit.value))
         author_sparkle_input(material, SPEC_BY_NAME[edit.name], edit.value, edit.time)
         self._edited()
+
+    def _remove_applied(self, material: str, apis: tuple[str, ...]) -> None:
+        """Take the API names an edit prepended off the edit layer's apiSchemas again."""
+        prim_spec = self.layer.GetPrimAtPath(material)
+        if prim_spec is None or not prim_spec.HasInfo("apiSchemas"):
+            return
+        listop = prim_spec.GetInfo("apiSchemas")
+        listop.prependedItems = [a for a in listop.prependedItems if a not in apis]
+        if listop.isExplicit or any((listop.prependedItems, listop.appendedItems,
+                                     listop.deletedItems)):
+            prim_spec.SetInfo("apiSchemas", listop)
+        else:
+            prim_spec.ClearInfo("apiSchemas")
 
     def _edited(self) -> None:
         self.dirty = self.layer.dirty
