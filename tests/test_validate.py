@@ -113,10 +113,9 @@ def test_clean_scene_has_no_problem(tmp_path):
     assert result.output.strip().splitlines() == ["Success! 1 file(s) validated."]
 
 
-def test_clean_scene_with_every_input_authored_has_no_problem(tmp_path):
-    from usdsparkle.core.params import PARAMETERS
+def _authored(specs) -> str:
     lines = []
-    for spec in PARAMETERS:
+    for spec in specs:
         value = spec.default
         if spec.usd_type == "color3f":
             text = "(" + ", ".join(str(c) for c in value) + ")"
@@ -126,7 +125,20 @@ def test_clean_scene_with_every_input_authored_has_no_problem(tmp_path):
             text = repr(value)
         uniform = "uniform " if spec.usd_type == "token" else ""
         lines.append(f"{uniform}{spec.usd_type} inputs:sparkle:{spec.name} = {text}")
-    code, problems = problems_of(write(tmp_path, scene("\n            ".join(lines))))
+    return "\n            ".join(lines)
+
+
+@pytest.mark.parametrize("method", ["multigrid", "wang2016", "deliot2023", "hybrid",
+                                    "zirr2016", "chermain2020"])
+def test_clean_scene_with_every_input_of_its_method_authored_has_no_problem(tmp_path, method):
+    """Every input the method reads, under SparkleMaterialAPI and the method's API."""
+    from usdsparkle.core import methods
+    from usdsparkle.core.params import inputs_of_method
+    record = methods.get(method)
+    specs = [s for s in inputs_of_method(record) if s.name != "method"]
+    material = _authored(specs) + f'\n            uniform token inputs:sparkle:method = "{method}"'
+    schemas = ", ".join(f'"{a}"' for a in ("SparkleMaterialAPI",) + methods.apis_to_apply(record))
+    code, problems = problems_of(write(tmp_path, scene(material, material_schemas=schemas)))
     assert (code, problems) == (0, [])
 
 
@@ -147,6 +159,10 @@ BAD_SCENES = {
                                     '            uniform token info:id = "ND_no_such_node_float"\n'
                                     '        }'),
     "SparkleUnknownInput": dict(material="float inputs:sparkle:sclae = 80"),
+    # A method with inputs of its own, without its applied API (an asset of before the APIs).
+    "SparkleMethodAPI": dict(material='token inputs:sparkle:method = "deliot2023"'),
+    # A research knob on a paper-method material.
+    "SparkleUnreadMethodInput": dict(material="float inputs:sparkle:deliot:screenSpaceScale = 2"),
     # A light whose emission overflows float32: render would write Inf pixels.
     "RenderReadiness": dict(extra='def SphereLight "Key" {\n'
                                   '            float inputs:intensity = 1e30\n'
@@ -580,8 +596,78 @@ def test_invisible_flakes_count_the_seeds_the_method_draws(tmp_path, method, war
     material = (f'float inputs:sparkle:scale = 0.474\n'
                 f'            int inputs:sparkle:seedCount = 16\n'
                 f'            uniform token inputs:sparkle:method = "{method}"')
-    code, problems = problems_of(write(tmp_path, scene(material)))
+    from usdsparkle.core import methods
+    schemas = ", ".join(f'"{a}"' for a in ("SparkleMaterialAPI",)
+                        + methods.apis_to_apply(methods.get(method)))
+    code, problems = problems_of(write(tmp_path, scene(material, material_schemas=schemas)))
     assert code == 0
     rules = [(p["rule"], p["attribute"]) for p in problems]
     expected = [(P.rule_name("SparkleInvisible"), "inputs:sparkle:scale")] if warned else []
     assert rules == expected
+
+
+# --- the method APIs -------------------------------------------------------------------------
+
+def test_missing_method_api_names_file_prim_attribute_and_the_fix_that_clears_it(tmp_path):
+    """An asset authored before the method APIs: its Deliot inputs are read (render works) but
+    SparkleDeliot2023API is missing; the warning names the layer, prim, attribute and the
+    author command, and running that command clears it."""
+    material = ('token inputs:sparkle:method = "deliot2023"\n'
+                '            float inputs:sparkle:deliot:screenSpaceScale = 2')
+    path = write(tmp_path, scene(material))
+    code, problems = problems_of(path)
+    assert code == 0  # a warning: usdchecker's convention, --strict fails on it
+    (problem,) = problems
+    assert problem["rule"] == P.rule_name("SparkleMethodAPI")
+    assert problem["severity"] == "warning"
+    assert (problem["prim"], problem["attribute"]) == ("/World/Looks/Glitter",
+                                                      "inputs:sparkle:method")
+    assert Path(problem["layer"]) == path
+    message = problem["message"]
+    assert "SparkleDeliot2023API" in message and "inputs:sparkle:deliot:screenSpaceScale" in message
+    fix = f"usdsparkle author {path} --material /World/Looks/Glitter --set method=deliot2023"
+    assert fix in message and 'ApplyAPI("SparkleDeliot2023API")' in message
+    assert run("--strict", str(path)).exit_code == 1
+    result = CliRunner().invoke(cli, fix.split()[1:], catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    assert "SparkleDeliot2023API" in result.output
+    assert problems_of(path) == (0, [])
+
+
+def test_hybrid_needs_its_own_api_beside_the_deliot_one(tmp_path):
+    material = 'token inputs:sparkle:method = "hybrid"'
+    schemas = '"SparkleMaterialAPI", "SparkleDeliot2023API"'
+    _, problems = problems_of(write(tmp_path, scene(material, material_schemas=schemas)))
+    (problem,) = problems
+    assert problem["rule"] == P.rule_name("SparkleMethodAPI")
+    assert "declared by SparkleHybridAPI, not applied" in problem["message"]
+    schemas = '"SparkleMaterialAPI", "SparkleHybridAPI"'  # it includes the Deliot API
+    assert problems_of(write(tmp_path, scene(material, material_schemas=schemas))) == (0, [])
+
+
+def test_unread_peer_inputs_are_each_named_and_the_read_ones_are_not(tmp_path):
+    material = ('token inputs:sparkle:method = "deliot2023"\n'
+                '            float inputs:sparkle:deliot:screenSpaceScale = 2\n'
+                '            float inputs:sparkle:zirr:microRoughness = 0.2\n'
+                '            float inputs:sparkle:hybrid:transitionDistance = 3')
+    schemas = '"SparkleMaterialAPI", "SparkleDeliot2023API"'
+    path = write(tmp_path, scene(material, material_schemas=schemas))
+    code, problems = problems_of(path)
+    assert code == 0
+    assert {p["rule"] for p in problems} == {P.rule_name("SparkleUnreadMethodInput")}
+    assert sorted(p["attribute"] for p in problems) == [
+        "inputs:sparkle:hybrid:transitionDistance", "inputs:sparkle:zirr:microRoughness"]
+    zirr = next(p for p in problems if "zirr" in p["attribute"])
+    assert Path(zirr["layer"]) == path and zirr["prim"] == "/World/Looks/Glitter"
+    assert "input of zirr2016 (SparkleZirr2016API)" in zirr["message"]
+    assert "method is deliot2023" in zirr["message"] and "--set method=zirr2016" in zirr["message"]
+
+
+def test_method_rules_follow_a_time_sampled_method(tmp_path):
+    """The method token keyed from multigrid to zirr2016 at frame 10: the missing API is
+    reported at time 10, the zirr input as unread at the multigrid time."""
+    material = ('token inputs:sparkle:method.timeSamples = {1: "multigrid", 10: "zirr2016"}\n'
+                '            float inputs:sparkle:zirr:microRoughness = 0.2')
+    _, problems = problems_of(write(tmp_path, scene(material)))
+    found = sorted((p["rule"].split(":")[-1], p["time"]) for p in problems)
+    assert found == [("SparkleMethodAPI", 10.0), ("SparkleUnreadMethodInput", 1.0)], problems

@@ -65,6 +65,15 @@ RULES: tuple[Rule, ...] = (
          "Every authored inputs:sparkle:* attribute is a schema input; a misspelled one (e.g. "
          "inputs:sparkle:sclae) is ignored by the renderer.",
          sparkle_rules.check_unknown_inputs, (SPARKLE_API_TYPE,)),
+    Rule("SparkleMethodAPI", "prim",
+         "A material whose method has inputs of its own (deliot2023, hybrid, zirr2016, ...) "
+         "has that method's applied API (SparkleDeliot2023API, ...) beside SparkleMaterialAPI "
+         "(warning; older assets carry the inputs without it).",
+         sparkle_rules.check_method_api, (SPARKLE_API_TYPE,), True),
+    Rule("SparkleUnreadMethodInput", "prim",
+         "No peer method's input is authored on a material whose method does not read it "
+         "(e.g. deliot:* on a multigrid material): the renderer ignores it (warning).",
+         sparkle_rules.check_unread_method_inputs, (SPARKLE_API_TYPE,), True),
     Rule("RenderReadiness", "stage",
          "What usdsparkle render would drop, repair, refuse or turn into NaN/Inf pixels, in the "
          "renderer's words: skipped meshes and instancers, NaN points or normals, unreadable "

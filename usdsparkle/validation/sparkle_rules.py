@@ -26,6 +26,8 @@ FLAKES_COVER_EVERYTHING = rule_name("SparkleFlakesCoverEverything")
 INVISIBLE = rule_name("SparkleInvisible")
 ON_NON_MATERIAL = rule_name("SparkleOnNonMaterial")
 UNKNOWN_INPUT = rule_name("SparkleUnknownInput")
+METHOD_API = rule_name("SparkleMethodAPI")
+UNREAD_INPUT = rule_name("SparkleUnreadMethodInput")
 
 # "Nothing can sparkle": fewer than one sparkling pixel expected in a 4K UHD frame filled with
 # the material.
@@ -350,4 +352,84 @@ def check_unknown_inputs(prim: Usd.Prim, time_range: UsdValidation.ValidationTim
         text = message.split(": ", 1)[1]
         problems.append(Problem(UNKNOWN_INPUT, ERROR, text, str(prim.GetPath()), attr_name, None,
                                 declaring_layer(prim.GetAttribute(attr_name))))
+    return problems
+
+
+def _method_times(inputs: _Inputs, time_range: UsdValidation.ValidationTimeRange
+                  ) -> list[tuple[Usd.TimeCode, methods.Method]]:
+    """(time, method) for each authored time of the method token (the fallback's once when it
+    is unauthored) and a registered method; unknown tokens are the range rule's."""
+    found, seen = [], set()
+    times = inputs.times(("method",), time_range) if "method" in inputs.sources else \
+        [Usd.TimeCode.Default()]
+    for time in times:
+        name = inputs.value("method", time)
+        if isinstance(name, str) and name in methods.names() and name not in seen:
+            seen.add(name)
+            found.append((time, methods.get(name)))
+    return found
+
+
+def _fix_target(layer: str | None) -> str:
+    return layer if layer and not Sdf.Layer.IsAnonymousLayerIdentifier(layer) else "FILE"
+
+
+def check_method_api(prim: Usd.Prim, time_range: UsdValidation.ValidationTimeRange
+                     ) -> list[Problem]:
+    """A material whose method has inputs of its own has that method's applied API (an asset
+    authored before the method APIs existed has the inputs under SparkleMaterialAPI alone:
+    usdsparkle still reads them, but they get no schema fallbacks, types or docs in other USD
+    tools). A warning, with the command that applies the API."""
+    from ..material import missing_method_apis
+    if not prim.IsA(UsdShade.Material):
+        return []  # SparkleOnNonMaterial reports it; no method API can be applied there
+    inputs = _Inputs(prim)
+    problems = []
+    for time, method in _method_times(inputs, time_range):
+        missing = missing_method_apis(prim, method)
+        if not missing:
+            continue
+        layer = inputs.layer("method", time)
+        own = [s.attr_name for s in PARAMETERS if s.api in missing and s.name in inputs.authored]
+        held = (f"its authored inputs ({', '.join(own)}) are read as plain attributes"
+                if own else "its inputs have no schema fallbacks")
+        apply = " and ".join(f'ApplyAPI("{api}")' for api in methods.apis_to_apply(method))
+        message = (f"inputs:sparkle:method is {method.name}, whose inputs "
+                   f"are declared by "
+                   f"{' and '.join(missing)}, not applied to this Material: {held}, so USD "
+                   f"tools that follow the schema see no type, fallback or doc for them. "
+                   f"Fix: usdsparkle author {_fix_target(layer)} --material {prim.GetPath()} "
+                   f"--set method={method.name} (applies it), or prim.{apply} in the layer "
+                   f"that sets the method.")
+        problems.append(Problem(METHOD_API, WARNING, message, str(prim.GetPath()),
+                                SPEC_BY_NAME["method"].attr_name, time_value(time), layer))
+    return problems
+
+
+def check_unread_method_inputs(prim: Usd.Prim, time_range: UsdValidation.ValidationTimeRange
+                               ) -> list[Problem]:
+    """Peer-method inputs authored on a material whose method does not read them (a
+    paper-method material carrying research knobs): the renderer ignores them. A warning per
+    input."""
+    inputs = _Inputs(prim)
+    peer = [SPEC_BY_NAME[n] for n in inputs.authored if SPEC_BY_NAME[n].api != SCHEMA_NAME]
+    if not peer:
+        return []
+    problems = []
+    for time, method in _method_times(inputs, time_range):
+        for spec in peer:
+            if methods.reads_input(method, spec.name):
+                continue
+            owner = methods.input_owner(spec.name)
+            readers = " and ".join(m.name for m in methods.all_methods()
+                                   if methods.reads_input(m, spec.name))
+            message = (f"{spec.attr_name} is an input of {readers} ({spec.api}), but "
+                       f"inputs:sparkle:method is {method.name}, which does not read it: the "
+                       f"renderer ignores it, and a {method.name} material should carry only "
+                       f"its method's inputs. Fix: remove it, or set method={owner.name} if "
+                       f"that method was meant (usdsparkle author FILE --material "
+                       f"{prim.GetPath()} --set method={owner.name}).")
+            problems.append(Problem(UNREAD_INPUT, WARNING, message, str(prim.GetPath()),
+                                    spec.attr_name, time_value(time),
+                                    declaring_layer(inputs.authored[spec.name])))
     return problems
