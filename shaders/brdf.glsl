@@ -1,5 +1,6 @@
 // UsdPreviewSurface base shading: Lambert diffuse + GGX / height-correlated Smith specular,
 // metallic and specular workflows, clearcoat (white GGX lobe, F0 = 0.04).
+#include "common.glsl"
 struct Surface {
     vec3 diffuseAlbedo;   // already reduced by metallic in the metallic workflow
     vec3 F0;

@@ -1,7 +1,9 @@
 // Deliot & Belcour 2023, "Real-Time Rendering of Glinty Appearances using Distributed Binomial
 // Laws on Anisotropic Grids" (CGF 42(8)), as docs/methods.md reads it. The float64 twin is
 // usdsparkle/reference/deliot2023.py (same steps, same pcg3d draws).
-// Needs: pcg.glsl, hashrand.glsl, footprint.glsl (surfaceCoords), common.glsl.
+#include "common.glsl"
+#include "pcg.glsl"
+#include "hashrand.glsl"
 
 #define DELIOT_GRIDS 4             // vertices of the (rotation, ratio, lod) tetrahedron
 #define DELIOT_SLOTS 12            // 3 simplex vertices per grid

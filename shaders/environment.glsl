@@ -2,7 +2,8 @@
 // maps): a prefiltered latlong radiance chain (level k: GGX alpha_k, MaterialX's mapping) and
 // an irradiance map holding E(N) / pi. Both are in the dome's frame, OpenEXR latlong layout
 // (row 0 = +Y; u = 0.5 - atan(x, z) / 2 pi), sampled periodic in u and clamped in v.
-// Needs brdf.glsl (Surface, environmentBRDF).
+#include "common.glsl"
+#include "brdf.glsl"
 uniform sampler2D u_envRadiance;
 uniform sampler2D u_envIrradiance;
 uniform mat3 u_envFromWorld;   // world direction -> the dome's frame

@@ -1,5 +1,6 @@
 // Numbers from pcg3d hashes for the glint (peer) methods; the float64 twins are unit24 and
 // gaussian in usdsparkle/core/pcg.py, so both backends draw the same values.
+#include "common.glsl"
 
 // The top 24 bits of a hash as a float in [0, 1) (exact in float32).
 float hashUnit24(uint h) { return float(h >> 8u) / 16777216.0; }

@@ -5,16 +5,6 @@
 // shader. Object space = world space.
 #include "common.glsl"
 #if WITH_SPARKLE
-#if WITH_COLOR_VARIATION
-#include "pcg.glsl"
-#endif
-#if WITH_NOISE
-#if NOISE_TEXTURE
-#include "noise_texture.glsl"
-#else
-#include "perlin.glsl"
-#endif
-#endif
 #include "sparkle.glsl"
 #endif
 #if WITH_GLINTS

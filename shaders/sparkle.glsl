@@ -7,6 +7,17 @@
 //   STRETCH (eq 8's grazing stretch on), WANG_VIEW (wang2016's view term p_v normalize(v),
 //   without the per-seed r_s of eq 4, as Wang & Bowles have it).
 // Block switches (always literals): WITH_NOISE, WITH_COLOR_VARIATION, WITH_WORLD_SPACE.
+#include "common.glsl"
+#if WITH_COLOR_VARIATION
+#include "pcg.glsl"
+#endif
+#if WITH_NOISE
+#if NOISE_TEXTURE
+#include "noise_texture.glsl"
+#else
+#include "perlin.glsl"
+#endif
+#endif
 
 #define SPARKLE_MAX_SEEDS 16
 #if UBER
@@ -90,10 +101,6 @@ float sparkleWard(vec3 N, vec3 T, vec3 B, vec3 V, vec3 L) {
     return exp(min(logS, SPARKLE_LOG_S_MAX));
 }
 
-// I_total (RGB when colour variation is on) at a point of the sparkle space.
-//   P:       position in sparkle space (object space; unused in world space, see below)
-//   viewDir: (P - C) / |P - C| in sparkle space;  N: unit normal in sparkle space
-//   rel:     P - C in world space (metres), dist = |rel|
 // Error-free float32 products (Veltkamp split, Dekker): a = hi + lo with 12-bit halves, so
 // each partial product hi*hi, hi*lo, ... is exact in float32. `precise` keeps the compiler
 // from contracting or reassociating the split (fma() is not reliably fused on every driver).
@@ -169,81 +176,155 @@ vec3 flakeTerm(vec3 cellFrac, float jitter, vec3 t, vec3 tScaled, uvec3 cellHash
     return I * tint;
 }
 
-vec3 sparkleIntensity(vec3 P, vec3 viewDir, vec3 N, vec3 rel, float dist) {
-    // Level (eq 2). 10 zeta = 1.3^z - 2, so k_i = p_s l_i = p_s (1.2 + 5 i) / (1.3^z - 2).
-    int z = clamp(int(floor(log2(0.3 * dist + 3.0) / 0.37851162325)), 0, SPARKLE_LEVELS - 1);
-    float tenZeta = sparklePow13(z) - 2.0;
-    // Remapped view vector (eq 3).
-    vec3 v = (0.1 * tenZeta) * viewDir;
-    v = sign(v) * fract(abs(v));
-    // Grazing-angle stretch (eq 8): rho = dp + (dp.t) tScaled, tScaled = (|V.N| - 1) t / (t.t).
-    float VN = dot(viewDir, N);
-    vec3 t = viewDir - VN * N;
-    float tt = dot(t, t);
-    vec3 tScaled = (STRETCH != 0 && tt > 1e-12) ? t * ((abs(VN) - 1.0) / tt) : vec3(0.0);
+// The one sparkle cell computation, shared by the paper's sparkleIntensity below and the
+// quality modes (sparkle_quality.glsl): the sample's frame, a level's view terms, a grid
+// instance's scale, the cell of eq 4 and its flake (eqs 5-10).
+
+// What every level, grid instance and seed of one sample shares: its position, the grazing
+// stretch of eq 8 and the noise skip's jitter segment.
+struct SparklePoint {
+    vec3 P;               // position in sparkle space (object space; unused in world space)
 #if WITH_WORLD_SPACE
-    dvec3 Pw = u_cameraWorld + dvec3(rel);
+    dvec3 Pw;             // world position in float64: C + (P - C)
 #endif
-    // The view term of eq 4 depends on the seed only, not on the grid instance: once per seed.
-    vec3 viewTerms[SEED_COUNT_MAX];
-    for (int s = 0; s < SEED_COUNT; ++s) {
-        vec3 w = WANG_VIEW != 0 ? v : v + u_spRs[s];
-        float ww = dot(w, w);
-        viewTerms[s] = ww > 1e-30 ? u_spViewInfluence * w * inversesqrt(ww) : vec3(0.0);
-    }
+    vec3 t;               // viewDir - (V.N) N
+    vec3 tScaled;         // (|V.N| - 1) t / (t.t): rho = dp + (dp.t) tScaled (eq 8)
+#if WITH_NOISE
+    vec3 jitterDir;       // rho((1,1,1)): the jitter moves rho along it (flakeOutOfReach)
+    float jitterDirInv;
+    float skipBeyond;
+#endif
+};
+
+SparklePoint sparklePoint(vec3 P, vec3 viewDir, vec3 N, vec3 rel) {
+    SparklePoint sp;
+    sp.P = P;
+#if WITH_WORLD_SPACE
+    sp.Pw = u_cameraWorld + dvec3(rel);
+#endif
+    float VN = dot(viewDir, N);
+    sp.t = viewDir - VN * N;
+    float tt = dot(sp.t, sp.t);
+    sp.tScaled = (STRETCH != 0 && tt > 1e-12) ? sp.t * ((abs(VN) - 1.0) / tt) : vec3(0.0);
 #if WITH_NOISE
     // The jitter moves dp along (1,1,1) by j = jitter / 2 in [0, 0.5], so rho(j) = A + j D with
     // D = rho((1,1,1)) fixed per pixel: a sample whose whole segment j in [0, 0.5] stays
     // outside the flake radius gets no flake whatever the noise says, and skips the noise.
     // The margin keeps the skip exact against float rounding (only clear misses skip).
-    vec3 jitterDir = vec3(1.0) + (t.x + t.y + t.z) * tScaled;
-    float jitterDirInv = 1.0 / max(dot(jitterDir, jitterDir), 1e-30);
-    float skipBeyond = u_spTau * (1.0 + 1e-3) + 1e-4;
+    sp.jitterDir = vec3(1.0) + (sp.t.x + sp.t.y + sp.t.z) * sp.tScaled;
+    sp.jitterDirInv = 1.0 / max(dot(sp.jitterDir, sp.jitterDir), 1e-30);
+    sp.skipBeyond = u_spTau * (1.0 + 1e-3) + 1e-4;
 #endif
+    return sp;
+}
+
+// Level z's 10 zeta = 1.3^z - 2 (eq 2), and the view term of eq 4 of each seed: it depends on
+// the seed only, not on the grid instance (0 when |v + r_s| = 0).
+float sparkleViewTerms(int z, vec3 viewDir, out vec3 viewTerms[SEED_COUNT_MAX]) {
+    float tenZeta = sparklePow13(z) - 2.0;
+    // Remapped view vector (eq 3).
+    vec3 v = (0.1 * tenZeta) * viewDir;
+    v = sign(v) * fract(abs(v));
+    for (int s = 0; s < SEED_COUNT; ++s) {
+        vec3 w = WANG_VIEW != 0 ? v : v + u_spRs[s];
+        float ww = dot(w, w);
+        viewTerms[s] = ww > 1e-30 ? u_spViewInfluence * w * inversesqrt(ww) : vec3(0.0);
+    }
+    return tenZeta;
+}
+
+// Grid instance g of level z: its offset inst in the order 0, -1, +1 and its frequency
+// k_i = p_s l_i = p_s (1.2 + 5 i) / (1.3^z - 2).
+struct SparkleGrid {
+    int inst;
+    float k;
+#if WITH_WORLD_SPACE
+    double kD;
+#endif
+};
+
+SparkleGrid sparkleGrid(int g, int z, float tenZeta) {
+    SparkleGrid grid;
+    grid.inst = g == 0 ? 0 : (g == 1 ? -1 : 1);
+    grid.k = u_spScale * (1.2 + 5.0 * float(grid.inst)) / tenZeta;
+#if WITH_WORLD_SPACE
+    grid.kD = u_spScaleD * (1.2LF + 5.0LF * double(grid.inst)) / (u_spPow13D[z] - 2.0LF);
+#endif
+    return grid;
+}
+
+// The cell of the grid position p = k P + viewTerm (eq 4).
+struct SparkleCell {
+    vec3 frac;            // fract(p)
+    vec3 c;               // floor(p), object space
+#if WITH_WORLD_SPACE
+    dvec3 cD;             // floor(p) in float64, world space
+#endif
+};
+
+SparkleCell sparkleCell(SparklePoint sp, SparkleGrid grid, vec3 viewTerm) {
+    SparkleCell cell;
+#if WITH_WORLD_SPACE
+    if (SPACE_WORLD != 0) {
+        dvec3 p = grid.kD * sp.Pw + dvec3(viewTerm);
+        cell.cD = floor(p);
+        cell.frac = vec3(p - cell.cD);
+    } else
+#endif
+    {
+        vec3 p = grid.k * sp.P + viewTerm;
+        cell.c = floor(p);
+        cell.frac = p - cell.c;
+    }
+    return cell;
+}
+
+// The flake of seed s's cell: its noise jitter (eqs 5-7, along (1,1,1) only) and its intensity
+// with its tint (flakeTerm). A sure miss whatever the jitter is 0 without the noise.
+vec3 sparkleCellFlake(SparklePoint sp, SparkleCell cell, int s, int inst) {
+    vec3 q;
+    uvec3 cellHash;
+#if WITH_WORLD_SPACE
+    if (SPACE_WORLD != 0) {
+        // Noise period 256 (and 16 for the noise texture): reduce before float32.
+        q = vec3(mod(u_spNoiseRatioD * cell.cD * u_spRsD[s], 256.0LF));
+        cellHash = uvec3(mod(cell.cD, 65536.0LF));
+    } else
+#endif
+    {
+        q = noiseCoordMod256(u_spNoiseRatio * u_spRs[s], cell.c);
+        cellHash = uvec3(ivec3(cell.c - 65536.0 * floor(cell.c / 65536.0)));
+    }
+    // Without noise fract(0 + 0.5) = 0.5.
+    float jitter = 0.5;
+#if WITH_NOISE
+    if (JITTER != 0) {
+        if (flakeOutOfReach(cell.frac, sp.t, sp.tScaled, sp.jitterDir, sp.jitterDirInv,
+                            sp.skipBeyond))
+            return vec3(0.0);
+        // fract(p_n eta + 0.5) of the exact product: float32 rounds p_n eta to a
+        // multiple of 8 at p_n = 1e8, which would pin the jitter to 0.5.
+        jitter = fract(jitterFraction(u_spJitter, perlin3(q)) + 0.5);
+    }
+#endif
+    return flakeTerm(cell.frac, jitter, sp.t, sp.tScaled, cellHash, s, inst);
+}
+
+// I_total (RGB when colour variation is on) at a point of the sparkle space.
+//   P:       position in sparkle space (object space; unused in world space)
+//   viewDir: (P - C) / |P - C| in sparkle space;  N: unit normal in sparkle space
+//   rel:     P - C in world space (metres), dist = |rel|
+vec3 sparkleIntensity(vec3 P, vec3 viewDir, vec3 N, vec3 rel, float dist) {
+    // Level (eq 2).
+    int z = clamp(int(floor(log2(0.3 * dist + 3.0) / 0.37851162325)), 0, SPARKLE_LEVELS - 1);
+    SparklePoint sp = sparklePoint(P, viewDir, N, rel);
+    vec3 viewTerms[SEED_COUNT_MAX];
+    float tenZeta = sparkleViewTerms(z, viewDir, viewTerms);
     vec3 total = vec3(0.0);
     for (int g = 0; g < GRID_COUNT; ++g) {
-        int inst = g == 0 ? 0 : (g == 1 ? -1 : 1);  // instances in the order 0, -1, +1
-        float k = u_spScale * (1.2 + 5.0 * float(inst)) / tenZeta;
-#if WITH_WORLD_SPACE
-        double kD = u_spScaleD * (1.2LF + 5.0LF * double(inst)) / (u_spPow13D[z] - 2.0LF);
-#endif
-        for (int s = 0; s < SEED_COUNT; ++s) {
-            vec3 r = u_spRs[s];
-            // Grid position (eq 4); the view term is 0 when |v + r_s| = 0.
-            vec3 viewTerm = viewTerms[s];
-            vec3 cellFrac;
-            vec3 q;
-            uvec3 cellHash;
-#if WITH_WORLD_SPACE
-            if (SPACE_WORLD != 0) {
-                dvec3 p = kD * Pw + dvec3(viewTerm);
-                dvec3 c = floor(p);
-                cellFrac = vec3(p - c);
-                // Noise period 256 (and 16 for the noise texture): reduce before float32.
-                q = vec3(mod(u_spNoiseRatioD * c * u_spRsD[s], 256.0LF));
-                cellHash = uvec3(mod(c, 65536.0LF));
-            } else
-#endif
-            {
-                vec3 p = k * P + viewTerm;
-                vec3 c = floor(p);
-                cellFrac = p - c;
-                q = noiseCoordMod256(u_spNoiseRatio * r, c);
-                cellHash = uvec3(ivec3(c - 65536.0 * floor(c / 65536.0)));
-            }
-            // Jitter (eqs 5-7), along (1,1,1) only; without noise fract(0 + 0.5) = 0.5.
-            float jitter = 0.5;
-#if WITH_NOISE
-            if (JITTER != 0) {
-                if (flakeOutOfReach(cellFrac, t, tScaled, jitterDir, jitterDirInv, skipBeyond))
-                    continue;
-                // fract(p_n eta + 0.5) of the exact product: float32 rounds p_n eta to a
-                // multiple of 8 at p_n = 1e8, which would pin the jitter to 0.5.
-                jitter = fract(jitterFraction(u_spJitter, perlin3(q)) + 0.5);
-            }
-#endif
-            total += flakeTerm(cellFrac, jitter, t, tScaled, cellHash, s, inst);
-        }
+        SparkleGrid grid = sparkleGrid(g, z, tenZeta);
+        for (int s = 0; s < SEED_COUNT; ++s)
+            total += sparkleCellFlake(sp, sparkleCell(sp, grid, viewTerms[s]), s, grid.inst);
     }
     if (FADE != 0) total *= exp2(-dist / u_spFadeDistance);
     return total;

@@ -1,5 +1,5 @@
 // Quality modes of the multigrid sparkle (docs/quality.md), beside the paper's sparkle.glsl
-// (included after it; uses its uniforms and its noise helpers):
+// (whose cell and flake functions, uniforms and noise helpers it uses):
 //   QUALITY_FOOTPRINT: each (level, seed, instance) term is alpha' X + (1 - alpha') E, X the
 //     paper's flake intensity, E its expected value over the pixel footprint (a table
 //     computed on the CPU, usdsparkle/core/footprint.py), alpha' the point-sample weight
@@ -10,6 +10,8 @@
 //     x = log2(0.3 dist + 3) / log2 1.3, instead of eq 2's floor alone.
 // Value macros (literals, or uniforms in the uber shader): QUALITY_FOOTPRINT, QUALITY_SMOOTHLOD.
 // The constants are those of footprint.py (tests/test_quality.py checks they agree).
+#include "common.glsl"
+#include "sparkle.glsl"
 
 #define SP_C_NODES 17
 #define SP_HARMONICS 6
@@ -34,29 +36,14 @@ float spPointWeight(float area, float c) {
 }
 
 // One LOD level z of the sum: sum over instances and seeds of alpha' X + (1 - alpha') E.
-vec3 spLevel(int z, vec3 P, vec3 viewDir,
-#if WITH_WORLD_SPACE
-             dvec3 Pw,
-#endif
-             vec3 t, vec3 tScaled, float cosV, int axis, float sqrtArea, float spread,
-             vec3 jitterDir, float jitterDirInv, float skipBeyond, float coef[SP_COEFS]) {
+vec3 spLevel(int z, SparklePoint sp, vec3 viewDir, float cosV, int axis, float sqrtArea,
+             float spread, float coef[SP_COEFS]) {
     vec3 total = vec3(0.0);
-    float tenZeta = u_spPow13[z] - 2.0;
-    vec3 v = (0.1 * tenZeta) * viewDir;
-    v = sign(v) * fract(abs(v));
     vec3 viewTerms[SEED_COUNT_MAX];
-    for (int s = 0; s < SEED_COUNT; ++s) {
-        vec3 w = v + u_spRs[s];
-        float ww = dot(w, w);
-        viewTerms[s] = ww > 1e-30 ? u_spViewInfluence * w * inversesqrt(ww) : vec3(0.0);
-    }
+    float tenZeta = sparkleViewTerms(z, viewDir, viewTerms);
     for (int g = 0; g < GRID_COUNT; ++g) {
-        int inst = g == 0 ? 0 : (g == 1 ? -1 : 1);
-        float k = u_spScale * (1.2 + 5.0 * float(inst)) / tenZeta;
-#if WITH_WORLD_SPACE
-        double kD = u_spScaleD * (1.2LF + 5.0LF * double(inst)) / (u_spPow13D[z] - 2.0LF);
-#endif
-        float kAbs = min(abs(k), 1e18);
+        SparkleGrid grid = sparkleGrid(g, z, tenZeta);
+        float kAbs = min(abs(grid.k), 1e18);
         float cellArea = min(kAbs * sqrtArea, 1e18);
         cellArea *= cellArea;
         float sigma = min(kAbs * spread, SP_SIGMA_MAX);
@@ -75,27 +62,12 @@ vec3 spLevel(int z, vec3 P, vec3 viewDir,
             }
         }
         for (int s = 0; s < SEED_COUNT; ++s) {
-            vec3 viewTerm = viewTerms[s];
-            vec3 cellFrac;
-            vec3 c;
-#if WITH_WORLD_SPACE
-            dvec3 cD;
-            if (SPACE_WORLD != 0) {
-                dvec3 p = kD * Pw + dvec3(viewTerm);
-                cD = floor(p);
-                cellFrac = vec3(p - cD);
-            } else
-#endif
-            {
-                vec3 p = k * P + viewTerm;
-                c = floor(p);
-                cellFrac = p - c;
-            }
+            SparkleCell cell = sparkleCell(sp, grid, viewTerms[s]);
             vec3 term = vec3(0.0);
             if (QUALITY_FOOTPRINT != 0 && alpha < 1.0) {
                 // Expected I / peak: M + sum_n sinc(n sigma) (a_n cos 2 pi n h + b_n sin ..),
                 // harmonics by the angle-addition recurrence from n = 1.
-                float angle = 2.0 * PI * cellFrac[axis];
+                float angle = 2.0 * PI * cell.frac[axis];
                 vec2 e1 = vec2(cos(angle), sin(angle));
                 vec2 en = e1;
                 float mean = coef[0];
@@ -106,30 +78,7 @@ vec3 spLevel(int z, vec3 P, vec3 viewDir,
                 term = vec3((1.0 - alpha) * u_spPeak * max(mean, 0.0));
             }
             if (QUALITY_SKIP_ZERO_WEIGHT != 0 && alpha <= 0.0) { total += term; continue; }
-            vec3 q;
-            uvec3 cellHash;
-#if WITH_WORLD_SPACE
-            if (SPACE_WORLD != 0) {
-                q = vec3(mod(u_spNoiseRatioD * cD * u_spRsD[s], 256.0LF));
-                cellHash = uvec3(mod(cD, 65536.0LF));
-            } else
-#endif
-            {
-                q = noiseCoordMod256(u_spNoiseRatio * u_spRs[s], c);
-                cellHash = uvec3(ivec3(c - 65536.0 * floor(c / 65536.0)));
-            }
-            float jitter = 0.5;
-#if WITH_NOISE
-            if (JITTER != 0) {
-                // As sparkleIntensity: a sure miss whatever the jitter skips the noise.
-                if (flakeOutOfReach(cellFrac, t, tScaled, jitterDir, jitterDirInv, skipBeyond)) {
-                    total += term;
-                    continue;
-                }
-                jitter = fract(jitterFraction(u_spJitter, perlin3(q)) + 0.5);
-            }
-#endif
-            term += alpha * flakeTerm(cellFrac, jitter, t, tScaled, cellHash, s, inst);
+            term += alpha * sparkleCellFlake(sp, cell, s, grid.inst);
             total += term;
         }
     }
@@ -148,23 +97,13 @@ vec3 sparkleIntensityQuality(vec3 P, vec3 viewDir, vec3 N, vec3 rel, float dist,
         wUp = x - zf;
         if (z0 > SPARKLE_LEVELS - 2) { z0 = SPARKLE_LEVELS - 2; wUp = 1.0; }
     }
-    float VN = dot(viewDir, N);
-    float cosV = STRETCH != 0 ? abs(VN) : 1.0;  // c = 1: no stretch (grazingStretch off)
-    vec3 t = viewDir - VN * N;
-    float tt = dot(t, t);
-    vec3 tScaled = (STRETCH != 0 && tt > 1e-12) ? t * ((abs(VN) - 1.0) / tt) : vec3(0.0);
+    SparklePoint sp = sparklePoint(P, viewDir, N, rel);
+    float cosV = STRETCH != 0 ? abs(dot(viewDir, N)) : 1.0;  // c = 1: no stretch (stretch off)
     // Footprint: area |dPdx x dPdy| and spread along the normal's dominant axis.
     vec3 nAbs = abs(N);
     int axis = (nAbs.x >= nAbs.y && nAbs.x >= nAbs.z) ? 0 : (nAbs.y >= nAbs.z ? 1 : 2);
     float sqrtArea = sqrt(min(length(cross(dPdx, dPdy)), 1e30));
     float spread = min(abs(dPdx[axis]) + abs(dPdy[axis]), 1e30);
-#if WITH_WORLD_SPACE
-    dvec3 Pw = u_cameraWorld + dvec3(rel);
-#endif
-    // The paper path's noise skip (sparkle.glsl): a sure miss whatever the jitter.
-    vec3 jitterDir = vec3(1.0) + (t.x + t.y + t.z) * tScaled;
-    float jitterDirInv = 1.0 / max(dot(jitterDir, jitterDir), 1e-30);
-    float skipBeyond = u_spTau * (1.0 + 1e-3) + 1e-4;
     // Per pixel: the Fourier coefficients of the layer mean at c = |V.N| (linear in c).
     float coef[SP_COEFS];
     for (int n = 0; n < SP_COEFS; ++n) coef[n] = 0.0;
@@ -178,19 +117,9 @@ vec3 sparkleIntensityQuality(vec3 P, vec3 viewDir, vec3 N, vec3 rel, float dist,
     }
     vec3 total = vec3(0.0);
     if (wUp < 1.0)
-        total += (1.0 - wUp) * spLevel(z0, P, viewDir,
-#if WITH_WORLD_SPACE
-                                       Pw,
-#endif
-                                       t, tScaled, cosV, axis, sqrtArea, spread, jitterDir,
-                                       jitterDirInv, skipBeyond, coef);
+        total += (1.0 - wUp) * spLevel(z0, sp, viewDir, cosV, axis, sqrtArea, spread, coef);
     if (QUALITY_SMOOTHLOD != 0 && wUp > 0.0)
-        total += wUp * spLevel(z0 + 1, P, viewDir,
-#if WITH_WORLD_SPACE
-                               Pw,
-#endif
-                               t, tScaled, cosV, axis, sqrtArea, spread, jitterDir,
-                               jitterDirInv, skipBeyond, coef);
+        total += wUp * spLevel(z0 + 1, sp, viewDir, cosV, axis, sqrtArea, spread, coef);
     if (FADE != 0) total *= exp2(-dist / u_spFadeDistance);
     return total;
 }

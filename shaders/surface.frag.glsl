@@ -14,16 +14,6 @@
 #include "merged_lights.glsl"
 #endif
 #if WITH_SPARKLE
-#if WITH_COLOR_VARIATION
-#include "pcg.glsl"
-#endif
-#if WITH_NOISE
-#if NOISE_TEXTURE
-#include "noise_texture.glsl"
-#else
-#include "perlin.glsl"
-#endif
-#endif
 #include "sparkle.glsl"
 #if WITH_QUALITY
 #include "sparkle_quality.glsl"

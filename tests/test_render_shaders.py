@@ -84,6 +84,25 @@ def test_jitter_off_variant_has_no_noise_code():
     assert "u_noiseTexture" in tex and "PERLIN_PERM" not in tex
 
 
+def test_paper_variant_compiles_no_quality_code_and_both_share_one_cell():
+    paper = VariantKey(method="multigrid", lights=(1, 0, 0, 0, 0), jitter=True, grid_count=3,
+                       seed_count=3)
+    src = preprocess("surface.frag.glsl", paper.defines(), shaders_dir())
+    quality = _source(VariantKey(**{**paper.__dict__, "quality": "footprint"}))
+    assert "sparkle_quality.glsl" not in src.files
+    for marker in ("sparkleIntensityQuality", "spLevel", "spPointWeight", "u_spLayerFourier"):
+        assert marker not in src.text and marker in quality
+    # One cell function: the paper path and the quality path both call it, the quality file
+    # writes no cell position or noise lookup of its own.
+    for text in (src.text, quality):
+        assert len(re.findall(r"^vec3 sparkleCellFlake\(", text, re.M)) == 1
+        assert len(re.findall(r"^SparkleCell sparkleCell\(", text, re.M)) == 1
+    own = (shaders_dir() / "sparkle_quality.glsl").read_text()
+    assert "sparkleCell(" in own and "sparkleCellFlake(" in own
+    for cell_code in ("floor(p)", "perlin3(", "noiseCoordMod256(", "flakeTerm("):
+        assert cell_code not in own
+
+
 def test_world_space_doubles_only_in_world_variants():
     obj = VariantKey(method="multigrid", lights=(1, 0, 0, 0, 0), grid_count=3, seed_count=3)
     assert "dvec3" not in _source(obj)
