@@ -133,8 +133,9 @@ def frame_names(output: str, times: list[float]) -> list[str]:
               "the renderer's, see README's performance section).")
 @click.option("--light-merge", type=float, default=None,
               help="Many lights: far lights merge into one representative per group whose "
-              "radius is at most this times its distance (0: no merging; default: the "
-              "renderer's, see README's performance section).")
+              "radius is at most this times its distance, on surfaces whose lobes are all "
+              "rough (GGX alpha 0.5 up); shinier ones scale it by (alpha / 0.5)^2 (0: no "
+              "merging; default: the renderer's, see README's performance section).")
 @click.option("--half", is_flag=True, help="EXR: write half floats instead of float.")
 @click.option("--resume", is_flag=True, help="Keep frames whose file exists and was rendered "
               "with the same scene file (and modification time), camera and settings; render "

@@ -1,6 +1,7 @@
 """Tiled light lists with merged far lights (render/light_clusters.py): the cells bound what
 their tiles show, uncut lists are the flat loop's lights in order (the same image), merged
-representatives keep the lights' power, tiles share programs, and bad ratios are refused."""
+representatives keep the lights' power, tiles share programs, shiny surfaces merge less than
+rough ones, and bad ratios are refused."""
 from __future__ import annotations
 
 import math
@@ -9,11 +10,12 @@ import numpy as np
 import pytest
 
 from usdsparkle.render.camera import clip_range, projection, view_rotation
-from usdsparkle.render.light_clusters import (LIGHT_MERGE, TILED_MIN_LIGHTS,
-                                              build_tree, camera_frame, cut, draw_tiles)
+from usdsparkle.render.light_clusters import (LIGHT_MERGE, MERGE_FULL_ALPHA, TILED_MIN_LIGHTS,
+                                              build_tree, camera_frame, cut, draw_tiles,
+                                              lobe_merge_scale, narrowest_lobe)
 from usdsparkle.render.lights import LIGHT_CUTOFF_MAX_ERROR, aabb_distance
 from usdsparkle.render.renderer import Renderer
-from usdsparkle.scene.testscenes import quad, scene_with, sparkle_material
+from usdsparkle.scene.testscenes import cube, quad, scene_with, sparkle_material, translate
 from usdsparkle.scene.types import LightData
 from usdsparkle.stability import relative_l1
 
@@ -60,6 +62,88 @@ def test_every_visible_point_of_a_draw_lies_in_its_tiles_cell():
         assert np.all(q >= tile.lo - 1e-6) and np.all(q <= tile.hi + 1e-6), (p, q)
     # each cell is much smaller than the box: the clipping works
     assert max(float(np.prod(t.hi - t.lo)) for t in tiles) < 0.25 * float(np.prod(hi - lo + [0, 0, 1]))
+
+
+def test_one_tile_cell_is_the_box_in_view_and_a_box_out_of_view_has_none():
+    scene = _floor_scene(_field(4))
+    camera = scene.camera
+    w, h = 160, 90
+    lo, hi = np.array([-0.5, -0.5, 0.0]), np.array([0.5, 0.5, 1.0])
+    near, far = clip_range(camera, lo - 10, hi + 10)
+    proj, view = projection(camera, w, h, near, far), view_rotation(camera)
+    (tile,) = draw_tiles(camera, proj, view, (w, h), lo, hi, columns=1)
+    assert tile.rect == (0, 0, w, h)
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                        for z in (lo[2], hi[2])]) - camera.position
+    local = corners @ camera_frame(camera)
+    np.testing.assert_allclose(tile.lo, local.min(0), atol=1e-9)
+    np.testing.assert_allclose(tile.hi, local.max(0), atol=1e-9)
+    behind = np.array(camera.position) + np.array([0.0, -3.0, 0.0])  # the camera looks at +y
+    assert draw_tiles(camera, proj, view, (w, h), behind - 0.1, behind + 0.1, columns=1) == []
+    aside = np.array([40.0, 0.0, 0.0])  # in front, far off to the side
+    assert draw_tiles(camera, proj, view, (w, h), aside - 0.1, aside + 0.1, columns=1) == []
+
+
+def test_narrow_lobes_scale_the_merge_ratio_down():
+    values = {"roughness": 0.8, "clearcoat": 0.0, "clearcoatRoughness": 0.01}
+    assert lobe_merge_scale(narrowest_lobe(values, set(), None, False)) == 1.0  # alpha 0.64
+    shiny = dict(values, roughness=0.3)
+    assert lobe_merge_scale(narrowest_lobe(shiny, set(), None, False)) == pytest.approx(
+        (0.09 / MERGE_FULL_ALPHA) ** 2)
+    # the clearcoat's lobe counts where the coat is on; the sparkle's Ward lobe counts
+    assert narrowest_lobe(dict(values, clearcoat=0.5, clearcoatRoughness=0.1), set(), None,
+                          False) == pytest.approx(0.01)
+    assert narrowest_lobe(values, set(), 0.2, False) == pytest.approx(0.2)
+    # a textured roughness may be anywhere: the narrowest lobe; glints: nothing merges
+    assert lobe_merge_scale(narrowest_lobe(values, {"roughness"}, None, False)) < 1e-6
+    assert lobe_merge_scale(narrowest_lobe(values, set(), None, True)) == 0.0
+
+
+def test_a_shiny_floor_keeps_longer_lists_than_a_rough_one():
+    lights = _field(60, spread=12.0)
+    lists = {}
+    for roughness in (0.8, 0.3):
+        scene = scene_with([quad(12.0)], [sparkle_material(sparkle=None, roughness=roughness)],
+                           [LightData(**vars(x)) for x in lights], eye=(0.0, -7.0, 5.0))
+        r = Renderer(160, 90, light_cutoff=0.0, light_merge=0.3)
+        try:
+            r.render(scene)
+            assert r.stats.tile_draws > 8
+            lists[roughness] = r.stats.tile_mean_lights
+        finally:
+            r.release()
+    assert lists[0.3] > 1.5 * lists[0.8]
+
+
+def test_opaque_draws_behind_others_are_not_shaded():
+    """A ground listed first and a box standing on it: the box is drawn first (the nearer far
+    extent), so the early depth test skips the ground's fragments behind it, and the image
+    is the one of the other order."""
+    box = cube(1.0, prim_path="/Box")
+    box.local_to_world = translate((0.0, 0.0, 0.5))
+    ground = quad(12.0, prim_path="/Ground")
+    lights = [LightData("/Key", "sphere", (40.0, 40.0, 40.0), position=(1.0, -2.0, 3.0),
+                        radius=0.05)]
+    images, shaded = [], []
+    for meshes in ([ground, box], [box, ground]):
+        scene = scene_with(list(meshes), [sparkle_material(sparkle=None)], lights,
+                           eye=(0.0, -4.0, 3.0))
+        r = Renderer(96, 54)
+        try:
+            image = r.render(scene)["beauty"]
+            fbo, _ = r._framebuffer(False)
+            query = r.ctx.query(samples=True)
+            with query:
+                r._draw_frame(scene, ("beauty",), fbo)
+            r.ctx.finish()
+        finally:
+            r.release()
+        images.append(image)
+        shaded.append(query.samples)
+        covered = int((image[..., 3] > 0).sum())
+        assert covered > 2000
+        assert query.samples == covered  # each covered sample shaded once: no overdraw
+    np.testing.assert_array_equal(images[0], images[1])
 
 
 def test_uncut_lists_are_every_reaching_light_in_order():

@@ -16,7 +16,10 @@ representative light at their power-weighted centroid with their summed power. T
 power-weighted covariance, to second order in their spread, and widens its highlight by their
 angular spread. Without the correction its irradiance is within a factor [(1 + merge)^-2,
 (1 - merge)^-2] of the lights' far-field sum; no bound is claimed for the shading as a
-whole: the bench's light study measures the beauty error against the uncut render. With
+whole: the bench's light study measures the beauty error against the uncut render. A draw
+merges with `merge` scaled by its narrowest lobe (lobe_merge_scale): on the animated sample
+the representatives' error sat on the shiny objects, which mirror each light, while the rough
+ground, which takes most pixels, merges at the full ratio. With
 `merge` 0 nothing merges: a tile's list holds exactly the lights that can reach its cell, in
 the scene's order, so the image is the flat loop's.
 
@@ -44,13 +47,18 @@ from ..scene.types import CameraData, LightData
 from .lights import pack_lights
 from .variants import TILED_MIN_LIGHTS  # noqa: F401  (a draw reached by more is tiled)
 
-TILE_COLUMNS = 8          # screen tiles across (square tiles)
+TILE_COLUMNS = 16         # screen tiles across (square tiles)
 TILE_MAX_TRIANGLES = 2048 # a draw with more (triangles x instances) is not split in tiles
 TILE_LIST_STEP = 8        # a tile's list is padded to a multiple of this (programs shared)
-# The default merge ratio: the largest of the bench's light study (docs/benchmarks.md) whose
-# beauty error on the animated sample stays within LIGHT_CUTOFF_MAX_ERROR (render/lights.py)
-# for base shading and multigrid (tests/test_light_culling.py checks it on the first frame).
-LIGHT_MERGE = 0.2
+# The default merge ratio: below the largest of the bench's light study (docs/benchmarks.md)
+# whose beauty error on the animated sample stays within LIGHT_CUTOFF_MAX_ERROR
+# (render/lights.py) for base shading and multigrid, with a margin (the study's 0.35 sat at
+# the bound for base shading); tests/test_light_culling.py checks it on the first frame.
+LIGHT_MERGE = 0.3
+# A draw merges with `merge` x lobe_merge_scale(its narrowest lobe): lobes at least this wide
+# (GGX alpha, or the sparkle's Ward sqrt(ax ay)) merge at the full ratio.
+MERGE_FULL_ALPHA = 0.5
+_MIN_ALPHA = 0.01 ** 2    # shaders/brdf.glsl's MIN_ROUGHNESS, squared: the narrowest GGX lobe
 _FLOAT_MAX = float(np.finfo(np.float32).max)
 
 
@@ -60,6 +68,37 @@ def merge_problem(merge: float) -> str | None:
         return ("expected a ratio in [0, 1) of a light group's radius to its distance "
                 "(0: no merging)")
     return None
+
+
+def lobe_merge_scale(alpha: float) -> float:
+    """The factor on a draw's merge ratio from the width (GGX alpha) of the narrowest lobe it
+    shades with: 1 from MERGE_FULL_ALPHA up, (alpha / MERGE_FULL_ALPHA)^2 below. A
+    representative's highlight errs by about the group's angular spread (radius / distance)
+    squared over the lobe's width squared, so a shiny surface, which mirrors each light,
+    merges only groups that look that much smaller than those a rough ground merges."""
+    return min(1.0, (max(float(alpha), 0.0) / MERGE_FULL_ALPHA) ** 2)
+
+
+def narrowest_lobe(values: dict, varying: set, sparkle_alpha: float | None,
+                   glints: bool) -> float:
+    """The GGX alpha of the narrowest lobe a draw shades with: the base specular, the
+    clearcoat where it is on, the sparkle's Ward lobe (`sparkle_alpha`, None: no sparkle).
+    An input fed by a texture or primvar (`varying`) counts as its narrowest possible value;
+    a glint method's lobes have no such width (0: nothing merges)."""
+    if glints:
+        return 0.0
+
+    def alpha(name: str) -> float:
+        if name in varying:
+            return _MIN_ALPHA
+        return min(max(float(values[name]), 0.01), 1.0) ** 2
+
+    lobes = [alpha("roughness")]
+    if "clearcoat" in varying or float(values["clearcoat"]) > 0.0:
+        lobes.append(alpha("clearcoatRoughness"))
+    if sparkle_alpha is not None:
+        lobes.append(sparkle_alpha)
+    return min(lobes)
 
 
 @dataclass
@@ -205,6 +244,15 @@ def draw_tiles(camera: CameraData, proj: np.ndarray, view: np.ndarray,
                         for c in (rel_lo, rel_hi)])
     cam = corners @ to_camera.T
     near = proj[2, 3] / (proj[2, 2] - 1.0) if not ortho else 0.0
+    in_front = ortho or bool(np.all(cam[:, 2] < -near))
+    if in_front:
+        clip = np.c_[cam, np.ones(8)] @ proj.T
+        ndc = clip[:, :2] / clip[:, 3:4]
+        if nx == ny == 1:  # one tile, the whole target: the cell is the box itself in view
+            if np.any(ndc.max(0) < -1.0) or np.any(ndc.min(0) > 1.0):
+                return []
+            local = corners @ frame
+            return [Tile((0, 0, width, height), local.min(0), local.max(0))]
     # box planes in camera space: world box faces, p_world = M p_cam with M = inv(view)
     m = np.linalg.inv(to_camera)
     planes = []
@@ -216,37 +264,34 @@ def draw_tiles(camera: CameraData, proj: np.ndarray, view: np.ndarray,
         planes.append(np.array([0.0, 0.0, -1.0, -near]))  # z <= -near
     planes = np.array(planes)
     # which tiles the box's projection can cover (all of them when it crosses the near plane)
-    if ortho or np.all(cam[:, 2] < -near):
-        clip = np.c_[cam, np.ones(8)] @ proj.T
-        ndc = clip[:, :2] / clip[:, 3:4]
+    if in_front:
         tx = np.clip(((ndc[:, 0] + 1) * 0.5 * width) // size, 0, nx - 1).astype(int)
         ty = np.clip(((ndc[:, 1] + 1) * 0.5 * height) // size, 0, ny - 1).astype(int)
         cols, rows_ = range(tx.min(), tx.max() + 1), range(ty.min(), ty.max() + 1)
     else:
         cols, rows_ = range(nx), range(ny)
+    rects = [(tx * size, ty * size, min((tx + 1) * size, width), min((ty + 1) * size, height))
+             for ty in rows_ for tx in cols]
+    # every tile's planes at once: (tiles, planes, 4), the vertices of each polytope from
+    # every triple of its planes (singular triples replaced by the identity, then dropped)
+    allp = np.array([np.vstack([planes, _tile_planes(
+        proj, 2 * x0 / width - 1, 2 * x1 / width - 1, 2 * y0 / height - 1,
+        2 * y1 / height - 1, ortho)]) for x0, y0, x1, y1 in rects])
+    triples = np.array(list(itertools.combinations(range(allp.shape[1]), 3)))
+    a = allp[:, triples, :3]
+    b = -allp[:, triples, 3]
+    ok = np.abs(np.linalg.det(a)) > 1e-12
+    a = np.where(ok[..., None, None], a, np.eye(3))
+    pts = np.linalg.solve(a, b[..., None])[..., 0]  # (tiles, triples, 3)
+    slack = np.einsum("tpk,tqk->tpq", pts, allp[:, :, :3]) + allp[:, None, :, 3]
+    inside = ok & np.all(slack >= -1e-7 * (1.0 + np.abs(pts).max(2, keepdims=True)), axis=2)
     tiles = []
-    triples = np.array(list(itertools.combinations(range(len(planes) + 4), 3)))
-    for ty in rows_:
-        for tx in cols:
-            x0, x1 = tx * size, min((tx + 1) * size, width)
-            y0, y1 = ty * size, min((ty + 1) * size, height)
-            tp = _tile_planes(proj, 2 * x0 / width - 1, 2 * x1 / width - 1,
-                              2 * y0 / height - 1, 2 * y1 / height - 1, ortho)
-            allp = np.vstack([planes, tp])
-            a = allp[triples, :3]
-            b = -allp[triples, 3]
-            ok = np.abs(np.linalg.det(a)) > 1e-12
-            if not ok.any():
-                continue
-            pts = np.linalg.solve(a[ok], b[ok][..., None])[..., 0]
-            inside = np.all(pts @ allp[:, :3].T + allp[:, 3] >= -1e-7 * (
-                1.0 + np.abs(pts).max(1, keepdims=True)), axis=1)
-            if not inside.any():
-                continue
-            # into the camera's orthonormal frame (camera space may carry the camera's scale)
-            world = pts[inside] @ m.T
-            local = world @ frame
-            tiles.append(Tile((x0, y0, x1 - x0, y1 - y0), local.min(0), local.max(0)))
+    for k, (x0, y0, x1, y1) in enumerate(rects):
+        if not inside[k].any():
+            continue
+        # into the camera's orthonormal frame (camera space may carry the camera's scale)
+        local = (pts[k][inside[k]] @ m.T) @ frame
+        tiles.append(Tile((x0, y0, x1 - x0, y1 - y0), local.min(0), local.max(0)))
     return tiles
 
 

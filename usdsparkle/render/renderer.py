@@ -36,10 +36,11 @@ from .environment import (MATERIALX_FROM_DOME, EnvironmentTextures, MaterialXEnv
 from .gpu_mesh import GpuMesh, GpuMeshCache
 from .light_clusters import (LIGHT_MERGE, TILE_LIST_STEP, TILE_MAX_TRIANGLES,
                              TILED_MIN_LIGHTS, LightTree, build_tree,
-                             camera_frame, cut, draw_tiles, merge_problem, tree_key)
+                             camera_frame, cut, draw_tiles, lobe_merge_scale, merge_problem,
+                             narrowest_lobe, tree_key)
 from .lights import (LIGHT_CUTOFF, cull_lights, default_camera_light, light_cutoff_problem,
                      light_group, light_reaches, pack_lights, pad_lights, padded_counts,
-                     strongest_lights)
+                     reach_table, strongest_lights)
 from .mtlx_draw import (MAX_MTLX_LIGHTS, EnvironmentMaps, MtlxProgram, MtlxPrograms, bind_images,
                         light_data, object_from_world, set_lights)
 from .noise_texture import RESOLUTION, noise_texture_data
@@ -109,6 +110,7 @@ class _Draw:
     light_count: int = 0               # lights in `lights` (the rest is null padding)
     environment: tuple | None = None   # (textured dome LightData, GpuEnvironment)
     tiled: bool = False                # drawn per screen tile (render/light_clusters.py)
+    far_distance: float = 0.0          # camera to the box's farthest corner (opaque order)
 
 
 # Debug check (the test suite turns it on through this variable, tests/conftest.py): after a
@@ -277,6 +279,11 @@ class Renderer:
         # one-off builds of shared resources (the 3D noise texture) in milliseconds, all
         # frames: time_frame leaves them out of a frame's time, the bench lists them apart
         self.setup_ms = 0.0
+        # which draw of which frame last set each program's uniforms (tile passes of one
+        # draw then write only their lights)
+        self._frame_serial = 0
+        self._holds: dict[int, tuple[int, int]] = {}
+        self._last_pass: tuple[int, int] | None = None
 
     # ---------------------------------------------------------------- public API
     @property
@@ -484,8 +491,10 @@ class Renderer:
             boxes[id(item)] = (mesh, *mesh.update_instances(item, scene.camera))
         reaches = light_reaches(lights, [b[1:] for b in boxes.values()], self.light_cutoff)
         reach_of = {id(light): r for light, r in zip(lights, reaches)}
+        table = reach_table(lights, reaches)
         in_scene = tuple(sum(light_group(x) == g for x in lights) for g in LIGHT_GROUPS)
         local = [(x, reach_of[id(x)]) for x in lights if light_group(x) == "sphere"]
+        spheres = {id(x) for x, _ in local}
         tree = None
         for item in scene.meshes:
             if id(item) not in boxes:
@@ -499,13 +508,13 @@ class Renderer:
             fed = tuple(name for name, _ in layout)
             method = effective_method(material, self.method_override)
             sparkle = material.sparkle if methods.get(method).sparkles else None
-            culled = cull_lights(lights, lo, hi, reaches)
+            culled = cull_lights(lights, lo, hi, table=table)
             # many local lights: drawn per screen tile, the sphere group from the tile's cut
             tiled = (self.light_tiles and not self.uber and mtlx is None and sum(
-                light_group(x) == "sphere" for x in culled) > TILED_MIN_LIGHTS)
+                id(x) in spheres for x in culled) > TILED_MIN_LIGHTS)
             reaching = len(culled)
             if tiled:
-                culled = [x for x in culled if light_group(x) != "sphere"]
+                culled = [x for x in culled if id(x) not in spheres]
                 tree = tree or self._light_tree(local)
             limit = UBER_LIGHT_SLOTS if self.uber else MAX_LIGHTS
             if len(culled) > limit:
@@ -550,12 +559,17 @@ class Renderer:
             if not self.zero_weight_skip and key.quality in ("footprint", "filtered"):
                 key = VariantKey(**{**key.__dict__, "zero_weight_skip": False})
             centre = 0.5 * (lo + hi)
+            far = np.maximum(np.abs(lo - cam), np.abs(hi - cam))  # the box's farthest corner
             draws.append(_Draw(item, mesh, key, material, sparkle, packed, values, textures,
                                blended, float(np.linalg.norm(centre - cam)), (lo, hi), layout,
+                               far_distance=float(np.linalg.norm(far)),
                                mtlx=mtlx, mtlx_pass=mtlx is not None and (aovs_on or key.sparkle),
                                light_count=reaching, environment=environment,
                                tiled=tiled))
-        opaque = [d for d in draws if not d.blended]
+        # Opaque draws nearest far extent first: a ground or backdrop reaching behind what
+        # stands on it is shaded last, so the early depth test skips its hidden fragments
+        # (the image is the same in any order, but for exact depth ties).
+        opaque = sorted((d for d in draws if not d.blended), key=lambda d: d.far_distance)
         blended = sorted((d for d in draws if d.blended), key=lambda d: -d.sort_distance)
         self.stats.warnings = warnings
         return opaque + blended
@@ -581,6 +595,14 @@ class Renderer:
         if self._tree is None or self._tree.key != tree_key(lights, reaches):
             self._tree = build_tree(lights, reaches)
         return self._tree
+
+    @staticmethod
+    def _narrowest_lobe(d: _Draw) -> float:
+        """The GGX alpha of the narrowest lobe `d` shades with (light_clusters.narrowest_lobe)."""
+        varying = set(d.textures) | {name for name, _ in d.primvar_layout}
+        sparkle = sparkle_env_alpha(d.sparkle) if d.sparkle is not None and d.key.multigrid \
+            else None
+        return narrowest_lobe(d.inputs, varying, sparkle, d.key.glints)
 
     def _tile_passes(self, d: _Draw, frame: dict, scissor) -> list[tuple]:
         """A tiled draw's passes: per screen tile its bounds cover, (key, light rows,
@@ -610,7 +632,7 @@ class Renderer:
         tree = self._tree
         lists = cut(tree, np.array([t.lo for t in tiles]), np.array([t.hi for t in tiles]),
                     camera_frame(camera), np.asarray(camera.position, np.float64),
-                    self.light_merge)
+                    self.light_merge * lobe_merge_scale(self._narrowest_lobe(d)))
         rest = d.key.lights[1:]
         step = TILE_LIST_STEP
         passes = []
@@ -690,6 +712,8 @@ class Renderer:
                     scissor: tuple[int, int, int, int] | None = None) -> None:
         """Draw every item; `scissor` (x, y, w, h in samples) limits clearing and shading."""
         aovs_on = aovs != ("beauty",)
+        self._frame_serial += 1
+        self._last_pass = None
         compiled_before = self.programs.compile_ms
         draws = self._prepare(scene, aovs_on)
         ctx = self.ctx
@@ -759,9 +783,17 @@ class Renderer:
         """One draw call of `d` with `key`'s program, these light rows (and the
         representatives' rows), inside the scissor `rect` (None: the whole target)."""
         ctx = self.ctx
-        _written[program.glo] = set()
-        self._set_frame_uniforms(program, frame)
-        self._set_draw_uniforms(program, d, scene, lights)
+        holder = (self._frame_serial, id(d))
+        if self._last_pass == holder and self._holds.get(program.glo) == holder:
+            # another tile of the same draw, with a program that holds its uniforms (and
+            # the texture units it bound): only the light lists change
+            _write(program, "u_lights", lights if len(lights) else np.zeros((3, 4)))
+        else:
+            _written[program.glo] = set()
+            self._set_frame_uniforms(program, frame)
+            self._set_draw_uniforms(program, d, scene, lights)
+            self._holds[program.glo] = holder
+        self._last_pass = holder
         if merged is not None and len(merged):
             _write(program, "u_merged", merged)
         if self.check_uniforms:

@@ -80,18 +80,34 @@ def aabb_distance(point: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
     return float(np.sqrt(np.dot(d, d)))
 
 
-def cull_lights(lights: list[LightData], lo: np.ndarray, hi: np.ndarray,
-                reaches: list[float] | None = None) -> list[LightData]:
-    """The lights whose `range` (and reach, one per light from light_reaches) reaches the
-    world box [lo, hi] (distant and dome always do)."""
-    kept = []
+def reach_table(lights: list[LightData], reaches: list[float] | None = None
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """(positions (n, 3), reach (n,)) of the lights for cull_lights: each light's `range`
+    and reach (one per light from light_reaches), whichever is shorter; inf for those that
+    reach everywhere (distant, dome, unbounded). A frame's draws share one table."""
+    positions = np.zeros((len(lights), 3))
+    reach = np.full(len(lights), np.inf)
     for k, light in enumerate(lights):
-        reach = min(light.range, reaches[k]) if reaches is not None else light.range
-        if light.kind in ("distant", "dome") or not math.isfinite(reach):
-            kept.append(light)
-        elif aabb_distance(np.asarray(light.position, float), lo, hi) <= reach:
-            kept.append(light)
-    return kept
+        if light.kind in ("distant", "dome"):
+            continue
+        r = min(light.range, reaches[k]) if reaches is not None else light.range
+        if math.isfinite(r):
+            positions[k] = np.asarray(light.position, float)
+            reach[k] = r
+    return positions, reach
+
+
+def cull_lights(lights: list[LightData], lo: np.ndarray, hi: np.ndarray,
+                reaches: list[float] | None = None,
+                table: tuple[np.ndarray, np.ndarray] | None = None) -> list[LightData]:
+    """The lights whose `range` (and reach, one per light from light_reaches) reaches the
+    world box [lo, hi] (distant and dome always do); `table`: their reach_table, made once
+    for many boxes."""
+    positions, reach = table if table is not None else reach_table(lights, reaches)
+    gap = np.maximum(np.maximum(np.asarray(lo, float) - positions, 0.0),
+                     positions - np.asarray(hi, float))
+    keep = ~np.isfinite(reach) | (np.sqrt(np.einsum("ij,ij->i", gap, gap)) <= reach)
+    return [light for light, kept in zip(lights, keep) if kept]
 
 
 def draw_bounds(item: MeshItem) -> tuple[np.ndarray, np.ndarray]:
