@@ -663,6 +663,28 @@ def test_unread_peer_inputs_are_each_named_and_the_read_ones_are_not(tmp_path):
     assert "method is deliot2023" in zirr["message"] and "--set method=zirr2016" in zirr["message"]
 
 
+@pytest.mark.parametrize("method, schemas, unread", [
+    ("multigrid", '"SparkleMaterialAPI", "SparkleDeliot2023API"', ["SparkleDeliot2023API"]),
+    # the hybrid's API brings the Deliot one as a built-in: only the hybrid's is named
+    ("multigrid", '"SparkleMaterialAPI", "SparkleHybridAPI"', ["SparkleHybridAPI"]),
+    ("deliot2023", '"SparkleMaterialAPI", "SparkleHybridAPI"', ["SparkleHybridAPI"]),
+    ("hybrid", '"SparkleMaterialAPI", "SparkleDeliot2023API", "SparkleHybridAPI"', []),
+])
+def test_a_method_api_on_a_material_whose_method_ignores_it_is_named(tmp_path, method, schemas,
+                                                                    unread):
+    material = f'token inputs:sparkle:method = "{method}"'
+    path = write(tmp_path, scene(material, material_schemas=schemas))
+    code, problems = problems_of(path)
+    assert code == 0 and {p["rule"] for p in problems} <= {
+        P.rule_name("SparkleUnreadMethodInput")}
+    named = [p["message"].split(" ", 1)[0] for p in problems]
+    assert named == unread, problems
+    for problem in problems:
+        assert problem["attribute"] is None and Path(problem["layer"]) == path
+        assert f"but inputs:sparkle:method is {method}" in problem["message"]
+        assert f'prim.RemoveAPI("{unread[0]}")' in problem["message"]
+
+
 def test_method_rules_follow_a_time_sampled_method(tmp_path):
     """The method token keyed from multigrid to zirr2016 at frame 10: the missing API is
     reported at time 10, the zirr input as unread at the multigrid time."""

@@ -71,8 +71,9 @@ RULES: tuple[Rule, ...] = (
          "(warning; older assets carry the inputs without it).",
          sparkle_rules.check_method_api, (SPARKLE_API_TYPE,), True),
     Rule("SparkleUnreadMethodInput", "prim",
-         "No peer method's input is authored on a material whose method does not read it "
-         "(e.g. deliot:* on a multigrid material): the renderer ignores it (warning).",
+         "No peer method's input is authored, and no peer method's API applied, on a "
+         "material whose method does not read it (e.g. deliot:* on a multigrid material): "
+         "the renderer ignores it (warning).",
          sparkle_rules.check_unread_method_inputs, (SPARKLE_API_TYPE,), True),
     Rule("RenderReadiness", "stage",
          "What usdsparkle render would drop, repair, refuse or turn into NaN/Inf pixels, in the "

@@ -408,12 +408,15 @@ def check_method_api(prim: Usd.Prim, time_range: UsdValidation.ValidationTimeRan
 
 def check_unread_method_inputs(prim: Usd.Prim, time_range: UsdValidation.ValidationTimeRange
                                ) -> list[Problem]:
-    """Peer-method inputs authored on a material whose method does not read them (a
-    paper-method material carrying research knobs): the renderer ignores them. A warning per
-    input."""
+    """Peer-method inputs authored, or peer-method APIs applied, on a material whose method does
+    not read them (a paper-method material carrying research knobs): the renderer ignores them.
+    A warning per input and per API."""
     inputs = _Inputs(prim)
     peer = [SPEC_BY_NAME[n] for n in inputs.authored if SPEC_BY_NAME[n].api != SCHEMA_NAME]
-    if not peer:
+    # APIs the prim's own apiSchemas name (not those that come in as another's built-ins)
+    applied = [(m, layer) for m in methods.method_apis()
+               if (layer := api_schema_layer(prim, m.api)) is not None]
+    if not peer and not applied:
         return []
     problems = []
     for time, method in _method_times(inputs, time_range):
@@ -432,4 +435,16 @@ def check_unread_method_inputs(prim: Usd.Prim, time_range: UsdValidation.Validat
             problems.append(Problem(UNREAD_INPUT, WARNING, message, str(prim.GetPath()),
                                     spec.attr_name, time_value(time),
                                     declaring_layer(inputs.authored[spec.name])))
+        needed = methods.required_apis(method) + methods.apis_to_apply(method)
+        for owner, layer in applied:
+            if owner.api in needed:
+                continue
+            message = (f"{owner.api} is applied, but inputs:sparkle:method is {method.name}, "
+                       f"which reads none of its inputs: the renderer ignores them, and a "
+                       f"{method.name} material should carry only its method's API. Fix: "
+                       f"remove {owner.api} from the prim's apiSchemas "
+                       f'(prim.RemoveAPI("{owner.api}")), or set method={owner.name} if that '
+                       f"method was meant.")
+            problems.append(Problem(UNREAD_INPUT, WARNING, message, str(prim.GetPath()), None,
+                                    time_value(time), layer))
     return problems
