@@ -9,6 +9,7 @@ from pathlib import Path
 
 import click
 
+from usdsparkle.bench.options import DEFAULT_CROSS_REFERENCES, STUDIES
 from usdsparkle.core import methods as registry
 from usdsparkle.core.params import METHODS
 
@@ -19,11 +20,11 @@ from .render import parse_frames, parse_resolution
 DEFAULT_METHODS = tuple(m.name for m in registry.all_methods() if m.bench_default)
 
 
-def parse_methods(text: str) -> tuple[str, ...]:
+def parse_methods(text: str, option: str = "--methods") -> tuple[str, ...]:
     methods = tuple(dict.fromkeys(m.strip() for m in text.split(",") if m.strip()))
     unknown = [m for m in methods if m not in METHODS]
     if unknown or not methods:
-        raise InputError(f"--methods {text!r}: unknown method(s) {', '.join(unknown) or '(none)'}"
+        raise InputError(f"{option} {text!r}: unknown method(s) {', '.join(unknown) or '(none)'}"
                          f"; choose from {', '.join(METHODS)}")
     return methods
 
@@ -124,8 +125,20 @@ def _default_methods() -> str:
               "to at most this many.")
 @click.option("--resolution", default="960x540", show_default=True,
               help="WIDTHxHEIGHT of the timed frames.")
-@click.option("--methods", "methods_text", default=_default_methods, show_default=True,
-              help="Comma-separated sparkle methods to compare.")
+@click.option("--study", type=click.Choice(STUDIES), default="scenes", show_default=True,
+              help="scenes: the default bench. methods: every method's frame time per scene, "
+              "each method's error against other methods' converged references "
+              "(--cross-references) and a side-by-side figure (--plot). quality: the multigrid "
+              "quality modes (and paper at the other --error-ssaa levels) against the converged "
+              "paper reference, on the view and on a 1:1 crop of the timed view, their frame "
+              "times and temporal change, and a figure with the crops (--plot).")
+@click.option("--methods", "methods_text", default=None,
+              help="Comma-separated sparkle methods to compare (default: "
+              f"{_default_methods()}; with --study methods every method; with --study "
+              f"quality {registry.PAPER.name}).")
+@click.option("--cross-references", "cross_text", default=",".join(DEFAULT_CROSS_REFERENCES),
+              show_default=True, help="--study methods: the methods whose converged references "
+              "every method is measured against.")
 @click.option("--warmup", type=click.IntRange(0), default=1, show_default=True,
               help="Untimed renders per method before each frame is timed.")
 @click.option("--repeat", type=click.IntRange(1), default=3, show_default=True,
@@ -186,7 +199,7 @@ def _default_methods() -> str:
               help="Write the markdown report.")
 @click.option("--mkdir", is_flag=True,
               help="Create the folders of --json, --plot and --markdown when they do not exist.")
-def bench(scenes, frame_spec, max_frames, resolution, methods_text, warmup, repeat, settle, uber,
+def bench(scenes, frame_spec, max_frames, resolution, study, methods_text, cross_text, warmup, repeat, settle, uber,
           error, error_resolution, reference_ssaa, error_ssaa, error_scenes, temporal, temporal_frames,
           temporal_resolution, temporal_reference_ssaa, temporal_scenes, camera, sparkle_all, materials,
           materials_resolution, light_cutoff, light_merge, light_study_text, light_scenes, json_path, plot_path,
@@ -202,8 +215,12 @@ def bench(scenes, frame_spec, max_frames, resolution, methods_text, warmup, repe
     """
     from usdsparkle.bench import BenchOptions
 
+    if methods_text is None:
+        methods_text = {"methods": ",".join(METHODS),
+                        "quality": registry.PAPER.name}.get(study, _default_methods())
     options = BenchOptions(
         resolution=parse_resolution(resolution), methods=parse_methods(methods_text),
+        study=study, cross_references=parse_methods(cross_text, "--cross-references"),
         frames=parse_frames(frame_spec) if frame_spec else None, max_frames=max_frames,
         warmup=warmup, repeat=repeat, settle=settle, uber=uber, error=error,
         error_resolution=parse_resolution(error_resolution), reference_ssaa=reference_ssaa,
@@ -285,9 +302,13 @@ def _write_outputs(report: dict, json_path, plot_path, markdown_path) -> None:
         if plot_path:
             written_plot = error_plot(report["scenes"], plot_path, report["options"]["methods"])
             if written_plot is None:
-                click.echo(f"note: {plot_path} not written: no scene has error measurements",
+                click.echo(f"note: {plot_path} not written: no scene has error measurements "
+                           "or study images",
                            err=True)
         if json_path:
+            # the study figures' image panels go to --plot only
+            report = dict(report, scenes=[{k: v for k, v in s.items() if k != "panels"}
+                                          for s in report["scenes"]])
             payload = report if len(report["scenes"]) != 1 else single_scene_json(report)
             with atomic_path(json_path) as tmp:
                 tmp.write_text(json.dumps(payload, indent=1, default=_json_default) + "\n")

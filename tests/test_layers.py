@@ -37,8 +37,6 @@ LAYERS: dict[str, tuple[int, str]] = {
     "usdsparkle.render": (4, "render"),
     "usdsparkle.reference": (4, "reference"),
     "usdsparkle.validation": (4, "validation"),
-    "usdsparkle.peers.figure": (5, "tools"),
-    "usdsparkle.peers.measure": (5, "tools"),
     "usdsparkle.stiff_cases": (5, "tools"),
     "usdsparkle.stability": (5, "tools"),
     "usdsparkle.gl_reference": (5, "tools"),

@@ -11,7 +11,6 @@ import pytest
 from pxr import Usd
 
 from usdsparkle.core.params import METHODS, PARAMETERS, SPEC_BY_NAME, SparkleParams
-from usdsparkle.peers.figure import compose
 from usdsparkle.peers.footprint import footprint, pixel_axes
 from usdsparkle.reference.deliot2023 import glint_factor, glint_vertices
 from usdsparkle.reference.glints import hybrid_near_weight
@@ -232,13 +231,6 @@ def test_validator_range_rule_covers_the_peer_inputs(tmp_path):
     attrs = {p.attribute for p in found}
     assert attrs == {"inputs:sparkle:deliot:logMicrofacetDensity",
                      "inputs:sparkle:hybrid:transitionDistance"}, attrs
-
-
-def test_figure_lays_out_one_labelled_panel_per_method():
-    panels = {m: np.full((10, 16, 4), 0.5, np.float32) for m in ("a", "b", "c")}
-    image = compose(panels)
-    assert image.shape[1] == 3 * 16 and image.shape[2] == 3
-    assert np.all((image >= 0) & (image <= 1))
 
 
 @pytest.mark.gl

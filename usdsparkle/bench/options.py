@@ -11,6 +11,10 @@ from ..core import methods as registry
 DEFAULT_REFERENCE_SSAA = 8
 # The temporal reference is one image per frame: fewer samples keep it affordable.
 DEFAULT_TEMPORAL_REFERENCE_SSAA = 4
+# `--study`: the default bench, or one of the two studies of usdsparkle/bench/studies.py.
+STUDIES = ("scenes", "methods", "quality")
+# The methods study's default cross references: the hybrid's two parents.
+DEFAULT_CROSS_REFERENCES = (registry.DELIOT.name, registry.PAPER.name)
 
 
 @dataclass
@@ -47,6 +51,8 @@ class BenchOptions:
     light_merge: float | None = None         # every renderer's light merge ratio (None: default)
     light_study: tuple = ()                  # cutoffs or (cutoff, merge) pairs of the light study
     light_scenes: tuple[str, ...] = ("*",)
+    study: str = "scenes"                    # one of STUDIES
+    cross_references: tuple[str, ...] = DEFAULT_CROSS_REFERENCES  # the methods study's
     command: str = ""                        # the command line, quoted in the report
 
     def wants_error(self, scene_path: str) -> bool:
@@ -76,6 +82,7 @@ class BenchOptions:
             "light_merge": self.light_merge,
             "light_study": [list(v) if isinstance(v, tuple) else v for v in self.light_study],
             "light_scenes": list(self.light_scenes),
+            "study": self.study, "cross_references": list(self.cross_references),
         }
 
 

@@ -67,26 +67,52 @@ def draw_panel(ax, title: str, entries: Sequence[dict], methods: Sequence[str]) 
     ax.legend(fontsize=8, loc="upper right")
 
 
+def _srgb(linear):
+    import numpy as np
+    c = np.clip(linear, 0.0, 1.0)
+    return np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.power(c, 1.0 / 2.4) - 0.055)
+
+
 def error_plot(scenes: Sequence[dict], path: str | Path, methods: Sequence[str]) -> Path | None:
-    """Write the PNG figure with one panel per scene that has error measurements; returns the
-    path, or None when no scene has any (nothing is written then). Raises PlotUnavailable
-    without matplotlib."""
-    panels = [s for s in scenes if s.get("error_vs_time")]
-    if not panels:
+    """Write the PNG figure: an error-against-time panel per scene with error measurements
+    (two a row), then a row of image panels per scene that has them (a study's `panels`:
+    name -> linear RGB, usdsparkle/bench/studies.py). Returns the path, or None when there
+    is nothing to draw (nothing is written then). Raises PlotUnavailable without matplotlib."""
+    plots = [s for s in scenes if s.get("error_vs_time")]
+    images = [s for s in scenes if s.get("panels")]
+    if not plots and not images:
         return None
     plt = require_pyplot()
-    cols = min(2, len(panels))
-    rows = math.ceil(len(panels) / cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(6.4 * cols, 4.2 * rows), squeeze=False)
+    columns = max([len(s["panels"]) for s in images] + [min(2, len(plots))])
+    plot_rows = math.ceil(len(plots) / 2)
+    panel_w = 3.2 if not plots else (12.8 / columns if images else 6.4)
+    panel_h = (panel_w * next(iter(images[0]["panels"].values())).shape[0]
+               / next(iter(images[0]["panels"].values())).shape[1] + 0.35) if images else 0
+    fig = plt.figure(figsize=(panel_w * columns, 4.2 * plot_rows + panel_h * len(images)))
+    grid = fig.add_gridspec(plot_rows + len(images), 2 * columns,
+                            height_ratios=[4.2] * plot_rows + [panel_h] * len(images))
     try:
-        for i, scene in enumerate(panels):
+        for i, scene in enumerate(plots):
+            half = slice(0, 2 * columns) if len(plots) == 1 else \
+                slice(i % 2 * columns, (i % 2 + 1) * columns)
+            ax = fig.add_subplot(grid[i // 2, half])
             study = scene.get("error_study") or {}
             res = "x".join(str(v) for v in study.get("error_resolution", []))
-            title = f"{scene['name']}: error at {res}, time at " \
-                    f"{'x'.join(str(v) for v in scene['resolution'])}"
-            draw_panel(axes[i // cols][i % cols], title, scene["error_vs_time"], list(methods))
-        for j in range(len(panels), rows * cols):
-            axes[j // cols][j % cols].set_visible(False)
+            draw_panel(ax, f"{scene['name']}: error at {res}, time at "
+                       f"{'x'.join(str(v) for v in scene['resolution'])}",
+                       scene["error_vs_time"], list(methods))
+            if scene.get("panels"):  # a study's points are configs: name each
+                for e in scene["error_vs_time"]:
+                    if e.get("frame_ms") and e["error"] > 0:
+                        ax.annotate(e["label"], (e["frame_ms"], e["error"]), fontsize=8,
+                                    xytext=(4, 4), textcoords="offset points")
+        for r, scene in enumerate(images):
+            for c, (name, image) in enumerate(scene["panels"].items()):
+                ax = fig.add_subplot(grid[plot_rows + r, 2 * c:2 * c + 2])
+                ax.imshow(_srgb(image), interpolation="nearest")
+                ax.set_title(f"{scene['name']}: {name}" if len(images) > 1 else name,
+                             fontsize=9)
+                ax.axis("off")
         fig.tight_layout()
         path = Path(path)
         with atomic_path(path) as tmp:

@@ -93,6 +93,8 @@ def _timing_variants(pool: RendererPool, options: BenchOptions, sparkle: bool
                      ) -> list[TimingVariant]:
     w, h = options.resolution
     variants = [TimingVariant(m, pool.get(w, h, method=m)) for m in options.methods]
+    if options.study != "scenes":  # a study times its own configs
+        return variants
     if sparkle and registry.PAPER.name in options.methods:
         variants.append(TimingVariant(
             "multigrid:noise=off", pool.get(w, h, method=registry.PAPER.name, tag="noise=off"),
@@ -146,6 +148,10 @@ def _error_vs_time(frame: Scene, options: BenchOptions, progress: Progress) -> d
     sparkle_methods = [m for m in options.methods if m != registry.NONE.name]
     configs: list[QualityConfig] = []
     seen = set()
+    if options.study == "quality":
+        from .studies import quality_configs
+        configs = quality_configs(tuple(options.error_ssaa))
+        sparkle_methods = []
     for method in sparkle_methods:
         for config in configs_for(method, tuple(options.error_ssaa)):
             key = repr(sorted(config.as_json(authored_params(frame)).items()))
@@ -227,8 +233,43 @@ def _temporal(stage: StageScene, first: Scene, options: BenchOptions, progress: 
     progress.note("temporal")
     tw, th = options.temporal_resolution
     with RendererPool(options.light_cutoff, options.light_merge) as pool:
-        return measure_temporal(frames, source, methods, pool, tw, th,
+        if options.study == "quality":  # every mode beside the converged paper model
+            from .studies import quality_configs
+            modes = [c for c in quality_configs(tuple(options.error_ssaa)) if c.ssaa == 1]
+            progress.plan(len(modes) * len(frames) - len(methods) * len(frames))
+            return measure_temporal(
+                frames, source, [(f"{c.method} {c.quality}", c.method, c.param_changes())
+                                 for c in modes], pool, tw, th,
+                options.temporal_reference_ssaa, tick=progress.tick,
+                shared_reference={"quality": "paper"})
+        return measure_temporal(frames, source, [(m, m, {}) for m in methods], pool, tw, th,
                                 options.temporal_reference_ssaa, tick=progress.tick)
+
+
+def _methods_study(frame: Scene, options: BenchOptions, progress: Progress) -> dict:
+    """The methods study's parts of one scene (usdsparkle/bench/studies.py)."""
+    from .studies import cross_reference_study, method_panels
+    sparkle_methods = [m for m in options.methods if registry.get(m).sparkles]
+    ew, eh = options.error_resolution
+    progress.plan(len(options.cross_references) + len(sparkle_methods))
+    with RendererPool(options.light_cutoff, options.light_merge) as pool:
+        cross = cross_reference_study(frame, sparkle_methods, list(options.cross_references),
+                                      ew, eh, options.reference_ssaa, pool, tick=progress.tick)
+        w, h = options.resolution
+        panels = method_panels(frame, sparkle_methods, w, h, pool)
+    return {"cross_reference": cross, "panels": panels}
+
+
+def _quality_crop(frame: Scene, options: BenchOptions, progress: Progress) -> dict:
+    """The quality study's 1:1 crop of the timed view (usdsparkle/bench/studies.py)."""
+    from .studies import crop_study, quality_configs
+    configs = quality_configs(tuple(options.error_ssaa))
+    progress.plan(len(configs) + 1)
+    progress.note("errors on a 1:1 crop")
+    with RendererPool(options.light_cutoff, options.light_merge) as pool:
+        crop, panels = crop_study(frame, configs, options.resolution, options.error_resolution,
+                                  options.reference_ssaa, pool, tick=progress.tick)
+    return {"quality_crop": crop, "panels": panels}
 
 
 def bench_scene(path: str, options: BenchOptions, progress: Progress | None = None,
@@ -286,11 +327,16 @@ def bench_scene(path: str, options: BenchOptions, progress: Progress | None = No
     if options.sparkle_all:
         result["notes"] = result.get("notes", []) + [
             "--sparkle-all: every surface drawn with the paper's default sparkle params"]
-    if sparkle and options.wants_error(path) and any(m != registry.NONE.name for m in options.methods):
+    if sparkle and options.wants_error(path) and options.study == "methods":
+        progress.note(f"{Path(path).name}: methods against each other's references")
+        result.update(_methods_study(first, options, progress))
+    elif sparkle and options.wants_error(path) and any(m != registry.NONE.name for m in options.methods):
         progress.note(f"{Path(path).name}: error vs time")
         study = _error_vs_time(first, options, progress)
         result["error_vs_time"] = study.pop("entries")
         result["error_study"] = study
+        if options.study == "quality":
+            result.update(_quality_crop(first, options, progress))
     result["light_culling"] = None
     if options.wants_light_study(path) and len(first.lights) > 1:
         from .lightcull import light_cull_study
@@ -369,10 +415,11 @@ def bench_scenes(paths: Sequence[str], options: BenchOptions,
     """Several scenes in one run, with the ratios between them and the targets."""
     device = device_info()
     scenes = [bench_scene(p, options, progress, device=device) for p in paths]
-    lights = paired_light_ratios(paths, options, progress)
+    lights = paired_light_ratios(paths, options, progress) if options.study == "scenes" else {}
     report = {"device": device["description"], "device_info": device,
               "options": options.as_json(), "command": options.command, "scenes": scenes,
-              "light_ratios": lights, "targets": targets(scenes, lights)}
+              "light_ratios": lights,
+              "targets": targets(scenes, lights) if options.study == "scenes" else []}
     if options.materials:
         from .materials import materials_study
         progress.note(f"{options.materials} materials against 1")

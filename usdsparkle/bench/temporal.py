@@ -97,32 +97,42 @@ def change_figures(images: list[np.ndarray], levels: list[np.ndarray],
     }
 
 
-def measure_temporal(frames: list[Scene], source: str, methods: list[str],
+def measure_temporal(frames: list[Scene], source: str, variants: list[tuple[str, str, dict]],
                      pool: RendererPool, width: int, height: int, reference_ssaa: int,
-                     tick: Callable[[int], None] = lambda n: None) -> dict:
-    """GL (SSAA 1) and reference (reference_ssaa) sparkle sequences per sparkle method, and
-    their change figures. The LOD level of a pixel comes from the GL depth AOV (the camera
-    distance at the pixel centre) and is used for both sequences."""
+                     tick: Callable[[int], None] = lambda n: None,
+                     shared_reference: dict | None = None) -> dict:
+    """GL (SSAA 1) and reference (reference_ssaa) sparkle sequences per variant (label,
+    method, sparkle param changes), and their change figures. The reference of a variant is
+    its own method and params, or with `shared_reference` (param changes) one sequence of the
+    first variant's method for all (the quality study's converged paper model). The LOD level
+    of a pixel comes from the GL depth AOV (the camera distance at the pixel centre) and is
+    used for both sequences."""
+    from .quality import with_sparkle_params
     out = {"source": source, "frames": len(frames), "resolution": [width, height],
            "reference_ssaa": reference_ssaa, "methods": {}}
-    for method in methods:
+    shared = None
+    for label, method, changes in variants:
         renderer = pool.get(width, height, ssaa=1, method=method)
+        ref_changes = changes if shared_reference is None else shared_reference
         gl, ref, levels, covered = [], [], [], []
         for scene in frames:
-            images = renderer.render(scene, ("sparkle", "depth"))
+            images = renderer.render(with_sparkle_params(scene, **changes), ("sparkle", "depth"))
             depth = images["depth"][..., 0]
             gl.append(images["sparkle"])
             covered.append(depth > 0)
             levels.append(lod_level(np.where(depth > 0, depth, 1.0)))
-            ref.append(reference_sparkle(scene, width, height, reference_ssaa,
-                                         method_override=method))
+            if shared is None:
+                ref.append(reference_sparkle(with_sparkle_params(scene, **ref_changes),
+                                             width, height, reference_ssaa,
+                                             method_override=method))
             tick(1)
+        ref_fig = shared or change_figures(ref, levels, covered)
+        if shared_reference is not None:
+            shared = ref_fig
         gl_fig = change_figures(gl, levels, covered)
-        ref_fig = change_figures(ref, levels, covered)
-        out["methods"][method] = {
+        out["methods"][label] = {
             "gl": gl_fig, "reference": ref_fig,
             "flicker_vs_reference": (gl_fig["flicker"] / ref_fig["flicker"]
                                      if ref_fig["flicker"] > 0 else None),
         }
     return out
-

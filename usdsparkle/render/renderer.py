@@ -297,23 +297,6 @@ class Renderer:
         self._draw_frame(scene, aovs, fbo)
         return self._read(targets, aovs)
 
-    def render_timed(self, scene: Scene, aovs=("beauty",), repeats: int = 5
-                     ) -> tuple[dict[str, np.ndarray], list[float]]:
-        """Render once to compile and upload, then `repeats` timed frames; returns the last
-        images and each frame's milliseconds (CPU preparation + GPU work, bracketed by
-        ctx.finish(), without the read-back)."""
-        aovs = self._check_aovs(aovs)
-        fbo, targets = self._framebuffer(aovs != ("beauty",))
-        self._draw_frame(scene, aovs, fbo)
-        times = []
-        for _ in range(max(1, repeats)):
-            self.ctx.finish()
-            start = time.perf_counter()
-            self._draw_frame(scene, aovs, fbo)
-            self.ctx.finish()
-            times.append((time.perf_counter() - start) * 1000.0)
-        return self._read(targets, aovs), times
-
     def render_rows(self, scene: Scene, y0: int, y1: int, aovs=("beauty",)
                     ) -> dict[str, np.ndarray]:
         """Render only output rows [y0, y1) (0 = top): every draw runs as in `render`, the

@@ -1,0 +1,133 @@
+"""The bench's studies (`usdsparkle bench --study methods|quality`, usdsparkle/bench/studies.py)
+at tiny sizes: each produces its table rows, JSON and figure; the cross-reference error
+behaves (a method matches its own reference, not another's); the crop camera is a 1:1 crop.
+And the scripts the studies replaced are gone with their callers. No timing is asserted."""
+from __future__ import annotations
+
+import importlib.util
+import json
+import re
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import OpenImageIO as oiio
+import pytest
+from click.testing import CliRunner
+
+from usdsparkle.bench.pool import RendererPool
+from usdsparkle.bench.quality import quality_tokens
+from usdsparkle.bench.studies import crop_camera, cross_reference_study, quality_configs
+from usdsparkle.core import methods as registry
+from usdsparkle_cli.main import cli
+
+REPO = Path(__file__).resolve().parents[1]
+PAPER = REPO / "samples" / "paper"
+TINY = ["--resolution", "48x27", "--repeat", "1", "--warmup", "1", "--error-resolution",
+        "24x14", "--reference-ssaa", "2", "--error-ssaa", "1"]
+
+
+def _run(tmp_path, *args):
+    out = {k: tmp_path / f"study.{k}" for k in ("json", "md", "png")}
+    result = CliRunner().invoke(cli, ["bench", *TINY, *args, "--json", str(out["json"]),
+                                      "--markdown", str(out["md"]), "--plot", str(out["png"])])
+    assert result.exit_code == 0, result.output
+    return json.loads(out["json"].read_text()), out["md"].read_text(), out["png"]
+
+
+@pytest.mark.gl
+def test_methods_study_times_every_method_and_measures_them_against_the_references(tmp_path):
+    methods = [registry.PAPER.name, registry.DELIOT.name, registry.HYBRID.name,
+               registry.NONE.name]
+    report, md, png = _run(tmp_path, "--study", "methods", str(PAPER / "plane_1light.usda"),
+                           str(PAPER / "sphere_1light.usda"), "--methods", ",".join(methods),
+                           "--no-temporal")
+    assert report["options"]["study"] == "methods" and report["targets"] == []
+    sparkling = methods[:3]
+    for scene in report["scenes"]:
+        assert list(scene["methods"]) == methods  # timed: the Table II columns
+        cross = scene["cross_reference"]
+        assert cross["references"] == [registry.DELIOT.name, registry.PAPER.name]
+        assert [e["method"] for e in cross["entries"]] == sparkling
+        for e in cross["entries"]:
+            assert all(np.isfinite(v) and v >= 0 for v in e["errors"].values())
+        assert "panels" not in scene  # images go to the figure, not the JSON
+        for m in sparkling:
+            assert re.search(rf"\| {scene['name']} \| {m} \| [\d.]+ \| [\d.e-]+ \| [\d.e-]+ \|", md)
+    assert "### Table II layout" in md and "| plane | sphere |" in md
+    assert "## Targets" not in md and "![every method side by side](study.png)" in md
+    spec = oiio.ImageInput.open(str(png)).spec()
+    assert spec.width > 3 * 100 and spec.height > 2 * 50  # 3 methods x 2 scenes of panels
+
+
+@pytest.mark.gl
+def test_a_method_matches_its_own_reference_and_not_another_methods():
+    from usdsparkle.scene.loader import load_scene
+    scene = load_scene(str(PAPER / "plane_1light.usda"))
+    with RendererPool() as pool:
+        # reference SSAA 1: the reference's samples are the GL image's own
+        study = cross_reference_study(scene, [registry.DELIOT.name, registry.PAPER.name],
+                                      [registry.DELIOT.name, registry.PAPER.name], 40, 24, 1,
+                                      pool)
+    errors = {e["method"]: e["errors"] for e in study["entries"]}
+    for own, other in ((registry.DELIOT.name, registry.PAPER.name),
+                       (registry.PAPER.name, registry.DELIOT.name)):
+        # float32 against float64 at the same samples (the aliased paper mode flips a few
+        # cells: 0.017 measured), against another model's look tens of times more
+        assert errors[own][own] < 0.05, errors
+        assert errors[own][other] > 10 * errors[own][own], errors
+
+
+@pytest.mark.gl
+def test_quality_study_rows_cover_every_mode_on_the_view_the_crop_and_in_time(tmp_path):
+    report, md, png = _run(tmp_path, "--study", "quality", str(PAPER / "plane_1light.usda"),
+                           "--temporal-frames", "2", "--temporal-resolution", "24x14",
+                           "--temporal-reference-ssaa", "2", "--error-ssaa", "1,2",
+                           "--reference-ssaa", "4")
+    assert report["methods"].keys() == {registry.PAPER.name}
+    labels = [e["label"] for e in report["error_vs_time"]]
+    expected = [c.label() for c in quality_configs((1, 2))]
+    assert labels == expected and len(expected) == len(quality_tokens()) + 1
+    assert [e["label"] for e in report["quality_crop"]["entries"]] == expected
+    assert report["quality_crop"]["window"] == [12, 6, 24, 14]  # the centre of 48x27
+    for e in report["error_vs_time"] + report["quality_crop"]["entries"]:
+        assert np.isfinite(e["error"]) and e["error"] >= 0
+    temporal = report["temporal"]["methods"]
+    assert list(temporal) == [f"{registry.PAPER.name} {q}" for q in quality_tokens()]
+    for label in expected:
+        assert re.search(rf"\| {label} \| [\d.]+ \| [\d.]+x \| [\d.e-]+ \| [\d.e-]+ \|", md), label
+    assert "| converged |" in md and "## Quality modes" in md
+    assert oiio.ImageInput.open(str(png)).spec().width > 0
+
+
+@pytest.mark.gl
+def test_crop_camera_renders_the_window_of_the_full_view():
+    from usdsparkle.render import Renderer
+    from usdsparkle.scene.loader import load_scene
+    scene = load_scene(str(PAPER / "plane_1light.usda"))
+    renderer = Renderer(64, 36)
+    full = renderer.render(scene, ("sparkle",))["sparkle"]
+    window = (20, 8, 24, 14)
+    crop = Renderer(24, 14).render(crop_camera(scene, 64, 36, window), ("sparkle",))["sparkle"]
+    part = full[8:22, 20:44]
+    assert np.abs(crop - part).mean() <= 1e-3 * max(float(np.abs(part).mean()), 1e-6)
+    shifted = full[9:23, 21:45]
+    assert np.abs(crop - shifted).mean() > 10 * np.abs(crop - part).mean()
+
+
+def test_the_replaced_scripts_and_their_callers_are_gone():
+    """peers/measure.py, peers/figure.py and docs/quality_figures.py became bench studies."""
+    for module in ("usdsparkle.peers.measure", "usdsparkle.peers.figure"):
+        assert importlib.util.find_spec(module) is None, module
+    assert not (REPO / "docs" / "quality_figures.py").exists()
+    tracked = subprocess.run(["git", "ls-files"], cwd=REPO, capture_output=True, text=True,
+                             check=True).stdout.split()
+    names = ("peers.measure", "peers/measure", "peers.figure", "peers/figure",
+             "quality_figures")
+    callers = [f for f in tracked if f.endswith((".py", ".md", ".toml", ".sh", ".cfg", "run"))
+               and f != "tests/test_bench_studies.py"
+               and any(n in (REPO / f).read_text(errors="replace") for n in names)]
+    assert callers == []
+    # each doc names the bench command that made its tables and figures
+    assert "usdsparkle bench --study methods" in (REPO / "docs" / "methods.md").read_text()
+    assert "usdsparkle bench --study quality" in (REPO / "docs" / "quality.md").read_text()
