@@ -3,10 +3,11 @@
 // GLINT_ZIRR (zirr2016), GLINT_CHERMAIN (chermain2020), GLINT_METHOD (a registered method's
 // own file METHOD_FILE, docs/adding-a-method.md: MethodPixel, methodSetup, methodLight).
 // Light kinds: GLINT_LIGHT_POINT (sphere/point and distant lights: delta directions),
-// GLINT_LIGHT_AREA (rect, disk: from their centre); domes are not passed. Deliot takes point
-// lights only (the paper's restriction; under the hybrid the multi-grid term takes the others:
-// surface.frag.glsl, MULTIGRID_POINT_TERM); zirr2016 and chermain2020 take both kinds
-// (usdsparkle/core/methods.py, DIRECTIONAL_LIGHT_KINDS).
+// GLINT_LIGHT_AREA (rect, disk: from their centre); domes are not passed. Which kinds a method
+// takes is its record's `light_kinds` (usdsparkle/core/methods.py), which the variant turns
+// into the switches GLINT_POINT_LIGHTS and GLINT_AREA_LIGHTS (render/variants.py). Deliot takes
+// point lights only (the paper's restriction; under the hybrid the multi-grid term takes the
+// others: surface.frag.glsl, MULTIGRID_POINT_TERM).
 #include "pcg.glsl"
 #include "hashrand.glsl"
 #include "footprint.glsl"
@@ -117,8 +118,11 @@ GlintPixel glintSetup(vec3 Pobj, vec3 Nobj, vec3 relObj, vec3 relWorld, float di
 
 // Glint radiance of one light (before u_glColor) of irradiance E along L.
 vec3 glintLight(GlintPixel gp, vec3 N, vec3 T, vec3 B, vec3 V, vec3 L, vec3 E, int kind) {
+    if ((kind == GLINT_LIGHT_POINT && GLINT_POINT_LIGHTS == 0)
+        || (kind == GLINT_LIGHT_AREA && GLINT_AREA_LIGHTS == 0))
+        return vec3(0.0);  // a kind this method does not take
 #if GLINT_DELIOT
-    if (kind == GLINT_LIGHT_POINT && gp.nearWeight > 0.0)
+    if (gp.nearWeight > 0.0)
         return (gp.nearWeight * deliotLight(gp.deliot, N, T, B, V, L)) * E;
 #endif
 #if GLINT_ZIRR

@@ -3,13 +3,14 @@ shader file tests/toy_method.glsl and its reference `toy_radiance` below), rende
 renderer and by the float64 reference, and the two agree. Nothing in the library names it."""
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from usdsparkle.core import methods
-from usdsparkle.core.methods import DIRECTIONAL_LIGHT_KINDS
+from usdsparkle.core.methods import DIRECTIONAL_LIGHT_KINDS, POINT_LIGHT_KINDS
 from usdsparkle.core.pcg import pcg3d
 from usdsparkle.gl_reference import reference_sparkle
 from usdsparkle.core.params import SparkleParams
@@ -17,6 +18,7 @@ from usdsparkle.peers.footprint import surface_coords
 from usdsparkle.reference.lights import light_irradiance
 from usdsparkle.reference.vec import dot
 from usdsparkle.scene.testscenes import sparkle_quad_scene
+from usdsparkle.scene.types import LightData
 
 SIZE = 48
 TOY_CELLS = 12.0  # cells per metre
@@ -37,7 +39,7 @@ def toy_radiance(P_obj, N_obj, dPx, dPy, P, C, N, T, lights, params) -> np.ndarr
     on = (pcg3d(keys)[:, 0] & 1).astype(np.float64)
     out = np.zeros(P.shape)
     for light in lights:
-        if light.kind in DIRECTIONAL_LIGHT_KINDS:
+        if light.kind in methods.get(params.method).light_kinds:
             E, L = light_irradiance(light, P, N=N)
             out += (on * np.maximum(dot(N, L), 0.0))[:, None] * E
     return np.asarray(params.color, np.float64) * float(params.intensity) * out
@@ -82,6 +84,35 @@ def test_a_method_registered_from_a_test_file_renders_on_gl_and_the_reference(to
     assert _rel_l1(gl["sparkle"], ref) < 1e-4, _rel_l1(gl["sparkle"], ref)
     # the comparison can fail: the same pattern moved by three pixels disagrees
     assert _rel_l1(gl["sparkle"], np.roll(ref, 3, axis=1)) > 0.1
+
+
+@pytest.mark.gl
+def test_the_records_light_kinds_decide_which_lights_give_glints(toy):
+    """The toy takes rect and disk lights; the same toy whose record takes point lights only
+    draws no glint under a disk light, on GL (render/variants.py's GLINT_AREA_LIGHTS) and on
+    the reference (which reads the record too)."""
+    from usdsparkle.render import Renderer
+
+    disk = [LightData("/Disk", "disk", (30.0, 30.0, 30.0), position=(0.3, 0.4, 1.5),
+                      direction=(0.0, 0.0, -1.0), radius=0.1)]
+    point_only = methods.register(dataclasses.replace(TOY, name="toypoint",
+                                                      light_kinds=POINT_LIGHT_KINDS))
+    images = {}
+    try:
+        for method in (toy, point_only):
+            scene = sparkle_quad_scene(SparkleParams(method=method.name), lights=disk)
+            renderer = Renderer(SIZE, SIZE)
+            try:
+                gl = renderer.render(scene, aovs=("sparkle",))["sparkle"]
+            finally:
+                renderer.release()
+            images[method.name] = gl, reference_sparkle(scene, SIZE, SIZE)
+    finally:
+        methods.unregister(point_only.name)
+    gl, ref = images[toy.name]
+    assert ref.max() > 0.0 and _rel_l1(gl, ref) < 1e-4, _rel_l1(gl, ref)
+    gl, ref = images[point_only.name]
+    assert not gl.any() and not ref.any()
 
 
 def test_the_registry_is_back_to_its_methods_after_the_toy(toy):

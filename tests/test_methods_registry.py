@@ -4,6 +4,7 @@ moderngl, and what the registry says is what the renderer, the reference and val
 from __future__ import annotations
 
 import ast
+import dataclasses
 import subprocess
 import sys
 from pathlib import Path
@@ -110,3 +111,18 @@ def test_register_refuses_a_known_name():
         methods.register(methods.PAPER)
     with pytest.raises(KeyError, match="known: multigrid"):
         methods.get("nosuchmethod")
+
+
+def test_the_glint_shaders_light_kinds_are_the_records():
+    """shaders/glints.glsl's GLINT_POINT_LIGHTS / GLINT_AREA_LIGHTS come from `light_kinds`."""
+    from usdsparkle.render.variants import VariantKey, glint_light_switches
+
+    assert glint_light_switches(methods.DELIOT) == {"GLINT_POINT_LIGHTS": 1, "GLINT_AREA_LIGHTS": 0}
+    assert glint_light_switches(methods.ZIRR) == {"GLINT_POINT_LIGHTS": 1, "GLINT_AREA_LIGHTS": 1}
+    for m in methods.all_methods():
+        defines = VariantKey(method=m.name, lights=(1, 0, 1, 0, 0)).defines()
+        assert defines["GLINT_AREA_LIGHTS"] == int(set(methods.AREA_LIGHT_KINDS)
+                                                   <= set(m.light_kinds)), m.name
+    half = dataclasses.replace(methods.ZIRR, light_kinds=methods.POINT_LIGHT_KINDS + ("rect",))
+    with pytest.raises(ValueError, match="rect, disk or none"):
+        glint_light_switches(half)

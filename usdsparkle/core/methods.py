@@ -25,7 +25,8 @@ POINT_LIGHT_KINDS = ("point", "sphere", "distant")
 # their centre as the multi-grid model does (docs/model.md). A dome gives them no glints: its
 # one mirror direction would put every cell at its NDF's peak, while the many flakes of a pixel
 # seeing a uniform environment average out to the smooth lobe.
-DIRECTIONAL_LIGHT_KINDS = POINT_LIGHT_KINDS + ("rect", "disk")
+AREA_LIGHT_KINDS = ("rect", "disk")
+DIRECTIONAL_LIGHT_KINDS = POINT_LIGHT_KINDS + AREA_LIGHT_KINDS
 ALL_LIGHT_KINDS = DIRECTIONAL_LIGHT_KINDS + ("dome",)
 # The block switch of the generic method slot of shaders/glints.glsl: a method whose record
 # turns it on has its `shader` file included there (docs/adding-a-method.md).

@@ -31,6 +31,22 @@ from .preprocess import ShaderCompileError, ShaderSource, preprocess, translate_
 # Light groups of the shader, in array order; "point" shares the sphere formula.
 LIGHT_GROUPS = ("sphere", "distant", "rect", "disk", "dome")
 UBER_LIGHT_SLOTS = 256 # per-kind counts are uniforms in the uber shader, up to this many lights
+# shaders/glints.glsl's light-kind switches: each is on when the method's record takes every
+# kind of its group (the glint term sees a group as one kind: GLINT_LIGHT_POINT, _AREA).
+GLINT_LIGHT_SWITCHES = {"GLINT_POINT_LIGHTS": methods.POINT_LIGHT_KINDS,
+                        "GLINT_AREA_LIGHTS": methods.AREA_LIGHT_KINDS}
+
+
+def glint_light_switches(method: methods.Method) -> dict[str, int]:
+    """The light-kind switches of a method's glint term, from its record's `light_kinds`."""
+    switches = {}
+    for switch, kinds in GLINT_LIGHT_SWITCHES.items():
+        taken = [kind in method.light_kinds for kind in kinds]
+        if any(taken) and not all(taken):
+            raise ValueError(f"method {method.name!r}: light_kinds must take all of "
+                             f"{', '.join(kinds)} or none (the shader draws them as one kind)")
+        switches[switch] = int(all(taken))
+    return switches
 
 
 @dataclass(frozen=True)
@@ -115,6 +131,7 @@ class VariantKey:
                for switch in methods.shader_switches()},
         }
         spec = methods.get(self.method)
+        d.update(glint_light_switches(spec))
         if methods.METHOD_SLOT in spec.shader_defines:  # a registered method's own file
             d["METHOD_FILE"] = f'"{spec.shader}"'  # a string: #include only, not emitted
         for name in TEXTURE_INPUTS:
