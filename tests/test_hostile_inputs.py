@@ -419,7 +419,7 @@ def test_primvar_limits_are_reported_as_render_says_them(tmp_path):
     from pxr import Sdf, UsdGeom, UsdShade, UsdValidation
     from test_skinning import skinned_bar_stage
     from usdsparkle.material import apply_sparkle
-    from usdsparkle.render.primvars import PRIMVAR_INPUTS
+    from usdsparkle.scene.primvar_inputs import PRIMVAR_INPUTS
     from usdsparkle.render.renderer import Renderer
     from usdsparkle.scene import StageScene
     from usdsparkle.validation.render_rules import check_render_readiness

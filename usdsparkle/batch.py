@@ -11,7 +11,7 @@ import dataclasses
 import json
 import os
 import time as _time
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -64,9 +64,6 @@ class RenderJob:
     def effective_light_merge(self) -> float:
         from .render.light_clusters import LIGHT_MERGE
         return LIGHT_MERGE if self.light_merge is None else float(self.light_merge)
-
-    def as_dict(self) -> dict:
-        return asdict(self)
 
 
 @dataclass(frozen=True)

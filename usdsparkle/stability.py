@@ -50,16 +50,21 @@ class CaseResult:
         return asdict(self)
 
 
+def _sparkle_samples(scene: Scene, visibility: dict[str, np.ndarray]):
+    """(index, item, sparkle params, sample geometry) of each item with sparkle and samples."""
+    for index, item in enumerate(scene.meshes):
+        params = effective_params(scene, item, None)
+        geo = sample_geometry(scene, visibility, index) if params is not None else None
+        if geo is not None:
+            yield index, item, params, geo
+
+
 def sparkle_bound(scene: Scene, visibility: dict[str, np.ndarray], width: int | None = None,
                   height: int | None = None) -> float:
     """An upper bound of the sparkle radiance over the scene's samples:
     max flake sum x max Ward term x the largest summed irradiance any sample receives."""
     bound = 0.0
-    for index, item in enumerate(scene.meshes):
-        params = effective_params(scene, item, None)
-        geo = sample_geometry(scene, visibility, index) if params is not None else None
-        if geo is None:
-            continue
+    for index, item, params, geo in _sparkle_samples(scene, visibility):
         method = methods.get(params.method)
         if method.glint:
             h, w = visibility["item"].shape
@@ -116,11 +121,7 @@ def reached_extremes(scene: Scene, visibility: dict[str, np.ndarray]) -> dict[st
             parts.setdefault(name, []).append(float(
                 values.min() if name.startswith("min") else values.max()
                 if name.startswith("max") else values.sum()))
-    for index, item in enumerate(scene.meshes):
-        params = effective_params(scene, item, None)
-        geo = sample_geometry(scene, visibility, index) if params is not None else None
-        if geo is None:
-            continue
+    for index, item, params, geo in _sparkle_samples(scene, visibility):
         note("samples", [len(geo.P)])
         note("min_normal_length", geo.normal_length)
         tris = np.asarray(item.indices, np.int64).reshape(-1, 3)
@@ -220,8 +221,8 @@ def run_case(case: StiffCase, params: SparkleParams, renderer, width: int, heigh
     bound = sparkle_bound(scene, visibility, width, height)
     reached = reached_extremes(scene, visibility)
     problems = regime_problems(case, reached)
-    lit_gl = int(np.count_nonzero(np.nan_to_num(images["sparkle"]).max(axis=-1) > 0))
-    lit_ref = int(np.count_nonzero(np.nan_to_num(ref).max(axis=-1) > 0))
+    lit_gl = int(np.count_nonzero((images["sparkle"] > 0).any(axis=-1)))  # NaNs: counted above
+    lit_ref = int(np.count_nonzero((ref > 0).any(axis=-1)))
     sparkle = next((m.sparkle for m in scene.materials.values() if m.sparkle is not None), params)
     problems += lit_problems(case, sparkle, reached, lit_gl, lit_ref)
     if nan_count or inf_count:

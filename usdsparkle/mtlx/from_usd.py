@@ -17,6 +17,7 @@ from __future__ import annotations
 import MaterialX as mx
 from pxr import Sdf, Usd, UsdShade
 
+from ..scene.mtlx_materials import is_output, producing_attribute
 from ..scene.types import MtlxNetwork, TextureRef
 from .library import new_document, node_def
 
@@ -40,15 +41,6 @@ def _value_string(mx_type: str, value) -> str:
         return ", ".join(repr(float(c)) for c in value)
     except TypeError:
         return str(value)
-
-
-def _producing(inp: UsdShade.Input):
-    attrs = inp.GetValueProducingAttributes(False)
-    return attrs[0] if attrs else None
-
-
-def _is_output(attr: Usd.Attribute) -> bool:
-    return UsdShade.Utils.GetType(attr.GetName()) == UsdShade.AttributeType.Output
 
 
 class _Builder:
@@ -82,11 +74,11 @@ class _Builder:
         if not port:
             raise MtlxNetworkError(f"{shader.GetPath()}.inputs:{base}: no input {base!r} on "
                                    f"{nd.getName()}")
-        attr = _producing(inp)
+        attr = producing_attribute(inp)
         if attr is None:
             return
         mx_type = port.getType()
-        if _is_output(attr):
+        if is_output(attr):
             upstream_prim = attr.GetPrim()
             upstream = self.node(UsdShade.Shader(upstream_prim))
             target = node.addInput(base, mx_type)

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..scene.light_reach import box_through
 from ..scene.types import CameraData, MeshItem
-from . import primvars
+from ..scene import primvar_inputs as primvars
 from .camera import camera_relative
 
 INSTANCE_FORMAT = "16f 9f/i"
@@ -65,7 +65,7 @@ class GpuGeometry:
         return buf
 
     def primvar_buffer(self, layout: tuple[tuple[str, str], ...]) -> moderngl.Buffer | None:
-        """The packed per-vertex primvar inputs (render/primvars.py) for `layout`, pairs of
+        """The packed per-vertex primvar inputs (scene/primvar_inputs.py) for `layout`, pairs of
         (input, primvar name), uploaded on first request."""
         key = "pv:" + ",".join(f"{i}={p}" for i, p in layout)
         if key in self._optional:
@@ -150,6 +150,16 @@ class GpuMesh:
         self.instance_count = len(world)
         self.mirrored = bool(np.linalg.det(linear[0]) < 0) if len(linear) else False
         return box_through(world, self.local_min, self.local_max)  # as validate's draw_bounds
+
+    def set_culling(self, double_sided: bool) -> None:
+        """Cull back faces unless the item is double-sided; the front face follows the winding,
+        which a mirroring transform (negative determinant, `update_instances`) turns."""
+        if double_sided:
+            self.ctx.disable(moderngl.CULL_FACE)
+        else:
+            self.ctx.enable(moderngl.CULL_FACE)
+            self.ctx.cull_face = "back"
+        self.ctx.front_face = "cw" if self.mirrored else "ccw"
 
     def vertex_array(self, program: moderngl.Program, tangents: bool, uvs: bool,
                      colors: bool, primvar_layout: tuple[tuple[str, str], ...] = (),

@@ -167,16 +167,6 @@ def reference_points(params: SparkleParams, point: EvalPoint, P: np.ndarray, N: 
     return radiance, terms
 
 
-def reference_point(params: SparkleParams, point: EvalPoint, width: int = 96,
-                    height: int = 64) -> tuple[np.ndarray, np.ndarray]:
-    """(radiance (3,), terms (4,)) of one point in float64, from its float32 inputs."""
-    point = point.as_float32()
-    radiance, terms = reference_points(params, point, np.asarray(point.P, np.float64)[None],
-                                       np.asarray(point.N, np.float64)[None],
-                                       np.asarray(point.T, np.float64)[None], width, height)
-    return radiance[0], terms[0]
-
-
 def _unit(v) -> tuple:
     v = np.asarray(v, np.float64)
     return tuple(v / np.linalg.norm(v))

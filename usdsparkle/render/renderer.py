@@ -44,7 +44,7 @@ from .lights import (LIGHT_CUTOFF, cull_lights, default_camera_light, light_cuto
 from .mtlx_draw import (MAX_MTLX_LIGHTS, EnvironmentMaps, MtlxProgram, MtlxPrograms, bind_images,
                         light_data, object_from_world, set_lights)
 from .noise_texture import RESOLUTION, noise_texture_data
-from . import primvars
+from ..scene import primvar_inputs as primvars
 from ..core.pcg import seed_vectors
 from .textures import (CHANNEL_CODES, WRAP_CODES, TextureCache, TextureReadError, resolve_wrap,
                        texture_without_uvs_message, transform_rows,
@@ -680,12 +680,7 @@ class Renderer:
                     self.stats.warnings, d.material.path)
         ctx.disable(moderngl.BLEND)
         target.depth_mask = True
-        if d.item.double_sided:
-            ctx.disable(moderngl.CULL_FACE)
-        else:
-            ctx.enable(moderngl.CULL_FACE)
-            ctx.cull_face = "back"
-        ctx.front_face = "cw" if d.mesh.mirrored else "ccw"
+        d.mesh.set_culling(d.item.double_sided)
         vao = d.mesh.vertex_array(program, tangents=True, uvs=True, colors=False)
         vao.render(moderngl.TRIANGLES, instances=d.mesh.instance_count)
         fbo.use()
@@ -797,12 +792,7 @@ class Renderer:
             ctx.blend_func = moderngl.ONE, moderngl.ONE
             ctx.depth_func = "<="
             fbo.depth_mask = False
-        if d.item.double_sided:
-            ctx.disable(moderngl.CULL_FACE)
-        else:
-            ctx.enable(moderngl.CULL_FACE)
-            ctx.cull_face = "back"
-        ctx.front_face = "cw" if d.mesh.mirrored else "ccw"
+        d.mesh.set_culling(d.item.double_sided)
         vao = d.mesh.vertex_array(program, tangents=key.tangents, uvs=key.uvs or self.uber,
                                   colors=key.vertex_colors or self.uber,
                                   primvar_layout=d.primvar_layout,

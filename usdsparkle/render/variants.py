@@ -25,7 +25,7 @@ from ..resources import shaders_dir
 from ..scene.images import TEXTURE_INPUTS
 # the light limits live with the reach test that validate shares (scene/light_reach.py)
 from ..scene.light_reach import MAX_LIGHTS, TILED_MIN_LIGHTS  # noqa: F401
-from .primvars import PRIMVAR_INPUTS, offsets, slot_count
+from ..scene.primvar_inputs import PRIMVAR_INPUTS, offsets, slot_count
 from .preprocess import ShaderCompileError, ShaderSource, preprocess, translate_log
 
 # Light groups of the shader, in array order; "point" shares the sphere formula.

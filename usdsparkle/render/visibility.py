@@ -72,12 +72,7 @@ def render_visibility(scene: Scene, width: int, height: int, ssaa: int = 1,
         for index, item, mesh in draws:
             program["u_centre"].value = tuple(float(c) for c in mesh.centre)
             program["u_itemIndex"].value = index
-            if item.double_sided:
-                ctx.disable(moderngl.CULL_FACE)
-            else:
-                ctx.enable(moderngl.CULL_FACE)
-                ctx.cull_face = "back"
-            ctx.front_face = "cw" if mesh.mirrored else "ccw"
+            mesh.set_culling(item.double_sided)
             vao = mesh.vertex_array(program, tangents=False, uvs=False, colors=False)
             vao.render(moderngl.TRIANGLES, instances=mesh.instance_count)
         ctx.disable(moderngl.CULL_FACE)

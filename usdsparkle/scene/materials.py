@@ -24,7 +24,8 @@ from ..material import (SparkleParamError, has_sparkle, read_sparkle_params,
 from ..core.params import SparkleParams, sparkle_overflow
 from .errors import SceneError
 from .images import open_texture
-from .mtlx_materials import mtlx_surface, read_mtlx_material, shader_id
+from .mtlx_materials import (is_output, mtlx_surface, producing_attribute, read_mtlx_material,
+                             shader_id)
 from .types import MaterialData, TextureRef
 
 # UsdPreviewSurface inputs and their fallbacks (UsdPreviewSurface specification 2.5).
@@ -68,23 +69,14 @@ def _value(value):
         return value
 
 
-def _producing(inp: UsdShade.Input) -> Usd.Attribute | None:
-    attrs = inp.GetValueProducingAttributes(False)
-    return attrs[0] if attrs else None
-
-
-def _is_output(attr: Usd.Attribute) -> bool:
-    return UsdShade.Utils.GetType(attr.GetName()) == UsdShade.AttributeType.Output
-
-
 def input_value(shader: UsdShade.Shader, name: str, tc: Usd.TimeCode, default=None):
     """Value of `inputs:name` through interface connections; `default` when unauthored or
     connected to another node's output."""
     inp = shader.GetInput(name)
     if not inp:
         return default
-    attr = _producing(inp)
-    if attr is None or _is_output(attr):
+    attr = producing_attribute(inp)
+    if attr is None or is_output(attr):
         return default
     value = attr.Get(tc)
     return default if value is None else value
@@ -213,10 +205,10 @@ class MaterialReader:
             inp = shader.GetInput(name)
             if not inp:
                 continue
-            attr = _producing(inp)
+            attr = producing_attribute(inp)
             if attr is None:
                 continue
-            if not _is_output(attr):
+            if not is_output(attr):
                 value = attr.Get(tc)
                 if value is not None:
                     data.inputs[name] = _value(value)
@@ -318,8 +310,8 @@ class MaterialReader:
                          bias=_vec4(get("bias")), fallback=_vec4(get("fallback")))
         # st: a primvar reader, optionally through a UsdTransform2d.
         st = node.GetInput("st")
-        source = _producing(st) if st else None
-        if source is not None and _is_output(source):
+        source = producing_attribute(st) if st else None
+        if source is not None and is_output(source):
             reader = UsdShade.Shader(source.GetPrim())
             if reader.GetShaderId() == "UsdTransform2d":
                 ref.st_scale = tuple(float(c) for c in input_value(reader, "scale", tc, (1.0, 1.0)))
@@ -327,9 +319,9 @@ class MaterialReader:
                 ref.st_translation = tuple(float(c) for c in
                                            input_value(reader, "translation", tc, (0.0, 0.0)))
                 inner = reader.GetInput("in")
-                source = _producing(inner) if inner else None
+                source = producing_attribute(inner) if inner else None
                 reader = UsdShade.Shader(source.GetPrim()) if source is not None and \
-                    _is_output(source) else None
+                    is_output(source) else None
             if reader is not None and (reader.GetShaderId() or "").startswith("UsdPrimvarReader"):
                 varname = str(input_value(reader, "varname", tc, "") or "")
                 if varname:
@@ -342,8 +334,8 @@ class MaterialReader:
 def _st_is_read(node: UsdShade.Shader) -> bool:
     """True when the texture's st comes from another node (a primvar reader, a transform)."""
     st = node.GetInput("st")
-    source = _producing(st) if st else None
-    return source is not None and _is_output(source)
+    source = producing_attribute(st) if st else None
+    return source is not None and is_output(source)
 
 
 def constant_texture_value(ref: TextureRef, st) -> float | tuple[float, ...] | None:

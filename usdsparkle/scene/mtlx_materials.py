@@ -71,12 +71,14 @@ def mtlx_surface(material: UsdShade.Material) -> UsdShade.Shader | None:
     return None
 
 
-def _producing(inp: UsdShade.Input):
+def producing_attribute(inp: UsdShade.Input) -> Usd.Attribute | None:
+    """The attribute `inp` takes its value from, through interface connections (None: none)."""
     attrs = inp.GetValueProducingAttributes(False)
     return attrs[0] if attrs else None
 
 
-def _is_output(attr: Usd.Attribute) -> bool:
+def is_output(attr: Usd.Attribute) -> bool:
+    """Whether `attr` is a shader's output (the input is wired to another node, not a value)."""
     return UsdShade.Utils.GetType(attr.GetName()) == UsdShade.AttributeType.Output
 
 
@@ -130,8 +132,8 @@ class MtlxNetworkReader:
     def value(self, name: str):
         """(constant value or None, TextureRef or None) of input `name` of the surface."""
         inp = self.shader.GetInput(name)
-        attr = _producing(inp) if inp else None
-        if attr is not None and _is_output(attr):
+        attr = producing_attribute(inp) if inp else None
+        if attr is not None and is_output(attr):
             return None, self._texture(UsdShade.Shader(attr.GetPrim()), attr, name)
         if attr is not None:
             value = attr.Get(self.tc)
@@ -149,7 +151,7 @@ class MtlxNetworkReader:
             return None
         where = f"{node.GetPath()}.inputs:file"
         file_input = node.GetInput("file")
-        file_attr = _producing(file_input) if file_input else None
+        file_attr = producing_attribute(file_input) if file_input else None
         asset = file_attr.Get(self.tc) if file_attr is not None else None
         if not isinstance(asset, Sdf.AssetPath) or not asset.path:
             self.warnings.append(f"{where}: no texture file; default used for {name}")
@@ -184,8 +186,8 @@ class MtlxNetworkReader:
 
     def _node_value(self, node: UsdShade.Shader, name: str, default):
         inp = node.GetInput(name)
-        attr = _producing(inp) if inp else None
-        if attr is None or _is_output(attr):
+        attr = producing_attribute(inp) if inp else None
+        if attr is None or is_output(attr):
             return default
         value = attr.Get(self.tc)
         return default if value is None else _plain(value)
@@ -194,8 +196,8 @@ class MtlxNetworkReader:
         """The primvar an image's texcoord reads: texcoord index 0 -> st (others stN),
         geompropvalue -> its geomprop; unconnected: the default UV set st."""
         inp = image.GetInput("texcoord")
-        attr = _producing(inp) if inp else None
-        if attr is not None and _is_output(attr):
+        attr = producing_attribute(inp) if inp else None
+        if attr is not None and is_output(attr):
             node = UsdShade.Shader(attr.GetPrim())
             node_id = shader_id(node)
             if node_id.startswith("ND_texcoord"):

@@ -18,7 +18,7 @@ from pxr import Sdf, Usd, UsdShade, UsdValidation
 from ..mtlx.compose import is_mtlx
 from ..mtlx.documents import MtlxReadError, read_document
 from ..mtlx.library import node_def
-from ..mtlx.to_usd import ROOT, resolve_filename
+from ..mtlx.to_usd import resolve_filename
 from .problems import ERROR, Problem, rule_name
 
 MATERIALX_NETWORKS = rule_name("MaterialXNetworks")

@@ -56,10 +56,6 @@ def time_value(time: Usd.TimeCode) -> float | None:
     return None if time.IsDefault() else float(time.GetValue())
 
 
-def layer_name(layer: Sdf.Layer | None) -> str | None:
-    return layer.identifier if layer else None
-
-
 def attribute_layer(attr: Usd.Attribute, time: Usd.TimeCode = Usd.TimeCode.Default()) -> str | None:
     """The layer whose opinion gives `attr` its value at `time` (strongest layer with time
     samples or a default), or the strongest layer that declares it when none holds a value."""
