@@ -4,7 +4,10 @@
 // distribution is the product of two 1D marginals of the multiscale dictionary
 // (usdsparkle/peers/dictionary.py), scaled and randomly rotated, at a dictionary level that
 // follows the cell's microfacet count. The float64 twin is usdsparkle/reference/chermain2020.py.
-// Needs: pcg.glsl, hashrand.glsl, patches.glsl (patchLightGeometry), common.glsl.
+#include "common.glsl"
+#include "pcg.glsl"
+#include "hashrand.glsl"
+#include "patches.glsl"
 
 #define CH_MAX_ANISOTROPY 8.0
 #define CH_MAX_CELLS 128           // cells per level (row order); the paper stops at 100

@@ -8,6 +8,7 @@
 //   [2] xyz: the light's emitting axis (its -Z), world space, unit; w: reach^2 (metres^2),
 //       beyond which the light's irradiance is below the renderer's light cutoff (float max:
 //       no limit; usdsparkle/render/lights.py light_reaches)
+#include "common.glsl"
 uniform vec4 u_lights[LIGHT_SLOTS * 3];
 
 #define SPHERE_BEGIN 0

@@ -5,6 +5,7 @@
 //   [2] w: reach^2 (float max: no limit; -1: a null entry),
 //   [3] Cxx Cyy Czz Cxy, [4] Cxz Cyz - -: the power-weighted covariance C of the lights'
 //   positions about the centroid.
+#include "common.glsl"
 uniform vec4 u_merged[N_MERGED * 5];
 
 // A representative's highlight: the GGX alpha^2 grows by this times its lights' angular

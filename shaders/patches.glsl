@@ -3,7 +3,9 @@
 // its long axis (each marched sample with bilinear weights over its 4 nearest patch centres;
 // all weights sum to 1), and the Beckmann shadowing; the light geometry and the seed are shared
 // with chermain2020.
-// The float64 twin is usdsparkle/reference/patches.py. Needs: pcg.glsl.
+// The float64 twin is usdsparkle/reference/patches.py.
+#include "common.glsl"
+#include "pcg.glsl"
 
 #define PATCH_WRAP 16777216.0      // patch indices wrap mod 2^24 (exact in float32)
 #define GLINT_MIN_COS_H 0.01       // no glint where h.N <= this (slopes > 100)

@@ -4,7 +4,10 @@
 // of the multiscale lattice (sized by the footprint's short axis, marched along its long
 // axis), at the half vector's nearest cone of the paraboloid map, a binomial / normal count of
 // the details that reflect. The float64 twin is usdsparkle/reference/zirr2016.py.
-// Needs: pcg.glsl, hashrand.glsl, patches.glsl, common.glsl.
+#include "common.glsl"
+#include "pcg.glsl"
+#include "hashrand.glsl"
+#include "patches.glsl"
 
 #define ZIRR_POISSON_BELOW 6.0     // binomial inverse CDF below this mean, normal above
 #define ZIRR_POISSON_TERMS 24      // at most this many details counted by the inverse CDF

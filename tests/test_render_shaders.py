@@ -103,6 +103,50 @@ def test_paper_variant_compiles_no_quality_code_and_both_share_one_cell():
         assert cell_code not in own
 
 
+# Top-level declarations of a shader file: uniforms, constants, structs, defines, functions.
+_DECLARATION = re.compile(r"^(?:uniform\s+\w+\s+(\w+)|const\s+\w+(?:\[\d*\])?\s+(\w+)"
+                          r"|struct\s+(\w+)|#define\s+(\w+)|(?:precise\s+)?\w+\s+(\w+)\s*\()",
+                          re.M)
+
+
+def _declared(text: str) -> set[str]:
+    code = re.sub(r"//[^\n]*", "", text)
+    return {next(g for g in m.groups() if g) for m in _DECLARATION.finditer(code)} - {"main"}
+
+
+def _uses_undeclared(files: dict[str, str]) -> dict[str, set[str]]:
+    """file -> names it uses that another file declares and its #includes (all of them,
+    whatever the switches) do not bring in."""
+    owners: dict[str, set[str]] = {}
+    for name, text in files.items():
+        for symbol in _declared(text):
+            owners.setdefault(symbol, set()).add(name)
+
+    def included(name: str, seen: set[str]) -> set[str]:
+        for inc in re.findall(r'^\s*#\s*include\s+"([^"]+)"', files[name], re.M):
+            if inc in files and inc not in seen:
+                seen.add(inc)
+                included(inc, seen)
+        return seen
+
+    missing = {}
+    for name, text in files.items():
+        have = included(name, {name})
+        words = set(re.findall(r"\b[A-Za-z_]\w*\b", re.sub(r"//[^\n]*", "", text)))
+        lacking = {w for w in words - _declared(text) if owners.get(w) and not owners[w] & have}
+        if lacking:
+            missing[name] = lacking
+    return missing
+
+
+def test_every_shader_file_includes_what_it_uses(tmp_path):
+    files = {p.name: p.read_text() for p in shaders_dir().glob("*.glsl")}
+    assert _uses_undeclared(files) == {}
+    # the check can fail: a file calling another's function without including it
+    broken = {**files, "sparkle.glsl": files["sparkle.glsl"].replace('#include "common.glsl"\n', "")}
+    assert _uses_undeclared(broken) == {"sparkle.glsl": {"safeNormalize"}}
+
+
 def test_world_space_doubles_only_in_world_variants():
     obj = VariantKey(method="multigrid", lights=(1, 0, 0, 0, 0), grid_count=3, seed_count=3)
     assert "dvec3" not in _source(obj)
