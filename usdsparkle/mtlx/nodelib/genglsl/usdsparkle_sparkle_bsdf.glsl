@@ -393,11 +393,17 @@ vec3 sparkleIntensity(vec3 P, vec3 viewDir, vec3 N, vec3 rel, float dist) {
     vec3 viewTerms[SEED_COUNT_MAX];
     float tenZeta = sparkleViewTerms(z, viewDir, viewTerms);
     vec3 total = vec3(0.0);
-    for (int g = 0; g < GRID_COUNT; ++g) {
+    // do-while, not for: llvmpipe runs a for loop's body once more, under an all-off mask,
+    // before it sees that no lane is left (the exit test comes after a full pass), so a
+    // for over 3 instances x 3 seeds cost 4 x 4 bodies. The same sums in the same order.
+    int g = 0;
+    if (GRID_COUNT > 0) do {
         SparkleGrid grid = sparkleGrid(g, z, tenZeta);
-        for (int s = 0; s < SEED_COUNT; ++s)
+        int s = 0;
+        if (SEED_COUNT > 0) do {
             total += sparkleCellFlake(sp, sparkleCell(sp, grid, viewTerms[s]), s, grid.inst);
-    }
+        } while (++s < SEED_COUNT);
+    } while (++g < GRID_COUNT);
     if (FADE != 0) total *= exp2(-dist / u_spFadeDistance);
     return total;
 }
