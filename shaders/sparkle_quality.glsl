@@ -5,7 +5,8 @@
 //     computed on the CPU, usdsparkle/core/footprint.py), alpha' the point-sample weight
 //     from the footprint area in cells; X (its noise and cell) is not evaluated where
 //     alpha' = 0 and QUALITY_SKIP_ZERO_WEIGHT is 1 (always, but for the bench's measure of
-//     what the skip saves): alpha' X is then 0 exactly, so the skip changes no pixel.
+//     what the skip saves): alpha' X is then 0 exactly, so the skip changes no pixel. The
+//     skipped instances leave a loop early (spLevel), which llvmpipe does jump over.
 //   QUALITY_SMOOTHLOD: levels z0 = floor(x) and z0 + 1 blended by w = fract(x),
 //     x = log2(0.3 dist + 3) / log2 1.3, instead of eq 2's floor alone.
 // Value macros (literals, or uniforms in the uber shader): QUALITY_FOOTPRINT, QUALITY_SMOOTHLOD.
@@ -35,19 +36,28 @@ float spPointWeight(float area, float c) {
     return alpha * (t * t * (3.0 - 2.0 * t));
 }
 
-// One LOD level z of the sum: sum over instances and seeds of alpha' X + (1 - alpha') E.
-vec3 spLevel(int z, SparklePoint sp, vec3 viewDir, float cosV, int axis, float sqrtArea,
-             float spread, float coef[SP_COEFS]) {
-    vec3 total = vec3(0.0);
-    vec3 viewTerms[SEED_COUNT_MAX];
-    float tenZeta = sparkleViewTerms(z, viewDir, viewTerms);
-    for (int g = 0; g < GRID_COUNT; ++g) {
+// alpha' of grid instance `grid` (1 but in the footprint modes).
+float spInstanceWeight(SparkleGrid grid, float sqrtArea, float cosV) {
+    float kAbs = min(abs(grid.k), 1e18);
+    float cellArea = min(kAbs * sqrtArea, 1e18);
+    cellArea *= cellArea;
+    return QUALITY_FOOTPRINT != 0 ? spPointWeight(cellArea, cosV) : 1.0;
+}
+
+// Instances gBegin .. gEnd - 1 of level z, each seed's alpha' X + (1 - alpha') E added to
+// `total` in the order (instance, seed). withFlakes false: E alone, for instances at
+// alpha' = 0 (X is not evaluated). do-while loops, as sparkleIntensity's: on llvmpipe a for
+// loop runs one more masked pass of its body, and a loop ends once no lane is left in it,
+// whereas an `if` runs its block under a mask even when no lane takes it.
+void spInstances(inout vec3 total, int gBegin, int gEnd, bool withFlakes, int z,
+                 SparklePoint sp, vec3 viewTerms[SEED_COUNT_MAX], float tenZeta, float cosV,
+                 int axis, float sqrtArea, float spread, float coef[SP_COEFS]) {
+    if (gBegin >= gEnd || SEED_COUNT <= 0) return;
+    int g = gBegin;
+    do {
         SparkleGrid grid = sparkleGrid(g, z, tenZeta);
-        float kAbs = min(abs(grid.k), 1e18);
-        float cellArea = min(kAbs * sqrtArea, 1e18);
-        cellArea *= cellArea;
-        float sigma = min(kAbs * spread, SP_SIGMA_MAX);
-        float alpha = QUALITY_FOOTPRINT != 0 ? spPointWeight(cellArea, cosV) : 1.0;
+        float sigma = min(min(abs(grid.k), 1e18) * spread, SP_SIGMA_MAX);
+        float alpha = spInstanceWeight(grid, sqrtArea, cosV);
         // The box over h of width sigma scales harmonic n by sinc(n sigma): per instance.
         float boxed[SP_HARMONICS];
         if (QUALITY_FOOTPRINT != 0 && alpha < 1.0) {
@@ -61,7 +71,8 @@ vec3 spLevel(int z, SparklePoint sp, vec3 viewDir, float cosV, int axis, float s
                 rn = vec2(rn.x * r1.x - rn.y * r1.y, rn.x * r1.y + rn.y * r1.x);
             }
         }
-        for (int s = 0; s < SEED_COUNT; ++s) {
+        int s = 0;
+        do {
             SparkleCell cell = sparkleCell(sp, grid, viewTerms[s]);
             vec3 term = vec3(0.0);
             if (QUALITY_FOOTPRINT != 0 && alpha < 1.0) {
@@ -77,11 +88,39 @@ vec3 spLevel(int z, SparklePoint sp, vec3 viewDir, float cosV, int axis, float s
                 }
                 term = vec3((1.0 - alpha) * u_spPeak * max(mean, 0.0));
             }
-            if (QUALITY_SKIP_ZERO_WEIGHT != 0 && alpha <= 0.0) { total += term; continue; }
+            if (!withFlakes || (QUALITY_SKIP_ZERO_WEIGHT != 0 && alpha <= 0.0)) {
+                total += term;
+                continue;
+            }
             term += alpha * sparkleCellFlake(sp, cell, s, grid.inst);
             total += term;
-        }
+        } while (++s < SEED_COUNT);
+    } while (++g < gEnd);
+}
+
+// One LOD level z of the sum: sum over instances and seeds of alpha' X + (1 - alpha') E.
+// alpha' falls as |k| grows, so the instances at alpha' = 0 are the last ones of the order
+// 0, -1, +1: `live` counts those before them, which loop with X; the rest add E alone.
+// The loops' trip counts are per pixel, so a block of pixels all past an instance skips
+// its noise and cell (an `if` would not, on llvmpipe). The sums keep their order: the image
+// is that of evaluating X everywhere (alpha' X = 0 exactly where alpha' = 0).
+vec3 spLevel(int z, SparklePoint sp, vec3 viewDir, float cosV, int axis, float sqrtArea,
+             float spread, float coef[SP_COEFS]) {
+    vec3 total = vec3(0.0);
+    vec3 viewTerms[SEED_COUNT_MAX];
+    float tenZeta = sparkleViewTerms(z, viewDir, viewTerms);
+    int live = GRID_COUNT;
+    if (QUALITY_FOOTPRINT != 0 && QUALITY_SKIP_ZERO_WEIGHT != 0) {
+        live = 0;
+        for (int g = 0; g < GRID_COUNT; ++g)
+            if (!(spInstanceWeight(sparkleGrid(g, z, tenZeta), sqrtArea, cosV) <= 0.0))
+                live = g + 1;
     }
+    spInstances(total, 0, live, true, z, sp, viewTerms, tenZeta, cosV, axis, sqrtArea,
+                spread, coef);
+    if (QUALITY_FOOTPRINT != 0 && QUALITY_SKIP_ZERO_WEIGHT != 0)
+        spInstances(total, live, GRID_COUNT, false, z, sp, viewTerms, tenZeta, cosV, axis,
+                    sqrtArea, spread, coef);
     return total;
 }
 

@@ -7,6 +7,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from usdsparkle.core.params import SparkleParams
 from usdsparkle.core import footprint as fp
@@ -32,8 +33,8 @@ def _point_weights_at_the_centre(params: SparkleParams) -> dict[int, float]:
     return out
 
 
-def _sparkle(scene, **options):
-    renderer = Renderer(W, H, **options)
+def _sparkle(scene, size=(W, H), **options):
+    renderer = Renderer(*size, **options)
     try:
         image = renderer.render(scene, aovs=("sparkle",))["sparkle"]
         return image, renderer.stats.variant_keys
@@ -54,15 +55,19 @@ def test_the_skip_changes_no_pixel_of_the_default_mode():
     np.testing.assert_array_equal(skipped, evaluated)
 
 
-def test_the_skip_changes_no_pixel_of_the_paper_plane_in_the_default_mode():
-    # The paper's plane at grazing angles holds every footprint size: every alpha' in [0, 1].
+@pytest.mark.parametrize("size", [(W, H), (480, 270)])
+def test_the_skip_changes_no_pixel_of_the_paper_plane_in_the_default_mode(size):
+    # The paper's plane at grazing angles holds many footprint sizes. At 160x90 the skip
+    # leaves instance 0 alone; at 480x270 pixels where +1 is skipped border pixels where all
+    # three instances are evaluated, so blocks of pixels leave the instance loop at different
+    # counts (the shader's per-pixel trip count).
     from usdsparkle.bench.quality import with_sparkle_params
     from usdsparkle.scene import StageScene
 
     stage = StageScene(str(PLANE))
     scene = with_sparkle_params(stage.frame(stage.frame_range[0]), quality="footprint")
-    skipped, _ = _sparkle(scene)
-    evaluated, _ = _sparkle(scene, zero_weight_skip=False)
+    skipped, _ = _sparkle(scene, size=size)
+    evaluated, _ = _sparkle(scene, size=size, zero_weight_skip=False)
     assert skipped.max() > 0.0
     np.testing.assert_array_equal(skipped, evaluated)
 
