@@ -53,3 +53,51 @@ def test_fourier_table_is_the_old_fourier_series_of_the_direct_quadrature():
     np.testing.assert_allclose(table[:, 0], means.mean(axis=1), rtol=1e-10, atol=1e-14)
     np.testing.assert_allclose(table[:, 1::2], a, rtol=1e-9, atol=1e-13)
     np.testing.assert_allclose(table[:, 2::2], b, rtol=1e-9, atol=1e-13)
+
+
+# The taus of the cases above that take the fast path, with others between them: tables of
+# one batch share a falloff and jitter and differ in tau (the bench's many-material stage).
+BATCH_TAUS = [0.075, 0.0107, 0.5, 2.0, 0.3, 1e-7, 3e4, 0.033, 0.0331, 0.132]
+
+
+@pytest.mark.parametrize("falloff, jitter, noise_density", [
+    (1.0, 100.0, 7.5), (3.0, 0.0, 7.5), (2.0, 3.0, 1.0), (8.0, 0.4, 7.5)])
+def test_a_batch_of_tables_is_each_table_alone_bit_for_bit(falloff, jitter, noise_density):
+    values, weights = fp.jitter_distribution(jitter, noise_density)
+    batch = fp._layer_means_many(BATCH_TAUS, int(falloff), values, weights)
+    assert len(batch) == len(BATCH_TAUS)
+    for tau, means in zip(BATCH_TAUS, batch):
+        np.testing.assert_array_equal(means, fp._layer_means(tau, falloff, values, weights))
+
+
+def test_prefetch_computes_each_missing_table_once_and_the_same_tables():
+    params = [SparkleParams(scale=50.0 + 0.5 * k) for k in range(6)]
+    params += [SparkleParams(scale=50.0, falloff=2.0), SparkleParams(scale=55.0, falloff=2.0),
+               SparkleParams(scale=50.0, falloff=1.5)]  # 1.5: no batch (direct quadrature)
+    fp.clear_table_caches()
+    alone = [fp.mean_table(p) for p in params]
+    fp.clear_table_caches()
+    assert fp.prefetch_tables(params + params[:2]) == 8  # the duplicates are computed once
+    assert fp.prefetch_tables(params) == 0  # all cached now (1.5 is computed on first use)
+    for p, table in zip(params, alone):
+        np.testing.assert_array_equal(fp.mean_table(p), table)
+
+
+def test_a_frame_of_many_materials_fills_the_tables_in_one_batch(monkeypatch):
+    from usdsparkle.bench.materials import material_grid_stage, material_params
+    from usdsparkle.render.renderer import Renderer
+    from usdsparkle.scene import StageScene
+
+    scene = StageScene(material_grid_stage(6)).frame(0.0)
+    fp.clear_table_caches()
+    batches = []
+    many = fp._layer_means_many
+    monkeypatch.setattr(fp, "_layer_means_many",
+                        lambda taus, *a: batches.append(list(taus)) or many(taus, *a))
+    renderer = Renderer(32, 18)
+    try:
+        renderer.render(scene)
+    finally:
+        renderer.release()
+    taus = sorted(fp._table_inputs(material_params(k))[0] for k in range(6))
+    assert [sorted(b) for b in batches] == [taus]

@@ -101,8 +101,7 @@ def material_grid_stage(count: int, distinct: bool = True, shared: int = 0) -> U
 
 def _clear_table_caches() -> None:
     """Forget every per-material expected-value table, so a cold frame computes them."""
-    footprint._mean_table_cached.cache_clear()
-    footprint._fourier_cached.cache_clear()
+    footprint.clear_table_caches()
 
 
 def materials_study(count: int = 250, resolution: tuple[int, int] = (480, 270),

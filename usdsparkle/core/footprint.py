@@ -26,6 +26,7 @@ spread sigma along the normal's dominant axis, in cells, box-filters H over
 """
 from __future__ import annotations
 
+from collections import OrderedDict
 from functools import lru_cache
 
 import numpy as np
@@ -208,6 +209,49 @@ def _layer_means(tau: float, falloff: float, jitter_values: np.ndarray,
     return np.einsum("ijh,j->ih", means, np.asarray(jitter_weights, np.float64))
 
 
+def _layer_means_many(taus, fall: int, jitter_values: np.ndarray,
+                      jitter_weights: np.ndarray) -> list[np.ndarray]:
+    """`_layer_means` of several taus that share an integer falloff 1 <= F <= 8 and a jitter
+    distribution, in one pass: the same values bit for bit (the same float operations on each
+    element; tests/test_footprint_table.py checks it), at a fraction of the cost per table.
+    The counts come from one searchsorted per quadrature row over every table's needles,
+    sorted (a call per row per table, or a bisection per table, pays numpy's overhead once
+    per table); the sums are one array pass over every table's active layers."""
+    jitter_values = np.asarray(jitter_values, np.float64)
+    cols = np.array([_CENTRE_INDEX[float(v)] for v in jitter_values])
+    rows = _sorted_inplane()
+    n_c, n_all, width = rows.shape
+    n_t, n_j = len(taus), len(cols)
+    h = (np.arange(H_BINS) + 0.5) / H_BINS
+    centre = 0.75 - 0.5 * jitter_values
+    budget = np.stack([np.float64(tau) - (h[None, :] - centre[:, None]) ** 2 for tau in taus])
+    counts = np.empty((n_c, n_j, n_t, H_BINS), np.int64)  # values of row (c, j) below s
+    for j, col in enumerate(cols):
+        needles = budget[:, j, :].ravel()
+        order = np.argsort(needles)
+        ordered = needles[order]
+        for c in range(n_c):
+            counts[c, j].ravel()[order] = np.searchsorted(rows[c, col], ordered, side="left")
+    tt, jj, hh = np.nonzero(budget > 0.0)  # the layers each flake reaches
+    total = np.zeros((n_t, n_c, n_j, H_BINS))
+    if len(tt):
+        s = budget[tt, jj, hh][None, :]
+        count = counts[:, jj, tt, hh]
+        at = (np.arange(n_c)[:, None] * n_all + cols[jj][None, :]) * (width + 1) + count
+        ratio = s / np.asarray(taus, np.float64)[tt][None, :]
+        acc = np.zeros(count.shape)
+        binom = 1.0
+        for k in range(fall + 1):
+            prefix = count if k == 0 else _power_prefix(k).ravel()[at]
+            tau_k = np.array([np.float64(tau) ** k for tau in taus])[tt][None, :]
+            acc += binom * ratio ** (fall - k) * prefix / tau_k
+            binom *= -(fall - k) / (k + 1.0)
+        total[tt, :, jj, hh] = acc.T
+    means = total / width
+    weights = np.asarray(jitter_weights, np.float64)
+    return [np.einsum("ijh,j->ih", means[t], weights) for t in range(n_t)]
+
+
 # A table is 17 x 33 floats: thousands of materials' tables fit in a few MB.
 TABLE_CACHE_SIZE = 4096
 
@@ -219,19 +263,71 @@ def _table_inputs(params) -> tuple[float, float, float]:
     return float(params.tau), float(params.falloff), jitter
 
 
-@lru_cache(maxsize=TABLE_CACHE_SIZE)
+_TABLES: OrderedDict[tuple[float, float, float], np.ndarray] = OrderedDict()  # LRU
+
+
+def _cumulative(means: np.ndarray) -> np.ndarray:
+    table = np.zeros((C_NODES, H_BINS + 1))
+    table[:, 1:] = np.cumsum(means, axis=1) / H_BINS
+    table.setflags(write=False)
+    return table
+
+
+def _store(key: tuple[float, float, float], table: np.ndarray) -> np.ndarray:
+    _TABLES[key] = table
+    while len(_TABLES) > TABLE_CACHE_SIZE:
+        _TABLES.popitem(last=False)
+    return table
+
+
 def _mean_table_cached(tau: float, falloff: float, jitter: float) -> np.ndarray:
+    key = (tau, falloff, jitter)
+    found = _TABLES.get(key)
+    if found is not None:
+        _TABLES.move_to_end(key)
+        return found
     if not tau > 0.0:
-        return np.zeros((C_NODES, H_BINS + 1))
+        return _store(key, np.zeros((C_NODES, H_BINS + 1)))
     if np.isinf(tau):
         means = np.ones((C_NODES, H_BINS))  # every point sits at a flake's peak
     else:
         values, weights = jitter_distribution(jitter, 1.0)
         means = _layer_means(tau, falloff, values, weights)
-    table = np.zeros((C_NODES, H_BINS + 1))
-    table[:, 1:] = np.cumsum(means, axis=1) / H_BINS
-    table.setflags(write=False)
-    return table
+    return _store(key, _cumulative(means))
+
+
+def prefetch_tables(params_list) -> int:
+    """Compute the tables of every params in `params_list` not cached yet, those that share
+    a falloff and jitter in one `_layer_means_many` pass (a renderer calls this once a frame
+    with its materials, so that a stage of many materials does not pay a table at a time).
+    The tables are those `mean_table` computes alone, bit for bit. Returns how many."""
+    groups: dict[tuple[float, float], list[float]] = {}
+    for params in params_list:
+        tau, falloff, jitter = _table_inputs(params)
+        fall = int(falloff) if float(falloff).is_integer() else 0
+        if ((tau, falloff, jitter) in _TABLES or not 0.0 < tau < np.inf
+                or not 1 <= fall <= FAST_FALLOFF_MAX):
+            continue
+        taus = groups.setdefault((falloff, jitter), [])
+        if tau not in taus:
+            taus.append(tau)
+    done = 0
+    for (falloff, jitter), taus in groups.items():
+        if len(taus) < 2:  # one table: `_layer_means` alone is cheaper
+            continue
+        values, weights = jitter_distribution(jitter, 1.0)
+        if any(float(v) not in _CENTRE_INDEX for v in values):
+            continue
+        for tau, means in zip(taus, _layer_means_many(taus, int(falloff), values, weights)):
+            _store((tau, falloff, jitter), _cumulative(means))
+            done += 1
+    return done
+
+
+def clear_table_caches() -> None:
+    """Forget every computed table (the bench's cold frames compute them again)."""
+    _TABLES.clear()
+    _fourier_cached.cache_clear()
 
 
 def mean_table(params) -> np.ndarray:

@@ -549,6 +549,11 @@ class Renderer:
                                mtlx=mtlx, mtlx_pass=mtlx is not None and (aovs_on or key.sparkle),
                                light_count=reaching, environment=environment,
                                tiled=tiled))
+        # The frame's expected-value tables in one batch: a stage of many materials does not
+        # pay a table at a time when its draws set their uniforms.
+        from ..core.footprint import prefetch_tables
+        prefetch_tables(d.sparkle for d in draws
+                        if d.sparkle is not None and d.key.quality in ("footprint", "filtered"))
         # Opaque draws nearest far extent first: a ground or backdrop reaching behind what
         # stands on it is shaded last, so the early depth test skips its hidden fragments
         # (the image is the same in any order, but for exact depth ties).
