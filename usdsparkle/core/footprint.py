@@ -214,9 +214,10 @@ def _layer_means_many(taus, fall: int, jitter_values: np.ndarray,
     """`_layer_means` of several taus that share an integer falloff 1 <= F <= 8 and a jitter
     distribution, in one pass: the same values bit for bit (the same float operations on each
     element; tests/test_footprint_table.py checks it), at a fraction of the cost per table.
-    The counts come from one searchsorted per quadrature row over every table's needles,
-    sorted (a call per row per table, or a bisection per table, pays numpy's overhead once
-    per table); the sums are one array pass over every table's active layers."""
+    The counts: per quadrature row, every table's needles of the row's jitter, sorted, merged
+    with the row by one stable argsort (two sorted runs: a linear merge), each needle's count
+    being its place in the merge less its rank (needles go first, so a value equal to a
+    needle is not counted as below it). The sums: one array pass over every table's layers."""
     jitter_values = np.asarray(jitter_values, np.float64)
     cols = np.array([_CENTRE_INDEX[float(v)] for v in jitter_values])
     rows = _sorted_inplane()
@@ -225,28 +226,34 @@ def _layer_means_many(taus, fall: int, jitter_values: np.ndarray,
     h = (np.arange(H_BINS) + 0.5) / H_BINS
     centre = 0.75 - 0.5 * jitter_values
     budget = np.stack([np.float64(tau) - (h[None, :] - centre[:, None]) ** 2 for tau in taus])
-    counts = np.empty((n_c, n_j, n_t, H_BINS), np.int64)  # values of row (c, j) below s
+    counts = np.empty((n_t, n_j, H_BINS, n_c), np.int64)  # values of row (c, j) below s
+    rank = np.arange(n_t * H_BINS)
+    found = np.empty(n_t * H_BINS, np.int64)
     for j, col in enumerate(cols):
         needles = budget[:, j, :].ravel()
-        order = np.argsort(needles)
-        ordered = needles[order]
+        order = np.argsort(needles, kind="stable")
+        merged = np.empty(needles.size + width)
+        merged[:needles.size] = needles[order]
         for c in range(n_c):
-            counts[c, j].ravel()[order] = np.searchsorted(rows[c, col], ordered, side="left")
+            merged[needles.size:] = rows[c, col]
+            slots = np.flatnonzero(np.argsort(merged, kind="stable") < needles.size)
+            found[order] = slots - rank
+            counts[:, j, :, c] = found.reshape(n_t, H_BINS)
     tt, jj, hh = np.nonzero(budget > 0.0)  # the layers each flake reaches
     total = np.zeros((n_t, n_c, n_j, H_BINS))
     if len(tt):
-        s = budget[tt, jj, hh][None, :]
-        count = counts[:, jj, tt, hh]
-        at = (np.arange(n_c)[:, None] * n_all + cols[jj][None, :]) * (width + 1) + count
-        ratio = s / np.asarray(taus, np.float64)[tt][None, :]
+        s = budget[tt, jj, hh][:, None]
+        count = counts[tt, jj, hh]  # (layers, c)
+        at = (np.arange(n_c)[None, :] * n_all + cols[jj][:, None]) * (width + 1) + count
+        ratio = s / np.asarray(taus, np.float64)[tt][:, None]
         acc = np.zeros(count.shape)
         binom = 1.0
         for k in range(fall + 1):
             prefix = count if k == 0 else _power_prefix(k).ravel()[at]
-            tau_k = np.array([np.float64(tau) ** k for tau in taus])[tt][None, :]
+            tau_k = np.array([np.float64(tau) ** k for tau in taus])[tt][:, None]
             acc += binom * ratio ** (fall - k) * prefix / tau_k
             binom *= -(fall - k) / (k + 1.0)
-        total[tt, :, jj, hh] = acc.T
+        total[tt, :, jj, hh] = acc
     means = total / width
     weights = np.asarray(jitter_weights, np.float64)
     return [np.einsum("ijh,j->ih", means[t], weights) for t in range(n_t)]
