@@ -5,8 +5,8 @@ and a merge ratio (tiled light lists with merged far lights, render/light_cluste
 one frame, every (method, setting) pair gets its own renderer; they are timed interleaved
 (A B A B, each after its settling renders) and each render is compared with the uncut flat
 render (cutoff 0, no tiles: the renderer before any culling) of the same method at the same resolution: GL
-against GL, so the error is that of the cut and the merging alone. The relative error is `stability.relative_l1` of the beauty's RGB:
-sum |cut - uncut| / sum |uncut|.
+against GL, so the error is that of the cut and the merging alone. The relative errors are
+`core.metrics`' relative L1 and relative RMSE of the beauty's RGB.
 """
 from __future__ import annotations
 
@@ -14,8 +14,8 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from ..core.metrics import relative_l1, relative_rmse
 from ..scene.types import Scene
-from ..stability import relative_l1
 from .pool import RendererPool
 from .stats import frame_time_stats
 from .timing import TimingVariant, time_variants
@@ -29,16 +29,13 @@ def setting_name(cutoff: float, merge: float | None) -> str:
 
 
 def relative_error(image: np.ndarray, reference: np.ndarray) -> dict:
-    """Relative L1 and RMSE of `image` against `reference` (beauty RGB), and the largest
-    absolute difference over the reference's largest value."""
+    """Relative L1 and RMSE (core.metrics, the bench's one definition each) of `image`
+    against `reference` (beauty RGB), and the largest absolute difference over the
+    reference's largest value."""
     a = np.asarray(image, np.float64)[..., :3]
     b = np.asarray(reference, np.float64)[..., :3]
-    mean = float(b.mean())
-    diff = a - b
-    scale = mean if mean > 0 else 1.0
-    return {"relative_l1": relative_l1(a, b),
-            "relative_rmse": float(np.sqrt((diff ** 2).mean()) / scale),
-            "max_relative": float(np.abs(diff).max() / (float(b.max()) or 1.0))}
+    return {"relative_l1": relative_l1(a, b), "relative_rmse": relative_rmse(a, b),
+            "max_relative": float(np.abs(a - b).max() / (float(b.max()) or 1.0))}
 
 
 def light_cull_study(frame: Scene, methods: Sequence[str], settings: Sequence,

@@ -25,6 +25,7 @@ from ..core import footprint
 from ..render.renderer import Renderer
 from ..scene.testscenes import look_at
 from ..scene import StageScene
+from .timing import TimingVariant, time_variants
 
 DISTINCT_SCALES = 100  # the case: 250 materials with 100 distinct scales
 
@@ -141,18 +142,16 @@ def materials_study(count: int = 250, resolution: tuple[int, int] = (480, 270),
                                     programs=len(renderer.programs))
             finally:
                 renderer.release()
-    renderers = {name: Renderer(w, h) for name in ("one", "many")}
+    # warm frames: the bench's timing loop (interleaved, each after its settling renders)
+    warm_variants = [TimingVariant(name, Renderer(w, h), prepare=lambda _, s=scenes[name]: s)
+                     for name in ("one", "many")]
     try:
-        for name in ("one", "many"):
-            renderers[name].render(scenes[name])
-        for _ in range(repeat):  # warm frames, interleaved
-            for name in ("one", "many"):
-                for _ in range(settle):
-                    renderers[name].time_frame(scenes[name])
-                stages[name]["warm_ms"].append(renderers[name].time_frame(scenes[name]))
+        time_variants([None], warm_variants, warmup=1, repeat=repeat, settle=settle)
+        for v in warm_variants:
+            stages[v.name]["warm_ms"] = list(v.times_ms)
     finally:
-        for renderer in renderers.values():
-            renderer.release()
+        for v in warm_variants:
+            v.renderer.release()
     for entry in stages.values():
         less = [c - k for c, k in zip(entry["cold_frame_ms"], entry["compile_ms"])]
         entry["cold_median_ms"] = float(np.median(entry["cold_frame_ms"]))

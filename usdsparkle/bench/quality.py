@@ -1,8 +1,7 @@
 """Quality settings of the error-against-run-time study, and how they change a Scene.
 
 A `QualityConfig` is one point of the study: a method plus SSAA, seed and grid counts, the
-noise (runtime Perlin, the 3D noise texture, or off = jitter 0) and, where SparkleParams has
-it, the `quality` token. Settings that are sparkle params are applied by replacing each sparkle
+noise (runtime Perlin, the 3D noise texture, or off = jitter 0) and the `quality` token. Settings that are sparkle params are applied by replacing each sparkle
 material's params in the Scene, for the GL render and the reference alike.
 """
 from __future__ import annotations
@@ -10,7 +9,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
-from ..core.params import SPEC_BY_FIELD, SparkleParams
+from ..core.params import QUALITIES, SPEC_BY_FIELD, SparkleParams
 from ..core import methods
 from ..scene.types import Scene
 
@@ -20,14 +19,13 @@ GRID_COUNTS = (1, 3)
 
 
 def quality_tokens() -> tuple[str, ...]:
-    """The tokens of SparkleParams.quality where that field exists (issue 7), else ()."""
-    spec = SPEC_BY_FIELD.get("quality")
-    return tuple(spec.tokens) if spec is not None else ()
+    """The tokens of SparkleParams.quality (the parameter table's)."""
+    return QUALITIES
 
 
 def default_quality() -> str:
-    spec = SPEC_BY_FIELD.get("quality")
-    return str(spec.default) if spec is not None else "paper"
+    """The schema fallback of `quality` (docs/quality.md, "Default")."""
+    return str(SPEC_BY_FIELD["quality"].default)
 
 
 @dataclass(frozen=True)
@@ -66,7 +64,7 @@ class QualityConfig:
         """The config whose converged reference this one is measured against: the same
         params and noise function, any SSAA. A quality mode (a filtering strategy for the
         same model) is measured against the converged paper model."""
-        return dataclasses.replace(self, ssaa=0, quality="paper" if quality_tokens() else None)
+        return dataclasses.replace(self, ssaa=0, quality="paper")
 
     def label(self) -> str:
         parts = [f"ssaa {self.ssaa}"]
@@ -95,14 +93,9 @@ class QualityConfig:
         out = {"method": self.method, "ssaa": self.ssaa, "seedCount": seeds,
                "gridCount": grids, "noise": self.noise}
         if method.qualities or self.quality is not None:
-            out["quality"] = self.quality or _authored_quality(authored)
+            out["quality"] = self.quality or (authored.quality if authored is not None
+                                              else default_quality())
         return out
-
-
-def _authored_quality(authored: SparkleParams | None) -> str:
-    if authored is not None and hasattr(authored, "quality"):
-        return str(getattr(authored, "quality"))
-    return default_quality()
 
 
 def configs_for(method: str, ssaa_levels: tuple[int, ...] = (1, 2, 4)) -> list[QualityConfig]:
