@@ -112,26 +112,29 @@ def test_pixels_beyond_a_lights_reach_do_not_get_it():
 @pytest.mark.skipif(not ANIMATED.is_file(), reason="samples/paper/animated.usda not generated")
 def test_default_cutoff_on_the_animated_scene_stays_within_its_stated_error():
     """The default cutoff and merge ratio (tiled lists, far lights merged) against the
-    uncut flat loop on the first frame: within the stated relative L1."""
+    uncut flat loop on the first frame, with the scene's sparkle (multigrid) and with base
+    shading alone: within the stated relative L1."""
     from usdsparkle.render.light_clusters import LIGHT_MERGE
     from usdsparkle.scene import StageScene
 
     stage = StageScene(str(ANIMATED))
     frame = stage.frame(stage.frame_range[0])
-    uncut = Renderer(160, 90, light_cutoff=0.0, light_tiles=False)
-    cut = Renderer(160, 90)
-    try:
-        assert cut.light_cutoff == LIGHT_CUTOFF > 0.0 and cut.light_merge == LIGHT_MERGE > 0.0
-        a = uncut.render(frame)["beauty"]
-        b = cut.render(frame)["beauty"]
-        assert cut.stats.tile_draws > len(frame.meshes)  # the ground was drawn per tile
-        assert any(k.merged_lights > 0 for k in cut.stats.variant_keys)
-    finally:
-        uncut.release()
-        cut.release()
-    assert np.all(np.isfinite(b))
-    assert not np.array_equal(a, b)  # the cut is active: some pixels lose far lights
-    assert relative_l1(b[..., :3], a[..., :3]) <= LIGHT_CUTOFF_MAX_ERROR
+    for method in (None, "none"):
+        uncut = Renderer(160, 90, method_override=method, light_cutoff=0.0, light_tiles=False)
+        cut = Renderer(160, 90, method_override=method)
+        try:
+            assert cut.light_cutoff == LIGHT_CUTOFF > 0.0 and cut.light_merge == LIGHT_MERGE > 0.0
+            a = uncut.render(frame)["beauty"]
+            b = cut.render(frame)["beauty"]
+            assert cut.stats.tile_draws > len(frame.meshes)  # the ground was drawn per tile
+            assert any(k.merged_lights > 0 for k in cut.stats.variant_keys)
+            assert len(cut.programs) < cut.stats.tile_draws  # tiles share programs
+        finally:
+            uncut.release()
+            cut.release()
+        assert np.all(np.isfinite(b))
+        assert not np.array_equal(a, b)  # the cut is active: some pixels lose far lights
+        assert relative_l1(b[..., :3], a[..., :3]) <= LIGHT_CUTOFF_MAX_ERROR, method
 
 
 def test_bench_light_study_reports_time_and_error_per_cutoff(tmp_path):
