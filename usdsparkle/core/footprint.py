@@ -215,9 +215,9 @@ def _layer_means_many(taus, fall: int, jitter_values: np.ndarray,
     distribution, in one pass: the same values bit for bit (the same float operations on each
     element; tests/test_footprint_table.py checks it), at a fraction of the cost per table.
     The counts: per quadrature row, every table's needles of the row's jitter, sorted, merged
-    with the row by one stable argsort (two sorted runs: a linear merge), each needle's count
-    being its place in the merge less its rank (needles go first, so a value equal to a
-    needle is not counted as below it). The sums: one array pass over every table's layers."""
+    with the row's values below the largest needle by one stable argsort (two sorted runs: a
+    linear merge), each needle's count being its place in the merge less its rank (needles
+    go first, so a value equal to a needle is not counted as below it). The sums: one array pass over every table's layers."""
     jitter_values = np.asarray(jitter_values, np.float64)
     cols = np.array([_CENTRE_INDEX[float(v)] for v in jitter_values])
     rows = _sorted_inplane()
@@ -232,11 +232,13 @@ def _layer_means_many(taus, fall: int, jitter_values: np.ndarray,
     for j, col in enumerate(cols):
         needles = budget[:, j, :].ravel()
         order = np.argsort(needles, kind="stable")
-        merged = np.empty(needles.size + width)
-        merged[:needles.size] = needles[order]
+        ordered = needles[order]
         for c in range(n_c):
-            merged[needles.size:] = rows[c, col]
-            slots = np.flatnonzero(np.argsort(merged, kind="stable") < needles.size)
+            # Values at or above the largest needle are below none: left out of the merge.
+            row = rows[c, col]
+            row = row[:np.searchsorted(row, ordered[-1], side="left")]
+            slots = np.flatnonzero(np.argsort(np.concatenate([ordered, row]), kind="stable")
+                                   < needles.size)
             found[order] = slots - rank
             counts[:, j, :, c] = found.reshape(n_t, H_BINS)
     tt, jj, hh = np.nonzero(budget > 0.0)  # the layers each flake reaches
