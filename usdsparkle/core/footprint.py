@@ -26,6 +26,7 @@ spread sigma along the normal's dominant axis, in cells, box-filters H over
 """
 from __future__ import annotations
 
+import threading
 from collections import OrderedDict
 from functools import lru_cache
 
@@ -273,6 +274,7 @@ def _table_inputs(params) -> tuple[float, float, float]:
 
 
 _TABLES: OrderedDict[tuple[float, float, float], np.ndarray] = OrderedDict()  # LRU
+_TABLES_LOCK = threading.Lock()  # the reference and a renderer may share the cache
 
 
 def _cumulative(means: np.ndarray) -> np.ndarray:
@@ -283,17 +285,25 @@ def _cumulative(means: np.ndarray) -> np.ndarray:
 
 
 def _store(key: tuple[float, float, float], table: np.ndarray) -> np.ndarray:
-    _TABLES[key] = table
-    while len(_TABLES) > TABLE_CACHE_SIZE:
-        _TABLES.popitem(last=False)
+    with _TABLES_LOCK:
+        _TABLES[key] = table
+        while len(_TABLES) > TABLE_CACHE_SIZE:
+            _TABLES.popitem(last=False)
     return table
+
+
+def _cached(key: tuple[float, float, float]) -> np.ndarray | None:
+    with _TABLES_LOCK:
+        found = _TABLES.get(key)
+        if found is not None:
+            _TABLES.move_to_end(key)
+        return found
 
 
 def _mean_table_cached(tau: float, falloff: float, jitter: float) -> np.ndarray:
     key = (tau, falloff, jitter)
-    found = _TABLES.get(key)
+    found = _cached(key)
     if found is not None:
-        _TABLES.move_to_end(key)
         return found
     if not tau > 0.0:
         return _store(key, np.zeros((C_NODES, H_BINS + 1)))
@@ -314,7 +324,7 @@ def prefetch_tables(params_list) -> int:
     for params in params_list:
         tau, falloff, jitter = _table_inputs(params)
         fall = int(falloff) if float(falloff).is_integer() else 0
-        if ((tau, falloff, jitter) in _TABLES or not 0.0 < tau < np.inf
+        if (_cached((tau, falloff, jitter)) is not None or not 0.0 < tau < np.inf
                 or not 1 <= fall <= FAST_FALLOFF_MAX):
             continue
         taus = groups.setdefault((falloff, jitter), [])
@@ -335,7 +345,8 @@ def prefetch_tables(params_list) -> int:
 
 def clear_table_caches() -> None:
     """Forget every computed table (the bench's cold frames compute them again)."""
-    _TABLES.clear()
+    with _TABLES_LOCK:
+        _TABLES.clear()
     _fourier_cached.cache_clear()
 
 
