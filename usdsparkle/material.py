@@ -131,12 +131,8 @@ def material_method(prim: Usd.Prim, time: Usd.TimeCode | float | None = None
                     ) -> methods.Method | None:
     """The registry record of the material's `inputs:sparkle:method` at `time` (the default
     when None; the fallback when unauthored); None for a token no registered method has."""
-    inp = UsdShade.Material(prim).GetInput("sparkle:method")
-    value = None
-    if inp:
-        tc = Usd.TimeCode.Default() if time is None else Usd.TimeCode(time)
-        attrs = inp.GetValueProducingAttributes()
-        value = (attrs[0] if attrs else inp.GetAttr()).Get(tc)
+    tc = Usd.TimeCode.Default() if time is None else Usd.TimeCode(time)
+    value = _input_value(UsdShade.Material(prim), SPEC_BY_NAME["method"], tc)
     name = SPEC_BY_NAME["method"].default if value is None else str(value)
     return methods.get(name) if name in methods.names() else None
 
@@ -202,6 +198,16 @@ def _from_usd(spec: ParamSpec, value: Any) -> Any:
     return float(value)
 
 
+def _input_value(mat: UsdShade.Material, spec: ParamSpec, tc: Usd.TimeCode) -> Any:
+    """The sparkle input's value at `tc`, read through its connection (the value-producing
+    attribute) where it has one; None when nothing is authored."""
+    inp = mat.GetInput(f"sparkle:{spec.name}")
+    if not inp:
+        return None
+    attrs = inp.GetValueProducingAttributes()
+    return (attrs[0] if attrs else inp.GetAttr()).Get(tc)
+
+
 def read_sparkle_values(prim: Usd.Prim, time: Usd.TimeCode | float = Usd.TimeCode.Default()
                         ) -> dict[str, Any]:
     """Raw values of every sparkle input at `time`, keyed by field name (schema fallbacks for
@@ -210,12 +216,7 @@ def read_sparkle_values(prim: Usd.Prim, time: Usd.TimeCode | float = Usd.TimeCod
     tc = time if isinstance(time, Usd.TimeCode) else Usd.TimeCode(time)
     out: dict[str, Any] = {}
     for spec in PARAMETERS:
-        value = None
-        inp = mat.GetInput(f"sparkle:{spec.name}")
-        if inp:
-            attrs = inp.GetValueProducingAttributes()
-            attr = attrs[0] if attrs else inp.GetAttr()
-            value = attr.Get(tc)
+        value = _input_value(mat, spec, tc)
         if value is None:
             value = spec.default
         try:
