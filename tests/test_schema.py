@@ -14,6 +14,17 @@ from usdsparkle.core.params import PARAMETERS, SparkleParams, inputs_of_api, inp
 from usdsparkle.plugin import SCHEMA_NAME, schema_is_valid
 
 
+def _assert_fallback_is_default(spec, fallback):
+    """The schema's fallback for `spec` equals the table's default (colours per channel, floats
+    to float32 precision, tokens exactly)."""
+    if spec.usd_type == "color3f":
+        assert tuple(fallback) == pytest.approx(spec.default), spec.name
+    elif spec.usd_type == "token":
+        assert fallback == spec.default, spec.name
+    else:
+        assert fallback == pytest.approx(spec.default, rel=1e-6), spec.name
+
+
 def test_generated_files_match_schema_usda(tmp_path):
     pytest.importorskip("jinja2", reason="usdGenSchema needs jinja2 (in the [test] extras)")
     from usdsparkle.schema_gen import generate
@@ -52,13 +63,7 @@ def test_registered_schema_agrees_with_the_table_on_every_field():
         assert list(attr.allowedTokens or []) == list(spec.tokens), spec.name
         generated = layer.GetAttributeAtPath(f"/{spec.api}.{spec.attr_name}")
         assert generated.documentation == f"{spec.doc} Valid: {spec.range_text()}.", spec.name
-        fallback = definition.GetAttributeFallbackValue(spec.attr_name)
-        if spec.usd_type == "color3f":
-            assert tuple(fallback) == pytest.approx(spec.default), spec.name
-        elif spec.usd_type == "token":
-            assert fallback == spec.default, spec.name
-        else:
-            assert fallback == pytest.approx(spec.default, rel=1e-6), spec.name
+        _assert_fallback_is_default(spec, definition.GetAttributeFallbackValue(spec.attr_name))
 
 
 def test_each_api_holds_its_own_inputs_and_the_apis_it_includes():
@@ -96,13 +101,7 @@ def test_schema_registered_on_import():
 def test_fallbacks_in_schema_equal_python_defaults():
     for spec in PARAMETERS:
         definition = Usd.SchemaRegistry().FindAppliedAPIPrimDefinition(spec.api)
-        fallback = definition.GetAttributeFallbackValue(spec.attr_name)
-        if spec.usd_type == "color3f":
-            assert tuple(fallback) == pytest.approx(spec.default), spec.name
-        elif spec.usd_type == "token":
-            assert fallback == spec.default, spec.name
-        else:
-            assert fallback == pytest.approx(spec.default, rel=1e-6), spec.name
+        _assert_fallback_is_default(spec, definition.GetAttributeFallbackValue(spec.attr_name))
         assert str(definition.GetSchemaAttributeSpec(spec.attr_name).typeName) == spec.usd_type
 
 

@@ -474,16 +474,22 @@ def test_blend_shape_normal_offsets_and_inbetweens(tmp_path, interpolation):
                                    atol=1e-6)
 
 
+def _baked_quad(source, tmp_path):
+    """(stage, mesh) of UsdSkel.BakeSkinning run on a copy of `source` (the stage is returned
+    so that the mesh's prim stays valid)."""
+    copy = tmp_path / "baked.usda"
+    Usd.Stage.Open(str(source)).Export(str(copy))
+    baked = Usd.Stage.Open(str(copy))
+    assert UsdSkel.BakeSkinning(baked.Traverse())
+    return baked, UsdGeom.Mesh(baked.GetPrimAtPath("/Char/Quad"))
+
+
 def test_blend_shape_normals_match_bake_skinning(tmp_path):
     """The same quad with vertex normals: UsdSkel.BakeSkinning (on a copy) gives the same
     normals, so the sub-shape order read for normalOffsets is the one USD uses."""
     source = tmp_path / "quad.usda"
     _blend_normals_quad(source, "vertex")
-    copy = tmp_path / "baked.usda"
-    Usd.Stage.Open(str(source)).Export(str(copy))
-    baked = Usd.Stage.Open(str(copy))
-    assert UsdSkel.BakeSkinning(baked.Traverse())
-    baked_mesh = UsdGeom.Mesh(baked.GetPrimAtPath("/Char/Quad"))
+    baked, baked_mesh = _baked_quad(source, tmp_path)
     scene = StageScene(str(source))
     for frame in BLEND_EXPECTED:
         (item,) = scene.frame(frame).meshes
@@ -505,11 +511,7 @@ def test_blend_shapes_without_joint_influences_deform_as_bake_skinning_does(tmp_
     for attr in (binding.GetJointIndicesAttr(), binding.GetJointWeightsAttr()):
         stage.GetPrimAtPath("/Char/Quad").RemoveProperty(attr.GetName())
     stage.GetRootLayer().Save()
-    copy = tmp_path / "baked.usda"
-    Usd.Stage.Open(str(source)).Export(str(copy))
-    baked = Usd.Stage.Open(str(copy))
-    assert UsdSkel.BakeSkinning(baked.Traverse())
-    baked_mesh = UsdGeom.Mesh(baked.GetPrimAtPath("/Char/Quad"))
+    baked, baked_mesh = _baked_quad(source, tmp_path)
     scene = StageScene(str(source))
     heights = []
     for frame in (0, 2, 4, 6):
