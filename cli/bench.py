@@ -131,7 +131,13 @@ def _default_methods() -> str:
               "(--cross-references) and a side-by-side figure (--plot). quality: the multigrid "
               "quality modes (and paper at the other --error-ssaa levels) against the converged "
               "paper reference, on the view and on a 1:1 crop of the timed view, their frame "
-              "times and temporal change, and a figure with the crops (--plot).")
+              "times and temporal change, and a figure with the crops (--plot). materialx: "
+              "the usd-wg MaterialXTest teapot (--assets, no SCENES) drawn with its MaterialX "
+              "programs against their UsdPreviewSurface mapping, a textured DomeLight against "
+              "an untextured one, and the figure beside the authors' screenshots (--plot).")
+@click.option("--assets", "assets", default="../shared/assets/usd-wg", show_default=True,
+              type=click.Path(file_okay=False), help="--study materialx: the usd-wg assets "
+              "folder (test_assets/MaterialXTest/basicTextured.usda in it).")
 @click.option("--methods", "methods_text", default=None,
               help="Comma-separated sparkle methods to compare (default: "
               f"{_default_methods()}; with --study methods every method; with --study "
@@ -199,7 +205,7 @@ def _default_methods() -> str:
               help="Write the markdown report.")
 @click.option("--mkdir", is_flag=True,
               help="Create the folders of --json, --plot and --markdown when they do not exist.")
-def bench(scenes, frame_spec, max_frames, resolution, study, methods_text, cross_text, warmup, repeat, settle, uber,
+def bench(scenes, frame_spec, max_frames, resolution, study, assets, methods_text, cross_text, warmup, repeat, settle, uber,
           error, error_resolution, reference_ssaa, error_ssaa, error_scenes, temporal, temporal_frames,
           temporal_resolution, temporal_reference_ssaa, temporal_scenes, camera, sparkle_all, materials,
           materials_resolution, light_cutoff, light_merge, light_study_text, light_scenes, json_path, plot_path,
@@ -233,8 +239,10 @@ def bench(scenes, frame_spec, max_frames, resolution, study, methods_text, cross
         light_cutoff=_cutoff(light_cutoff, "--light-cutoff"),
         light_merge=_merge(light_merge),
         light_study=parse_cutoffs(light_study_text), light_scenes=_patterns(light_scenes),
-        command=_command_line(tuple(scenes)))
-    if not scenes and not materials:
+        assets=assets, command=_command_line(tuple(scenes)))
+    if study == "materialx":
+        _check_materialx_assets(assets, scenes)
+    elif not scenes and not materials:
         raise InputError("no SCENES given (and no --materials study): nothing to benchmark")
     if error and reference_ssaa <= max(options.error_ssaa):
         raise InputError(f"--reference-ssaa {reference_ssaa}: must exceed every --error-ssaa "
@@ -273,6 +281,17 @@ def bench(scenes, frame_spec, max_frames, resolution, study, methods_text, cross
     _print_summary(report)
 
 
+def _check_materialx_assets(assets: str, scenes) -> None:
+    """--study materialx draws the teapot of the usd-wg assets folder, not SCENES."""
+    from usdsparkle.bench.studies import TEAPOT
+    if scenes:
+        raise InputError(f"--study materialx: draws the MaterialXTest teapot from --assets, it "
+                         f"takes no SCENES (got {scenes[0]})")
+    if not (Path(assets) / TEAPOT).is_file():
+        raise InputError(f"--assets {assets}: no {TEAPOT} there; --study materialx needs the "
+                         "usd-wg assets folder (https://github.com/usd-wg/assets)")
+
+
 def _command_line(scenes: tuple[str, ...]) -> str:
     """The command as typed, with the program name `usdsparkle` (quoted in the report). Scene
     arguments that are exactly one folder's `*.usda` files (a shell glob) are written back as
@@ -295,7 +314,7 @@ def _command_line(scenes: tuple[str, ...]) -> str:
 def _write_outputs(report: dict, json_path, plot_path, markdown_path) -> None:
     from usdsparkle.atomic import atomic_path
     from usdsparkle.bench import error_plot, markdown_report
-    from usdsparkle.bench.report import relative_link, with_kept_sections
+    from usdsparkle.bench.report import relative_link
 
     try:
         written_plot = None
@@ -314,10 +333,8 @@ def _write_outputs(report: dict, json_path, plot_path, markdown_path) -> None:
                 tmp.write_text(json.dumps(payload, indent=1, default=_json_default) + "\n")
         if markdown_path:
             link = relative_link(Path(written_plot), Path(markdown_path)) if written_plot else None
-            previous = (Path(markdown_path).read_text(errors="replace")
-                        if Path(markdown_path).is_file() else None)
             with atomic_path(markdown_path) as tmp:
-                tmp.write_text(with_kept_sections(markdown_report(report, plot=link), previous))
+                tmp.write_text(markdown_report(report, plot=link))
     except OSError as exc:
         raise ProblemsFound(f"cannot write the bench output: {exc}") from None
 

@@ -1,4 +1,4 @@
-"""The bench's studies (`usdsparkle bench --study methods|quality`, usdsparkle/bench/studies.py)
+"""The bench's studies (`usdsparkle bench --study methods|quality|materialx`, bench/studies.py)
 at tiny sizes: each produces its table rows, JSON and figure; the cross-reference error
 behaves (a method matches its own reference, not another's); the crop camera is a 1:1 crop.
 And the scripts the studies replaced are gone with their callers. No timing is asserted."""
@@ -115,19 +115,56 @@ def test_crop_camera_renders_the_window_of_the_full_view():
     assert np.abs(crop - shifted).mean() > 10 * np.abs(crop - part).mean()
 
 
+@pytest.mark.gl
+def test_materialx_study_times_both_shadings_of_each_teapot_and_draws_the_figure(
+        tmp_path, usd_wg_assets):
+    report, md, png = _run(tmp_path, "--study", "materialx", "--assets", str(usd_wg_assets))
+    names = ["teapot BrassTiled", "teapot Plastic", "teapot Plastic, uniform dome",
+             "teapot Plastic, textured dome"]
+    assert [s["name"] for s in report["scenes"]] == names
+    for scene in report["scenes"]:
+        assert list(scene["methods"]) == ["materialx", "usdpreviewsurface"]
+        shading = scene["stats"]["shading"]
+        assert all("MaterialXGenGlsl program" in v for v in shading["materialx"].values())
+        assert all("through its UsdPreviewSurface mapping" in v
+                   for v in shading["usdpreviewsurface"].values())
+        assert scene["methods"]["materialx"]["compile_ms"] > 0  # MaterialX compile apart
+        assert "panels" not in scene
+    plastic = report["scenes"][1]["materialx"]["relative_rmse"]
+    assert 0 < plastic < 0.1  # the same material drawn by two programs: close, not equal
+    assert report["scenes"][3]["materialx"]["prefilter_ms"] > 0
+    assert re.search(r"\| MaterialX program \| [\d.]+ \| [\d.]+ \| [\d.]+x \|", md)
+    assert "![the MaterialXTest teapot" in md
+    spec = oiio.ImageInput.open(str(png)).spec()
+    assert spec.width >= 3 * 785 and spec.height >= 2 * 451  # 1:1 panels, 2 variants x 3
+
+
+def test_materialx_study_without_the_assets_is_a_usage_error(tmp_path):
+    missing = tmp_path / "no-assets"
+    result = CliRunner().invoke(cli, ["bench", "--study", "materialx", "--assets", str(missing)])
+    assert result.exit_code == 2 and isinstance(result.exception, SystemExit)
+    assert str(missing) in result.output and "basicTextured.usda" in result.output
+    result = CliRunner().invoke(cli, ["bench", "--study", "materialx", "--assets",
+                                      str(tmp_path), str(PAPER / "plane_1light.usda")])
+    assert result.exit_code == 2 and "takes no SCENES" in result.output
+
+
 def test_the_replaced_scripts_and_their_callers_are_gone():
-    """peers/measure.py, peers/figure.py and docs/quality_figures.py became bench studies."""
+    """peers/measure.py, peers/figure.py, docs/quality_figures.py and
+    docs/materialx_figures.py became bench studies."""
     for module in ("usdsparkle.peers.measure", "usdsparkle.peers.figure"):
         assert importlib.util.find_spec(module) is None, module
-    assert not (REPO / "docs" / "quality_figures.py").exists()
+    for script in ("quality_figures.py", "materialx_figures.py"):
+        assert not (REPO / "docs" / script).exists()
     tracked = subprocess.run(["git", "ls-files"], cwd=REPO, capture_output=True, text=True,
                              check=True).stdout.split()
     names = ("peers.measure", "peers/measure", "peers.figure", "peers/figure",
-             "quality_figures")
+             "quality_figures", "materialx_figures", "materialx_timing")
     callers = [f for f in tracked if f.endswith((".py", ".md", ".toml", ".sh", ".cfg", "run"))
-               and f != "tests/test_bench_studies.py"
+               and f not in ("tests/test_bench_studies.py", "tests/test_benchmarks_doc.py")
                and any(n in (REPO / f).read_text(errors="replace") for n in names)]
     assert callers == []
     # each doc names the bench command that made its tables and figures
     assert "usdsparkle bench --study methods" in (REPO / "docs" / "methods.md").read_text()
     assert "usdsparkle bench --study quality" in (REPO / "docs" / "quality.md").read_text()
+    assert "usdsparkle bench --study materialx" in (REPO / "docs" / "materialx.md").read_text()

@@ -1,35 +1,26 @@
-"""docs/benchmarks.md: sections written by other scripts survive `usdsparkle bench
---markdown`, and the MaterialX section is what docs/materialx_figures.py makes of its
-recorded timings (docs/materialx_timing.json), not a hand edit."""
+"""The generated bench reports in docs/ are what `usdsparkle bench` makes of their recorded
+JSON, not hand edits: docs/materialx_bench.md (`--study materialx`, which replaced
+docs/materialx_figures.py and its kept section in docs/benchmarks.md)."""
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 
-from usdsparkle.bench.report import replace_kept_section, with_kept_sections
+from usdsparkle.bench import markdown_report
 
 DOCS = Path(__file__).resolve().parents[1] / "docs"
 
 
-def test_kept_sections_are_replaced_in_place_and_survive_a_regenerated_report():
-    text = "# Benchmarks\n\n## A\n\nold\n"
-    once = replace_kept_section(text, "mx", "x.py", "## MX\n\nfirst")
-    assert once.startswith(text.rstrip()) and "first" in once
-    twice = replace_kept_section(once, "mx", "x.py", "## MX\n\nsecond")
-    assert "second" in twice and "first" not in twice and twice.count("## MX") == 1
-    regenerated = with_kept_sections("# Benchmarks\n\n## A\n\nnew\n", twice)
-    assert "new" in regenerated and "old" not in regenerated and "second" in regenerated
-    assert with_kept_sections("# B\n", None) == "# B\n"
-
-
-def test_the_materialx_section_is_the_recorded_timing():
-    spec = importlib.util.spec_from_file_location("materialx_figures",
-                                                  DOCS / "materialx_figures.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    report = json.loads((DOCS / "materialx_timing.json").read_text())
-    body = module.benchmarks_section(report)
-    text = (DOCS / "benchmarks.md").read_text()
-    assert replace_kept_section(text, "materialx", "docs/materialx_figures.py", body) == text
+def test_the_materialx_report_is_the_recorded_run():
+    report = json.loads((DOCS / "materialx_bench.json").read_text())
+    text = (DOCS / "materialx_bench.md").read_text()
+    assert markdown_report(report, plot="images/materialx_teapot.png") == text
+    assert report["options"]["study"] == "materialx"
+    assert report["command"].startswith("usdsparkle bench --study materialx")
     assert "## MaterialX against UsdPreviewSurface" in text and "textured dome" in text
+    # the MaterialX doc quotes the report and names the command that made it and its figure
+    doc = (DOCS / "materialx.md").read_text()
+    assert "materialx_bench.md" in doc and "usdsparkle bench --study materialx" in doc
+    # the kept section is gone from the default bench's report, with its writer
+    assert "materialx_figures" not in (DOCS / "benchmarks.md").read_text()
+    assert not (DOCS / "materialx_figures.py").exists()

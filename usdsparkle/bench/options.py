@@ -11,8 +11,8 @@ from ..core import methods as registry
 DEFAULT_REFERENCE_SSAA = 8
 # The temporal reference is one image per frame: fewer samples keep it affordable.
 DEFAULT_TEMPORAL_REFERENCE_SSAA = 4
-# `--study`: the default bench, or one of the two studies of usdsparkle/bench/studies.py.
-STUDIES = ("scenes", "methods", "quality")
+# `--study`: the default bench, or one of the studies of usdsparkle/bench/studies.py.
+STUDIES = ("scenes", "methods", "quality", "materialx")
 # The methods study's default cross references: the hybrid's two parents.
 DEFAULT_CROSS_REFERENCES = (registry.DELIOT.name, registry.PAPER.name)
 
@@ -53,6 +53,7 @@ class BenchOptions:
     light_scenes: tuple[str, ...] = ("*",)
     study: str = "scenes"                    # one of STUDIES
     cross_references: tuple[str, ...] = DEFAULT_CROSS_REFERENCES  # the methods study's
+    assets: str | None = None                # the materialx study's usd-wg assets folder
     command: str = ""                        # the command line, quoted in the report
 
     def wants_error(self, scene_path: str) -> bool:
@@ -83,6 +84,7 @@ class BenchOptions:
             "light_study": [list(v) if isinstance(v, tuple) else v for v in self.light_study],
             "light_scenes": list(self.light_scenes),
             "study": self.study, "cross_references": list(self.cross_references),
+            "assets": self.assets,
         }
 
 

@@ -85,9 +85,10 @@ def error_plot(scenes: Sequence[dict], path: str | Path, methods: Sequence[str])
     plt = require_pyplot()
     columns = max([len(s["panels"]) for s in images] + [min(2, len(plots))])
     plot_rows = math.ceil(len(plots) / 2)
-    panel_w = 3.2 if not plots else (12.8 / columns if images else 6.4)
-    panel_h = (panel_w * next(iter(images[0]["panels"].values())).shape[0]
-               / next(iter(images[0]["panels"].values())).shape[1] + 0.35) if images else 0
+    first = next(iter(images[0]["panels"].values())) if images else None
+    # image rows alone: at least one figure pixel per image pixel (dpi 100)
+    panel_w = max(3.2, first.shape[1] / 100) if not plots else (12.8 / columns if images else 6.4)
+    panel_h = (panel_w * first.shape[0] / first.shape[1] + 0.35) if images else 0
     fig = plt.figure(figsize=(panel_w * columns, 4.2 * plot_rows + panel_h * len(images)))
     grid = fig.add_gridspec(plot_rows + len(images), 2 * columns,
                             height_ratios=[4.2] * plot_rows + [panel_h] * len(images))

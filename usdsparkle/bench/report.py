@@ -366,6 +366,50 @@ def quality_section(scenes: Sequence[dict], plot: str | None) -> list[str]:
     return lines
 
 
+def materialx_section(scenes: Sequence[dict], plot: str | None) -> list[str]:
+    """The materialx study: MaterialX programs against the UsdPreviewSurface mapping, and a
+    textured dome against an untextured one (usdsparkle/bench/studies.py)."""
+    studied = [s for s in scenes if s.get("materialx")]
+    if not studied:
+        return []
+
+    def median(scene, arm):
+        return scene["methods"][arm]["frame_ms"]["median"]
+
+    lines = ["## MaterialX against UsdPreviewSurface", "",
+             "Each scene drawn with its MaterialX program (MaterialXGenGlsl) and with the same "
+             "material through its UsdPreviewSurface mapping (`Renderer(materialx=False)`), "
+             "every configuration in the one interleaved timing loop (median frame ms; "
+             "compile apart, in the frame-time table). Plastic is UsdPreviewSurface's "
+             "MaterialX node, the same material as the project's UsdPreviewSurface; "
+             "BrassTiled is a standard_surface, whose mapping is approximate. Relative RMSE "
+             "(`core.metrics.relative_rmse`): the MaterialX beauty against the "
+             "UsdPreviewSurface one at the timing resolution, how far the two drawings of "
+             "the material differ (not an error against a reference).", ""]
+    rows = [[s["name"], _ms(median(s, "materialx")), _ms(median(s, "usdpreviewsurface")),
+             _x(median(s, "materialx") / median(s, "usdpreviewsurface")),
+             _num(s["materialx"]["relative_rmse"])] for s in studied]
+    lines += _table(["scene", "MaterialX program ms", "UsdPreviewSurface ms", "ratio",
+                     "rel. RMSE"], rows)
+    domes = {s["materialx"]["dome"]: s for s in studied if s["materialx"]["dome"]}
+    if {"uniform", "textured"} <= set(domes):
+        uniform, textured = domes["uniform"], domes["textured"]
+        lines += ["A textured DomeLight (image-based lighting: prefiltered radiance and "
+                  "irradiance maps of a procedural 512x256 sky) against an untextured one, on "
+                  "the Plastic teapot; the maps are computed once per texture file "
+                  f"({_ms(textured['materialx']['prefilter_ms'])} ms here, numpy) and "
+                  "cached.", ""]
+        rows = [[label, _ms(median(uniform, arm)), _ms(median(textured, arm)),
+                 _x(median(textured, arm) / median(uniform, arm))]
+                for arm, label in (("materialx", "MaterialX program"),
+                                   ("usdpreviewsurface", "UsdPreviewSurface"))]
+        lines += _table(["shading", "uniform dome ms", "textured dome ms", "ratio"], rows)
+    if plot:
+        lines += [f"![the MaterialXTest teapot: usdsparkle, the authors' screenshot, with a "
+                  f"sparkle material]({plot})", ""]
+    return lines
+
+
 def markdown_report(report: dict, plot: str | None = None, title: str = "Benchmarks") -> str:
     """The whole report as markdown. `plot`: the figure's path relative to the markdown."""
     scenes = report["scenes"]
@@ -394,51 +438,18 @@ def markdown_report(report: dict, plot: str | None = None, title: str = "Benchma
     if options.get("study", "scenes") == "scenes":
         lines += targets_section(report)
     lines += cross_reference_section(scenes, plot)
-    if options.get("study") != "methods":
-        lines += error_section(scenes, plot if options.get("study", "scenes") == "scenes"
-                               else None)
-    lines += temporal_section(scenes)
+    lines += materialx_section(scenes, plot)
+    if options.get("study") != "materialx":
+        if options.get("study") != "methods":
+            lines += error_section(scenes, plot if options.get("study", "scenes") == "scenes"
+                                   else None)
+        lines += temporal_section(scenes)
     lines += light_culling_section(scenes)
     lines += materials_section(report)
     notes = [f"- {s['name']}: {n}" for s in scenes for n in s.get("notes", [])]
     if notes:
         lines += ["## Notes", ""] + notes + [""]
     return "\n".join(lines).rstrip() + "\n"
-
-
-# Sections of the markdown report that another script writes (docs/materialx_figures.py: the
-# MaterialX frame cost) between these markers; `usdsparkle bench --markdown` keeps them.
-KEPT_BEGIN = "<!-- kept section {name}: written by {writer}; usdsparkle bench keeps it -->"
-KEPT_END = "<!-- end of kept section {name} -->"
-
-
-def _kept_blocks(text: str) -> dict[str, str]:
-    """name -> the whole marked block (markers included) of each kept section in `text`."""
-    import re
-    blocks = {}
-    for m in re.finditer(r"<!-- kept section (\S+): .*?-->.*?<!-- end of kept section \1 -->",
-                         text, flags=re.S):
-        blocks[m.group(1)] = m.group(0)
-    return blocks
-
-
-def with_kept_sections(report_text: str, previous_text: str | None) -> str:
-    """`report_text` followed by the kept sections of the file it replaces."""
-    if not previous_text:
-        return report_text
-    blocks = [b for name, b in _kept_blocks(previous_text).items()
-              if name not in _kept_blocks(report_text)]
-    return report_text.rstrip() + "\n\n" + "\n\n".join(blocks) + "\n" if blocks else report_text
-
-
-def replace_kept_section(text: str, name: str, writer: str, body: str) -> str:
-    """`text` with the kept section `name` set to `body` (appended when it is not there)."""
-    block = (KEPT_BEGIN.format(name=name, writer=writer) + "\n\n" + body.strip() + "\n\n"
-             + KEPT_END.format(name=name))
-    old = _kept_blocks(text).get(name)
-    if old is not None:
-        return text.replace(old, block)
-    return text.rstrip() + "\n\n" + block + "\n"
 
 
 def relative_link(target: Path, markdown: Path) -> str:

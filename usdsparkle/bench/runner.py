@@ -78,11 +78,13 @@ def _method_entry(variant: TimingVariant) -> dict:
         "draw_calls": stats.draw_calls,
         "lights_after_culling": stats.lights_after_culling,
         "sparkle_materials": stats.sparkle_materials,
-        "variants_compiled": stats.variants_compiled,
-        # preprocess + compile + link of its programs, all frames: paid by the first untimed
+        "variants_compiled": stats.variants_compiled + len(variant.renderer.mtlx_programs),
+        # preprocess + compile + link of its programs (MaterialX: generation too), all
+        # frames: paid by the first untimed
         # (warm-up or settling) render when there is one, else inside the first timed frame
         # (llvmpipe may JIT more at a program's first draw)
-        "compile_ms": variant.renderer.programs.compile_ms,
+        "compile_ms": variant.renderer.programs.compile_ms
+        + variant.renderer.mtlx_programs.compile_ms,
         # one-off resource builds (the 3D noise texture): never in frame_ms (time_frame)
         "setup_ms": (variant.renderer._owner or variant.renderer).setup_ms,
         "variants": [key.label() for key in stats.variant_keys],
@@ -414,7 +416,13 @@ def bench_scenes(paths: Sequence[str], options: BenchOptions,
                  progress: Progress | None = None) -> dict:
     """Several scenes in one run, with the ratios between them and the targets."""
     device = device_info()
-    scenes = [bench_scene(p, options, progress, device=device) for p in paths]
+    if options.study == "materialx":  # its scenes are the stages it builds
+        from .studies import materialx_study
+        scenes = materialx_study(Path(options.assets), options, progress or Progress())
+        for scene in scenes:
+            scene["device"] = device["description"]
+    else:
+        scenes = [bench_scene(p, options, progress, device=device) for p in paths]
     lights = paired_light_ratios(paths, options, progress) if options.study == "scenes" else {}
     report = {"device": device["description"], "device_info": device,
               "options": options.as_json(), "command": options.command, "scenes": scenes,

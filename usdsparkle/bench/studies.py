@@ -1,4 +1,4 @@
-"""The bench's two studies besides the default one (`usdsparkle bench --study NAME`).
+"""The bench's studies besides the default one (`usdsparkle bench --study NAME`).
 
 - `methods`: every method timed on each scene (the paper's Tables II-III layout, from the
   bench's own frame-time table), each sparkle method's GL sparkle AOV against the converged
@@ -9,13 +9,20 @@
   bench's error study) and on a 1:1 crop of the timed view; their frame times; their
   frame-to-frame change over the bench's moving camera beside the converged sequence; and a
   figure of the error against time with the crops (`--plot`).
+- `materialx`: the usd-wg MaterialXTest teapot (`--assets`) drawn with its MaterialX programs
+  against the same materials through their UsdPreviewSurface mapping, and a textured
+  DomeLight against an untextured one; the figure beside the authors' screenshots (`--plot`).
 
-Both run inside `bench_scene`: the timing is `time_variants` (interleaved, warm-up and
-settling renders untimed, compile counted apart), the error `core.metrics.relative_rmse`.
+The first two run inside `bench_scene`, the third on the stages it builds. In all three the
+timing is `time_variants` (interleaved, warm-up and settling renders untimed, compile counted
+apart) and the error `core.metrics.relative_rmse`.
 """
 from __future__ import annotations
 
 import dataclasses
+import tempfile
+import time
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
@@ -119,3 +126,154 @@ def crop_study(scene: Scene, configs: list[QualityConfig], view: tuple[int, int]
     study = {"view": [vw, vh], "window": list(window), "reference_ssaa": reference_ssaa,
              "entries": [{"label": e["label"], "error": e["error"]} for e in entries]}
     return study, panels
+
+
+# ------------------------------------------------------------------------------ materialx
+
+TEAPOT = Path("test_assets/MaterialXTest/basicTextured.usda")  # under the usd-wg assets
+# The teapot's material variants: (its MaterialX material, the authors' usdview screenshot).
+TEAPOT_VARIANTS = {"BrassTiled": ("Tiled_Brass", "basicTextured_brasstiled.png"),
+                   "Plastic": ("USD_Plastic", "basicTextured_plastic.png")}
+SHADINGS = {"materialx": True, "usdpreviewsurface": False}  # Renderer(materialx=...)
+# The study's scenes: (teapot variant, dome: None none, "" untextured, "sky" the sky texture).
+MATERIALX_SCENES = {"teapot BrassTiled": ("BrassTiled", None),
+                    "teapot Plastic": ("Plastic", None),
+                    "teapot Plastic, uniform dome": ("Plastic", ""),
+                    "teapot Plastic, textured dome": ("Plastic", "sky")}
+
+
+def teapot_stage(assets: Path, variant: str, sparkle: bool = False, dome: str | None = None):
+    """The teapot with its `variant` material, in an in-memory layer over the asset (no file
+    is touched): with SparkleMaterialAPI authored over that MaterialX material (`sparkle`),
+    or lit by a DomeLight (`dome`: "" untextured, else its texture file) instead of the
+    default lights (the asset has no light)."""
+    from pxr import Sdf, Usd, UsdLux
+
+    from ..core.params import SparkleParams
+    from ..material import apply_sparkle
+    from ..scene import StageScene
+    from ..scene.usd_diagnostics import usd_warnings_captured
+    root = Sdf.Layer.CreateAnonymous("teapot.usda")
+    root.subLayerPaths.append(str(assets / TEAPOT))
+    with usd_warnings_captured():  # usd-core's "cannot open .mtlx": StageScene composes them
+        stage = Usd.Stage.Open(root)
+    stage.GetPrimAtPath("/Teapot").GetVariantSet("materialvariants").SetVariantSelection(variant)
+    if sparkle:
+        StageScene(stage)  # composes the .mtlx (session layer) so the material prim exists
+        prim = stage.GetPrimAtPath(f"/MaterialX/Materials/{TEAPOT_VARIANTS[variant][0]}")
+        apply_sparkle(prim, SparkleParams(scale=300.0, size=0.05, color=(1.0, 0.9, 0.6)))
+    if dome is not None:
+        light = UsdLux.DomeLight.Define(stage, "/Sky")
+        light.CreateIntensityAttr(1.0)
+        if dome:
+            light.CreateTextureFileAttr(dome)
+    return stage
+
+
+def sky_texture(path: Path) -> str:
+    """A procedural 512x256 latlong sky (blue gradient, a warm sun) written as an EXR: the
+    textured dome of the study (the asset has no DomeLight of its own)."""
+    import OpenImageIO as oiio
+
+    from ..scene.environment import latlong_directions
+    d = latlong_directions(256, 512)
+    image = (0.15 + 0.85 * np.clip(d[..., 1:2], 0.0, 1.0)) * np.array([0.35, 0.55, 1.0]) + 0.05
+    sun = np.array([0.5, 0.6, 0.62]) / np.linalg.norm([0.5, 0.6, 0.62])
+    image += (d @ sun > np.cos(np.radians(3.0)))[..., None] * np.array([400.0, 350.0, 300.0])
+    out = oiio.ImageOutput.create(str(path))
+    out.open(str(path), oiio.ImageSpec(512, 256, 3, oiio.FLOAT))
+    out.write_image(np.ascontiguousarray(image, np.float32))
+    out.close()
+    return str(path)
+
+
+def materialx_study(assets: Path, options, progress) -> list[dict]:
+    """The materialx study's scene entries (MATERIALX_SCENES): each scene drawn by one
+    renderer per shading (SHADINGS), all timed in one interleaved loop (`time_variants`);
+    per scene the relative RMSE of the MaterialX beauty against the UsdPreviewSurface one at
+    the timing resolution; for the two variants the figure's panels (usdsparkle, the authors'
+    screenshot, usdsparkle with a sparkle material over it, at the screenshot's size)."""
+    from ..scene import StageScene
+    from ..scene.environment import environment_map
+    from .runner import _method_entry
+    from .timing import TimingVariant, time_variants
+
+    given, assets = Path(assets), Path(assets).resolve()  # anonymous layers resolve no ../
+    w, h = options.resolution
+    scenes, load_ms, prefilter_ms = {}, {}, None
+    with tempfile.TemporaryDirectory(prefix="usdsparkle_sky_") as folder:
+        sky = sky_texture(Path(folder) / "sky.exr")
+        start = time.perf_counter()
+        environment_map(sky)  # the one-off prefilter, cached for every renderer below
+        prefilter_ms = (time.perf_counter() - start) * 1000.0
+        for name, (variant, dome) in MATERIALX_SCENES.items():
+            start = time.perf_counter()
+            stage = teapot_stage(assets, variant, dome=sky if dome == "sky" else dome)
+            scenes[name] = StageScene(stage).frame()
+            load_ms[name] = (time.perf_counter() - start) * 1000.0
+        progress.note("MaterialX against UsdPreviewSurface")
+        progress.plan(len(scenes) * len(SHADINGS) * (options.warmup + options.repeat
+                                                     * (1 + options.settle)))
+        entries = []
+        with RendererPool(options.light_cutoff, options.light_merge) as pool:
+            variants = {(name, arm): TimingVariant(f"{name}: {arm}", pool.get(
+                w, h, materialx=flag, tag=name), prepare=lambda _, s=scene: s)
+                for name, scene in scenes.items() for arm, flag in SHADINGS.items()}
+            time_variants([None], list(variants.values()), options.warmup, options.repeat,
+                          tick=progress.tick, settle=options.settle)
+            for name, scene in scenes.items():
+                arms = {arm: variants[name, arm] for arm in SHADINGS}
+                beauty = {arm: v.renderer.render(scene, ("beauty",))["beauty"][..., :3]
+                          for arm, v in arms.items()}
+                stats = arms["materialx"].renderer.stats
+                variant, dome = MATERIALX_SCENES[name]
+                entries.append({
+                    "scene": str(given / TEAPOT), "name": name, "resolution": [w, h],
+                    "frames": [scene.time], "load_ms": load_ms[name],
+                    "stats": {"triangles": scene.triangle_count, "meshes": len(scene.meshes),
+                              "draw_calls": stats.draw_calls, "lights": len(scene.lights),
+                              "lights_after_culling": stats.lights_after_culling,
+                              "sparkle_materials": stats.sparkle_materials,
+                              "shading": {arm: dict(v.renderer.stats.shading)
+                                          for arm, v in arms.items()}},
+                    "methods": {arm: _method_entry(v) for arm, v in arms.items()},
+                    "variants": {}, "error_vs_time": [], "error_study": None, "temporal": None,
+                    "materialx": {
+                        "variant": variant,
+                        "dome": {"": "uniform", "sky": "textured"}.get(dome),
+                        "relative_rmse": relative_rmse(beauty["materialx"],
+                                                       beauty["usdpreviewsurface"]),
+                        "prefilter_ms": prefilter_ms if dome == "sky" else None}})
+    by_name = {e["name"]: e for e in entries}
+    for variant, (_, screenshot) in TEAPOT_VARIANTS.items():
+        by_name[f"teapot {variant}"]["panels"] = teapot_panels(assets, variant, screenshot)
+    return entries
+
+
+def teapot_panels(assets: Path, variant: str, screenshot: str) -> dict[str, np.ndarray]:
+    """{title: (H, W, 3) linear RGB}: usdsparkle's teapot, the authors' usdview screenshot
+    (where the asset has it) and the teapot with a sparkle material, at the screenshot's size
+    (else 785x451, its size in usd-wg), 2x2 supersampled."""
+    import OpenImageIO as oiio
+
+    from ..render.renderer import Renderer
+    from ..render.textures import srgb_to_linear
+    from ..scene import StageScene
+    path = assets / TEAPOT.parent / "screenshots" / screenshot
+    shot = None
+    if path.is_file():
+        shot = srgb_to_linear(np.asarray(oiio.ImageBuf(str(path)).get_pixels(oiio.FLOAT)
+                                         )[..., :3].astype(np.float64))
+    h, w = shot.shape[:2] if shot is not None else (451, 785)
+    renderer = Renderer(w, h, ssaa=2)
+    try:
+        images = [renderer.render(StageScene(teapot_stage(assets, variant, sparkle)).frame(),
+                                  ("beauty",))["beauty"][..., :3].astype(np.float64)
+                  for sparkle in (False, True)]
+    finally:
+        renderer.release()
+    panels = {"usdsparkle": images[0]}
+    if shot is not None:
+        panels["the authors' screenshot (usdview)"] = shot
+    panels["usdsparkle, with a sparkle material"] = images[1]
+    return panels

@@ -8,6 +8,8 @@ pixels are those of the UsdPreviewSurface path (renderer.py).
 """
 from __future__ import annotations
 
+import time
+
 import moderngl
 import numpy as np
 
@@ -40,6 +42,7 @@ class MtlxPrograms:
         self.ctx = ctx
         self._programs: dict[str, MtlxProgram | Exception] = {}
         self.compile_count = 0
+        self.compile_ms = 0.0  # generation + compile + link, all programs (the bench's)
 
     def get(self, network: MtlxNetwork) -> MtlxProgram:
         """The program of `network`; raises MtlxNetworkError or ShaderCompileError (each
@@ -56,6 +59,7 @@ class MtlxPrograms:
         return found
 
     def _compile(self, network: MtlxNetwork) -> MtlxProgram:
+        start = time.perf_counter()
         surface = generate_surface(network)
         vertex = preprocess("mtlx/mtlx.vert.glsl", surface.vertex_defines(), shaders_dir())
         try:
@@ -65,6 +69,7 @@ class MtlxPrograms:
             raise ShaderCompileError(f"MaterialX program for {network.surface_nodedef} did "
                                      f"not compile: {first}") from None
         self.compile_count += 1
+        self.compile_ms += (time.perf_counter() - start) * 1000.0
         return MtlxProgram(program, surface)
 
     def __len__(self) -> int:
