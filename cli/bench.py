@@ -9,7 +9,7 @@ from pathlib import Path
 
 import click
 
-from usdsparkle.bench.options import DEFAULT_CROSS_REFERENCES, STUDIES
+from usdsparkle.bench.options import DEFAULT_CROSS_REFERENCES, SHADER_CACHES, STUDIES
 from usdsparkle.core import methods as registry
 from usdsparkle.core.params import METHODS
 
@@ -134,7 +134,15 @@ def _default_methods() -> str:
               "times and temporal change, and a figure with the crops (--plot). materialx: "
               "the usd-wg MaterialXTest teapot (--assets, no SCENES) drawn with its MaterialX "
               "programs against their UsdPreviewSurface mapping, a textured DomeLight against "
-              "an untextured one, and the figure beside the authors' screenshots (--plot).")
+              "an untextured one, and the figure beside the authors' screenshots (--plot). "
+              "farm: frames per second of `usdsparkle render` of one SCENE's --frames, "
+              "serial and on Dask LocalClusters (--workers), with Mesa's shader cache off "
+              "and on (--shader-cache), --repeat runs each, interleaved.")
+@click.option("--workers", "workers_text", default="1,2", show_default=True,
+              help="--study farm: comma-separated Dask LocalCluster sizes.")
+@click.option("--shader-cache", "cache_text", default=",".join(SHADER_CACHES),
+              show_default=True, help="--study farm: comma-separated Mesa shader cache "
+              "settings: off (MESA_SHADER_CACHE_DISABLE=true, every process compiles), on.")
 @click.option("--assets", "assets", default="../shared/assets/usd-wg", show_default=True,
               type=click.Path(file_okay=False), help="--study materialx: the usd-wg assets "
               "folder (test_assets/MaterialXTest/basicTextured.usda in it).")
@@ -205,7 +213,8 @@ def _default_methods() -> str:
               help="Write the markdown report.")
 @click.option("--mkdir", is_flag=True,
               help="Create the folders of --json, --plot and --markdown when they do not exist.")
-def bench(scenes, frame_spec, max_frames, resolution, study, assets, methods_text, cross_text, warmup, repeat, settle, uber,
+def bench(scenes, frame_spec, max_frames, resolution, study, workers_text, cache_text, assets,
+          methods_text, cross_text, warmup, repeat, settle, uber,
           error, error_resolution, reference_ssaa, error_ssaa, error_scenes, temporal, temporal_frames,
           temporal_resolution, temporal_reference_ssaa, temporal_scenes, camera, sparkle_all, materials,
           materials_resolution, light_cutoff, light_merge, light_study_text, light_scenes, json_path, plot_path,
@@ -221,6 +230,10 @@ def bench(scenes, frame_spec, max_frames, resolution, study, assets, methods_tex
     """
     from usdsparkle.bench import BenchOptions
 
+    if study == "farm":
+        return _farm(scenes, frame_spec, parse_resolution(resolution), repeat,
+                     _workers(workers_text), _caches(cache_text), json_path, markdown_path,
+                     mkdir)
     if methods_text is None:
         methods_text = {"methods": ",".join(METHODS),
                         "quality": registry.PAPER.name}.get(study, _default_methods())
@@ -279,6 +292,74 @@ def bench(scenes, frame_spec, max_frames, resolution, study, assets, methods_tex
         raise ProblemsFound(str(exc)) from None
     _write_outputs(report, json_path, plot_path, markdown_path)
     _print_summary(report)
+
+
+def _workers(text: str) -> tuple[int, ...]:
+    try:
+        sizes = tuple(dict.fromkeys(int(v) for v in text.split(",") if v.strip()))
+    except ValueError:
+        sizes = ()
+    if not sizes or min(sizes) < 1:
+        raise InputError(f"--workers {text!r}: expected comma-separated cluster sizes >= 1, "
+                         "e.g. 1,2")
+    return sizes
+
+
+def _caches(text: str) -> tuple[str, ...]:
+    caches = tuple(dict.fromkeys(v.strip() for v in text.split(",") if v.strip()))
+    if not caches or set(caches) - set(SHADER_CACHES):
+        raise InputError(f"--shader-cache {text!r}: expected a comma-separated choice of "
+                         f"{', '.join(SHADER_CACHES)}")
+    return caches
+
+
+def _farm(scenes, frame_spec, resolution, repeat, workers, caches, json_path, markdown_path,
+          mkdir) -> None:
+    """--study farm: one scene rendered serially and on Dask (usdsparkle/bench/farm.py)."""
+    import os
+
+    from usdsparkle.atomic import atomic_path
+    from usdsparkle.farm import FarmUnavailable
+
+    if len(scenes) != 1:
+        raise InputError(f"--study farm: expected one SCENE, got {len(scenes)}")
+    if not Path(scenes[0]).is_file():
+        raise InputError(f"{scenes[0]}: no such scene file")
+    for option, path in (("--markdown", markdown_path), ("--json", json_path)):
+        if path:
+            ensure_parent(path, option, mkdir)
+    if frame_spec is None:
+        from usdsparkle.bench.runner import frame_times
+        from usdsparkle.scene import SceneError, StageScene
+        try:
+            times = frame_times(StageScene(scenes[0]), None, None)
+        except SceneError as exc:
+            raise InputError(str(exc)) from None
+        frame_spec = f"{times[0]:g}:{times[-1]:g}"
+    else:
+        times = parse_frames(frame_spec)
+    from usdsparkle.bench.farm import FarmRunFailed, farm_study, markdown
+
+    command = (f"LP_NUM_THREADS={os.environ.get('LP_NUM_THREADS', 'unset')} "
+               + _command_line(tuple(scenes)))
+    try:
+        report = farm_study(scenes[0], frame_spec, times, resolution, repeat, workers, caches,
+                            command, on_run=lambda r: click.echo(
+                                f"cache {r['cache']}, {r['label']}: {r['fps']:.3f} frames/s, "
+                                f"steady {r['steady_fps']:.3f}"))
+    except FarmUnavailable as exc:
+        raise InputError(str(exc)) from None
+    except FarmRunFailed as exc:
+        raise ProblemsFound(str(exc)) from None
+    try:
+        for path, text in ((json_path, json.dumps(report, indent=1) + "\n"),
+                           (markdown_path, markdown(report))):
+            if path:
+                with atomic_path(path) as tmp:
+                    tmp.write_text(text)
+    except OSError as exc:
+        raise ProblemsFound(f"cannot write the bench output: {exc}") from None
+    click.echo(markdown(report))
 
 
 def _check_materialx_assets(assets: str, scenes) -> None:

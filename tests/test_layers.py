@@ -44,7 +44,6 @@ LAYERS: dict[str, tuple[int, str]] = {
     "usdsparkle.batch": (5, "tools"),
     "usdsparkle.farm": (5, "tools"),
     "usdsparkle.view": (5, "tools"),
-    "usdsparkle.farm_bench": (5, "tools"),
     "usdsparkle.resume": (5, "tools"),
     "usdsparkle.mtlx.nodelib_build": (5, "tools"),  # builds the node library from shaders/
     # joins the GL shaders and the reference at chosen points: a tool, though it lives in render/

@@ -1,15 +1,15 @@
-"""Farm throughput: frames per second of `usdsparkle render` for 1 and 2 Dask workers, and what
-each worker pays before its first frame.
+"""The farm study (`usdsparkle bench --study farm SCENE`): frames per second of
+`usdsparkle render` for 1 and 2 Dask workers, and what each worker pays before its first frame.
 
-    LP_NUM_THREADS=1 python -m usdsparkle.farm_bench samples/paper/animated.usda \\
-        --frames 1:24 --resolution 320x180 --repeats 2 -o docs/benchmarks_farm.md
+    LP_NUM_THREADS=1 usdsparkle bench --study farm samples/paper/animated.usda \\
+        --frames 1:24 --resolution 320x180 --repeat 2 --markdown docs/benchmarks_farm.md
 
-Each configuration (serial in one process without Dask, a LocalCluster of 1 worker, one of 2
-workers) runs `repeats` times, interleaved (serial, 1, 2, serial, 1, 2, ...), each into a fresh
+Each configuration (serial in one process without Dask, a LocalCluster of each `--workers`
+size) runs `--repeat` times, interleaved (serial, 1, 2, serial, 1, 2, ...), each into a fresh
 folder, once with Mesa's on-disk shader cache off (MESA_SHADER_CACHE_DISABLE=true: every
 process compiles its shaders, as on a fresh machine) and once with it on (a machine that has
-rendered the scene before). The serial render runs in a child process so it gets its own
-environment too.
+rendered the scene before). The serial render runs in a spawned child process so it gets its
+own environment too.
 
 Measured per run: the cluster start (worker processes up), each worker's set-up (opening the
 stage, creating the renderer's GL context: `FrameDone.setup_ms`), its first frame against its
@@ -17,47 +17,54 @@ later ones (the difference is mostly shader compilation), the wall time from sub
 frames to the last one written, and the steady rate once every worker has drawn its first
 frame. LP_NUM_THREADS is read from the environment and inherited by every worker process
 (Mesa llvmpipe's rasteriser threads); with 1, each worker uses one core, so process-level
-scaling shows on a small machine.
+scaling shows on a small machine. This is a throughput measure of whole renders, not the
+bench's interleaved frame timing: each run is one `usdsparkle render` of the range.
 """
 from __future__ import annotations
 
-import argparse
-import json
+import contextlib
+import multiprocessing
 import os
 import platform
 import shutil
 import statistics
-import subprocess
-import sys
 import tempfile
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+from typing import Callable
 
-from .batch import FrameDone, RenderJob, make_renderer, open_scene, render_frame, scene_mtime_ns
-from .framespec import parse_frame_spec
+from ..batch import FrameDone, RenderJob, make_renderer, open_scene, render_frame, scene_mtime_ns
+
+
+class FarmRunFailed(RuntimeError):
+    """A frame of a timed run failed to render: the run has no throughput to report."""
 
 
 def _frames(out_dir: Path, times: list[float]) -> list[tuple[float, str]]:
     return [(t, str(out_dir / f"f.{int(t):04d}.exr")) for t in times]
 
 
-def _cache_env(cache: str) -> dict[str, str]:
-    """The environment for a run with Mesa's shader cache on or off."""
-    env = dict(os.environ)
-    env.pop("MESA_SHADER_CACHE_DISABLE", None)
+@contextlib.contextmanager
+def _shader_cache(cache: str):
+    """This process's environment, for the block, with Mesa's shader cache on or off: the
+    processes started inside it inherit it (a GL context reads it once, when created)."""
+    saved = dict(os.environ)
+    os.environ.pop("MESA_SHADER_CACHE_DISABLE", None)
     if cache == "off":
-        env["MESA_SHADER_CACHE_DISABLE"] = "true"
-    return env
+        os.environ["MESA_SHADER_CACHE_DISABLE"] = "true"
+    try:
+        yield
+    finally:
+        os.environ.clear()
+        os.environ.update(saved)
 
 
-def run_serial_child(args, out_dir: Path, cache: str) -> dict:
-    """run_serial in a fresh process with the shader cache setting (a GL context reads it
-    when it is created, once per process)."""
-    command = [sys.executable, "-m", "usdsparkle.farm_bench", args.scene, "--frames",
-               args.frames, "--resolution", args.resolution, "--serial-child", str(out_dir)]
-    done = subprocess.run(command, env=_cache_env(cache), capture_output=True, text=True,
-                          check=True)
-    return json.loads(done.stdout.strip().splitlines()[-1])
+def run_serial_child(job: RenderJob, times: list[float], out_dir: Path, cache: str) -> dict:
+    """run_serial in a fresh (spawned) process with the shader cache setting."""
+    with _shader_cache(cache), ProcessPoolExecutor(
+            1, mp_context=multiprocessing.get_context("spawn")) as pool:
+        return pool.submit(run_serial, job, times, out_dir).result()
 
 
 def run_serial(job: RenderJob, times: list[float], out_dir: Path) -> dict:
@@ -81,18 +88,12 @@ def run_cluster(job: RenderJob, times: list[float], out_dir: Path, workers: int,
                 cache: str = "on") -> dict:
     """A LocalCluster of `workers` processes rendering one frame per task (the worker
     processes inherit this process's environment, with the shader cache setting)."""
-    saved = dict(os.environ)
-    os.environ.clear()
-    os.environ.update(_cache_env(cache))
-    try:
+    with _shader_cache(cache):
         return _run_cluster(job, times, out_dir, workers)
-    finally:
-        os.environ.clear()
-        os.environ.update(saved)
 
 
 def _run_cluster(job: RenderJob, times: list[float], out_dir: Path, workers: int) -> dict:
-    from .farm import farm_client, run_on_cluster
+    from ..farm import farm_client, run_on_cluster
 
     start = time.perf_counter()
     with farm_client(workers=workers) as client:
@@ -103,7 +104,7 @@ def _run_cluster(job: RenderJob, times: list[float], out_dir: Path, workers: int
         done, failed = run_on_cluster(client, job, _frames(out_dir, times),
                                       on_done=lambda d: stamps.append(time.perf_counter()))
     if failed:
-        raise RuntimeError(f"{len(failed)} frames failed: {failed[0].error}")
+        raise FarmRunFailed(f"{len(failed)} frames failed: {failed[0].error}")
     return _summary(f"{workers} worker{'s' * (workers > 1)}", workers, times, first_submit,
                     stamps, done, cluster_s)
 
@@ -137,23 +138,27 @@ def _summary(label: str, workers: int, times, first_submit: float, stamps: list[
     }
 
 
-def markdown(results: list[dict], args, command: str) -> str:
-    """The report: one row per run, the medians per configuration, each worker's start-up."""
+def markdown(report: dict) -> str:
+    """The report (farm_study's): one row per run, the medians per configuration, each
+    worker's start-up."""
+    results, command = report["runs"], report["command"]
     lines = [
-        "# Farm rendering: frames per second for 1 and 2 Dask workers",
+        "# Farm rendering: frames per second for "
+        + " and ".join(dict.fromkeys(str(r["workers"]) for r in results if r["cluster_s"] > 0))
+        + " Dask workers",
         "",
-        f"Generated by `{command}` on {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}.",
+        f"Generated by `{command}` on {report['date']}.",
         "",
-        f"Machine: {platform.machine()}, {os.cpu_count()} CPU cores, Mesa llvmpipe through "
-        f"EGL (no GPU), LP_NUM_THREADS={os.environ.get('LP_NUM_THREADS', 'unset')} in every "
+        f"Machine: {report['machine']}, {report['cpu_count']} CPU cores, Mesa llvmpipe through "
+        f"EGL (no GPU), LP_NUM_THREADS={report['lp_num_threads']} in every "
         "worker. **The machine was shared with other engineers' work while this ran** (the "
         "load average column: above 2, the two cores were already busy before the run "
         "started): compare the rows of this one interleaved run with each other, not with "
         "other reports.",
         "",
-        f"Scene `{args.scene}`, frames `{args.frames}` ({results[0]['frames']} frames), "
-        f"{args.resolution}, float EXR output, one frame per task, each configuration "
-        f"{args.repeats} times, interleaved. Shader cache off: MESA_SHADER_CACHE_DISABLE=true, "
+        f"Scene `{report['scene']}`, frames `{report['frames']}` ({results[0]['frames']} "
+        f"frames), {report['resolution']}, float EXR output, one frame per task, each "
+        f"configuration {report['repeats']} times, interleaved. Shader cache off: MESA_SHADER_CACHE_DISABLE=true, "
         "every process compiles its shaders (a fresh machine); on: Mesa's on-disk cache, "
         "already filled by the previous runs (a machine that has rendered the scene before).",
         "",
@@ -250,55 +255,34 @@ MODEL = """## How this extends to N machines
 """
 
 
-def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m usdsparkle.farm_bench",
-                                     description=__doc__.split("\n\n")[0])
-    parser.add_argument("scene")
-    parser.add_argument("--frames", default="1:24")
-    parser.add_argument("--resolution", default="320x180")
-    parser.add_argument("--repeats", type=int, default=2)
-    parser.add_argument("--workers", default="1,2", help="comma-separated cluster sizes")
-    parser.add_argument("--shader-cache", default="off,on",
-                        help="comma-separated: off (MESA_SHADER_CACHE_DISABLE=true), on")
-    parser.add_argument("-o", "--output", help="write the markdown report here")
-    parser.add_argument("--serial-child", metavar="DIR", help=argparse.SUPPRESS)
-    args = parser.parse_args(argv)
-    width, height = (int(v) for v in args.resolution.lower().split("x"))
-    scene = str(Path(args.scene).resolve())
-    job = RenderJob(scene=scene, scene_mtime_ns=scene_mtime_ns(scene), width=width,
-                    height=height)
-    times = parse_frame_spec(args.frames)
-    if args.serial_child:  # one serial run in this process; its summary as JSON
-        print(json.dumps(run_serial(job, times, Path(args.serial_child))))
-        return
-    sizes = [int(n) for n in args.workers.split(",")]
+def farm_study(scene: str, frames: str, times: list[float], resolution: tuple[int, int],
+               repeats: int, workers: tuple[int, ...], caches: tuple[str, ...], command: str,
+               on_run: Callable[[dict], None] = lambda run: None) -> dict:
+    """Every run (module doc), interleaved, each into a fresh folder removed after it; the
+    JSON-ready report `markdown` writes. `frames`: the FrameSpec of `times`, as given.
+    `on_run(run)` after each run (progress)."""
+    path = str(Path(scene).resolve())
+    job = RenderJob(scene=path, scene_mtime_ns=scene_mtime_ns(path), width=resolution[0],
+                    height=resolution[1])
     results = []
     root = Path(tempfile.mkdtemp(prefix="usdsparkle-farm-bench-"))
     try:
-        for cache in args.shader_cache.split(","):
-            for repeat in range(args.repeats):
-                for config in ["serial", *sizes]:
+        for cache in caches:
+            for repeat in range(repeats):
+                for config in ["serial", *workers]:
                     out = root / f"{cache}-{config}-{repeat}"
                     out.mkdir()
                     load = os.getloadavg()[0]
-                    r = run_serial_child(args, out, cache) if config == "serial" else \
+                    r = run_serial_child(job, times, out, cache) if config == "serial" else \
                         run_cluster(job, times, out, config, cache)
                     r["cache"], r["load"] = cache, load
-                    print(f"cache {cache}, {r['label']}: {r['fps']:.3f} frames/s, steady "
-                          f"{r['steady_fps']:.3f}", flush=True)
+                    on_run(r)
                     results.append(r)
                     shutil.rmtree(out)
     finally:
         shutil.rmtree(root, ignore_errors=True)
-    command = ("LP_NUM_THREADS={} python -m usdsparkle.farm_bench {} --frames {} "
-               "--resolution {} --repeats {} --workers {} --shader-cache {}").format(
-                   os.environ.get("LP_NUM_THREADS", "unset"), args.scene, args.frames,
-                   args.resolution, args.repeats, args.workers, args.shader_cache)
-    text = markdown(results, args, command)
-    if args.output:
-        Path(args.output).write_text(text)
-    print(text)
-
-
-if __name__ == "__main__":
-    main()
+    return {"scene": scene, "frames": frames, "resolution":
+            "x".join(map(str, resolution)), "repeats": repeats, "runs": results,
+            "command": command, "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+            "machine": platform.machine(), "cpu_count": os.cpu_count(),
+            "lp_num_threads": os.environ.get("LP_NUM_THREADS", "unset")}
