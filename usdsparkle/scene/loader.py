@@ -22,6 +22,7 @@ from .usd_diagnostics import usd_warnings_captured
 from .cameras import framing_camera, read_camera
 from .errors import SceneError, WarningSink
 from .geometry import UV_FALLBACK_NAMES, GprimReader, MeshReader
+from .light_reach import draw_bounds
 from .lights import default_camera_light, light_kind_of, read_light
 from .materials import MaterialReader
 from .skinning import SkelBindings
@@ -587,12 +588,7 @@ def _bounds(meshes: list[MeshItem]) -> tuple[np.ndarray, np.ndarray]:
         if m.instance_transforms is None:
             p = m.positions @ m.local_to_world[:3, :3].T + m.local_to_world[:3, 3]
         else:
-            lo, hi = m.positions.min(axis=0), m.positions.max(axis=0)
-            corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
-                                for z in (lo[2], hi[2])])
-            full = m.local_to_world @ m.instance_transforms  # (K, 4, 4)
-            p = (np.einsum("kij,cj->kci", full[:, :3, :3], corners)
-                 + full[:, None, :3, 3]).reshape(-1, 3)
+            p = np.array(draw_bounds(m))
         los.append(p.min(axis=0))
         his.append(p.max(axis=0))
     if not los:

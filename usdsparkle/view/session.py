@@ -36,6 +36,7 @@ from ..batch import RenderJob, aov_pixels, frame_metadata, scene_mtime_ns
 from ..render.imagefile import write_image
 from ..scene import StageScene
 from ..scene.errors import SceneError
+from ..scene.light_reach import draw_bounds
 from .freecam import FreeCamera
 
 DEFAULT_SSAA = 4
@@ -406,7 +407,7 @@ class ViewerSession:
         material = scene.materials.get(item.material_path) if item.material_path else None
         key = self.still.variant_key_of(scene, index)
         return Pick(item.prim_path, item.material_path, effective_method(material, None),
-                    key.label() if key is not None else "not drawn", _world_box(item))
+                    key.label() if key is not None else "not drawn", draw_bounds(item))
 
     def frame_box(self, bounds: tuple[np.ndarray, np.ndarray]) -> None:
         """Frame a box (e.g. the picked prim's) with the free camera."""
@@ -641,18 +642,3 @@ class ViewerSession:
             renderer.release()
         self.still.release()
 
-
-def _world_box(item) -> tuple[np.ndarray, np.ndarray]:
-    """World bounds of a MeshItem (all its instances), metres."""
-    p = np.asarray(item.positions, float).reshape(-1, 3)
-    if not len(p):
-        origin = np.asarray(item.local_to_world, float)[:3, 3]
-        return origin, origin
-    lo, hi = p.min(axis=0), p.max(axis=0)
-    corners = np.array([[x, y, z, 1.0] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
-                        for z in (lo[2], hi[2])])
-    inst = (np.eye(4)[None] if item.instance_transforms is None
-            else np.asarray(item.instance_transforms, float).reshape(-1, 4, 4))
-    world = np.asarray(item.local_to_world, float)[None] @ inst
-    pts = (world @ corners.T).transpose(0, 2, 1)[..., :3].reshape(-1, 3)
-    return pts.min(axis=0), pts.max(axis=0)
