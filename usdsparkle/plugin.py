@@ -18,7 +18,6 @@ from . import resources
 from .core import methods
 
 SCHEMA_NAME = methods.MATERIAL_API
-SCHEMA_TYPE_NAME = "UsdSparkle" + SCHEMA_NAME  # the TfType: the library prefix + class name
 
 
 def type_name(api: str) -> str:

@@ -287,10 +287,6 @@ class PointComparison:
     points: list[EvalPoint]
     gl: np.ndarray            # (n, 3) float32 radiance
     ref: np.ndarray           # (n, 3) float64 radiance at the float32 inputs
-    ref_lo: np.ndarray        # (n, 3) the reference's range over perturbed inputs
-    ref_hi: np.ndarray
-    gl_ward: np.ndarray       # (n,) Ward s (multi-grid family, else 0)
-    ref_ward: np.ndarray
     resolvable: np.ndarray    # (n,) bool
     agree: np.ndarray         # (n,) bool: GL radiance within the tolerance of the reference's range
     ward_agree: np.ndarray    # (n,) bool: the same for Ward's s alone
@@ -344,17 +340,16 @@ def compare_points(evaluator: PointEvaluator, params: SparkleParams, points: lis
     gl, gl_terms = evaluator.evaluate(params, points)
     n = len(points)
     ref, lo, hi = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
-    ref_ward, ward_lo, ward_hi = np.zeros(n), np.zeros(n), np.zeros(n)
+    ward_lo, ward_hi = np.zeros(n), np.zeros(n)
     for i, point in enumerate(points):
         values, terms = reference_points(params, point.as_float32(), *_perturbed(
             point.as_float32(), rng), evaluator.width, evaluator.height)
         ref[i], lo[i], hi[i] = values[0], values.min(axis=0), values.max(axis=0)
-        ref_ward[i], ward_lo[i], ward_hi[i] = terms[0, 0], terms[:, 0].min(), terms[:, 0].max()
+        ward_lo[i], ward_hi[i] = terms[:, 0].min(), terms[:, 0].max()
     scale = np.maximum(np.abs(hi).max(axis=-1), np.abs(lo).max(axis=-1))[:, None]
     slack = rtol * scale + 1e-30
     agree = np.all((gl >= lo - slack) & (gl <= hi + slack), axis=-1)
     ward_agree = (gl_terms[:, 0] >= ward_lo * (1 - rtol) - 1e-30) \
         & (gl_terms[:, 0] <= ward_hi * (1 + rtol) + 1e-30)
     ok = np.array([resolvable(params, p) for p in points])
-    return PointComparison(points, gl, ref, lo, hi, gl_terms[:, 0], ref_ward, ok, agree,
-                           ward_agree)
+    return PointComparison(points, gl, ref, ok, agree, ward_agree)

@@ -15,8 +15,6 @@ from .frames import (accumulate, degenerate_triangles, normalize_rows, triangle_
                      vertex_tangents)
 from .topology import Triangulation, triangulate
 
-INTERPOLATIONS = ("constant", "uniform", "varying", "vertex", "faceVarying")
-
 
 @dataclass
 class Primvar:

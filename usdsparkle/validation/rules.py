@@ -91,8 +91,6 @@ RULES: tuple[Rule, ...] = (
          mtlx_rules.check_materialx_networks),
 )
 
-RULE_BY_NAME = {rule.name: rule for rule in RULES}
-
 # Problems found by the runner itself, before any validator can run.
 READABLE_LAYER = rule_name("ReadableLayer")
 READABLE_LAYER_DOC = ("Each file opens as a USD stage (exists, is USD, is not truncated); "
