@@ -209,6 +209,7 @@ def check_render_readiness(stage: Usd.Stage, time_range: UsdValidation.Validatio
 def _render_readiness(stage: Usd.Stage, time_range) -> list[Problem]:
     from ..scene import SceneError, StageScene
     from ..scene.cameras import camera_problems
+    from ..scene.xforms import to_column
 
     try:
         scene = StageScene(stage)
@@ -253,13 +254,8 @@ def _render_readiness(stage: Usd.Stage, time_range) -> list[Problem]:
         tc = Usd.TimeCode(t)
         xf = UsdGeom.XformCache(tc)
         for camera in cameras:
-            world = _column(xf.GetLocalToWorldTransform(camera))
+            world = to_column(xf.GetLocalToWorldTransform(camera), 1.0)
             for attribute, why in camera_problems(camera, world, tc):
                 add(f"{camera.GetPath()}.{attribute}: {why}", shown_time, ERROR,
                     str(camera.GetPath()), attribute)
     return problems
-
-
-def _column(matrix) -> "np.ndarray":
-    import numpy as np
-    return np.array(matrix, dtype=np.float64).T

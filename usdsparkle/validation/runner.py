@@ -277,9 +277,9 @@ def _drop_repeated_render_findings(problems: list[Problem]) -> list[Problem]:
 
 
 def _sort_key(problem: Problem) -> tuple:
-    severity = {ERROR: 0, WARNING: 1, INFO: 2}[problem.severity]
     return (problem.prim or "", problem.attribute or "",
-            -1e300 if problem.time is None else problem.time, severity, problem.rule)
+            -1e300 if problem.time is None else problem.time, _RANK[problem.severity],
+            problem.rule)
 
 
 def validate_file(path: Path, variants: bool = True) -> FileReport:
