@@ -43,11 +43,22 @@ def is_mtlx(asset_path: str) -> bool:
     return asset_path.lower().endswith(".mtlx")
 
 
-def _mtlx_arcs(spec: Sdf.PrimSpec):
-    for list_op, kind in ((spec.referenceList, "reference"), (spec.payloadList, "payload")):
-        for item in list_op.GetAddedOrExplicitItems():
-            if item.assetPath and is_mtlx(item.assetPath):
-                yield item, kind
+def mtlx_arcs(stage: Usd.Stage):
+    """(prim, resolved .mtlx path, target prim path, introducing layer) of every .mtlx
+    reference or payload in the prim stacks of `stage`, once per (prim, file, target)."""
+    seen = set()
+    for prim in stage.Traverse(Usd.PrimAllPrimsPredicate):
+        for spec in prim.GetPrimStack():
+            for list_op in (spec.referenceList, spec.payloadList):
+                for item in list_op.GetAddedOrExplicitItems():
+                    if not (item.assetPath and is_mtlx(item.assetPath)):
+                        continue
+                    resolved = os.path.normpath(spec.layer.ComputeAbsolutePath(item.assetPath))
+                    target = item.primPath if not item.primPath.isEmpty else Sdf.Path(f"/{ROOT}")
+                    key = (prim.GetPath(), resolved, target)
+                    if key not in seen:
+                        seen.add(key)
+                        yield prim.GetPath(), resolved, target, spec.layer.identifier
 
 
 def _has_mtlx_errors(stage: Usd.Stage) -> bool:
@@ -61,18 +72,12 @@ def compose_mtlx_references(stage: Usd.Stage) -> MtlxComposition:
     result = MtlxComposition()
     if not _has_mtlx_errors(stage):
         return result
-    wanted: list[tuple[Sdf.Path, str, Sdf.Path]] = []
-    for prim in stage.Traverse(Usd.PrimAllPrimsPredicate):
-        for spec in prim.GetPrimStack():
-            for item, _kind in _mtlx_arcs(spec):
-                resolved = spec.layer.ComputeAbsolutePath(item.assetPath)
-                target = item.primPath if not item.primPath.isEmpty else Sdf.Path(f"/{ROOT}")
-                wanted.append((prim.GetPath(), os.path.normpath(resolved), target))
+    wanted = list(mtlx_arcs(stage))
     if not wanted:
         return result
     session = stage.GetSessionLayer()
     with Sdf.ChangeBlock():
-        for prim_path, resolved, target in dict.fromkeys(wanted):
+        for prim_path, resolved, target, _ in wanted:
             if _already_composed(session, prim_path, resolved, result):
                 continue  # a second StageScene on the same stage: reuse, do not stack
             layer = _layer_for(resolved, result)

@@ -15,7 +15,7 @@ import os
 import MaterialX as mx
 from pxr import Sdf, Usd, UsdShade, UsdValidation
 
-from ..mtlx.compose import is_mtlx
+from ..mtlx.compose import mtlx_arcs
 from ..mtlx.documents import MtlxReadError, read_document
 from ..mtlx.library import node_def
 from ..mtlx.to_usd import resolve_filename
@@ -33,21 +33,6 @@ def _file_problem(path: str) -> str | None:
     if os.path.getsize(path) == 0:
         return f"names image {path}, which is empty (0 bytes)"
     return None
-
-
-def _mtlx_arcs(stage: Usd.Stage):
-    """(prim path, resolved .mtlx path, introducing layer) of every .mtlx reference/payload."""
-    seen = set()
-    for prim in stage.Traverse(Usd.PrimAllPrimsPredicate):
-        for spec in prim.GetPrimStack():
-            for list_op in (spec.referenceList, spec.payloadList):
-                for item in list_op.GetAddedOrExplicitItems():
-                    if item.assetPath and is_mtlx(item.assetPath):
-                        resolved = os.path.normpath(spec.layer.ComputeAbsolutePath(item.assetPath))
-                        key = (str(prim.GetPath()), resolved)
-                        if key not in seen:
-                            seen.add(key)
-                            yield str(prim.GetPath()), resolved, spec.layer.identifier
 
 
 def _document_problems(prim_path: str, file: str, layer: str) -> list[Problem]:
@@ -151,7 +136,10 @@ def check_materialx_networks(stage: Usd.Stage, time_range: UsdValidation.Validat
     """Unparsable .mtlx files, unknown nodedefs and missing images (see the module doc).
     Networks a .mtlx file gives are checked in the file (the stage does not compose it)."""
     problems = []
-    for prim_path, file, layer in _mtlx_arcs(stage):
-        problems.extend(_document_problems(prim_path, file, layer))
+    checked = set()
+    for prim_path, file, _, layer in mtlx_arcs(stage):
+        if (prim_path, file) not in checked:
+            checked.add((prim_path, file))
+            problems.extend(_document_problems(str(prim_path), file, layer))
     problems.extend(_network_problems(stage))
     return problems
