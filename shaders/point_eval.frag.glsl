@@ -44,7 +44,8 @@ void main() {
         vec3 viewDir = safeNormalize(u_peRel, -N);
         float factor = sparkleWard(N, T, B, V, L);
         o_terms.x = factor;
-#if HYBRID
+        // the hybrid's far parent, where its record gives point lights to the glints
+#if HYBRID && GLINT_POINT_LIGHTS
         hybridSetView(glints, STRETCH == 0 ? 1.0 : abs(dot(viewDir, N)));
         factor = hybridFarLight(glints, N, T, B, V, L);
 #endif

@@ -22,14 +22,18 @@
 #if WITH_GLINTS
 #include "glints.glsl"
 #endif
-// The multi-grid term's factor of a point or distant light (the hybrid: glints.glsl), and of a
-// rect or disk light.
-#if WITH_SPARKLE && HYBRID
+// The multi-grid term's factor of a point or distant light, and of a rect or disk light. Under
+// the hybrid a kind its record's `light_kinds` gives to the glints (GLINT_POINT_LIGHTS,
+// GLINT_AREA_LIGHTS, render/variants.py) gets the brightness-matched far parent
+// (glints.glsl); a kind the glints do not take gets the multi-grid term at full weight.
+#if WITH_SPARKLE && HYBRID && GLINT_POINT_LIGHTS
 #define MULTIGRID_POINT_TERM(N, T, B, V, L) hybridFarLight(glints, N, T, B, V, L)
 #elif WITH_SPARKLE
 #define MULTIGRID_POINT_TERM(N, T, B, V, L) sparkleWard(N, T, B, V, L)
 #endif
-#if WITH_SPARKLE
+#if WITH_SPARKLE && HYBRID && GLINT_AREA_LIGHTS
+#define MULTIGRID_AREA_TERM(N, T, B, V, L) hybridFarLight(glints, N, T, B, V, L)
+#elif WITH_SPARKLE
 #define MULTIGRID_AREA_TERM(N, T, B, V, L) sparkleWard(N, T, B, V, L)
 #endif
 // One light of irradiance E along L, the one accumulation every light loop below shares: the

@@ -38,10 +38,9 @@ def toy_radiance(P_obj, N_obj, dPx, dPy, P, C, N, T, lights, params) -> np.ndarr
     keys = np.stack([cell[:, 0], cell[:, 1], np.full(len(cell), 7)], axis=-1)
     on = (pcg3d(keys)[:, 0] & 1).astype(np.float64)
     out = np.zeros(P.shape)
-    for light in lights:
-        if light.kind in methods.get(params.method).light_kinds:
-            E, L = light_irradiance(light, P, N=N)
-            out += (on * np.maximum(dot(N, L), 0.0))[:, None] * E
+    for light in methods.get(params.method).split_lights(lights)[0]:  # its light_kinds
+        E, L = light_irradiance(light, P, N=N)
+        out += (on * np.maximum(dot(N, L), 0.0))[:, None] * E
     return np.asarray(params.color, np.float64) * float(params.intensity) * out
 
 
@@ -113,6 +112,49 @@ def test_the_records_light_kinds_decide_which_lights_give_glints(toy):
     assert ref.max() > 0.0 and _rel_l1(gl, ref) < 1e-4, _rel_l1(gl, ref)
     gl, ref = images[point_only.name]
     assert not gl.any() and not ref.any()
+
+
+def _sparkle_and_reference(method: methods.Method, lights, **params):
+    """(GL sparkle AOV, float64 reference) of the quad scene with `method` under `lights`."""
+    from usdsparkle.render import Renderer
+
+    scene = sparkle_quad_scene(SparkleParams(method=method.name, **params), lights=lights)
+    renderer = Renderer(SIZE, SIZE)
+    try:
+        gl = renderer.render(scene, aovs=("sparkle",))["sparkle"]
+    finally:
+        renderer.release()
+    return gl, reference_sparkle(scene, SIZE, SIZE)
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("peer, kinds, params", [
+    (methods.ZIRR, POINT_LIGHT_KINDS, {}),
+    # the hybrid inside its transition (the quad is 1.5 m away): both parents draw
+    (methods.HYBRID, DIRECTIONAL_LIGHT_KINDS, {"hybrid_transition_distance": 1.5})],
+    ids=["zirr2016", "hybrid"])
+def test_a_peers_light_kinds_are_its_records_on_gl_and_the_reference(peer, kinds, params):
+    """A peer's record with other light kinds, registered beside it, changes what a disk
+    light gives on GL and on the reference alike: zirr2016 cut to point lights gives no glint;
+    the hybrid given rect and disk lights hands them to its glints and its brightness-matched
+    far parent (shaders/surface.frag.glsl's MULTIGRID_AREA_TERM) instead of to the full
+    multi-grid term."""
+    disk = [LightData("/Disk", "disk", (30.0, 30.0, 30.0), position=(0.3, 0.4, 1.5),
+                      direction=(0.0, 0.0, -1.0), radius=0.1)]
+    other = methods.register(dataclasses.replace(peer, name=f"{peer.name}kinds",
+                                                 light_kinds=kinds))
+    try:
+        gl, ref = _sparkle_and_reference(peer, disk, **params)
+        other_gl, other_ref = _sparkle_and_reference(other, disk, **params)
+    finally:
+        methods.unregister(other.name)
+    tolerance = 2e-3 if peer.multigrid else 1e-3  # test_peers' GL-vs-reference bounds
+    assert ref.max() > 0.0 and _rel_l1(gl, ref) < tolerance, _rel_l1(gl, ref)
+    if "disk" not in kinds:
+        assert not other_gl.any() and not other_ref.any()
+        return
+    assert _rel_l1(other_gl, other_ref) < tolerance, _rel_l1(other_gl, other_ref)
+    assert _rel_l1(other_ref, ref) > 0.05, _rel_l1(other_ref, ref)  # the kinds changed it
 
 
 def test_the_registry_is_back_to_its_methods_after_the_toy(toy):

@@ -88,6 +88,13 @@ class Method:
         reads them): its API declares the inputs under them."""
         return tuple(p for p in self.inputs if input_owner(p) is self)
 
+    def split_lights(self, lights) -> tuple[list, list]:
+        """(the lights its own (glint) term takes, the others), by `light_kinds`: the
+        float64 references read this, as the shader's light-kind switches do (a light is
+        anything with a `kind`, e.g. scene.types.LightData)."""
+        taken = [light for light in lights if light.kind in self.light_kinds]
+        return taken, [light for light in lights if light.kind not in self.light_kinds]
+
     def drawn_layers(self, grid_count: int, seed_count: int) -> tuple[int, int]:
         """(grid instances, seeds) of multi-grid flakes the renderer draws for authored counts."""
         if not self.multigrid:

@@ -26,7 +26,7 @@ G = min(1, 2 h.N N.V / V.h) min(1, 2 h.N N.L / L.h); no Fresnel term (the sparkl
 reflectance); radiance = color intensity sum_l E_l G D / (4 N.V), N.V >= 1e-4, over point,
 sphere, distant, rect and disk lights (beyond the paper's point lights: rect and disk lights
 from their centre, as the multi-grid model has them); domes give no glints
-(`usdsparkle.core.methods.DIRECTIONAL_LIGHT_KINDS`).
+(the record's `light_kinds`, which `delta_light_sum` reads).
 """
 from __future__ import annotations
 
@@ -38,7 +38,6 @@ import numpy as np
 from ..core.params import SparkleParams
 from ..peers.dictionary import ALPHA_DICT, DISTRIBUTIONS, LEVELS, SLOPE_MAX, TEXELS, dictionary
 from ..peers.footprint import surface_coords
-from ..core.methods import DIRECTIONAL_LIGHT_KINDS
 from ..scene.types import LightData
 from .patches import NV_MIN, delta_light_sum
 from ..core.pcg import gaussian, pcg3d, unit24
@@ -242,10 +241,10 @@ def vcavity_shadowing(V, L, h, nv, nl, hz) -> np.ndarray:
 def chermain_radiance(P_obj, N_obj, dPx, dPy, P, C, N, T, lights: Sequence[LightData],
                       params: SparkleParams) -> np.ndarray:
     """Glint radiance (S, 3): object-space point, normal and footprint for the cells, world
-    P, C, N, T for the lights (all but domes, at their representative direction)."""
+    P, C, N, T for the lights of the record's `light_kinds` (all but domes, at their
+    representative direction)."""
     cells = chermain_cells(*surface_coords(P_obj, N_obj, dPx, dPy), params)
     ax, ay = alphas(params)
     return delta_light_sum(lambda mask, slope, hz: glint_ndf(cells.subset(mask), -slope, hz,
                                                              params),
-                           ax, ay, P, C, N, T, lights, params, shadowing=vcavity_shadowing,
-                           kinds=DIRECTIONAL_LIGHT_KINDS)
+                           ax, ay, P, C, N, T, lights, params, shadowing=vcavity_shadowing)

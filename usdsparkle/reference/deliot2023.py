@@ -39,7 +39,7 @@ import numpy as np
 
 from ..core.params import SparkleParams
 from ..peers.footprint import surface_coords
-from ..core.methods import POINT_LIGHT_KINDS
+from ..core import methods
 from ..scene.types import LightData
 from .lights import light_irradiance
 from ..core.pcg import gaussian, pcg3d, unit24
@@ -383,16 +383,15 @@ def deliot_radiance(P_obj: np.ndarray, N_obj: np.ndarray, dPx: np.ndarray, dPy: 
     """Glint radiance (S, 3): object-space point, normal and footprint for the grid lookup,
     world P, C, N, T for the lights and the GGX terms. `weight` (S,) scales the result (the
     hybrid's near weight; `debias` divides the counts by their expectation, as the hybrid's near
-    parent does). Lights other than point, sphere and distant give no glints."""
+    parent does). Only the lights of the record's `light_kinds` give glints (point, sphere and
+    distant for deliot2023 and the hybrid)."""
     st, dsx, dsy = surface_coords(P_obj, N_obj, dPx, dPy)
     vertices = glint_vertices(st, dsx, dsy, params)
     n, t, b = tangent_frame(N, T)
     V, _ = safe_normalize(np.asarray(C, np.float64) - P)
     out = np.zeros(P.shape)
     r = float(params.deliot_microfacet_roughness)
-    for light in lights:
-        if light.kind not in POINT_LIGHT_KINDS:
-            continue
+    for light in methods.get(params.method).split_lights(lights)[0]:
         E, L = light_irradiance(light, P, N=n, V=V)
         lit, slope, ratio, nl, vis = ggx_terms(n, t, b, L, V, params)
         G = np.where(lit, glint_factor(vertices, slope, r * ratio, params, debias), 0.0)

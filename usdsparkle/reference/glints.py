@@ -3,9 +3,9 @@
 `glint_radiance` maps the samples to the material's object space (as the shader does: the
 point, the normal by the inverse transpose, the pixel footprint of `usdsparkle.peers.footprint`)
 and evaluates `deliot2023` or the `hybrid`:
-    hybrid = w_near * deliot(point and distant lights)
-             + (1 - w_near) * I_total / E[I_total] * E[deliot](point and distant lights)
-             + multigrid(other lights),
+    hybrid = w_near * deliot(the lights of its record's light_kinds: point and distant)
+             + (1 - w_near) * I_total / E[I_total] * E[deliot](the same lights)
+             + multigrid(the other lights),
 (the far parent brightness-matched: the flakes normalised to mean 1 carry Deliot's expected
 value (N.L) Vis D_GGX(h), so the band's mean is continuous; E[I_total] from
 `usdsparkle.peers.uniforms.hybrid_mean_intensity` at c = |Vdir.N|),
@@ -21,7 +21,6 @@ import numpy as np
 from ..core.params import SparkleParams
 from ..peers.footprint import footprint, pixel_axes
 from ..core import methods
-from ..core.methods import POINT_LIGHT_KINDS
 from ..scene.types import CameraData, LightData
 from .deliot2023 import deliot_mean_term, deliot_radiance
 from .lights import light_irradiance
@@ -92,12 +91,13 @@ def hybrid_radiance(P_obj: np.ndarray, N_obj: np.ndarray, dPx: np.ndarray, dPy: 
     if params.space != "world":
         kwargs["sparkle_from_world"] = np.linalg.inv(np.asarray(world_from_object, np.float64))
     grid_params = params.replace(method=methods.PAPER.name, quality="paper")
-    point = [light for light in lights if light.kind in POINT_LIGHT_KINDS]
-    other = [light for light in lights if light.kind not in POINT_LIGHT_KINDS]
-    if point:
+    # the lights the glints take (the record's `light_kinds`) and those they leave to the
+    # multi-grid term at full weight (shaders/surface.frag.glsl's MULTIGRID_*_TERM alike)
+    taken, other = methods.get(params.method).split_lights(lights)
+    if taken:
         from ..peers.uniforms import hybrid_mean_intensity
         out += (1.0 - near)[:, None] * sparkle_radiance(
-            P, C, N, T, point, grid_params, light_term=lambda n, t, l, v: deliot_mean_term(
+            P, C, N, T, taken, grid_params, light_term=lambda n, t, l, v: deliot_mean_term(
                 n, t, l, v, params),
             mean_intensity=hybrid_mean_intensity(grid_params), **kwargs)
     if other:
@@ -117,13 +117,13 @@ def glint_bound(params: SparkleParams, camera: CameraData, width: int, height: i
     max(1, 1 / min N) D(n) / r_m / (4 NV_MIN) max sum E."""
     from .deliot2023 import NV_MIN, d_max, glint_vertices
     from ..peers.footprint import surface_coords
-    point = [light for light in lights if light.kind in POINT_LIGHT_KINDS]
-    if not point or len(P) == 0:
+    taken = methods.get(params.method).split_lights(lights)[0]
+    if not taken or len(P) == 0:
         return 0.0
     P_obj, N_obj, dPx, dPy = object_space_footprint(camera, width, height, world_from_object,
                                                     P, N)
     st, dsx, dsy = surface_coords(P_obj, N_obj, dPx, dPy)
-    irradiance = sum(light_irradiance(light, P, N=N)[0].max(axis=-1) for light in point)
+    irradiance = sum(light_irradiance(light, P, N=N)[0].max(axis=-1) for light in taken)
     if params.method in (methods.ZIRR.name, methods.CHERMAIN.name):
         return float(max(params.color) * params.intensity * _patch_ndf_max(st, dsx, dsy, params)
                      / (4.0 * NV_MIN) * np.max(irradiance))

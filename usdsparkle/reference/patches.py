@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.methods import POINT_LIGHT_KINDS
+from ..core import methods
 from .lights import light_irradiance
 from ..core.pcg import pcg3d
 from .vec import dot, safe_normalize
@@ -164,18 +164,16 @@ def beckmann_shadowing(t, b, V, L, nv, nl, ax: float, ay: float) -> np.ndarray:
 
 
 def delta_light_sum(ndf, ax: float, ay: float, P, C, N, T, lights, params,
-                    shadowing=None, kinds=POINT_LIGHT_KINDS) -> np.ndarray:
-    """color intensity sum_l E_l G2/(4 N.V) D over the lights of `kinds` (by default point,
-    sphere and distant; `light_irradiance` gives each kind's direction and irradiance), where
+                    shadowing=None) -> np.ndarray:
+    """color intensity sum_l E_l G2/(4 N.V) D over the lights that `params.method`'s record
+    takes (its `light_kinds`; `light_irradiance` gives each kind's direction and irradiance), where
     `ndf(mask, slope (M, 2), hz (M,))` gives the glint NDF D at the points `mask` that are lit
     (N.L > 0, N.V > 0, h.N > MIN_COS_H); G2 is Beckmann(ax, ay)'s, or
     `shadowing(V, L, h, nv, nl, hz)` (the factor G2 / (4 N.V)) where given."""
     n, t, b = tangent_frame(N, T)
     V, _ = safe_normalize(np.asarray(C, np.float64) - P)
     out = np.zeros(P.shape)
-    for light in lights:
-        if light.kind not in kinds:
-            continue
+    for light in methods.get(params.method).split_lights(lights)[0]:
         E, L = light_irradiance(light, P, N=n, V=V)
         nl, nv = dot(n, L), dot(n, V)
         h, _ = safe_normalize(L + V)

@@ -40,7 +40,6 @@ import numpy as np
 
 from ..core.params import SparkleParams
 from ..peers.footprint import surface_coords
-from ..core.methods import DIRECTIONAL_LIGHT_KINDS
 from ..scene.types import LightData
 from .patches import PatchSet, delta_light_sum, patch_set
 from ..core.pcg import gaussian, pcg3d, unit24
@@ -166,7 +165,8 @@ def glint_ndf(zp: ZirrPatches, slope: np.ndarray, hz: np.ndarray, params: Sparkl
 def zirr_radiance(P_obj, N_obj, dPx, dPy, P, C, N, T, lights: Sequence[LightData],
                   params: SparkleParams) -> np.ndarray:
     """Glint radiance (S, 3): object-space point, normal and footprint for the patches, world
-    P, C, N, T for the lights (all but domes, at their representative direction)."""
+    P, C, N, T for the lights of the record's `light_kinds` (all but domes, at their
+    representative direction)."""
     zp = zirr_patches(*surface_coords(P_obj, N_obj, dPx, dPy), params)
     _, atx, aty = lobe_alphas(params)
 
@@ -174,4 +174,4 @@ def zirr_radiance(P_obj, N_obj, dPx, dPy, P, C, N, T, lights: Sequence[LightData
         sub = ZirrPatches(zp.patches.subset(mask), zp.count[mask])
         return glint_ndf(sub, slope, hz, params)
 
-    return delta_light_sum(ndf, atx, aty, P, C, N, T, lights, params, kinds=DIRECTIONAL_LIGHT_KINDS)
+    return delta_light_sum(ndf, atx, aty, P, C, N, T, lights, params)
