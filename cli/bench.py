@@ -29,15 +29,17 @@ def parse_methods(text: str, option: str = "--methods") -> tuple[str, ...]:
     return methods
 
 
-def parse_ssaa_list(text: str) -> tuple[int, ...]:
+def parse_int_list(text: str, option: str, low: int, high: int, example: str
+                   ) -> tuple[int, ...]:
+    """Comma-separated integers in [low, high], sorted, each once (--error-ssaa, --workers)."""
     try:
-        levels = tuple(sorted({int(v) for v in text.split(",") if v.strip()}))
+        values = tuple(sorted({int(v) for v in text.split(",") if v.strip()}))
     except ValueError:
-        levels = ()
-    if not levels or any(not 1 <= v <= 8 for v in levels):
-        raise InputError(f"--error-ssaa {text!r}: expected comma-separated integers 1..8, "
-                         "e.g. 1,2,4")
-    return levels
+        values = ()
+    if not values or any(not low <= v <= high for v in values):
+        raise InputError(f"{option} {text!r}: expected comma-separated integers {low}..{high}, "
+                         f"e.g. {example}")
+    return values
 
 
 def _cutoff(value: float | None, option: str) -> float | None:
@@ -232,8 +234,8 @@ def bench(scenes, frame_spec, max_frames, resolution, study, workers_text, cache
 
     if study == "farm":
         return _farm(scenes, frame_spec, parse_resolution(resolution), repeat,
-                     _workers(workers_text), _caches(cache_text), json_path, markdown_path,
-                     mkdir)
+                     parse_int_list(workers_text, "--workers", 1, 64, "1,2"),
+                     _caches(cache_text), json_path, markdown_path, mkdir)
     if methods_text is None:
         methods_text = {"methods": ",".join(METHODS),
                         "quality": registry.PAPER.name}.get(study, _default_methods())
@@ -243,7 +245,7 @@ def bench(scenes, frame_spec, max_frames, resolution, study, workers_text, cache
         frames=parse_frames(frame_spec) if frame_spec else None, max_frames=max_frames,
         warmup=warmup, repeat=repeat, settle=settle, uber=uber, error=error,
         error_resolution=parse_resolution(error_resolution), reference_ssaa=reference_ssaa,
-        error_ssaa=parse_ssaa_list(error_ssaa), error_scenes=_patterns(error_scenes),
+        error_ssaa=parse_int_list(error_ssaa, "--error-ssaa", 1, 8, "1,2,4"), error_scenes=_patterns(error_scenes),
         temporal=temporal, temporal_frames=temporal_frames,
         temporal_resolution=parse_resolution(temporal_resolution),
         temporal_reference_ssaa=temporal_reference_ssaa,
@@ -292,17 +294,6 @@ def bench(scenes, frame_spec, max_frames, resolution, study, workers_text, cache
         raise ProblemsFound(str(exc)) from None
     _write_outputs(report, json_path, plot_path, markdown_path)
     _print_summary(report)
-
-
-def _workers(text: str) -> tuple[int, ...]:
-    try:
-        sizes = tuple(dict.fromkeys(int(v) for v in text.split(",") if v.strip()))
-    except ValueError:
-        sizes = ()
-    if not sizes or min(sizes) < 1:
-        raise InputError(f"--workers {text!r}: expected comma-separated cluster sizes >= 1, "
-                         "e.g. 1,2")
-    return sizes
 
 
 def _caches(text: str) -> tuple[str, ...]:

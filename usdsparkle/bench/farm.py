@@ -88,15 +88,10 @@ def run_cluster(job: RenderJob, times: list[float], out_dir: Path, workers: int,
                 cache: str = "on") -> dict:
     """A LocalCluster of `workers` processes rendering one frame per task (the worker
     processes inherit this process's environment, with the shader cache setting)."""
-    with _shader_cache(cache):
-        return _run_cluster(job, times, out_dir, workers)
-
-
-def _run_cluster(job: RenderJob, times: list[float], out_dir: Path, workers: int) -> dict:
     from ..farm import farm_client, run_on_cluster
 
     start = time.perf_counter()
-    with farm_client(workers=workers) as client:
+    with _shader_cache(cache), farm_client(workers=workers) as client:
         client.wait_for_workers(workers)
         cluster_s = time.perf_counter() - start
         stamps: list[float] = []

@@ -48,13 +48,7 @@ def frame_time_section(scenes: Sequence[dict], options: dict | None = None) -> l
              "preceded by the settling render(s) of its method (`--settle`).", ""]
     rows = []
     for s in scenes:
-        for method, e in s["methods"].items():
-            f = e["frame_ms"]
-            rows.append([s["name"], method, _ms(f["mean"]), _ms(f["min"]), _ms(f["max"]),
-                         _ms(f["p95"]), _ms(f["median"]), str(f["samples"]),
-                         str(e["variants_compiled"]), _ms(e.get("compile_ms")),
-                         _ms(e.get("setup_ms"))])
-        for name, e in s.get("variants", {}).items():
+        for name, e in {**s["methods"], **s.get("variants", {})}.items():
             f = e["frame_ms"]
             rows.append([s["name"], name, _ms(f["mean"]), _ms(f["min"]), _ms(f["max"]),
                          _ms(f["p95"]), _ms(f["median"]), str(f["samples"]),
