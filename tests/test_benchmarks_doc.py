@@ -1,12 +1,14 @@
 """The generated bench reports in docs/ are what `usdsparkle bench` makes of their recorded
 JSON, not hand edits: docs/materialx_bench.md (`--study materialx`, which replaced
-docs/materialx_figures.py and its kept section in docs/benchmarks.md)."""
+docs/materialx_figures.py and its kept section in docs/benchmarks.md) and
+docs/benchmarks_farm.md (`--study farm`, which replaced `python -m usdsparkle.farm_bench`)."""
 from __future__ import annotations
 
 import json
 from pathlib import Path
 
 from usdsparkle.bench import markdown_report
+from usdsparkle.bench.farm import markdown as farm_markdown
 
 DOCS = Path(__file__).resolve().parents[1] / "docs"
 
@@ -24,3 +26,10 @@ def test_the_materialx_report_is_the_recorded_run():
     # the kept section is gone from the default bench's report, with its writer
     assert "materialx_figures" not in (DOCS / "benchmarks.md").read_text()
     assert not (DOCS / "materialx_figures.py").exists()
+
+
+def test_the_farm_report_is_the_recorded_run():
+    report = json.loads((DOCS / "benchmarks_farm.json").read_text())
+    assert farm_markdown(report) == (DOCS / "benchmarks_farm.md").read_text()
+    assert "usdsparkle bench --study farm" in report["command"]
+    assert len(report["runs"]) == report["repeats"] * 2 * 3  # 2 caches x serial, 1, 2 workers
