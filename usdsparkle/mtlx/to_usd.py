@@ -135,8 +135,15 @@ class _Writer:
         return found if found is not None else Sdf.AttributeSpec(prim, name, value_type)
 
     # -- values --------------------------------------------------------------------------
-    def filename(self, port: mx.ValueElement) -> str:
-        return resolve_filename(port, self.source)
+    def set_value(self, attr: Sdf.AttributeSpec, port: mx.ValueElement) -> None:
+        """The port's value as the attribute's default: a filename resolved (module doc)."""
+        mx_type = port.getType()
+        if mx_type == "filename":
+            attr.default = Sdf.AssetPath(resolve_filename(port, self.source))
+        else:
+            value = usd_value(mx_type, port.getValue())
+            if value is not None:
+                attr.default = value
 
     def write_input(self, prim: Sdf.PrimSpec, port: mx.Input, scope: Sdf.Path,
                     graph_path: Sdf.Path | None) -> None:
@@ -174,12 +181,7 @@ class _Writer:
             self.warnings.append(f"{self.source}: {port.getNamePath()} names node "
                                  f"{node_name!r}, which the document does not define")
         if port.hasValueString():
-            if mx_type == "filename":
-                attr.default = Sdf.AssetPath(self.filename(port))
-            else:
-                value = usd_value(mx_type, port.getValue())
-                if value is not None:
-                    attr.default = value
+            self.set_value(attr, port)
 
     @staticmethod
     def output_name(node: mx.Node) -> str:
@@ -266,12 +268,8 @@ class _LookWriter:
         self.geom_sets: dict[str, str] = {}  # sorted geom list -> geom_<k> instance name
         self.binding_order: dict[str, list[str]] = {}  # look -> its binding properties
 
-    def _collection_prim(self) -> Sdf.PrimSpec:
-        prim = self.w.prim(self.collections)
-        return prim
-
     def _apply_collection(self, name: str) -> Sdf.PrimSpec:
-        prim = self._collection_prim()
+        prim = self.w.prim(self.collections)
         schemas = list(prim.GetInfo("apiSchemas").GetAddedOrExplicitItems()) \
             if prim.HasInfo("apiSchemas") else []
         token = f"CollectionAPI:{name}"
@@ -367,15 +365,9 @@ class _LookWriter:
         shader_name = shaders[0].getName()
         shader = Sdf.PrimSpec(vspec.primSpec, shader_name, Sdf.SpecifierOver)
         for port in v.getInputs():
-            mx_type = port.getType()
             self._weaken(path.AppendChild(shader_name), f"inputs:{port.getName()}")
-            attr = Sdf.AttributeSpec(shader, f"inputs:{port.getName()}", sdf_type(mx_type))
-            if mx_type == "filename":
-                attr.default = Sdf.AssetPath(self.w.filename(port))
-            else:
-                value = usd_value(mx_type, port.getValue())
-                if value is not None:
-                    attr.default = value
+            self.w.set_value(Sdf.AttributeSpec(shader, f"inputs:{port.getName()}",
+                                               sdf_type(port.getType())), port)
         return True
 
     def _weaken(self, shader_path: Sdf.Path, name: str) -> None:
@@ -499,7 +491,7 @@ def document_to_layer(doc: mx.Document, source: str) -> tuple[Sdf.Layer, list[st
     """An anonymous layer holding `doc` in UsdMtlx form (see the module doc), and warnings."""
     layer = Sdf.Layer.CreateAnonymous(Path(source).name + ".usda")
     writer = _Writer(doc, source, layer)
-    root = writer.prim(Sdf.Path(f"/{ROOT}"), "Scope")
+    writer.prim(Sdf.Path(f"/{ROOT}"), "Scope")
     layer.defaultPrim = ROOT
     materials = Sdf.Path(f"/{ROOT}/Materials")
     writer.prim(materials, "Scope")
@@ -508,5 +500,4 @@ def document_to_layer(doc: mx.Document, source: str) -> tuple[Sdf.Layer, list[st
     if not doc.getMaterialNodes():
         writer.warnings.append(f"{source}: no material in the document")
     _LookWriter(writer, doc).write()
-    del root
     return layer, writer.warnings
