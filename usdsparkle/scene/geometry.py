@@ -152,7 +152,6 @@ class MeshReader:
             or any(_varying(a) for a in (m.GetPointsAttr(), m.GetNormalsAttr())) \
             or _primvar_varying(self.api, "normals")
         self._triangulation = None
-        self._triangulation_key = None
         self._cache: dict[tuple, tuple[list[SurfaceArrays], list[str]]] = {}
 
     def surfaces(self, tc: Usd.TimeCode, requested_uvs: tuple[str, ...] = (),
@@ -229,7 +228,6 @@ class MeshReader:
                       is not None},
             flat_normals=self.flat, rest_points=rest_points, rest_rotations=rest_rotations)
         try:
-            tri = None
             if not self._topology_varying and self._triangulation is not None:
                 tri = self._triangulation
             else:
@@ -286,11 +284,7 @@ class GprimReader:
                                       warnings)
             if pv is None or not len(pv.values):
                 continue
-            if pv.interpolation != "constant" and len(pv.values) > 1:
-                warnings.append(f"{self.path}: primvar {name!r} with {pv.interpolation} "
-                                f"interpolation on a {self.kind}: its first value used")
-            value = pv.values[0 if pv.indices is None or not len(pv.indices)
-                              else int(pv.indices[0])]
+            value = self._first_value(pv, f"primvar {name!r}", warnings)
             for surface in surfaces:
                 surface.primvars[name] = np.broadcast_to(
                     np.asarray(value, np.float32).ravel(),
@@ -298,6 +292,13 @@ class GprimReader:
         if static:
             self._cached = (key, result)
         return result
+
+    def _first_value(self, pv: Primvar, what: str, warnings: list[str]) -> np.ndarray:
+        """The one value a shape with no authored points takes from a primvar: its first."""
+        if pv.interpolation != "constant" and len(pv.values) > 1:
+            warnings.append(f"{self.path}: {what} with {pv.interpolation} interpolation on a "
+                            f"{self.kind}: its first value used")
+        return pv.values[0 if pv.indices is None or not len(pv.indices) else int(pv.indices[0])]
 
     def _build(self, tc):
         mpu, kind, warnings = self.mpu, self.kind, []
@@ -328,10 +329,7 @@ class GprimReader:
         color = read_primvar(UsdGeom.PrimvarsAPI(self.prim), "displayColor", tc)
         rgb = None
         if color is not None and len(color.values):
-            if color.interpolation != "constant" and len(color.values) > 1:
-                warnings.append(f"{self.path}: displayColor with {color.interpolation} "
-                                f"interpolation on a {kind}: its first value used")
-            rgb = color.values[0 if color.indices is None else int(color.indices[0])][:3]
+            rgb = self._first_value(color, "displayColor", warnings)[:3]
         surface = gprims.to_surface(*shape, axis=axis, color=rgb)
         if not len(surface.indices):
             warnings.append(f"{self.path}: {kind} has zero size; skipped")
