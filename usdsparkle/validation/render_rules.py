@@ -89,15 +89,12 @@ def authored_sample_times(stage: Usd.Stage) -> set[float]:
     return times
 
 
-def _is_path(text: str) -> bool:
-    return bool(Sdf.Path.IsValidPathString(text))  # quietly, unlike Sdf.Path(text)
-
-
 def _split(message: str) -> tuple[str | None, str]:
     """(prim path, rest) of a loader message `"/Prim: text"` or `"/Prim.attr: text"`."""
     head, sep, rest = message.partition(": ")
-    # (a file path such as "/x/looks.mtlx:7" is not a prim path: Sdf says so, quietly)
-    if sep and head.startswith("/") and " " not in head and _is_path(head):
+    # (a file path such as "/x/looks.mtlx:7" is not a prim path: Sdf says so, quietly, unlike
+    # Sdf.Path(text))
+    if sep and head.startswith("/") and " " not in head and Sdf.Path.IsValidPathString(head):
         return head, rest
     return None, message
 

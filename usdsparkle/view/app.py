@@ -70,7 +70,6 @@ class ViewerWindow:
         self._last_poll = 0.0
         self._status = ""
         self._material_index = 0
-        self._camera_index = 0
         self._presented_frames = -1
         self._press_at, self._dragged, self._moving_divider = (0, 0), False, False
         self._picked = None
