@@ -46,8 +46,6 @@ LAYERS: dict[str, tuple[int, str]] = {
     "usdsparkle.view": (5, "tools"),
     "usdsparkle.resume": (5, "tools"),
     "usdsparkle.mtlx.nodelib_build": (5, "tools"),  # builds the node library from shaders/
-    # joins the GL shaders and the reference at chosen points: a tool, though it lives in render/
-    "usdsparkle.render.point_eval": (5, "tools"),
     "usdsparkle_cli": (6, "cli"),
 }
 

@@ -1,6 +1,6 @@
 """The GLSL shader files and the float64 reference at chosen extreme points (N.V and N.L of
 1e-6, 1e-4, 1e-2; t.t down to 1e-14; tangents of length 1e-3 and 1e3; roughness 1e-6), for
-every method: usdsparkle/render/point_eval.py."""
+every method: tests/point_eval.py."""
 import shutil
 from pathlib import Path
 
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from usdsparkle.core.params import METHODS, SparkleParams
-from usdsparkle.render.point_eval import PointEvaluator, compare_points, extreme_points
+from point_eval import PointEvaluator, compare_points, extreme_points
 
 SHADERS = Path(__file__).resolve().parents[1] / "shaders"
 SPARKLE_METHODS = [m for m in METHODS if m != "none"]

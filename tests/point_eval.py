@@ -18,13 +18,14 @@ from dataclasses import dataclass
 import moderngl
 import numpy as np
 
-from ..core.params import SparkleParams
-from ..core import methods
-from ..scene.types import CameraData, LightData, MaterialData, MeshItem, Scene
-from .renderer import (DICTIONARY_UNIT, NOISE_UNIT, Renderer, UnwrittenUniformError, _write,
-                       _written, sparkle_variant_fields, unwritten_uniforms)
-from ..scene.testscenes import look_at
-from .variants import VariantKey, compile_program
+from usdsparkle.core import methods
+from usdsparkle.core.params import SparkleParams
+from usdsparkle.render.renderer import (DICTIONARY_UNIT, NOISE_UNIT, Renderer,
+                                        UnwrittenUniformError, _write, _written,
+                                        sparkle_variant_fields, unwritten_uniforms)
+from usdsparkle.render.variants import VariantKey, compile_program
+from usdsparkle.scene.testscenes import look_at
+from usdsparkle.scene.types import CameraData, LightData, MaterialData, MeshItem, Scene
 
 
 def _f32(v) -> tuple:
@@ -136,10 +137,10 @@ def reference_points(params: SparkleParams, point: EvalPoint, P: np.ndarray, N: 
                      ) -> tuple[np.ndarray, np.ndarray]:
     """(radiance (k, 3), terms (k, 4): Ward s and I_total rgb) in float64 at k variants
     (P, N, T rows) of `point`, seen from its camera and lit by its light."""
-    from ..reference.image import effective_params
-    from ..reference.radiance import sparkle_radiance
-    from ..reference.sparkle import sparkle_intensity
-    from ..reference.ward import ward
+    from usdsparkle.reference.image import effective_params
+    from usdsparkle.reference.radiance import sparkle_radiance
+    from usdsparkle.reference.sparkle import sparkle_intensity
+    from usdsparkle.reference.ward import ward
     C = point.camera
     light = _light(point)
     material = MaterialData(path="/M", inputs={}, sparkle=params)
@@ -152,7 +153,7 @@ def reference_points(params: SparkleParams, point: EvalPoint, P: np.ndarray, N: 
     terms = np.zeros((len(P), 4))
     method = methods.get(run.method)
     if method.glint:
-        from ..reference.glints import glint_radiance
+        from usdsparkle.reference.glints import glint_radiance
         radiance = glint_radiance(scene.camera, width, height, np.eye(4), P, N, T, [light], run)
     else:
         radiance = sparkle_radiance(P, C, N, T, [light], run)
@@ -246,7 +247,7 @@ def lobe_widths(params: SparkleParams) -> tuple[float, float | None]:
     the total Beckmann roughness of zirr2016; chermain2020 has none of its own) and the
     scale of the random glint pattern in slope (the microfacet lattice r_m, the microdetail
     roughness, a dictionary lobe), None for the multi-grid family."""
-    from ..peers.dictionary import ALPHA_DICT, LOBE_SIGMA
+    from usdsparkle.peers.dictionary import ALPHA_DICT, LOBE_SIGMA
     a = max(min(params.roughness_x, params.roughness_y), 1e-6)
     if params.method in (methods.DELIOT.name, methods.HYBRID.name):
         return a, params.deliot_microfacet_roughness
