@@ -124,20 +124,15 @@ def _current(rule: Rule) -> Rule:
     return next((r for r in rules.RULES if r.name == rule.name), rule)
 
 
-def _prim_adapter(rule: Rule) -> Callable:
-    def validate_prim(prim: Usd.Prim, time_range: UsdValidation.ValidationTimeRange):
-        problems = run_rule(_current(rule), prim, time_range, str(prim.GetPath()))
-        return [_issue(prim.GetStage(), p, rule) for p in problems]
-    validate_prim.__doc__ = rule.doc
-    return validate_prim
-
-
-def _stage_adapter(rule: Rule) -> Callable:
-    def validate_stage(stage: Usd.Stage, time_range: UsdValidation.ValidationTimeRange):
-        problems = run_rule(_current(rule), stage, time_range, None)
-        return [_issue(stage, p, rule) for p in problems]
-    validate_stage.__doc__ = rule.doc
-    return validate_stage
+def _adapter(rule: Rule) -> Callable:
+    """The task function USD calls for `rule`: on a prim (a prim rule) or on the stage."""
+    def validate(target, time_range: UsdValidation.ValidationTimeRange):
+        prim = rule.kind == "prim"
+        problems = run_rule(_current(rule), target, time_range,
+                            str(target.GetPath()) if prim else None)
+        return [_issue(target.GetStage() if prim else target, p, rule) for p in problems]
+    validate.__doc__ = rule.doc
+    return validate
 
 
 def register_validators() -> None:
@@ -148,7 +143,7 @@ def register_validators() -> None:
     registry = UsdValidation.ValidationRegistry()
     for rule in RULES:
         if rule.kind == "prim":
-            registry.RegisterPluginPrimValidator(rule.name, _prim_adapter(rule))
+            registry.RegisterPluginPrimValidator(rule.name, _adapter(rule))
         else:
-            registry.RegisterPluginStageValidator(rule.name, _stage_adapter(rule))
+            registry.RegisterPluginStageValidator(rule.name, _adapter(rule))
     _registered = True
