@@ -26,10 +26,10 @@ DEFAULT_LIGHT_PATH = "<default camera light>"
 
 def light_kind_of(prim: Usd.Prim) -> str | None:
     """The UsdLux light type name of `prim` (None when it is not a light)."""
-    for name in ("SphereLight", "DistantLight", "RectLight", "DiskLight", "DomeLight",
-                 "DomeLight_1", "CylinderLight", "GeometryLight", "PortalLight", "PluginLight"):
-        if prim.GetTypeName() == name:
-            return name
+    if prim.GetTypeName() in ("SphereLight", "DistantLight", "RectLight", "DiskLight",
+                              "DomeLight", "DomeLight_1", "CylinderLight", "GeometryLight",
+                              "PortalLight", "PluginLight"):
+        return prim.GetTypeName()
     return "LightAPI" if prim.HasAPI(UsdLux.LightAPI) else None
 
 
@@ -67,14 +67,12 @@ def emission_problem(path: str, light: UsdLux.LightAPI, tc: Usd.TimeCode, le: np
     intensity = light.GetIntensityAttr().Get(tc)
     exposure = light.GetExposureAttr().Get(tc)
     color = tuple(light.GetColorAttr().Get(tc) or ())
+    emission = (f"{path}: emission inputs:intensity {float(intensity):g} x 2^inputs:exposure "
+                f"{float(exposure):g} x inputs:color {tuple(float(c) for c in color)}{when} is ")
     if finite:
-        return (f"{path}: emission inputs:intensity {float(intensity):g} x 2^inputs:exposure "
-                f"{float(exposure):g} x inputs:color {tuple(float(c) for c in color)}{when} is "
-                f"negative: the light subtracts radiance and darkens what it reaches below "
-                f"black. Fix inputs:intensity or inputs:color")
-    return (f"{path}: emission inputs:intensity {float(intensity):g} x 2^inputs:exposure "
-            f"{float(exposure):g} x inputs:color {tuple(float(c) for c in color)}{when} is "
-            f"not a finite 32-bit float (largest component "
+        return (emission + "negative: the light subtracts radiance and darkens what it "
+                "reaches below black. Fix inputs:intensity or inputs:color")
+    return (emission + f"not a finite 32-bit float (largest component "
             f"{float(np.max(np.abs(le))):g}): every pixel this light reaches becomes Inf or "
             f"NaN. Fix inputs:intensity or inputs:exposure")
 
@@ -109,8 +107,7 @@ def light_input_problems(kind: str, prim: Usd.Prim, world: np.ndarray, tc: Usd.T
         attr = prim.GetAttribute(name)
         value = attr.Get(tc) if attr else None
         if value is None:  # unauthored: the schema's fallback
-            definition = prim.GetPrimDefinition().GetAttributeFallbackValue(name)
-            value = definition
+            value = prim.GetPrimDefinition().GetAttributeFallbackValue(name)
         return value
 
     for name in SIZE_INPUTS.get(kind, ()):
