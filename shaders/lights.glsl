@@ -19,17 +19,24 @@ uniform vec4 u_lights[LIGHT_SLOTS * 3];
 
 // Per-pixel light culling: a local light (sphere, point, rect, disk) farther from P than its
 // reach adds less than the cutoff's share of the brightest light's irradiance: skipped.
-bool lightOutOfReach(int i, vec3 P) {
-    vec3 d = u_lights[3 * i].xyz - P;
-    return dot(d, d) > u_lights[3 * i + 2].w;
+// (row0, row2: a light's first and third rows, wherever they are stored: light_tiles.glsl)
+bool outOfReach(vec4 row0, vec4 row2, vec3 P) {
+    vec3 d = row0.xyz - P;
+    return dot(d, d) > row2.w;
 }
 
-// SphereLight (and treatAsPoint / point): E = Le pi r^2 / max(d^2, r^2).
-void sphereLight(int i, vec3 P, out vec3 L, out vec3 E) {
-    vec3 d = u_lights[3 * i].xyz - P;
+bool lightOutOfReach(int i, vec3 P) { return outOfReach(u_lights[3 * i], u_lights[3 * i + 2], P); }
+
+// SphereLight (and treatAsPoint / point): E = Le pi r^2 / max(d^2, r^2), from its first two rows.
+void sphereLightRows(vec4 row0, vec4 row1, vec3 P, out vec3 L, out vec3 E) {
+    vec3 d = row0.xyz - P;
     float d2 = dot(d, d);
     L = safeNormalize(d, vec3(0.0, 0.0, 1.0));
-    E = u_lights[3 * i + 1].rgb / max(d2, max(u_lights[3 * i].w, 1e-12));
+    E = row1.rgb / max(d2, max(row0.w, 1e-12));
+}
+
+void sphereLight(int i, vec3 P, out vec3 L, out vec3 E) {
+    sphereLightRows(u_lights[3 * i], u_lights[3 * i + 1], P, L, E);
 }
 
 // RectLight and DiskLight as a point at the centre with the emitter's cosine:

@@ -1,12 +1,12 @@
 // Merged far lights (usdsparkle/render/light_clusters.py), compiled only with LIGHT_MERGED:
 // a tiled draw's representatives, each standing for a group of far lights at their
-// power-weighted centroid with their summed power. Five vec4 per entry:
+// power-weighted centroid with their summed power. Five vec4 per node (light_tiles.glsl's
+// node block, indexed by node id):
 //   [0] xyz: camera-relative centroid (metres), [1] rgb: summed power (Le pi r^2 each),
-//   [2] w: reach^2 (float max: no limit; -1: a null entry),
+//   [2] w: (reach + radius)^2 (float max: no limit),
 //   [3] Cxx Cyy Czz Cxy, [4] Cxz Cyz - -: the power-weighted covariance C of the lights'
 //   positions about the centroid.
-#include "common.glsl"
-uniform vec4 u_merged[N_MERGED * 5];
+#include "light_tiles.glsl"
 
 // A representative's highlight: the GGX alpha^2 grows by this times its lights' angular
 // variance across L (their highlights blur into one wider lobe; chosen on the animated
@@ -14,8 +14,8 @@ uniform vec4 u_merged[N_MERGED * 5];
 #define MERGED_LOBE_WIDEN 0.25
 
 bool mergedOutOfReach(int i, vec3 P) {
-    vec3 d = u_merged[5 * i].xyz - P;
-    return dot(d, d) > u_merged[5 * i + 2].w;
+    vec3 d = u_nodes[5 * i].xyz - P;
+    return dot(d, d) > u_nodes[5 * i + 2].w;
 }
 
 // L and E of a representative, E scaled so that its Lambert term N.L E is its lights' sum
@@ -24,16 +24,16 @@ bool mergedOutOfReach(int i, vec3 P) {
 // 1 + 15/2 (v'Cv) / r^4 - 3 (n'Cv) / ((n.v) r^2) - 3/2 tr(C) / r^2 (clamped to [0, 4]).
 // spread2: the lights' angular variance across L seen from P.
 void mergedLight(int i, vec3 P, vec3 N, out vec3 L, out vec3 E, out float spread2) {
-    vec3 d = u_merged[5 * i].xyz - P;
+    vec3 d = u_nodes[5 * i].xyz - P;
     float d2 = max(dot(d, d), 1e-12);
     L = safeNormalize(d, vec3(0.0, 0.0, 1.0));
-    vec4 c0 = u_merged[5 * i + 3];
-    vec4 c1 = u_merged[5 * i + 4];
+    vec4 c0 = u_nodes[5 * i + 3];
+    vec4 c1 = u_nodes[5 * i + 4];
     mat3 C = mat3(c0.x, c0.w, c1.x, c0.w, c0.y, c1.y, c1.x, c1.y, c0.z);
     vec3 Cd = C * d;
     float nd = dot(N, d);
     float f = 1.0 + 7.5 * dot(d, Cd) / (d2 * d2) - 1.5 * (c0.x + c0.y + c0.z) / d2
               - 3.0 * dot(N, Cd) / ((nd < 0.0 ? -1.0 : 1.0) * max(abs(nd), 1e-6 * sqrt(d2)) * d2);
-    E = u_merged[5 * i + 1].rgb / d2 * clamp(f, 0.0, 4.0);
+    E = u_nodes[5 * i + 1].rgb / d2 * clamp(f, 0.0, 4.0);
     spread2 = max(c0.x + c0.y + c0.z - dot(d, Cd) / d2, 0.0) / d2;
 }

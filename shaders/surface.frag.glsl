@@ -10,8 +10,17 @@
 #if WITH_ENV_MAP
 #include "environment.glsl"
 #endif
+#if LIGHT_TILED
+#include "light_tiles.glsl"
+#endif
 #if LIGHT_MERGED
 #include "merged_lights.glsl"
+#endif
+#if COUNT_LIGHT_ITERATIONS
+// Measurement only (Renderer(count_light_iterations=True)): every shaded fragment adds its
+// local-light loop's trip count; the early depth test stays on as without the counter.
+layout(early_fragment_tests) in;
+layout(std430, binding = 1) buffer LightIterations { uint u_lightIterations; };
 #endif
 #if WITH_SPARKLE
 #include "sparkle.glsl"
@@ -248,10 +257,23 @@ void main() {
         sphereLight(i, v_rel, L, E);
         ACCUMULATE_LIGHT(MULTIGRID_POINT_TERM(N, T, B, V, L), GLINT_LIGHT_POINT)
     }
+#if LIGHT_TILED
+    // The sphere lights of this pixel's tile (light_tiles.glsl): a loop bounded per pixel,
+    // which llvmpipe leaves once all lanes of a block are done.
+    ivec3 tile = tileList();
+    for (int k = tile.x; k < tile.x + tile.y; ++k) {
+        int j = tileNode(k);
+        if (nodeOutOfReach(j, v_rel)) continue;
+        vec3 L, E;
+        nodeSphereLight(j, v_rel, L, E);
+        ACCUMULATE_LIGHT(MULTIGRID_POINT_TERM(N, T, B, V, L), GLINT_LIGHT_POINT)
+    }
+#endif
 #if LIGHT_MERGED
-    // Representatives of merged far lights (tiled draws): the sphere loop's body with the
-    // group's irradiance correction and a highlight widened by its spread.
-    for (int i = 0; i < N_MERGED; ++i) {
+    // Representatives of merged far lights (after the tile's leaves): the sphere loop's body
+    // with the group's irradiance correction and a highlight widened by its spread.
+    for (int k = tile.x + tile.y; k < tile.x + tile.y + tile.z; ++k) {
+        int i = tileNode(k);
         if (mergedOutOfReach(i, v_rel)) continue;
         vec3 L, E;
         float spread2;
@@ -268,6 +290,13 @@ void main() {
         glintSum += glintLight(glints, N, T, B, V, L, E, GLINT_LIGHT_POINT);
 #endif
     }
+#endif
+#if COUNT_LIGHT_ITERATIONS
+#if LIGHT_TILED
+    atomicAdd(u_lightIterations, uint(N_SPHERE + N_RECT + N_DISK + tile.y + tile.z));
+#else
+    atomicAdd(u_lightIterations, uint(N_SPHERE + N_RECT + N_DISK));
+#endif
 #endif
     for (int i = DISTANT_BEGIN; i < DISTANT_BEGIN + N_DISTANT; ++i) {
         vec3 L, E;

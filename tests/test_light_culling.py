@@ -126,9 +126,9 @@ def test_default_cutoff_on_the_animated_scene_stays_within_its_stated_error():
             assert cut.light_cutoff == LIGHT_CUTOFF > 0.0 and cut.light_merge == LIGHT_MERGE > 0.0
             a = uncut.render(frame)["beauty"]
             b = cut.render(frame)["beauty"]
-            assert cut.stats.tile_draws > len(frame.meshes)  # the ground was drawn per tile
-            assert any(k.merged_lights > 0 for k in cut.stats.variant_keys)
-            assert len(cut.programs) < cut.stats.tile_draws  # tiles share programs
+            assert cut.stats.tile_draws > len(frame.meshes)  # the ground has tile lists
+            assert any(k.merged_lights for k in cut.stats.variant_keys)
+            assert cut.stats.draw_calls == uncut.stats.draw_calls  # one pass per draw
         finally:
             uncut.release()
             cut.release()

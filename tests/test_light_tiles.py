@@ -1,7 +1,8 @@
-"""Tiled light lists with merged far lights (render/light_clusters.py): the cells bound what
-their tiles show, uncut lists are the flat loop's lights in order (the same image), merged
-representatives keep the lights' power, tiles share programs, shiny surfaces merge less than
-rough ones, and bad ratios are refused."""
+"""Per-pixel tile light lists with merged far lights (render/light_clusters.py): the cells
+bound what their tiles show, each pixel loops over its own tile's list in one pass per draw,
+uncut lists are the flat loop's lights in order (the same image), merged representatives
+keep the lights' power, shiny surfaces merge less than rough ones, and bad ratios are
+refused."""
 from __future__ import annotations
 
 import math
@@ -192,8 +193,8 @@ def test_tiled_lists_give_the_flat_image_when_nothing_is_cut():
     try:
         a, b = flat.render(scene)["beauty"], tiled.render(scene)["beauty"]
         assert flat.stats.tile_draws == 0
-        assert tiled.stats.tile_draws > 8  # the quad was drawn per tile
-        assert all(k.merged_lights == 0 for k in tiled.stats.variant_keys)  # nothing merged
+        assert tiled.stats.tile_draws > 8  # the quad has per-tile lists
+        assert not any(k.merged_lights for k in tiled.stats.variant_keys)  # nothing merged
         assert (a[..., 3] > 0).mean() > 0.5
         np.testing.assert_array_equal(a, b)
     finally:
@@ -201,21 +202,51 @@ def test_tiled_lists_give_the_flat_image_when_nothing_is_cut():
         tiled.release()
 
 
-def test_merged_render_is_close_and_tiles_share_programs():
+def test_merged_render_is_close_in_one_pass():
     scene = _floor_scene(_field(60, spread=12.0))
     flat = Renderer(160, 90, light_cutoff=0.0, light_tiles=False)
     merged = Renderer(160, 90, light_cutoff=0.0, light_merge=0.3)
     try:
         a, b = flat.render(scene)["beauty"], merged.render(scene)["beauty"]
         assert np.all(np.isfinite(b))
-        assert any(k.merged_lights > 0 for k in merged.stats.variant_keys)
+        assert any(k.merged_lights for k in merged.stats.variant_keys)
         assert merged.stats.tile_mean_lights < 60  # merging shortened the lists
         assert not np.array_equal(a, b)
         assert relative_l1(b[..., :3], a[..., :3]) < 0.02
-        assert len(merged.programs) < merged.stats.tile_draws  # padded lists share programs
+        assert len(merged.programs) == 1 and merged.stats.draw_calls == 1  # one pass
     finally:
         flat.release()
         merged.release()
+
+
+def test_each_pixel_loops_over_its_own_tiles_list():
+    """The shader's trip count (counted per fragment) is, summed over the covered pixels, the
+    length of the list of each pixel's tile as cut here from the same cells: the fragment
+    finds its tile and stops at its list's end. Reaches short enough that the lists differ."""
+    lights = _field(40, spread=12.0)
+    scene = _floor_scene(lights)
+    w, h = 160, 90
+    r = Renderer(w, h, light_cutoff=0.05, light_merge=0.0, count_light_iterations=True)
+    try:
+        image = r.render(scene)["beauty"]
+        camera = scene.camera
+        lo, hi = np.array([-6.0, -6.0, 0.0]), np.array([6.0, 6.0, 0.0])
+        near, far = clip_range(camera, lo, hi)
+        tiles = draw_tiles(camera, projection(camera, w, h, near, far), view_rotation(camera),
+                           (w, h), lo, hi)
+        lists = cut(r._tree, np.array([t.lo for t in tiles]), np.array([t.hi for t in tiles]),
+                    camera_frame(camera), np.asarray(camera.position), 0.0)
+        covered = image[::-1, :, 3] > 0  # rows bottom-up, as the tiles' rectangles
+        lengths = [len(ids) for ids in lists]
+        expected = sum(int(covered[t.rect[1]:t.rect[1] + t.rect[3],
+                                   t.rect[0]:t.rect[0] + t.rect[2]].sum()) * n
+                       for t, n in zip(tiles, lengths))
+        assert covered.sum() > 0.5 * w * h
+        assert min(lengths) < 0.6 * max(lengths)  # the lists differ from tile to tile
+        assert r.stats.light_iterations == expected
+        assert r.stats.draw_calls == 1 and r.stats.tile_draws == len(tiles)
+    finally:
+        r.release()
 
 
 def test_few_lights_compile_no_tiles():
@@ -225,7 +256,7 @@ def test_few_lights_compile_no_tiles():
         r.render(scene)
         assert r.stats.tile_draws == 0
         assert r.stats.variant_keys[0].lights[0] == TILED_MIN_LIGHTS
-        assert r.stats.variant_keys[0].merged_lights == 0
+        assert not r.stats.variant_keys[0].light_tiles
     finally:
         r.release()
 

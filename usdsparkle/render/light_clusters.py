@@ -1,12 +1,13 @@
-"""Tiled light lists with merged far lights (issue 17), for draws reached by many lights.
+"""Per-pixel light lists over screen tiles (Forward+) with merged far lights (issue 17),
+for draws reached by many lights.
 
-Such a draw is drawn once per screen tile its bounds cover, with the scissor set to the
-tile, and each tile gets its own list of the scene's local sphere/point lights: the pixels of
-a tile loop over that list only. The list is a cut of a light tree for the tile's cell: the
-part of the draw's box inside the tile's frustum (the box clipped by the tile's planes), as
-an axis-aligned box in the camera's frame. A heavy mesh (more than TILE_MAX_TRIANGLES
-triangles x instances) is not split, since its vertex work would repeat per tile: it gets
-one list, the cut for its whole box.
+The screen is cut into square tiles. Each tiled draw gets, per tile its bounds cover, its
+own list of the scene's local sphere/point lights: a cut of a light tree for the tile's cell
+(the part of the draw's box inside the tile's frustum, the box clipped by the tile's planes,
+as an axis-aligned box in the camera's frame). The draw is ONE pass: its fragment finds its
+tile from gl_FragCoord and loops over that tile's list (shaders/light_tiles.glsl). All the
+frame's lists are cut in one call, and go to the GPU in one storage buffer per frame (the
+tiles' headers, then their node ids); the tree's nodes go in one uniform block.
 
 Far lights merge (lightcuts, Walter et al. 2005, one cut per cell instead of per pixel): the
 lights form a binary tree of median splits. Walking it from the root, a node whose lights all
@@ -27,13 +28,14 @@ The light cutoff (render/lights.py) applies to tree nodes: a node is left out of
 that is farther from every one of its lights than the reach of their summed power (below
 `cutoff` x E_ref together, so never more than the flat per-light cut leaves out).
 
-Why per draw and tile, not a per-pixel list in a storage buffer (the usual GPU layout): on
-llvmpipe a light loop costs per light whether or not the pixel skips it (a branch runs
-masked: 121 null lights padding 135 to 256 doubled the frame), and a per-pixel list would
-load its entries with a gather per light. Only the loop's trip count saves time, so each
-tile's list is a compile-time count (padded to TILE_LIST_STEP; tiles share programs).
-Only draws reached by more than TILED_MIN_LIGHTS local lights are tiled: other scenes
-compile and compute none of this.
+Why the nodes sit in a uniform block and only the lists in a storage buffer: on llvmpipe a
+light loop whose bound and index are per pixel costs about what the flat loop's compile-time
+one does when its light rows come from uniform memory, but twice that when they come from a
+storage buffer (probed at 960x540, 64 lights: 370 / 370 / 700 ms). A loop there stops once
+every lane of a block has left it, so a pixel pays for its tile's list only. A uniform block
+holds 64 KiB: LIGHT_NODE_ROWS rows, so a scene with more than TILED_MAX_LIGHTS local lights
+keeps the flat loop. Only draws reached by more than TILED_MIN_LIGHTS local lights are tiled:
+other scenes compile and compute none of this.
 """
 from __future__ import annotations
 
@@ -46,10 +48,11 @@ import numpy as np
 from ..scene.types import CameraData, LightData
 from .lights import pack_lights
 from .variants import TILED_MIN_LIGHTS  # noqa: F401  (a draw reached by more is tiled)
+from .variants import LIGHT_NODE_ROWS
 
 TILE_COLUMNS = 16         # screen tiles across (square tiles)
-TILE_MAX_TRIANGLES = 2048 # a draw with more (triangles x instances) is not split in tiles
-TILE_LIST_STEP = 8        # a tile's list is padded to a multiple of this (programs shared)
+NODE_ROWS = 5             # vec4 rows per tree node in the node block (merged_lights.glsl's)
+TILED_MAX_LIGHTS = (LIGHT_NODE_ROWS // NODE_ROWS + 1) // 2  # a tree of 2n - 1 nodes fits
 # The default merge ratio: below the largest of the bench's light study (docs/benchmarks.md)
 # whose beauty error on the animated sample stays within LIGHT_CUTOFF_MAX_ERROR
 # (render/lights.py) for base shading and multigrid, with a margin (the study's 0.35 sat at
@@ -127,6 +130,13 @@ class LightTree:
         rows[:, 0, :3] = self.centre[ids] - np.asarray(camera_position, np.float64)
         leaf = ids < self.leaves
         return rows[leaf, :3].reshape(-1, 4), rows[~leaf].reshape(-1, 4)
+
+    def node_rows(self, camera_position: np.ndarray) -> np.ndarray:
+        """Every node's NODE_ROWS shader rows, camera-relative, in node order: the frame's
+        node block (a leaf's first three rows are the flat path's, pack_lights)."""
+        rows = self.rows.copy()
+        rows[:, 0, :3] = self.centre - np.asarray(camera_position, np.float64)
+        return rows.reshape(-1, 4)
 
 
 def tree_key(lights: list[LightData], reaches: list[float]) -> bytes:
@@ -208,6 +218,8 @@ class Tile:
     rect: tuple[int, int, int, int]
     lo: np.ndarray
     hi: np.ndarray
+    column: int = 0   # the tile's place in the screen's grid of tiles
+    row: int = 0
 
 
 def _tile_planes(proj: np.ndarray, x0: float, x1: float, y0: float, y1: float, ortho: bool
@@ -252,7 +264,7 @@ def draw_tiles(camera: CameraData, proj: np.ndarray, view: np.ndarray,
             if np.any(ndc.max(0) < -1.0) or np.any(ndc.min(0) > 1.0):
                 return []
             local = corners @ frame
-            return [Tile((0, 0, width, height), local.min(0), local.max(0))]
+            return [Tile((0, 0, width, height), local.min(0), local.max(0), 0, 0)]
     # box planes in camera space: world box faces, p_world = M p_cam with M = inv(view)
     m = np.linalg.inv(to_camera)
     planes = []
@@ -270,8 +282,9 @@ def draw_tiles(camera: CameraData, proj: np.ndarray, view: np.ndarray,
         cols, rows_ = range(tx.min(), tx.max() + 1), range(ty.min(), ty.max() + 1)
     else:
         cols, rows_ = range(nx), range(ny)
+    grid = [(tx, ty) for ty in rows_ for tx in cols]
     rects = [(tx * size, ty * size, min((tx + 1) * size, width), min((ty + 1) * size, height))
-             for ty in rows_ for tx in cols]
+             for tx, ty in grid]
     # every tile's planes at once: (tiles, planes, 4), the vertices of each polytope from
     # every triple of its planes (singular triples replaced by the identity, then dropped)
     allp = np.array([np.vstack([planes, _tile_planes(
@@ -291,19 +304,29 @@ def draw_tiles(camera: CameraData, proj: np.ndarray, view: np.ndarray,
             continue
         # into the camera's orthonormal frame (camera space may carry the camera's scale)
         local = (pts[k][inside[k]] @ m.T) @ frame
-        tiles.append(Tile((x0, y0, x1 - x0, y1 - y0), local.min(0), local.max(0)))
+        tiles.append(Tile((x0, y0, x1 - x0, y1 - y0), local.min(0), local.max(0), *grid[k]))
     return tiles
 
 
-def cut(tree: LightTree, lo: np.ndarray, hi: np.ndarray, frame: np.ndarray,
-        origin: np.ndarray, merge: float) -> list[np.ndarray]:
-    """Per cell [lo[k], hi[k]] (camera frame, camera-relative), the node ids of its cut,
-    ascending: walking the tree (all cells at once, level by level), a node is kept when it
-    is a leaf or its lights lie within `merge` x its distance to the cell, left out when its
-    summed power cannot reach the cell, else its children are visited."""
+def tile_size(width: int, columns: int | None = None) -> int:
+    """The edge of a screen tile in samples, `columns` (default TILE_COLUMNS) across."""
+    columns = TILE_COLUMNS if columns is None else columns
+    return max(1, -(-int(width) // max(1, int(columns))))
+
+
+def cut_pairs(tree: LightTree, lo: np.ndarray, hi: np.ndarray, frame: np.ndarray,
+              origin: np.ndarray, merge) -> tuple[np.ndarray, np.ndarray]:
+    """The cuts of cells [lo[k], hi[k]] (camera frame, camera-relative) as (cell, node)
+    pairs sorted by cell, then node id (a cell's leaves, in the scene's order, come before
+    its representatives): walking the tree (all cells at once, level by level), a node is
+    kept when it is a leaf or its lights lie within `merge` (a ratio, or one per cell) x
+    its distance to the cell, left out when its summed power cannot reach the cell, else
+    its children are visited."""
     cells_n = len(lo)
     if tree.root < 0 or cells_n == 0:
-        return [np.zeros(0, int) for _ in range(cells_n)]
+        return np.zeros(0, int), np.zeros(0, int)
+    merge = np.broadcast_to(np.asarray(merge, np.float64), (cells_n,))
+    lo, hi = np.asarray(lo, np.float64), np.asarray(hi, np.float64)
     centre = (tree.centre - origin) @ frame
     cut_cells, cut_nodes = [], []
     cells = np.arange(cells_n)
@@ -315,7 +338,8 @@ def cut(tree: LightTree, lo: np.ndarray, hi: np.ndarray, frame: np.ndarray,
         r = tree.radius[nodes]
         drop = d - r >= tree.reach[nodes]
         leaf = tree.left[nodes] < 0
-        accept = ~leaf & (merge > 0.0) & (r <= merge * d)
+        g = merge[cells]
+        accept = ~leaf & (g > 0.0) & (r <= g * d)
         keep = ~drop & (leaf | accept)
         cut_cells.append(cells[keep])
         cut_nodes.append(nodes[keep])
@@ -324,7 +348,77 @@ def cut(tree: LightTree, lo: np.ndarray, hi: np.ndarray, frame: np.ndarray,
         nodes = np.stack([tree.left[nodes[refine]], tree.right[nodes[refine]]], 1).ravel()
     cc = np.concatenate(cut_cells)
     cn = np.concatenate(cut_nodes)
-    order = np.argsort(cc * len(tree.radius) + cn)
-    cc, cn = cc[order], cn[order]
-    bounds = np.searchsorted(cc, np.arange(cells_n + 1))
-    return [cn[bounds[k]:bounds[k + 1]] for k in range(cells_n)]
+    order = np.argsort(cc * len(tree.radius) + cn, kind="stable")
+    return cc[order], cn[order]
+
+
+def cut(tree: LightTree, lo: np.ndarray, hi: np.ndarray, frame: np.ndarray,
+        origin: np.ndarray, merge) -> list[np.ndarray]:
+    """Per cell, the node ids of its cut, ascending (cut_pairs)."""
+    cc, cn = cut_pairs(tree, lo, hi, frame, origin, merge)
+    bounds = np.searchsorted(cc, np.arange(len(lo) + 1))
+    return [cn[bounds[k]:bounds[k + 1]] for k in range(len(lo))]
+
+
+@dataclass
+class TileGrid:
+    """One tiled draw's place in the frame's lists: its header's first int, the first
+    column and row of the tiles it covers, and how many columns and rows (u_tileGrid)."""
+
+    base: int
+    column: int
+    row: int
+    columns: int
+    rows: int
+    merged: bool        # some tile of the draw lists a representative (LIGHT_MERGED)
+    tiles: int          # tiles with a cell (the draw's box is seen there)
+    mean_length: float  # their mean list length (lights + representatives)
+
+
+def frame_tile_lists(tree: LightTree, draws: list[list[Tile]], frame: np.ndarray,
+                     origin: np.ndarray, merges: list[float]
+                     ) -> tuple[np.ndarray, list[TileGrid]]:
+    """The frame's light lists, one int32 array (shaders/light_tiles.glsl's storage
+    buffer), and each draw's TileGrid. Per draw, `draws[k]` are the tiles its box covers
+    (draw_tiles) and `merges[k]` its merge ratio; one cut for all cells. The array holds
+    every draw's header, 3 ints per tile of its grid's rectangle (row-major: first list
+    entry, leaves, representatives; a tile without a cell has none), then the lists."""
+    cells = [t for tiles in draws for t in tiles]
+    cc, cn = cut_pairs(tree, np.array([t.lo for t in cells]).reshape(-1, 3),
+                       np.array([t.hi for t in cells]).reshape(-1, 3), frame, origin,
+                       np.repeat(np.asarray(merges, np.float64), [len(t) for t in draws]))
+    leaf = cn < tree.leaves
+    n_leaves = np.bincount(cc[leaf], minlength=len(cells))
+    n_merged = np.bincount(cc[~leaf], minlength=len(cells))
+    first = np.searchsorted(cc, np.arange(len(cells)))
+    grids, headers, base, k = [], [], 0, 0
+    for tiles in draws:
+        if not tiles:
+            grids.append(TileGrid(base, 0, 0, 1, 1, False, 0, 0.0))
+            headers.append(np.zeros(3, np.int64))
+            base += 3
+            continue
+        col = np.array([t.column for t in tiles])
+        row = np.array([t.row for t in tiles])
+        c0, r0 = int(col.min()), int(row.min())
+        columns, rows = int(col.max()) - c0 + 1, int(row.max()) - r0 + 1
+        head = np.zeros((rows * columns, 3), np.int64)
+        ids = slice(k, k + len(tiles))
+        at = (row - r0) * columns + (col - c0)
+        head[at, 0] = first[ids]
+        head[at, 1] = n_leaves[ids]
+        head[at, 2] = n_merged[ids]
+        lengths = n_leaves[ids] + n_merged[ids]
+        grids.append(TileGrid(base, c0, r0, columns, rows, bool(n_merged[ids].any()),
+                              len(tiles), float(lengths.mean())))
+        headers.append(head.ravel())
+        base += head.size
+        k += len(tiles)
+    header = np.concatenate(headers) if headers else np.zeros(0, np.int64)
+    # list entries follow the headers: shift each tile's first entry by the header's size
+    for g, head in zip(grids, headers):
+        h = head.reshape(-1, 3)
+        h[:, 0] += base
+        header[g.base:g.base + head.size] = h.ravel()
+    data = np.concatenate([header, cn]).astype(np.int32)
+    return data, grids

@@ -34,10 +34,10 @@ from .context import gl_context
 from .environment import (MATERIALX_FROM_DOME, EnvironmentTextures, MaterialXEnvironment,
                           dome_from_world, textured_dome)
 from .gpu_mesh import GpuMesh, GpuMeshCache
-from .light_clusters import (LIGHT_MERGE, TILE_LIST_STEP, TILE_MAX_TRIANGLES,
-                             TILED_MIN_LIGHTS, LightTree, build_tree,
-                             camera_frame, cut, draw_tiles, lobe_merge_scale, merge_problem,
-                             narrowest_lobe, tree_key)
+from .light_clusters import (LIGHT_MERGE, TILED_MAX_LIGHTS, TILED_MIN_LIGHTS, LightTree,
+                             LIGHT_NODE_ROWS, TileGrid, build_tree, camera_frame, draw_tiles, frame_tile_lists,
+                             lobe_merge_scale, merge_problem, narrowest_lobe, tile_size,
+                             tree_key)
 from .lights import (LIGHT_CUTOFF, cull_lights, default_camera_light, light_cutoff_problem,
                      light_group, light_reaches, pack_lights, pad_lights, padded_counts,
                      reach_table, strongest_lights)
@@ -84,8 +84,10 @@ class RenderStats:
     variants_compiled: int = 0         # programs in the cache (all frames)
     variant_keys: list[VariantKey] = field(default_factory=list)  # used by this frame
     compile_ms: float = 0.0            # shader compile + link time inside this frame
-    tile_draws: int = 0                # tiled draws (many lights): scissored draws issued
+    tile_draws: int = 0                # screen tiles of tiled draws (each its light list)
     tile_mean_lights: float = 0.0      # their mean light-list length (lights + merged)
+    light_iterations: int | None = None  # local-light loop trips summed over the shaded
+                                       # fragments (count_light_iterations only)
     warnings: list[str] = field(default_factory=list)
     # material path -> the shading it was drawn with this frame (MaterialX, UsdPreviewSurface)
     shading: dict[str, str] = field(default_factory=dict)
@@ -109,7 +111,7 @@ class _Draw:
     mtlx_pass: bool = False            # sparkle/AOV pass drawn after it (when mtlx_pass)
     light_count: int = 0               # lights in `lights` (the rest is null padding)
     environment: tuple | None = None   # (textured dome LightData, GpuEnvironment)
-    tiled: bool = False                # drawn per screen tile (render/light_clusters.py)
+    tiled: bool = False                # per-pixel tile light lists (render/light_clusters.py)
     far_distance: float = 0.0          # camera to the box's farthest corner (opaque order)
 
 
@@ -222,16 +224,18 @@ class Renderer:
                  sparkle_skip_below: float = SPARKLE_SKIP_BELOW, share: "Renderer | None" = None,
                  materialx: bool = True, light_cutoff: float = LIGHT_CUTOFF,
                  zero_weight_skip: bool = True, light_merge: float = LIGHT_MERGE,
-                 light_tiles: bool = True):
+                 light_tiles: bool = True, count_light_iterations: bool = False):
         """`share`: use that renderer's programs, GPU geometry and textures instead of making
         new ones (the viewer draws interaction frames and still strips at other sizes).
         `materialx`: draw MaterialX materials with MaterialXGenGlsl programs (else through
         their UsdPreviewSurface mapping).
         `light_cutoff`: light culling by bounded contribution (render/lights.py); 0: none.
         `zero_weight_skip`: False only to measure the footprint modes' exact skip.
-        `light_tiles`: draws reached by many local lights are drawn per screen tile, each
-        with its own light list (render/light_clusters.py), where far lights merge into
-        representatives by `light_merge` (0: none)."""
+        `light_tiles`: draws reached by many local lights loop, per pixel, over their screen
+        tile's light list (render/light_clusters.py), where far lights merge into
+        representatives by `light_merge` (0: none).
+        `count_light_iterations`: measurement only: each frame counts the local-light loop
+        trips of its shaded fragments (stats.light_iterations), a load-independent cost."""
         if width < 1 or height < 1 or ssaa < 1:
             raise ValueError(f"bad render size {width}x{height} ssaa {ssaa}")
         if noise not in NOISE_MODES:
@@ -251,7 +255,10 @@ class Renderer:
             raise ValueError(f"light merge {light_merge!r}: {merge_problem(light_merge)}")
         self.light_merge = float(light_merge)
         self.light_tiles = bool(light_tiles)
+        self.count_light_iterations = bool(count_light_iterations)
         self._tree: LightTree | None = None  # the light tree, kept while the lights stay
+        # the frame's tree nodes (a uniform block), tile lists and trip counter (storage)
+        self._light_buffers: dict[str, moderngl.Buffer] = {}
         # False only to measure the footprint modes' exact skip (X where alpha' = 0)
         self.zero_weight_skip = bool(zero_weight_skip)
         self.ctx = gl_context()
@@ -279,11 +286,6 @@ class Renderer:
         # one-off builds of shared resources (the 3D noise texture) in milliseconds, all
         # frames: time_frame leaves them out of a frame's time, the bench lists them apart
         self.setup_ms = 0.0
-        # which draw of which frame last set each program's uniforms (tile passes of one
-        # draw then write only their lights)
-        self._frame_serial = 0
-        self._holds: dict[int, tuple[int, int]] = {}
-        self._last_pass: tuple[int, int] | None = None
 
     # ---------------------------------------------------------------- public API
     @property
@@ -345,6 +347,9 @@ class Renderer:
         for fbo in self._beauty_only.values():
             fbo.release()
         self._beauty_only.clear()
+        for buffer in self._light_buffers.values():
+            buffer.release()
+        self._light_buffers.clear()
         if self._owner is not None:
             return  # the caches are the owner's to release
         self.mtlx_programs.release()
@@ -492,9 +497,11 @@ class Renderer:
             method = effective_method(material, self.method_override)
             sparkle = material.sparkle if methods.get(method).sparkles else None
             culled = cull_lights(lights, lo, hi, table=table)
-            # many local lights: drawn per screen tile, the sphere group from the tile's cut
-            tiled = (self.light_tiles and not self.uber and mtlx is None and sum(
-                id(x) in spheres for x in culled) > TILED_MIN_LIGHTS)
+            # many local lights: the sphere group from the pixel's tile list (the tree of
+            # the scene's local lights must fit the node block)
+            tiled = (self.light_tiles and not self.uber and mtlx is None
+                     and len(local) <= TILED_MAX_LIGHTS
+                     and sum(id(x) in spheres for x in culled) > TILED_MIN_LIGHTS)
             reaching = len(culled)
             if tiled:
                 culled = [x for x in culled if id(x) not in spheres]
@@ -532,7 +539,8 @@ class Renderer:
                 vertex_colors=material is None and item.colors is not None,
                 primvars=fed,
                 # Object-space sparkle on a skinned mesh: the grid on the rest pose.
-                rest_positions=rest,
+                rest_positions=rest, light_tiles=tiled,
+                count_iterations=self.count_light_iterations,
                 noise=self.noise, cutout=cutout, aovs=aovs_on, sparkle_only=mtlx is not None,
                 environment=environment is not None,
                 **sparkle_variant_fields(sparkle, method) if sparkle else {},
@@ -592,51 +600,42 @@ class Renderer:
             else None
         return narrowest_lobe(d.inputs, varying, sparkle, d.key.glints)
 
-    def _tile_passes(self, d: _Draw, frame: dict, scissor) -> list[tuple]:
-        """A tiled draw's passes: per screen tile its bounds cover, (key, light rows,
-        merged rows, scissor rectangle, list length) with the tile's cut of the light tree:
-        its lights as the sphere group, its representatives as u_merged
-        (padded to a multiple of TILE_LIST_STEP, so tiles share programs: on llvmpipe a
-        padded null light costs about what a lit one does, so the step is small)."""
+    def _tile_lists(self, draws: list[_Draw], frame: dict, scissor) -> dict[int, TileGrid]:
+        """The frame's per-pixel light lists for its tiled draws, uploaded (the node block
+        and the lists' storage buffer): per draw (by id) its TileGrid. Each tile the draw's
+        box covers is a cell (draw_tiles); every cell is cut in one call."""
+        tiled = [d for d in draws if d.tiled]
+        if not tiled:
+            return {}
         camera = frame["camera"]
-        # a heavy mesh is drawn once (its vertex work would repeat per tile), with the cut
-        # of its whole box; a light one (a ground plane) per tile
-        heavy = d.item.triangle_count * max(d.mesh.instance_count, 1) > TILE_MAX_TRIANGLES
-        tiles = draw_tiles(camera, frame["proj"], frame["view"], self.sample_size, *d.bounds,
-                           columns=1 if heavy else None)
-        if scissor is not None:  # render_rows: only the tiles inside the rows
-            x, y, w, h = scissor
-            kept = []
-            for t in tiles:
-                x0, y0 = max(t.rect[0], x), max(t.rect[1], y)
-                x1 = min(t.rect[0] + t.rect[2], x + w)
-                y1 = min(t.rect[1] + t.rect[3], y + h)
-                if x1 > x0 and y1 > y0:
-                    t.rect = (x0, y0, x1 - x0, y1 - y0)
-                    kept.append(t)
-            tiles = kept
-        if not tiles:
-            return []
+        cells = []
+        for d in tiled:
+            tiles = draw_tiles(camera, frame["proj"], frame["view"], self.sample_size,
+                               *d.bounds)
+            if scissor is not None:  # render_rows: only the tiles inside the rows
+                x, y, w, h = scissor
+                tiles = [t for t in tiles if t.rect[0] < x + w and x < t.rect[0] + t.rect[2]
+                         and t.rect[1] < y + h and y < t.rect[1] + t.rect[3]]
+            cells.append(tiles)
+        merges = [self.light_merge * lobe_merge_scale(self._narrowest_lobe(d)) for d in tiled]
         tree = self._tree
-        lists = cut(tree, np.array([t.lo for t in tiles]), np.array([t.hi for t in tiles]),
-                    camera_frame(camera), np.asarray(camera.position, np.float64),
-                    self.light_merge * lobe_merge_scale(self._narrowest_lobe(d)))
-        rest = d.key.lights[1:]
-        step = TILE_LIST_STEP
-        passes = []
-        for tile, ids in zip(tiles, lists):
-            rows, merged = tree.entries(ids, camera.position)
-            n, m = len(rows) // 3, len(merged) // 5
-            target = (-(-n // step) * step, *rest)
-            packed = pad_lights((n, *rest), np.concatenate([rows, d.lights]), target)
-            slots = -(-m // step) * step
-            if slots > m:  # null entries: no power, reach^2 -1
-                null = np.zeros((slots - m, 5, 4), np.float32)
-                null[:, 2, 3] = -1.0
-                merged = np.concatenate([merged, null.reshape(-1, 4)])
-            key = VariantKey(**{**d.key.__dict__, "lights": target, "merged_lights": slots})
-            passes.append((key, packed, merged, tile.rect, n + m))
-        return passes
+        data, grids = frame_tile_lists(tree, cells, camera_frame(camera),
+                                       np.asarray(camera.position, np.float64), merges)
+        nodes = tree.node_rows(camera.position)
+        self._light_buffer("nodes", LIGHT_NODE_ROWS * 16).write(nodes.tobytes())
+        lists = self._light_buffer("lists", data.nbytes)
+        lists.write(data.tobytes())
+        return {id(d): g for d, g in zip(tiled, grids)}
+
+    def _light_buffer(self, name: str, size: int) -> moderngl.Buffer:
+        """One of the frame's light buffers, of at least `size` bytes (grown in steps)."""
+        buffer = self._light_buffers.get(name)
+        if buffer is None or buffer.size < size:
+            if buffer is not None:
+                buffer.release()
+            buffer = self.ctx.buffer(reserve=max(size, 2 * (buffer.size if buffer else 0), 16))
+            self._light_buffers[name] = buffer
+        return buffer
 
     def _mtlx_program(self, material: MaterialData | None, warnings: list[str]
                       ) -> MtlxProgram | None:
@@ -695,8 +694,6 @@ class Renderer:
                     scissor: tuple[int, int, int, int] | None = None) -> None:
         """Draw every item; `scissor` (x, y, w, h in samples) limits clearing and shading."""
         aovs_on = aovs != ("beauty",)
-        self._frame_serial += 1
-        self._last_pass = None
         compiled_before = self.programs.compile_ms
         draws = self._prepare(scene, aovs_on)
         ctx = self.ctx
@@ -715,6 +712,11 @@ class Renderer:
             "view": view_rotation(scene.camera),
             "camera": scene.camera,
         }
+        grids = self._tile_lists(draws, frame, scissor)
+        if self.count_light_iterations:
+            counter = self._light_buffer("iterations", 4)
+            counter.write(np.zeros(1, np.uint32).tobytes())
+            counter.bind_to_storage_buffer(1)
         stats = RenderStats()
         sparkle_materials = set()
         ctx.enable(moderngl.DEPTH_TEST)
@@ -727,17 +729,16 @@ class Renderer:
                     stats.draw_calls += 1
                     stats.triangles += d.item.triangle_count
                     continue
-            passes = ([(d.key, d.lights, None, scissor, None)] if not d.tiled
-                      else self._tile_passes(d, frame, scissor))
-            for key, lights, merged, rect, n in passes:
-                compiled = self.programs.get(key.as_uber() if self.uber else key)
-                self._draw_pass(d, key, compiled.program, lights, merged, rect, frame,
-                                scene, fbo)
-                if n is not None:
-                    stats.tile_draws += 1
-                    stats.tile_mean_lights += n
-                if key not in stats.variant_keys:
-                    stats.variant_keys.append(key)
+            grid = grids.get(id(d))
+            key = d.key
+            if grid is not None:
+                key = VariantKey(**{**key.__dict__, "merged_lights": grid.merged})
+                stats.tile_draws += grid.tiles
+                stats.tile_mean_lights += grid.tiles * grid.mean_length
+            compiled = self.programs.get(key.as_uber() if self.uber else key)
+            self._draw_pass(d, key, compiled.program, grid, scissor, frame, scene, fbo)
+            if key not in stats.variant_keys:
+                stats.variant_keys.append(key)
             stats.draw_calls += 1
             stats.triangles += d.item.triangle_count
             n_lights = d.light_count
@@ -754,6 +755,10 @@ class Renderer:
         fbo.scissor = None
         if stats.tile_draws:
             stats.tile_mean_lights /= stats.tile_draws
+        if self.count_light_iterations:
+            ctx.memory_barrier()  # the shaders' atomic adds, before the read
+            stats.light_iterations = int(np.frombuffer(
+                self._light_buffers["iterations"].read(4), np.uint32)[0])
         stats.sparkle_materials = len(sparkle_materials)
         stats.variants_compiled = len(self.programs)
         stats.compile_ms = self.programs.compile_ms - compiled_before
@@ -761,24 +766,20 @@ class Renderer:
         self.stats = stats
 
     def _draw_pass(self, d: _Draw, key: VariantKey, program: moderngl.Program,
-                   lights: np.ndarray, merged: np.ndarray | None, rect, frame: dict,
-                   scene: Scene, fbo: moderngl.Framebuffer) -> None:
-        """One draw call of `d` with `key`'s program, these light rows (and the
-        representatives' rows), inside the scissor `rect` (None: the whole target)."""
+                   grid: TileGrid | None, rect, frame: dict, scene: Scene,
+                   fbo: moderngl.Framebuffer) -> None:
+        """The draw call of `d` with `key`'s program (and its place in the frame's tile
+        lists, when tiled) inside the scissor `rect` (None: the whole target)."""
         ctx = self.ctx
-        holder = (self._frame_serial, id(d))
-        if self._last_pass == holder and self._holds.get(program.glo) == holder:
-            # another tile of the same draw, with a program that holds its uniforms (and
-            # the texture units it bound): only the light lists change
-            _write(program, "u_lights", lights if len(lights) else np.zeros((3, 4)))
-        else:
-            _written[program.glo] = set()
-            self._set_frame_uniforms(program, frame)
-            self._set_draw_uniforms(program, d, scene, lights)
-            self._holds[program.glo] = holder
-        self._last_pass = holder
-        if merged is not None and len(merged):
-            _write(program, "u_merged", merged)
+        _written[program.glo] = set()
+        self._set_frame_uniforms(program, frame)
+        self._set_draw_uniforms(program, d, scene)
+        if grid is not None:
+            _write(program, "u_tileGrid", [grid.base, grid.column, grid.row, grid.columns],
+                   "i4")
+            _write(program, "u_tileSize", [tile_size(self.sample_size[0]), grid.rows], "i4")
+            self._light_buffers["nodes"].bind_to_uniform_block(0)
+            self._light_buffers["lists"].bind_to_storage_buffer(0)
         if self.check_uniforms:
             missing = unwritten_uniforms(program)
             if missing:

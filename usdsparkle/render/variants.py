@@ -25,6 +25,9 @@ from ..resources import shaders_dir
 from ..scene.images import TEXTURE_INPUTS
 # the light limits live with the reach test that validate shares (scene/light_reach.py)
 from ..scene.light_reach import MAX_LIGHTS, TILED_MIN_LIGHTS  # noqa: F401
+# vec4 rows of the tiled draws' node block (shaders/light_tiles.glsl): 64 KiB, the GL 4.5
+# floor of GL_MAX_UNIFORM_BLOCK_SIZE, in whole nodes of 5 rows (render/light_clusters.py)
+LIGHT_NODE_ROWS = 65536 // 16 // 5 * 5
 from ..scene.primvar_inputs import PRIMVAR_INPUTS, offsets, slot_count
 from .preprocess import ShaderCompileError, ShaderSource, preprocess, translate_log
 
@@ -70,7 +73,9 @@ class VariantKey:
     wang_view: bool = False                       # wang2016's view term p_v normalize(v), no r_s
     unlit: bool = False                           # wang2016 unlit: sparkle whatever the lights
     zero_weight_skip: bool = True                 # footprint modes: X skipped where alpha' = 0
-    merged_lights: int = 0                        # merged far-light entries (light_clusters.py)
+    light_tiles: bool = False                     # per-pixel tile light lists (light_clusters.py)
+    merged_lights: bool = False                   # ... listing merged far lights
+    count_iterations: bool = False                # measurement: light-loop trips counted
     uvs: bool = False                             # UVs uploaded (some texture needs them)
     vertex_colors: bool = False                   # displayColor drives the diffuse colour
     primvars: tuple[str, ...] = ()                # inputs fed per vertex by primvar readers
@@ -123,8 +128,10 @@ class VariantKey:
             "WITH_TANGENTS": int(self.tangents),
             "WITH_AOVS": int(self.aovs),
             "WITH_ENV_MAP": int(self.uber or self.environment),
-            "LIGHT_MERGED": int(self.merged_lights > 0 and not self.uber),
-            "N_MERGED": 0 if self.uber else self.merged_lights,
+            "LIGHT_TILED": int(self.light_tiles and not self.uber),
+            "LIGHT_MERGED": int(self.light_tiles and self.merged_lights and not self.uber),
+            "LIGHT_NODE_ROWS": LIGHT_NODE_ROWS,
+            "COUNT_LIGHT_ITERATIONS": int(self.count_iterations),
             "SPARKLE_ONLY": int(self.sparkle_only and not self.uber),
             "WITH_GLINTS": int(self.glints),
             **{switch: int(switch in methods.get(self.method).shader_defines)

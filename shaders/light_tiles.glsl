@@ -1,0 +1,34 @@
+// Per-pixel light lists of a tiled draw (usdsparkle/render/light_clusters.py), compiled only
+// with LIGHT_TILED: the fragment finds its screen tile from gl_FragCoord and loops over that
+// tile's list of light-tree nodes.
+//   u_nodes: the frame's tree nodes, NODE_ROWS (5) vec4 each, camera-relative: a leaf's
+//     first three rows are a sphere light's (lights.glsl), a representative's five
+//     merged_lights.glsl's. A uniform block: on llvmpipe a per-pixel index into uniform
+//     memory costs what a compile-time one does, a storage buffer's twice that.
+//   u_tileLists: the frame's tile headers (3 ints a tile: first entry, leaves,
+//     representatives) and then the lists' node ids, leaves first.
+//   u_tileGrid: this draw's header (first int), first tile column and row, columns;
+//   u_tileSize: the tile's edge in samples, rows.
+#include "lights.glsl"
+layout(std140, binding = 0) uniform LightNodes { vec4 u_nodes[LIGHT_NODE_ROWS]; };
+layout(std430, binding = 0) readonly buffer LightTileLists { int u_tileLists[]; };
+uniform ivec4 u_tileGrid;
+uniform ivec2 u_tileSize;
+
+// This fragment's list: x its first entry, y its leaves, z its representatives (after them).
+ivec3 tileList() {
+    ivec2 t = ivec2(gl_FragCoord.xy) / u_tileSize.x - u_tileGrid.yz;
+    t = clamp(t, ivec2(0), ivec2(u_tileGrid.w, u_tileSize.y) - 1);
+    int h = u_tileGrid.x + 3 * (t.y * u_tileGrid.w + t.x);
+    return ivec3(u_tileLists[h], u_tileLists[h + 1], u_tileLists[h + 2]);
+}
+
+int tileNode(int k) { return u_tileLists[k]; }
+
+bool nodeOutOfReach(int j, vec3 P) {
+    return outOfReach(u_nodes[5 * j], u_nodes[5 * j + 2], P);
+}
+
+void nodeSphereLight(int j, vec3 P, out vec3 L, out vec3 E) {
+    sphereLightRows(u_nodes[5 * j], u_nodes[5 * j + 1], P, L, E);
+}
