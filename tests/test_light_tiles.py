@@ -249,6 +249,23 @@ def test_each_pixel_loops_over_its_own_tiles_list():
         r.release()
 
 
+def test_a_renderer_grows_its_light_buffers_for_longer_lists():
+    """A renderer that drew short lists, then a frame with longer ones (its buffers grow):
+    the image of a fresh renderer."""
+    small = _floor_scene(_field(TILED_MIN_LIGHTS + 2))
+    large = _floor_scene(_field(90, spread=12.0))
+    reused, fresh = Renderer(160, 90), Renderer(160, 90)
+    try:
+        reused.render(small)
+        before = reused._light_buffers["lists"].size
+        image = reused.render(large)["beauty"]
+        assert reused._light_buffers["lists"].size > before
+        np.testing.assert_array_equal(image, fresh.render(large)["beauty"])
+    finally:
+        reused.release()
+        fresh.release()
+
+
 def test_few_lights_compile_no_tiles():
     scene = _floor_scene(_field(TILED_MIN_LIGHTS))
     r = Renderer(64, 36)

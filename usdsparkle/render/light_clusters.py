@@ -222,90 +222,125 @@ class Tile:
     row: int = 0
 
 
-def _tile_planes(proj: np.ndarray, x0: float, x1: float, y0: float, y1: float, ortho: bool
-                 ) -> np.ndarray:
-    """(4, 4) planes (n, d) with n.p + d >= 0 inside the NDC tile [x0,x1] x [y0,y1], camera
-    space (OpenGL: the camera looks down -z)."""
-    out = []
-    for axis, lo, hi in ((0, x0, x1), (1, y0, y1)):
-        row = proj[axis]
-        w = proj[3]
-        # ndc = row.p / w.p  =>  row.p - lo w.p >= 0 and hi w.p - row.p >= 0
-        out.append(row - lo * w)
-        out.append(hi * w - row)
-    return np.array(out)
+def _tile_planes(proj: np.ndarray, x0: np.ndarray, x1: np.ndarray, y0: np.ndarray,
+                 y1: np.ndarray) -> np.ndarray:
+    """(tiles, 4, 4) planes (n, d) with n.p + d >= 0 inside the NDC tiles [x0,x1] x [y0,y1]
+    (arrays), camera space (OpenGL: the camera looks down -z)."""
+    w = proj[3]
+    # ndc = row.p / w.p  =>  row.p - lo w.p >= 0 and hi w.p - row.p >= 0
+    return np.stack([proj[0] - x0[:, None] * w, x1[:, None] * w - proj[0],
+                     proj[1] - y0[:, None] * w, y1[:, None] * w - proj[1]], 1)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b over the last axis (np.cross is several times slower on many small vectors)."""
+    ax, ay, az = a[..., 0], a[..., 1], a[..., 2]
+    bx, by, bz = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx], -1)
 
 
 def draw_tiles(camera: CameraData, proj: np.ndarray, view: np.ndarray,
                samples: tuple[int, int], lo: np.ndarray, hi: np.ndarray,
                columns: int | None = None) -> list[Tile]:
-    """The tiles a draw with world box [lo, hi] covers, each with its cell: the box clipped
-    by the tile's four frustum planes and the near plane (vertices of the clipped polytope
-    from every triple of its planes), bounded in the camera's frame. Tiles the box misses
-    are left out."""
+    """The tiles a draw with world box [lo, hi] covers, each with its cell (frame_tiles)."""
+    return frame_tiles(camera, proj, view, samples, [(lo, hi)], columns)[0]
+
+
+def frame_tiles(camera: CameraData, proj: np.ndarray, view: np.ndarray,
+                samples: tuple[int, int], boxes: list, columns: int | None = None
+                ) -> list[list[Tile]]:
+    """Per world box (lo, hi) of `boxes`, the tiles it covers, each with its cell: the box
+    clipped by the tile's four frustum planes and the near plane (vertices of the clipped
+    polytope from every triple of its planes, all the frame's tiles solved at once), bounded
+    in the camera's frame. Tiles a box misses are left out."""
     width, height = samples
-    columns = TILE_COLUMNS if columns is None else columns
-    size = max(1, -(-width // max(1, int(columns))))
+    size = tile_size(width, columns)
     nx, ny = -(-width // size), -(-height // size)
     ortho = camera.projection == "orthographic"
     frame = camera_frame(camera)
     to_camera = np.asarray(view, np.float64)  # world axes -> camera space (projection's)
-    rel_lo = np.asarray(lo, np.float64) - camera.position
-    rel_hi = np.asarray(hi, np.float64) - camera.position
-    corners = np.array([[a[0], b[1], c[2]] for a in (rel_lo, rel_hi) for b in (rel_lo, rel_hi)
-                        for c in (rel_lo, rel_hi)])
-    cam = corners @ to_camera.T
-    near = proj[2, 3] / (proj[2, 2] - 1.0) if not ortho else 0.0
-    in_front = ortho or bool(np.all(cam[:, 2] < -near))
-    if in_front:
-        clip = np.c_[cam, np.ones(8)] @ proj.T
-        ndc = clip[:, :2] / clip[:, 3:4]
-        if nx == ny == 1:  # one tile, the whole target: the cell is the box itself in view
-            if np.any(ndc.max(0) < -1.0) or np.any(ndc.min(0) > 1.0):
-                return []
-            local = corners @ frame
-            return [Tile((0, 0, width, height), local.min(0), local.max(0), 0, 0)]
-    # box planes in camera space: world box faces, p_world = M p_cam with M = inv(view)
     m = np.linalg.inv(to_camera)
-    planes = []
-    for axis in range(3):
-        row = m[axis]  # world coordinate `axis` of a camera-space point (relative)
-        planes.append(np.array([*row, -rel_lo[axis]]))
-        planes.append(np.array([*(-row), rel_hi[axis]]))
-    if not ortho:
-        planes.append(np.array([0.0, 0.0, -1.0, -near]))  # z <= -near
-    planes = np.array(planes)
-    # which tiles the box's projection can cover (all of them when it crosses the near plane)
-    if in_front:
-        tx = np.clip(((ndc[:, 0] + 1) * 0.5 * width) // size, 0, nx - 1).astype(int)
-        ty = np.clip(((ndc[:, 1] + 1) * 0.5 * height) // size, 0, ny - 1).astype(int)
-        cols, rows_ = range(tx.min(), tx.max() + 1), range(ty.min(), ty.max() + 1)
-    else:
-        cols, rows_ = range(nx), range(ny)
-    grid = [(tx, ty) for ty in rows_ for tx in cols]
-    rects = [(tx * size, ty * size, min((tx + 1) * size, width), min((ty + 1) * size, height))
-             for tx, ty in grid]
-    # every tile's planes at once: (tiles, planes, 4), the vertices of each polytope from
-    # every triple of its planes (singular triples replaced by the identity, then dropped)
-    allp = np.array([np.vstack([planes, _tile_planes(
-        proj, 2 * x0 / width - 1, 2 * x1 / width - 1, 2 * y0 / height - 1,
-        2 * y1 / height - 1, ortho)]) for x0, y0, x1, y1 in rects])
-    triples = np.array(list(itertools.combinations(range(allp.shape[1]), 3)))
-    a = allp[:, triples, :3]
-    b = -allp[:, triples, 3]
-    ok = np.abs(np.linalg.det(a)) > 1e-12
-    a = np.where(ok[..., None, None], a, np.eye(3))
-    pts = np.linalg.solve(a, b[..., None])[..., 0]  # (tiles, triples, 3)
-    slack = np.einsum("tpk,tqk->tpq", pts, allp[:, :, :3]) + allp[:, None, :, 3]
-    inside = ok & np.all(slack >= -1e-7 * (1.0 + np.abs(pts).max(2, keepdims=True)), axis=2)
-    tiles = []
-    for k, (x0, y0, x1, y1) in enumerate(rects):
-        if not inside[k].any():
-            continue
-        # into the camera's orthonormal frame (camera space may carry the camera's scale)
-        local = (pts[k][inside[k]] @ m.T) @ frame
-        tiles.append(Tile((x0, y0, x1 - x0, y1 - y0), local.min(0), local.max(0), *grid[k]))
-    return tiles
+    to_frame = m.T @ frame  # camera space -> the camera's orthonormal frame
+    near = proj[2, 3] / (proj[2, 2] - 1.0) if not ortho else 0.0
+    out: list[list[Tile] | None] = []
+    planes_all, grids = [], []
+    for lo, hi in boxes:
+        rel_lo = np.asarray(lo, np.float64) - camera.position
+        rel_hi = np.asarray(hi, np.float64) - camera.position
+        corners = np.array([[a[0], b[1], c[2]] for a in (rel_lo, rel_hi)
+                            for b in (rel_lo, rel_hi) for c in (rel_lo, rel_hi)])
+        cam = corners @ to_camera.T
+        in_front = ortho or bool(np.all(cam[:, 2] < -near))
+        if in_front:
+            clip = np.c_[cam, np.ones(8)] @ proj.T
+            ndc = clip[:, :2] / clip[:, 3:4]
+            if np.any(ndc.max(0) < -1.0) or np.any(ndc.min(0) > 1.0):
+                out.append([])  # out of view
+                continue
+            if nx == ny == 1:  # one tile, the whole target: the cell is the box in view
+                local = corners @ frame
+                out.append([Tile((0, 0, width, height), local.min(0), local.max(0), 0, 0)])
+                continue
+        # box planes in camera space: world box faces, p_world = M p_cam with M = inv(view)
+        planes = []
+        for axis in range(3):
+            row = m[axis]  # world coordinate `axis` of a camera-space point (relative)
+            planes.append(np.array([*row, -rel_lo[axis]]))
+            planes.append(np.array([*(-row), rel_hi[axis]]))
+        if not ortho:
+            planes.append(np.array([0.0, 0.0, -1.0, -near]))  # z <= -near
+        planes = np.array(planes)
+        # the tiles the box's projection can cover (all of them when it crosses the near
+        # plane)
+        if in_front:
+            tx = np.clip(((ndc[:, 0] + 1) * 0.5 * width) // size, 0, nx - 1).astype(int)
+            ty = np.clip(((ndc[:, 1] + 1) * 0.5 * height) // size, 0, ny - 1).astype(int)
+            cols, rows_ = np.arange(tx.min(), tx.max() + 1), np.arange(ty.min(), ty.max() + 1)
+        else:
+            cols, rows_ = np.arange(nx), np.arange(ny)
+        gx, gy = (g.ravel() for g in np.meshgrid(cols, rows_))
+        x0, y0 = gx * size, gy * size
+        x1, y1 = np.minimum(x0 + size, width), np.minimum(y0 + size, height)
+        tile_planes = _tile_planes(proj, 2 * x0 / width - 1, 2 * x1 / width - 1,
+                                   2 * y0 / height - 1, 2 * y1 / height - 1)
+        planes_all.append(np.concatenate(
+            [np.broadcast_to(planes, (len(gx), *planes.shape)), tile_planes], 1))
+        grids.append((len(out), gx, gy, x0, y0, x1, y1))
+        out.append(None)
+    if planes_all:
+        # every tile's planes at once: (tiles, planes, 4), the vertices of each polytope from
+        # every triple of its planes (singular triples replaced by the identity, then dropped)
+        allp = np.concatenate(planes_all)
+        # (no triple holds both faces of one box axis: parallel, they never meet)
+        triples = np.array([t for t in itertools.combinations(range(allp.shape[1]), 3)
+                            if not any(2 * a in t and 2 * a + 1 in t for a in range(3))])
+        # (Cramer's rule: n_i.p = -d_i gives p = -(d1 n2 x n3 + d2 n3 x n1 + d3 n1 x n2) / det)
+        n1, n2, n3 = (allp[:, triples[:, i], :3] for i in range(3))
+        d1, d2, d3 = (allp[:, triples[:, i], 3:] for i in range(3))
+        c23, c31, c12 = _cross(n2, n3), _cross(n3, n1), _cross(n1, n2)
+        det = np.einsum("tqk,tqk->tq", n1, c23)
+        ok = np.abs(det) > 1e-12
+        pts = -(d1 * c23 + d2 * c31 + d3 * c12) / np.where(ok, det, 1.0)[..., None]
+        slack = np.einsum("tpk,tqk->tpq", pts, allp[:, :, :3]) + allp[:, None, :, 3]
+        inside = ok & np.all(slack >= -1e-7 * (1.0 + np.abs(pts).max(2, keepdims=True)),
+                             axis=2)
+        # bounds in the camera's orthonormal frame (camera space may carry the camera's
+        # scale), of each tile's inside vertices
+        local = pts @ to_frame
+        big = np.finfo(np.float64).max
+        cell_lo = np.where(inside[..., None], local, big).min(1)
+        cell_hi = np.where(inside[..., None], local, -big).max(1)
+        seen = inside.any(1)
+        at = 0
+        for k, gx, gy, x0, y0, x1, y1 in grids:
+            tiles = []
+            for j in np.flatnonzero(seen[at:at + len(gx)]):
+                tiles.append(Tile((int(x0[j]), int(y0[j]), int(x1[j] - x0[j]),
+                                   int(y1[j] - y0[j])), cell_lo[at + j], cell_hi[at + j],
+                                  int(gx[j]), int(gy[j])))
+            out[k] = tiles
+            at += len(gx)
+    return out
 
 
 def tile_size(width: int, columns: int | None = None) -> int:

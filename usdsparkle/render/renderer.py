@@ -34,10 +34,10 @@ from .context import gl_context
 from .environment import (MATERIALX_FROM_DOME, EnvironmentTextures, MaterialXEnvironment,
                           dome_from_world, textured_dome)
 from .gpu_mesh import GpuMesh, GpuMeshCache
-from .light_clusters import (LIGHT_MERGE, TILED_MAX_LIGHTS, TILED_MIN_LIGHTS, LightTree,
-                             LIGHT_NODE_ROWS, TileGrid, build_tree, camera_frame, draw_tiles, frame_tile_lists,
-                             lobe_merge_scale, merge_problem, narrowest_lobe, tile_size,
-                             tree_key)
+from .light_clusters import (LIGHT_MERGE, LIGHT_NODE_ROWS, TILED_MAX_LIGHTS, TILED_MIN_LIGHTS,
+                             LightTree, TileGrid, build_tree, camera_frame, frame_tile_lists,
+                             frame_tiles, lobe_merge_scale, merge_problem, narrowest_lobe,
+                             tile_size, tree_key)
 from .lights import (LIGHT_CUTOFF, cull_lights, default_camera_light, light_cutoff_problem,
                      light_group, light_reaches, pack_lights, pad_lights, padded_counts,
                      reach_table, strongest_lights)
@@ -603,20 +603,18 @@ class Renderer:
     def _tile_lists(self, draws: list[_Draw], frame: dict, scissor) -> dict[int, TileGrid]:
         """The frame's per-pixel light lists for its tiled draws, uploaded (the node block
         and the lists' storage buffer): per draw (by id) its TileGrid. Each tile the draw's
-        box covers is a cell (draw_tiles); every cell is cut in one call."""
+        box covers is a cell (frame_tiles: all draws at once); every cell is cut in one
+        call."""
         tiled = [d for d in draws if d.tiled]
         if not tiled:
             return {}
         camera = frame["camera"]
-        cells = []
-        for d in tiled:
-            tiles = draw_tiles(camera, frame["proj"], frame["view"], self.sample_size,
-                               *d.bounds)
-            if scissor is not None:  # render_rows: only the tiles inside the rows
-                x, y, w, h = scissor
-                tiles = [t for t in tiles if t.rect[0] < x + w and x < t.rect[0] + t.rect[2]
-                         and t.rect[1] < y + h and y < t.rect[1] + t.rect[3]]
-            cells.append(tiles)
+        cells = frame_tiles(camera, frame["proj"], frame["view"], self.sample_size,
+                            [d.bounds for d in tiled])
+        if scissor is not None:  # render_rows: only the tiles inside the rows
+            x, y, w, h = scissor
+            cells = [[t for t in tiles if t.rect[0] < x + w and x < t.rect[0] + t.rect[2]
+                      and t.rect[1] < y + h and y < t.rect[1] + t.rect[3]] for tiles in cells]
         merges = [self.light_merge * lobe_merge_scale(self._narrowest_lobe(d)) for d in tiled]
         tree = self._tree
         data, grids = frame_tile_lists(tree, cells, camera_frame(camera),
@@ -631,9 +629,10 @@ class Renderer:
         """One of the frame's light buffers, of at least `size` bytes (grown in steps)."""
         buffer = self._light_buffers.get(name)
         if buffer is None or buffer.size < size:
+            grown = max(size, 2 * buffer.size if buffer is not None else 0, 16)
             if buffer is not None:
                 buffer.release()
-            buffer = self.ctx.buffer(reserve=max(size, 2 * (buffer.size if buffer else 0), 16))
+            buffer = self.ctx.buffer(reserve=grown)
             self._light_buffers[name] = buffer
         return buffer
 
