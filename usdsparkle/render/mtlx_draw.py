@@ -17,6 +17,7 @@ from ..mtlx.from_usd import MtlxNetwork, MtlxNetworkError
 from ..mtlx.glsl import LIGHT_TYPES, MAX_MTLX_LIGHTS, GeneratedSurface, generate_surface
 from .preprocess import ShaderCompileError, preprocess
 from .textures import TextureCache, TextureReadError
+from .uniforms import write_uniform
 from .variants import LIGHT_GROUPS
 from ..resources import shaders_dir
 
@@ -82,14 +83,6 @@ class MtlxPrograms:
         self._programs.clear()
 
 
-def _set(program: moderngl.Program, name: str, value, dtype: str = "f4") -> None:
-    uniform = program.get(name, None)
-    if uniform is None:
-        return
-    arr = np.asarray(value, dtype=dtype).ravel()
-    uniform.write(arr[: uniform.array_length * uniform.dimension].tobytes())
-
-
 def light_data(counts: tuple[int, ...], packed: np.ndarray
                ) -> tuple[list[dict], np.ndarray, np.ndarray | None]:
     """The renderer's packed lights (lights.py) as MaterialX LightData entries (at most
@@ -131,13 +124,13 @@ def object_from_world(item) -> np.ndarray:
 def set_lights(program: moderngl.Program, entries: list[dict]) -> None:
     for i, entry in enumerate(entries):
         prefix = f"u_lightData[{i}]."
-        _set(program, prefix + "type", entry["type"], "i4")
+        write_uniform(program, prefix + "type", entry["type"], "i4")
         for field in ("position", "direction", "color"):
-            _set(program, prefix + field, entry[field])
-        _set(program, prefix + "intensity", entry["intensity"])
-        _set(program, prefix + "decay_rate", entry["decay_rate"])
-    _set(program, "u_numActiveLightSources", len(entries), "i4")
-    _set(program, "u_viewPosition", (0.0, 0.0, 0.0))  # positions are camera-relative
+            write_uniform(program, prefix + field, entry[field])
+        write_uniform(program, prefix + "intensity", entry["intensity"])
+        write_uniform(program, prefix + "decay_rate", entry["decay_rate"])
+    write_uniform(program, "u_numActiveLightSources", len(entries), "i4")
+    write_uniform(program, "u_viewPosition", (0.0, 0.0, 0.0))  # positions are camera-relative
 
 
 class EnvironmentMaps:
@@ -175,9 +168,9 @@ class EnvironmentMaps:
             if uniform is not None:
                 tex.use(unit)
                 uniform.value = unit
-        _set(program, "u_envLightIntensity", 1.0)
-        _set(program, "u_envRadianceMips", levels, "i4")
-        _set(program, "u_envMatrix", np.asarray(matrix, np.float64).T)
+        write_uniform(program, "u_envLightIntensity", 1.0)
+        write_uniform(program, "u_envRadianceMips", levels, "i4")
+        write_uniform(program, "u_envMatrix", np.asarray(matrix, np.float64).T)
 
     def release(self) -> None:
         for tex in self._textures.values():

@@ -46,6 +46,9 @@ from .mtlx_draw import (MAX_MTLX_LIGHTS, EnvironmentMaps, MtlxProgram, MtlxProgr
 from .noise_texture import RESOLUTION, noise_texture_data
 from ..scene import primvar_inputs as primvars
 from ..core.pcg import seed_vectors
+# the one uniform writer (renderer, point harness, MaterialX draws) and its record
+from .uniforms import UnwrittenUniformError, unwritten_uniforms
+from .uniforms import write_uniform as _write, written as _written
 from .textures import (CHANNEL_CODES, WRAP_CODES, TextureCache, TextureReadError, resolve_wrap,
                        texture_without_uvs_message, transform_rows,
                        unreadable_texture_message)
@@ -122,32 +125,6 @@ class _Draw:
 # write the switched-off ones too (neutral values: no dome, no sparkle, no layer table), so the
 # same check holds for it.
 CHECK_UNIFORMS_ENV = "USDSPARKLE_CHECK_UNIFORMS"
-_written: dict[int, set[str]] = {}  # program.glo -> uniform names written since the last reset
-
-
-class UnwrittenUniformError(RuntimeError):
-    """A program declares (active) uniforms that the renderer never wrote."""
-
-
-def unwritten_uniforms(program: moderngl.Program) -> list[str]:
-    """The active uniforms of `program` not written since `_written` was reset for it."""
-    written = _written.get(program.glo, set())
-    return sorted(name for name in program
-                  if isinstance(program[name], moderngl.Uniform) and name not in written)
-
-
-def _write(program: moderngl.Program, name: str, value, dtype: str = "f4") -> None:
-    """Set a uniform if the program has it (unused ones are optimised away), padding or
-    trimming arrays to the active length."""
-    _written.setdefault(program.glo, set()).add(name)
-    uniform = program.get(name, None)
-    if uniform is None:
-        return
-    arr = np.asarray(value, dtype=dtype).ravel()
-    n = uniform.array_length * uniform.dimension
-    if arr.size < n:
-        arr = np.concatenate([arr, np.zeros(n - arr.size, dtype)])
-    uniform.write(arr[:n].tobytes())
 
 
 def shading_label(material: MaterialData, mtlx: MtlxProgram | None) -> str:
