@@ -25,7 +25,7 @@ from ..core.params import SparkleParams, sparkle_overflow
 from .errors import SceneError
 from .images import open_texture
 from .mtlx_materials import (is_output, mtlx_surface, producing_attribute, read_mtlx_material,
-                             shader_id)
+                             shader_id, usd_value)
 from .types import MaterialData, TextureRef
 
 # UsdPreviewSurface inputs and their fallbacks (UsdPreviewSurface specification 2.5).
@@ -55,18 +55,6 @@ PRIMVAR_READER_WIDTHS = {"UsdPrimvarReader_float": 1, "UsdPrimvarReader_int": 1,
                          "UsdPrimvarReader_normal": 3, "UsdPrimvarReader_point": 3,
                          "UsdPrimvarReader_vector": 3, "UsdPrimvarReader_float4": 4}
 _VECTOR_INPUTS = ("diffuseColor", "emissiveColor", "specularColor", "normal")
-
-
-def _value(value):
-    """USD value -> float or tuple of floats (colours, vectors)."""
-    if isinstance(value, (bool, int)):
-        return int(value)
-    if isinstance(value, float):
-        return float(value)
-    try:
-        return tuple(float(c) for c in value)
-    except TypeError:
-        return value
 
 
 def input_value(shader: UsdShade.Shader, name: str, tc: Usd.TimeCode, default=None):
@@ -211,7 +199,7 @@ class MaterialReader:
             if not is_output(attr):
                 value = attr.Get(tc)
                 if value is not None:
-                    data.inputs[name] = _value(value)
+                    data.inputs[name] = usd_value(value)
             else:
                 self._connected(data, name, attr, tc, uv_names, warnings)
         if name_is_active(data.inputs.get("displacement")) or "displacement" in data.textures:
@@ -261,7 +249,8 @@ class MaterialReader:
             elif ref is not None:
                 data.textures[name] = ref
             else:
-                fallback = _value(input_value(node, "fallback", tc, _TEXTURE_DEFAULTS["fallback"]))
+                fallback = usd_value(input_value(node, "fallback", tc,
+                                                 _TEXTURE_DEFAULTS["fallback"]))
                 data.inputs[name] = _channels(fallback, out_name)
         elif node_id in PRIMVAR_READER_WIDTHS:
             varname = str(input_value(node, "varname", tc, "") or "")

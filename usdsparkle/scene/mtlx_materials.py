@@ -89,19 +89,21 @@ def nodedef_default(node_id: str, name: str):
     port = nd.getActiveInput(name) if nd else None
     if not port or not port.hasValueString():
         return None
-    return _plain(port.getValue())
+    return usd_value(port.getValue())
 
 
-def _plain(value):
-    if isinstance(value, str):
+def usd_value(value):
+    """A value read from USD or MaterialX as plain Python: text, bools and numbers as they are,
+    vectors and colours (Gf.Vec3f, MaterialX Color3) as tuples of floats, anything else (an
+    array of text, None) as given. The one converter of the UsdPreviewSurface and MaterialX
+    readers and the validator."""
+    if value is None or isinstance(value, (str, bool, int, float)):
         return value
-    if isinstance(value, (bool, int, float)):
-        return float(value) if not isinstance(value, bool) else int(value)
-    if hasattr(value, "asTuple"):
-        return tuple(float(c) for c in value.asTuple())
+    if hasattr(value, "asTuple"):  # MaterialX vectors and colours
+        value = value.asTuple()
     try:
         return tuple(float(c) for c in value)
-    except TypeError:
+    except (TypeError, ValueError):
         return value
 
 
@@ -138,7 +140,7 @@ class MtlxNetworkReader:
         if attr is not None:
             value = attr.Get(self.tc)
             if value is not None:
-                return _plain(value), None
+                return usd_value(value), None
         return nodedef_default(self.id, name), None
 
     def _texture(self, node: UsdShade.Shader, output: Usd.Attribute, name: str):
@@ -190,7 +192,7 @@ class MtlxNetworkReader:
         if attr is None or is_output(attr):
             return default
         value = attr.Get(self.tc)
-        return default if value is None else _plain(value)
+        return default if value is None else usd_value(value)
 
     def _uv_set(self, image: UsdShade.Shader) -> str:
         """The primvar an image's texcoord reads: texcoord index 0 -> st (others stN),

@@ -16,6 +16,7 @@ from ..material import has_sparkle
 from ..core.params import PARAMETERS, ParamSpec, SPEC_BY_NAME, TAU_DIVISOR, tau_of
 from ..core import methods
 from ..plugin import SCHEMA_NAME
+from ..scene.mtlx_materials import is_output, producing_attribute, usd_value
 from .opinions import (api_schema_layer, attribute_layer, authored_times, authored_type_name,
                        declaring_layer, has_authored_default, prim_layer, time_value)
 from .problems import ERROR, WARNING, Problem, rule_name
@@ -48,24 +49,10 @@ def _input_attribute(prim: Usd.Prim, spec: ParamSpec) -> Usd.Attribute | None:
 def _value_attribute(attr: Usd.Attribute) -> Usd.Attribute | None:
     """The attribute whose value the input takes (following interface connections), or None
     when a shader output drives it."""
-    sources = UsdShade.Input(attr).GetValueProducingAttributes(False)
-    if not sources:
+    source = producing_attribute(UsdShade.Input(attr))
+    if source is None:
         return attr
-    source = sources[0]
-    return None if UsdShade.Output.IsOutput(source) else source
-
-
-def _python_value(spec: ParamSpec, value: Any) -> Any:
-    if spec.usd_type == "color3f" and not isinstance(value, str):
-        try:
-            return tuple(float(c) for c in value)
-        except TypeError:
-            return value
-    if isinstance(value, str) or value is None:
-        return value
-    if isinstance(value, (int, float)):
-        return value
-    return value  # arrays and other types: ParamSpec.check says why they do not fit
+    return None if is_output(source) else source
 
 
 def _fits_kind(spec: ParamSpec, value: Any) -> bool:
@@ -102,7 +89,7 @@ class _Inputs:
         spec = SPEC_BY_NAME[name]
         source = self.sources.get(name)
         raw = source.Get(time) if source is not None else None
-        return spec.default if raw is None else _python_value(spec, raw)
+        return spec.default if raw is None else usd_value(raw)
 
     def valid_values(self, names: tuple[str, ...], time: Usd.TimeCode) -> dict[str, Any] | None:
         """Values of `names` at `time`, or None when one of them is unusable (another rule
@@ -178,7 +165,7 @@ def check_input_ranges(prim: Usd.Prim, time_range: UsdValidation.ValidationTimeR
             raw = source.Get(time)
             if raw is None:
                 continue
-            value = _python_value(spec, raw)
+            value = usd_value(raw)
             if wrong_type and not _fits_kind(spec, value):
                 continue  # SparkleInputType reports a value of the wrong kind
             why = spec.check(value)
