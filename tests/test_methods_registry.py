@@ -76,9 +76,10 @@ def test_every_method_record_points_at_what_exists():
             body = "".join(p.read_text() for p in shaders.glob("*.glsl"))
             for switch in m.shader_defines:
                 assert f"#if {switch}" in body or f"&& {switch}" in body, (m.name, switch)
-        for target in (m.reference, m.uniforms):
+        for target in (m.reference, m.uniforms, m.bound):
             if target is not None:
                 assert callable(methods.resolve(target)), (m.name, target)
+        assert (m.bound is not None) == m.glint, m.name  # stability bounds every glint term
         assert not m.layers or m.multigrid, m.name
 
 

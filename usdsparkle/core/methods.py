@@ -6,7 +6,7 @@ stability and the CLI all read these records; a method name appears as a literal
 (tests/test_methods_registry.py checks it), in the schema's tokens and in shader file names.
 docs/adding-a-method.md says how to add one.
 
-`reference` and `uniforms` name functions as "module:function" strings, resolved on use
+`reference`, `uniforms` and `bound` name functions as "module:function" strings, resolved on use
 (`resolve`), so this module imports nothing above numpy.
 """
 from __future__ import annotations
@@ -53,6 +53,7 @@ class Method:
     light_kinds: tuple[str, ...] = ALL_LIGHT_KINDS  # lights its own (glint) term takes
     reference: str | None = None               # "module:function" of its float64 glint term
     uniforms: str | None = None                # "module:function": its extra per-draw uniforms
+    bound: str | None = None                   # "module:function": its glint term's peak
     # Schema-name prefixes ("deliot:") of the inputs it reads beyond the paper's. The first
     # registered method that reads a prefix owns it: its applied API (`api`) declares them.
     inputs: tuple[str, ...] = ()
@@ -120,7 +121,8 @@ WANG = Method(
 DELIOT = Method(
     "deliot2023", "deliot2023 (Deliot & Belcour 2023 binomial glints, point and distant lights)",
     shader="deliot2023.glsl", shader_defines=("GLINT_DELIOT",), light_kinds=POINT_LIGHT_KINDS,
-    reference="usdsparkle.reference.deliot2023:deliot_radiance", inputs=("deliot:",),
+    reference="usdsparkle.reference.deliot2023:deliot_radiance",
+    bound="usdsparkle.reference.deliot2023:deliot_peak", inputs=("deliot:",),
     presets={
         # usdsparkle's defaults for the Deliot & Belcour method (core/params.py fallbacks).
         "deliot2023": _preset(method="deliot2023"),
@@ -134,11 +136,13 @@ HYBRID = Method(
     "hybrid", "hybrid (deliot2023 near the camera, multigrid far away and under other lights)",
     multigrid=True, shader="glints.glsl", shader_defines=("GLINT_DELIOT", "HYBRID"),
     light_kinds=POINT_LIGHT_KINDS, reference="usdsparkle.reference.glints:hybrid_radiance",
+    bound="usdsparkle.reference.glints:hybrid_peak",
     uniforms="usdsparkle.peers.uniforms:hybrid_uniforms", inputs=("deliot:", "hybrid:"))
 ZIRR = Method(
     "zirr2016", "zirr2016 (Zirr & Kaplanyan 2016 biscale glints)",
     shader="zirr2016.glsl", shader_defines=("GLINT_ZIRR",), light_kinds=DIRECTIONAL_LIGHT_KINDS,
-    reference="usdsparkle.reference.zirr2016:zirr_radiance", inputs=("zirr:",),
+    reference="usdsparkle.reference.zirr2016:zirr_radiance",
+    bound="usdsparkle.reference.zirr2016:zirr_peak", inputs=("zirr:",),
     presets={
         # The defaults of Zirr & Kaplanyan's shading code ("snow"): total roughness 0.6 (meso
         # sqrt(0.6^2 - mu^2) = 0.5998), microfacet roughness 0.0144, density 5e8 (per UV^2
@@ -153,7 +157,8 @@ CHERMAIN = Method(
     "chermain2020", "chermain2020 (Chermain et al. 2020 dictionary glints)",
     shader="chermain2020.glsl", shader_defines=("GLINT_CHERMAIN",),
     light_kinds=DIRECTIONAL_LIGHT_KINDS,
-    reference="usdsparkle.reference.chermain2020:chermain_radiance", inputs=("chermain:",))
+    reference="usdsparkle.reference.chermain2020:chermain_radiance",
+    bound="usdsparkle.reference.chermain2020:chermain_peak", inputs=("chermain:",))
 NONE = Method("none", "none (base shading only)", bench_default=True)
 
 _REGISTRY: dict[str, Method] = {}

@@ -39,7 +39,7 @@ from ..core.params import SparkleParams
 from ..peers.dictionary import ALPHA_DICT, DISTRIBUTIONS, LEVELS, SLOPE_MAX, TEXELS, dictionary
 from ..peers.footprint import surface_coords
 from ..scene.types import LightData
-from .patches import NV_MIN, delta_light_sum
+from .patches import MIN_COS_H, NV_MIN, delta_light_sum
 from ..core.pcg import gaussian, pcg3d, unit24
 
 SALT = 2
@@ -236,6 +236,17 @@ def vcavity_shadowing(V, L, h, nv, nl, hz) -> np.ndarray:
     lh = np.maximum(np.sum(L * h, -1), 1e-30)
     g = np.minimum(1.0, 2.0 * hz * nv_c / vh) * np.minimum(1.0, 2.0 * hz * nl / lh)
     return g / (4.0 * nv_c)
+
+
+def chermain_peak(st: np.ndarray, dsx: np.ndarray, dsy: np.ndarray,
+                  params: SparkleParams) -> float:
+    """Upper bound of G D_glint / (4 N.V) at surface points (the record's `bound`): a cell's
+    P22 <= max(table)^2 alpha_d^2 / (alpha_x alpha_y), or Beckmann's 1 / (pi alpha_x alpha_y),
+    and the cells' weights sum to at most 1, so D <= the larger of the two / h.N^4 with
+    h.N > MIN_COS_H; G <= 1 and N.V >= NV_MIN."""
+    ax, ay = alphas(params)
+    peak = max(float(dictionary().max()) ** 2 * ALPHA_DICT ** 2, 1.0 / np.pi) / (ax * ay)
+    return peak / MIN_COS_H ** 4 / (4.0 * NV_MIN)
 
 
 def chermain_radiance(P_obj, N_obj, dPx, dPy, P, C, N, T, lights: Sequence[LightData],

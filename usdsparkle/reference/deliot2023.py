@@ -376,6 +376,16 @@ def d_max(params: SparkleParams) -> float:
                   * max(float(params.roughness_y), MIN_ROUGHNESS))
 
 
+def deliot_peak(st: np.ndarray, dsx: np.ndarray, dsy: np.ndarray, params: SparkleParams) -> float:
+    """Upper bound of (N.L) Vis D_glint at surface points st (the record's `bound`): a vertex
+    counts at most max(N_b, 1) microfacets of its N, so G <= max(1, 1 / min N) (a cell holding
+    less than one microfacet on average flashes with 1 / N when it has one), and
+    N.L Vis <= 1 / (4 N.V) with N.V >= NV_MIN: max(1, 1 / min N) D(n) / r_m / (4 NV_MIN)."""
+    vertices = glint_vertices(st, dsx, dsy, params)
+    g_max = max(1.0, 1.0 / float(vertices.count.min()))
+    return g_max * d_max(params) / float(params.deliot_microfacet_roughness) / (4.0 * NV_MIN)
+
+
 def deliot_radiance(P_obj: np.ndarray, N_obj: np.ndarray, dPx: np.ndarray, dPy: np.ndarray,
                     P: np.ndarray, C: np.ndarray, N: np.ndarray, T: np.ndarray,
                     lights: Sequence[LightData], params: SparkleParams,

@@ -19,10 +19,10 @@ from typing import Any, Sequence
 import numpy as np
 
 from ..core.params import SparkleParams
-from ..peers.footprint import footprint, pixel_axes
+from ..peers.footprint import footprint, pixel_axes, surface_coords
 from ..core import methods
 from ..scene.types import CameraData, LightData
-from .deliot2023 import deliot_mean_term, deliot_radiance
+from .deliot2023 import DEBIAS_RANGE, deliot_mean_term, deliot_peak, deliot_radiance
 from .lights import light_irradiance
 from .radiance import sparkle_radiance
 
@@ -105,53 +105,27 @@ def hybrid_radiance(P_obj: np.ndarray, N_obj: np.ndarray, dPx: np.ndarray, dPy: 
     return out
 
 
+def hybrid_peak(st: np.ndarray, dsx: np.ndarray, dsy: np.ndarray,
+                params: SparkleParams) -> float:
+    """The hybrid's glint peak (its record's `bound`): Deliot's, its near parent's debiased
+    counts being at most DEBIAS_RANGE[1] times the plain ones."""
+    return DEBIAS_RANGE[1] * deliot_peak(st, dsx, dsy, params)
+
+
 def glint_bound(params: SparkleParams, camera: CameraData, width: int, height: int,
                 world_from_object: np.ndarray, P: np.ndarray, N: np.ndarray,
                 lights: Sequence[LightData]) -> float:
-    """Upper bound of the Deliot glint radiance at world samples P, N of one instance.
-
-    A vertex counts at most max(N_b, 1) microfacets of its N, so G <= max(1, 1 / min N)
-    (a cell holding less than one microfacet on average flashes with 1 / N when it has one;
-    the hybrid's debiased counts up to DEBIAS_RANGE[1] times that);
-    N.L Vis <= 1 / (4 N.V) with N.V >= NV_MIN; hence radiance <= color intensity
-    max(1, 1 / min N) D(n) / r_m / (4 NV_MIN) max sum E."""
-    from .deliot2023 import NV_MIN, d_max, glint_vertices
-    from ..peers.footprint import surface_coords
-    taken = methods.get(params.method).split_lights(lights)[0]
+    """Upper bound of the glint radiance of `params.method` at world samples P, N of one
+    instance: colour x intensity x its record's `bound` (the peak of its (N.L) Vis D_glint over
+    the samples' footprint) x the largest summed irradiance of the lights it takes."""
+    method = methods.get(params.method)
+    taken = method.split_lights(lights)[0]
     if not taken or len(P) == 0:
         return 0.0
+    if method.bound is None:
+        raise ValueError(f"method {method.name!r} has no `bound` in its record")
     P_obj, N_obj, dPx, dPy = object_space_footprint(camera, width, height, world_from_object,
                                                     P, N)
-    st, dsx, dsy = surface_coords(P_obj, N_obj, dPx, dPy)
+    peak = methods.resolve(method.bound)(*surface_coords(P_obj, N_obj, dPx, dPy), params)
     irradiance = sum(light_irradiance(light, P, N=N)[0].max(axis=-1) for light in taken)
-    if params.method in (methods.ZIRR.name, methods.CHERMAIN.name):
-        return float(max(params.color) * params.intensity * _patch_ndf_max(st, dsx, dsy, params)
-                     / (4.0 * NV_MIN) * np.max(irradiance))
-    vertices = glint_vertices(st, dsx, dsy, params)
-    g_max = max(1.0, 1.0 / float(vertices.count.min()))
-    if params.method == methods.HYBRID.name:  # its near parent's counts are scaled by at most this
-        from .deliot2023 import DEBIAS_RANGE
-        g_max *= DEBIAS_RANGE[1]
-    return float(max(params.color) * params.intensity * g_max * d_max(params)
-                 / params.deliot_microfacet_roughness / (4.0 * NV_MIN) * np.max(irradiance))
-
-
-def _patch_ndf_max(st, dsx, dsy, params: SparkleParams) -> float:
-    """Upper bound of D_glint of zirr2016 / chermain2020 at points st (h.N > MIN_COS_H).
-
-    zirr2016: X / N <= max(1, 1 / min N), so D <= max(1, 1 / min N) / (pi alpha_mu^2 h.N^4).
-    chermain2020: a cell's P22 <= max(table)^2 alpha_d^2 / (alpha_x alpha_y), or Beckmann's
-    1 / (pi alpha_x alpha_y), and the cells' weights sum to at most 1, so
-    D <= max of the two / h.N^4.
-    """
-    from .patches import MIN_COS_H
-    if params.method == methods.ZIRR.name:
-        from .zirr2016 import lobe_alphas, zirr_patches
-        mu = lobe_alphas(params)[0]
-        counts = zirr_patches(st, dsx, dsy, params).count
-        return max(1.0, 1.0 / float(counts.min())) / (np.pi * mu * mu * MIN_COS_H ** 4)
-    from ..peers.dictionary import ALPHA_DICT, dictionary
-    from .chermain2020 import alphas
-    ax, ay = alphas(params)
-    peak = max(float(dictionary().max()) ** 2 * ALPHA_DICT ** 2, 1.0 / np.pi) / (ax * ay)
-    return peak / MIN_COS_H ** 4
+    return float(max(params.color) * params.intensity * peak * np.max(irradiance))

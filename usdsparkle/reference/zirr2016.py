@@ -41,7 +41,7 @@ import numpy as np
 from ..core.params import SparkleParams
 from ..peers.footprint import surface_coords
 from ..scene.types import LightData
-from .patches import PatchSet, delta_light_sum, patch_set
+from .patches import MIN_COS_H, NV_MIN, PatchSet, delta_light_sum, patch_set
 from ..core.pcg import gaussian, pcg3d, unit24
 from ..peers.uniforms import zirr_cone
 
@@ -160,6 +160,16 @@ def glint_ndf(zp: ZirrPatches, slope: np.ndarray, hz: np.ndarray, params: Sparkl
     sums[used] = ratio
     total = np.sum(zp.patches.weight * sums, axis=1)
     return total / (np.pi * mu * mu * hz ** 4)
+
+
+def zirr_peak(st: np.ndarray, dsx: np.ndarray, dsy: np.ndarray, params: SparkleParams) -> float:
+    """Upper bound of G2 / (4 N.V) D_glint at surface points st (the record's `bound`):
+    X / N <= max(1, 1 / min N), so D <= max(1, 1 / min N) / (pi alpha_mu^2 h.N^4) with
+    h.N > MIN_COS_H; G2 <= 1 and N.V >= NV_MIN."""
+    mu = lobe_alphas(params)[0]
+    counts = zirr_patches(st, dsx, dsy, params).count
+    return (max(1.0, 1.0 / float(counts.min())) / (np.pi * mu * mu * MIN_COS_H ** 4)
+            / (4.0 * NV_MIN))
 
 
 def zirr_radiance(P_obj, N_obj, dPx, dPy, P, C, N, T, lights: Sequence[LightData],
