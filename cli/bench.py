@@ -42,19 +42,11 @@ def parse_int_list(text: str, option: str, low: int, high: int, example: str
     return values
 
 
-def _cutoff(value: float | None, option: str) -> float | None:
-    from usdsparkle.render.lights import light_cutoff_problem
-    problem = None if value is None else light_cutoff_problem(value)
-    if problem:
-        raise InputError(f"{option} {value!r}: {problem}")
-    return value
-
-
-def _merge(value: float | None) -> float | None:
-    from usdsparkle.render.light_clusters import merge_problem
-    problem = None if value is None else merge_problem(value)
-    if problem:
-        raise InputError(f"--light-merge {value!r}: {problem}")
+def _checked(value: float | None, option: str, problem) -> float | None:
+    """`value` when `problem(value)` finds nothing (or it is None), else a usage error."""
+    message = None if value is None else problem(value)
+    if message:
+        raise InputError(f"{option} {value!r}: {message}")
     return value
 
 
@@ -231,6 +223,8 @@ def bench(scenes, frame_spec, max_frames, resolution, study, workers_text, cache
     an unreadable scene.
     """
     from usdsparkle.bench import BenchOptions
+    from usdsparkle.render.light_clusters import merge_problem
+    from usdsparkle.render.lights import light_cutoff_problem
 
     if study == "farm":
         return _farm(scenes, frame_spec, parse_resolution(resolution), repeat,
@@ -251,8 +245,8 @@ def bench(scenes, frame_spec, max_frames, resolution, study, workers_text, cache
         temporal_reference_ssaa=temporal_reference_ssaa,
         temporal_scenes=_patterns(temporal_scenes), camera=camera, sparkle_all=sparkle_all,
         materials=materials, materials_resolution=parse_resolution(materials_resolution),
-        light_cutoff=_cutoff(light_cutoff, "--light-cutoff"),
-        light_merge=_merge(light_merge),
+        light_cutoff=_checked(light_cutoff, "--light-cutoff", light_cutoff_problem),
+        light_merge=_checked(light_merge, "--light-merge", merge_problem),
         light_study=parse_cutoffs(light_study_text), light_scenes=_patterns(light_scenes),
         assets=assets, command=_command_line(tuple(scenes)))
     if study == "materialx":
