@@ -22,6 +22,12 @@ class SceneError(Exception):
         where = [part for part in (file, _prim_and_attr(prim, attribute)) if part]
         super().__init__(": ".join(where + [message]))
 
+    @property
+    def located(self) -> str:
+        """`prim.attribute: reason`, without the file (for lists that name the file once)."""
+        where = _prim_and_attr(self.prim, self.attribute)
+        return f"{where}: {self.reason}" if where else self.reason
+
     def with_file(self, file: str) -> "SceneError":
         """The same error, naming `file` (for errors raised where the file is not known)."""
         return SceneError(self.reason, file=file, prim=self.prim, attribute=self.attribute)

@@ -222,7 +222,7 @@ class StageScene:
             errors.extend(material_errors)
         elif material_errors:
             first = material_errors[0]
-            rest = "".join(f"; {_without_file(e)}" for e in material_errors[1:])
+            rest = "".join(f"; {e.located}" for e in material_errors[1:])
             raise SceneError(first.reason + rest, file=first.file, prim=first.prim,
                              attribute=first.attribute)
         materials = {}
@@ -507,12 +507,6 @@ def _primvar_input_problems(prim_path: str, primvars: dict[str, np.ndarray],
                          f"which varies over the mesh: {name} takes one value for a whole "
                          f"surface; its first value used")
     return found
-
-
-def _without_file(error: SceneError) -> str:
-    """`prim.attribute: reason` of a SceneError (its file is named once, by the first)."""
-    where = f"{error.prim}.{error.attribute}" if error.prim and error.attribute else error.prim
-    return f"{where}: {error.reason}" if where else error.reason
 
 
 def _listing(cameras: list[Usd.Prim]) -> str:

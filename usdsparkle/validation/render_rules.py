@@ -237,9 +237,7 @@ def _render_readiness(stage: Usd.Stage, time_range) -> list[Problem]:
         errors: list[SceneError] = []
         frame = scene.frame(t, errors=errors)
         for error in errors:
-            where = (f"{error.prim}.{error.attribute}" if error.attribute else error.prim)
-            add(f"{where}: {error.reason}" if where else error.reason, shown_time, ERROR,
-                error.prim, error.attribute)
+            add(error.located, shown_time, ERROR, error.prim, error.attribute)
         for message in frame.warnings:
             add(message, shown_time)
         for message in _texture_problems(frame, texture_reads):
