@@ -34,12 +34,7 @@ def _buffer(image: np.ndarray, channel_names: tuple[str, ...] | None = None) -> 
         spec.channelnames = tuple(channel_names)
         if "A" in channel_names:
             spec.alpha_channel = channel_names.index("A")
-    elif c == 4:
-        spec.channelnames = ("R", "G", "B", "A")
-        spec.alpha_channel = 3
-    elif c == 3:
-        spec.channelnames = ("R", "G", "B")
-    elif c == 1:
+    elif c == 1:  # (3 and 4 channels: ImageSpec's own R, G, B and A, alpha_channel 3)
         spec.channelnames = ("Z",)
     buf = oiio.ImageBuf(spec)
     buf.set_pixels(oiio.ROI(0, w, 0, h, 0, 1, 0, c), image)
