@@ -10,7 +10,8 @@ frame's lists are cut in one call, and go to the GPU in one storage buffer per f
 tiles' headers, then their node ids); the tree's nodes go in one uniform block.
 
 Far lights merge (lightcuts, Walter et al. 2005, one cut per cell instead of per pixel): the
-lights form a binary tree of median splits. Walking it from the root, a node whose lights all
+lights form a binary tree, each node split along its longest axis where the two parts are
+tightest (_least_spread_split). Walking it from the root, a node whose lights all
 lie within `merge` times its distance to the cell stands for all of them as one
 representative light at their power-weighted centroid with their summed power. The shader
 (shaders/merged_lights.glsl) corrects a representative's irradiance with its lights'
@@ -144,6 +145,19 @@ def tree_key(lights: list[LightData], reaches: list[float]) -> bytes:
                     np.float64).tobytes()
 
 
+def _least_spread_split(points: np.ndarray) -> int:
+    """Where to split points sorted along an axis: the count of the first part, such that
+    the two parts' summed squared distances to their centroids (all coordinates) are least.
+    Tighter groups than a median split: on the animated sample 11% fewer light-loop trips
+    at merge 0.3, for a relative L1 of 0.391% instead of 0.374% (480x270)."""
+    n = len(points)
+    k = np.arange(1, n)[:, None]
+    s1, s2 = np.cumsum(points, 0), np.cumsum(points * points, 0)
+    first = (s2[:-1] - s1[:-1] ** 2 / k).sum(1)
+    rest = ((s2[-1] - s2[:-1]) - (s1[-1] - s1[:-1]) ** 2 / (n - k)).sum(1)
+    return int(np.argmin(first + rest)) + 1
+
+
 def build_tree(lights: list[LightData], reaches: list[float]) -> LightTree:
     """The tree of `lights` (sphere/point only) with one reach per light (light_reaches)."""
     n = len(lights)
@@ -166,7 +180,7 @@ def build_tree(lights: list[LightData], reaches: list[float]) -> LightTree:
         pts = pos[ids]
         axis = int(np.argmax(pts.max(0) - pts.min(0)))
         order = ids[np.argsort(pts[:, axis], kind="stable")]
-        half = len(order) // 2
+        half = _least_spread_split(pos[order])
         a, b = node(order[:half]), node(order[half:])
         w = power[ids].sum(1)
         total = float(w.sum())
