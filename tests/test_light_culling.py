@@ -158,7 +158,11 @@ def test_bench_light_study_reports_time_and_error_per_cutoff(tmp_path):
     uncut = study["entries"][0]
     assert uncut["relative_l1"] == 0.0 and uncut["speedup"] == pytest.approx(1.0)
     assert all(e["frame_ms"] > 0 for e in study["entries"])
-    assert "## Light culling" in md.read_text()
+    # the load-independent cost: loop trips, counted in an untimed render per setting
+    assert uncut["light_iterations"] > 0 and uncut["iterations_ratio"] == 1.0
+    assert all(0 < e["light_iterations"] <= uncut["light_iterations"]
+               for e in study["entries"])
+    assert "## Light culling" in md.read_text() and "loop trips" in md.read_text()
     bad = CliRunner().invoke(cli, ["bench", str(scene), "--light-study", "0.01,-1"])
     assert bad.exit_code == 2 and "--light-study" in bad.output
     # QA F18: a cutoff of 1 or more (it would cull the brightest light) is refused everywhere

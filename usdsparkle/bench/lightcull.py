@@ -5,7 +5,8 @@ and a merge ratio (tiled light lists with merged far lights, render/light_cluste
 one frame, every (method, setting) pair gets its own renderer; they are timed interleaved
 (A B A B, each after its settling renders) and each render is compared with the uncut flat
 render (cutoff 0, no tiles: the renderer before any culling) of the same method at the same resolution: GL
-against GL, so the error is that of the cut and the merging alone. The relative errors are
+against GL, so the error is that of the cut and the merging alone. One more, untimed render per
+pair counts its light-loop trips (loop_trips): the light work, independent of the load. The relative errors are
 `core.metrics`' relative L1 and relative RMSE of the beauty's RGB.
 """
 from __future__ import annotations
@@ -15,6 +16,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from ..core.metrics import relative_l1, relative_rmse
+from ..render.renderer import Renderer
 from ..scene.types import Scene
 from .pool import RendererPool
 from .stats import frame_time_stats
@@ -38,6 +40,20 @@ def relative_error(image: np.ndarray, reference: np.ndarray) -> dict:
             "max_relative": float(np.abs(a - b).max() / (float(b.max()) or 1.0))}
 
 
+def loop_trips(frame: Scene, method: str, cutoff: float, merge: float | None,
+               resolution: tuple[int, int]) -> int:
+    """The local-light loop trips summed over the shaded fragments of one untimed render
+    (Renderer(count_light_iterations=True)): the light work, whatever the machine's load."""
+    extra = {"light_tiles": False} if merge is None else {"light_merge": merge}
+    counter = Renderer(*resolution, method_override=method, light_cutoff=cutoff,
+                       count_light_iterations=True, **extra)
+    try:
+        counter.render(frame)
+        return int(counter.stats.light_iterations)
+    finally:
+        counter.release()
+
+
 def light_cull_study(frame: Scene, methods: Sequence[str], settings: Sequence,
                      resolution: tuple[int, int], warmup: int = 1, repeat: int = 3,
                      settle: int = 1, tick: Callable[[int], None] = lambda n: None) -> dict:
@@ -56,6 +72,8 @@ def light_cull_study(frame: Scene, methods: Sequence[str], settings: Sequence,
             pool.get(w, h, method=m, light_cutoff=c, light_merge=g, light_tiles=g is not None))
             for m in methods for c, g in pairs]
         images = {v.name: v.renderer.render(frame)["beauty"] for v in variants}
+        trips = {f"{m}@{setting_name(c, g)}": loop_trips(frame, m, c, g, resolution)
+                 for m in methods for c, g in pairs}
         time_variants([frame], variants, warmup, repeat, tick=tick, settle=settle)
         medians = {v.name: frame_time_stats(v.times_ms)["median"] for v in variants}
         for method in methods:
@@ -71,6 +89,8 @@ def light_cull_study(frame: Scene, methods: Sequence[str], settings: Sequence,
                     "frame_ms_stats": frame_time_stats(v.times_ms),
                     "speedup": medians[uncut] / medians[name] if medians[name] else None,
                     "lights_after_culling": v.renderer.stats.lights_after_culling,
+                    "light_iterations": trips[name],
+                    "iterations_ratio": trips[uncut] / trips[name] if trips[name] else None,
                     "programs": len(v.renderer.programs),
                     **relative_error(images[name], images[uncut]),
                 })

@@ -61,6 +61,10 @@ def frame_time_section(scenes: Sequence[dict], options: dict | None = None) -> l
                            "setup ms"], rows)
 
 
+def _trips(n: int | None) -> str:
+    return "-" if n is None else f"{n / 1e6:.2f}M"
+
+
 def light_culling_section(scenes: Sequence[dict]) -> list[str]:
     """Per scene with a light study: frame time and beauty error of each light cutoff."""
     studied = [s for s in scenes if s.get("light_culling")]
@@ -72,15 +76,17 @@ def light_culling_section(scenes: Sequence[dict]) -> list[str]:
              "times the brightest irradiance a light gives a drawn box's centre "
              "(`usdsparkle/render/lights.py`). Loop `flat`: every light of a draw in one "
              "array, skipped per pixel beyond its reach. Loop `tiled`: a draw reached by many "
-             "lights is drawn per screen tile, each tile with its own list, where far lights "
-             "merge into representatives when a group's radius is at most `merge` times its "
-             "distance to the tile's cell, times min(1, (alpha / 0.5)^2) of the draw's "
-             "narrowest lobe (GGX alpha), so shiny surfaces merge less "
-             "(`usdsparkle/render/light_clusters.py`; list = mean "
-             "entries per tiled draw call). Each render is compared with the uncut flat one (cutoff 0) of the same "
+             "lights is one pass in which each pixel loops over its screen tile's own list, "
+             "where far lights merge into representatives when a group's radius is at most "
+             "`merge` times its distance to the tile's cell, times min(1, (alpha / 0.5)^2) of "
+             "the draw's narrowest lobe (GGX alpha), so shiny surfaces merge less "
+             "(`usdsparkle/render/light_clusters.py`; list = mean entries per tile). Each "
+             "render is compared with the uncut flat one (cutoff 0) of the same "
              "method, GL against GL at the timing resolution: relative L1 = sum |cut - uncut| "
              "/ sum |uncut| of the beauty RGB. Frame times are medians of interleaved renders, "
-             "speed-up = uncut flat / this.", ""]
+             "speed-up = uncut flat / this. Loop trips: the local-light loop iterations summed "
+             "over the shaded fragments (counted in one more, untimed render), a cost that "
+             "does not depend on the machine's load; fewer = uncut flat / this.", ""]
     for s in studied:
         study = s["light_culling"]
         lines += [f"### {s['name']} ({study['lights']} lights, {_res(study['resolution'])}, "
@@ -89,12 +95,13 @@ def light_culling_section(scenes: Sequence[dict]) -> list[str]:
                  f"{e['cutoff']:g}", "-" if e.get("merge") is None else f"{e['merge']:g}",
                  "-" if not e.get("tiled") else f"{e['tile_mean_lights']:.1f}",
                  str(e["lights_after_culling"]),
-                 str(e["programs"]), _ms(e["frame_ms"]), _x(e["speedup"]),
+                 str(e["programs"]), _trips(e.get("light_iterations")),
+                 _x(e.get("iterations_ratio")), _ms(e["frame_ms"]), _x(e["speedup"]),
                  f"{100 * e['relative_l1']:.3f}%", f"{100 * e['relative_rmse']:.3f}%",
                  f"{100 * e['max_relative']:.2f}%"]
                 for e in study["entries"]]
         lines += _table(["method", "loop", "cutoff", "merge", "list", "light-draw pairs",
-                         "programs", "frame ms",
+                         "programs", "loop trips", "fewer", "frame ms",
                          "speed-up", "rel. L1", "rel. RMSE", "max / peak"], rows)
         from ..render.lights import LIGHT_CUTOFF_MAX_ERROR
         for method in dict.fromkeys(e["method"] for e in study["entries"]):
@@ -108,7 +115,8 @@ def light_culling_section(scenes: Sequence[dict]) -> list[str]:
                 lines += [f"{method}: the fastest setting within "
                           f"{100 * LIGHT_CUTOFF_MAX_ERROR:g}% relative L1 is {setting}, "
                           f"{_x(best['speedup'])} the uncut flat frame at "
-                          f"{100 * best['relative_l1']:.3f}%; the goal (>= 3x at <= "
+                          f"{100 * best['relative_l1']:.3f}% ({_x(best.get('iterations_ratio'))} "
+                          f"fewer loop trips); the goal (>= 3x at <= "
                           f"{100 * LIGHT_CUTOFF_MAX_ERROR:g}%) is {verdict} in this run.", ""]
     return lines
 
