@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import ast
 import dataclasses
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -12,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from usdsparkle.core import methods
+from usdsparkle.core.params import PARAMETERS
 
 REPO = Path(__file__).resolve().parents[1]
 REGISTRY = REPO / "usdsparkle" / "core" / "methods.py"
@@ -20,12 +22,26 @@ REGISTRY = REPO / "usdsparkle" / "core" / "methods.py"
 NAMES = {m.name for m in methods.all_methods() if m.sparkles}
 
 
+# Where a method name may stand inside a key: a schema input ("hybrid:transitionDistance")
+# and a shader file name ("deliot2023.glsl").
+ALLOWED = sorted({p.name for p in PARAMETERS} | {f"{n}.glsl" for n in NAMES}, key=len,
+                 reverse=True)
+
+
+def _names_in(text: str) -> set[str]:
+    for allowed in ALLOWED:
+        text = text.replace(allowed, " ")
+    return NAMES & set(re.findall(r"[A-Za-z0-9_]+", text))
+
+
 def _literals(path: Path) -> list[tuple[int, str]]:
-    """(line, value) of every string constant equal to a method name (f-string parts too)."""
+    """(line, value) of every string constant (f-string parts too) that is a method name or
+    holds one in a key or label without spaces ("multigrid/wang2016", "multigrid:uber");
+    text with spaces (messages, docs, help) may name methods."""
     tree = ast.parse(path.read_text(encoding="utf-8"))
     return [(node.lineno, node.value) for node in ast.walk(tree)
             if isinstance(node, ast.Constant) and isinstance(node.value, str)
-            and node.value in NAMES]
+            and not re.search(r"\s", node.value) and _names_in(node.value)]
 
 
 def _library_files() -> list[Path]:
@@ -42,8 +58,10 @@ def test_method_names_are_literals_only_in_the_registry():
 
 def test_the_literal_check_can_fail(tmp_path):
     bad = tmp_path / "bad.py"
-    bad.write_text('if method == "wang2016":\n    pass\nlabel = f"x{1}"\n')
-    assert _literals(bad) == [(1, "wang2016")]
+    bad.write_text('if method == "wang2016":\n    pass\nlabel = f"x{1}"\n'
+                   'key = f"multigrid:quality={q}"\nfile = "deliot2023.glsl"\n'
+                   'name = "hybrid:transitionDistance"\ntext = "the hybrid method"\n')
+    assert _literals(bad) == [(1, "wang2016"), (4, "multigrid:quality=")]
     assert len(_literals(REGISTRY)) >= len(NAMES)
 
 

@@ -4,6 +4,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Sequence
 
+from ..core import methods as registry
+
 
 def _ms(v: float | None) -> str:
     return "-" if v is None else (f"{v:.1f}" if v >= 10 else f"{v:.2f}")
@@ -216,13 +218,14 @@ def targets_section(report: dict) -> list[str]:
         lines += _table(["scene"] + methods,
                         [[name] + [_x(v.get(m)) for m in methods] for name, v in light.items()])
     rows = []
+    paper, wang, none = registry.PAPER.name, registry.WANG.name, registry.NONE.name
     for s in report["scenes"]:
         r = s["ratios"]
-        rows.append([s["name"], _x(r.get("multigrid/wang2016")), _x(r.get("multigrid/none")),
+        rows.append([s["name"], _x(r.get(f"{paper}/{wang}")), _x(r.get(f"{paper}/{none}")),
                      _x(r.get("noise_on/noise_off")), _x(r.get("noise_texture/noise_runtime")),
                      _x(r.get("uber/specialised"))])
     lines += ["The same ratios on every scene:", ""]
-    lines += _table(["scene", "multigrid / wang2016", "multigrid / none",
+    lines += _table(["scene", f"{paper} / {wang}", f"{paper} / {none}",
                      "noise on / off", "texture / runtime noise", "uber / specialised"], rows)
     return lines
 

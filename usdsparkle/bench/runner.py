@@ -24,18 +24,20 @@ from .timing import TimingVariant, time_variants
 
 # The targets of issue 5, measured on samples/paper/plane_1light.usda (and its 3-light twin).
 TARGET_SCENE = "plane_1light"
+# the methods the targets compare, by the registry's names (the report's keys are built of them)
+PAPER, WANG, NONE = registry.PAPER.name, registry.WANG.name, registry.NONE.name
 TARGETS = (
     # key, label, target (<=), the paper's figure (whole frames on a GPU)
-    ("multigrid/wang2016", "multigrid / wang2016", 1.5, 1.33),
-    ("multigrid/none", "multigrid / none", 2.5, None),
-    ("noise_on/noise_off", "noise on / noise off (multigrid)", 1.1, 1.77),
-    ("3light/1light", "plane_3light / plane_1light (multigrid)", 1.1, 1.72),
-    ("uber/specialised", "uber / specialised (multigrid)", None, None),
-    ("noise_texture/noise_runtime", "texture noise / runtime Perlin (multigrid)", None, None),
+    (f"{PAPER}/{WANG}", f"{PAPER} / {WANG}", 1.5, 1.33),
+    (f"{PAPER}/{NONE}", f"{PAPER} / {NONE}", 2.5, None),
+    ("noise_on/noise_off", f"noise on / noise off ({PAPER})", 1.1, 1.77),
+    ("3light/1light", f"plane_3light / plane_1light ({PAPER})", 1.1, 1.72),
+    ("uber/specialised", f"uber / specialised ({PAPER})", None, None),
+    ("noise_texture/noise_runtime", f"texture noise / runtime Perlin ({PAPER})", None, None),
     # issue 17: the default quality mode against the paper's, and what its exact skip saves
-    ("default/paper", f"quality {default_quality()} / paper (multigrid)", 0.8, None),
-    ("default/wang2016", f"multigrid (quality {default_quality()}) / wang2016", None, 1.33),
-    ("skip/no_skip", "zero-weight skip on / off (multigrid, default quality)", None, None),
+    ("default/paper", f"quality {default_quality()} / paper ({PAPER})", 0.8, None),
+    (f"default/{WANG}", f"{PAPER} (quality {default_quality()}) / {WANG}", None, 1.33),
+    ("skip/no_skip", f"zero-weight skip on / off ({PAPER}, default quality)", None, None),
 )
 
 
@@ -97,19 +99,19 @@ def _timing_variants(pool: RendererPool, options: BenchOptions, sparkle: bool
     variants = [TimingVariant(m, pool.get(w, h, method=m)) for m in options.methods]
     if options.study != "scenes":  # a study times its own configs
         return variants
-    if sparkle and registry.PAPER.name in options.methods:
+    if sparkle and PAPER in options.methods:
         variants.append(TimingVariant(
-            "multigrid:noise=off", pool.get(w, h, method=registry.PAPER.name, tag="noise=off"),
+            f"{PAPER}:noise=off", pool.get(w, h, method=PAPER, tag="noise=off"),
             prepare=lambda scene: with_sparkle_params(scene, jitter=0.0)))
-        variants.append(TimingVariant("multigrid:noise=texture",
-                                      pool.get(w, h, method=registry.PAPER.name, noise="texture")))
+        variants.append(TimingVariant(f"{PAPER}:noise=texture",
+                                      pool.get(w, h, method=PAPER, noise="texture")))
         # the default quality mode against the paper mode, and without its exact skip
         default = default_quality()
         if default != "paper":
             for quality, skip in (("paper", True), (default, True), (default, False)):
-                name = f"multigrid:quality={quality}" + ("" if skip else ":skip=off")
+                name = f"{PAPER}:quality={quality}" + ("" if skip else ":skip=off")
                 variants.append(TimingVariant(
-                    name, pool.get(w, h, method=registry.PAPER.name, tag=name, zero_weight_skip=skip),
+                    name, pool.get(w, h, method=PAPER, tag=name, zero_weight_skip=skip),
                     prepare=lambda scene, q=quality: with_sparkle_params(scene, quality=q)))
     if options.uber:
         variants += [TimingVariant(f"{m}:uber", pool.get(w, h, method=m, uber=True))
@@ -124,19 +126,19 @@ def scene_ratios(methods: dict, variants: dict) -> dict:
         return entry["frame_ms"]["median"] if entry else None
 
     out = {
-        "multigrid/wang2016": ratio(mean(methods, registry.PAPER.name), mean(methods, registry.WANG.name)),
-        "multigrid/none": ratio(mean(methods, registry.PAPER.name), mean(methods, registry.NONE.name)),
-        "noise_on/noise_off": ratio(mean(methods, registry.PAPER.name),
-                                    mean(variants, "multigrid:noise=off")),
-        "noise_texture/noise_runtime": ratio(mean(variants, "multigrid:noise=texture"),
-                                             mean(methods, registry.PAPER.name)),
-        "uber/specialised": ratio(mean(variants, "multigrid:uber"), mean(methods, registry.PAPER.name)),
-        "default/paper": ratio(mean(variants, f"multigrid:quality={default_quality()}"),
-                               mean(variants, "multigrid:quality=paper")),
-        "default/wang2016": ratio(mean(variants, f"multigrid:quality={default_quality()}"),
-                                  mean(methods, registry.WANG.name)),
-        "skip/no_skip": ratio(mean(variants, f"multigrid:quality={default_quality()}"),
-                              mean(variants, f"multigrid:quality={default_quality()}:skip=off")),
+        f"{PAPER}/{WANG}": ratio(mean(methods, PAPER), mean(methods, WANG)),
+        f"{PAPER}/{NONE}": ratio(mean(methods, PAPER), mean(methods, NONE)),
+        "noise_on/noise_off": ratio(mean(methods, PAPER),
+                                    mean(variants, f"{PAPER}:noise=off")),
+        "noise_texture/noise_runtime": ratio(mean(variants, f"{PAPER}:noise=texture"),
+                                             mean(methods, PAPER)),
+        "uber/specialised": ratio(mean(variants, f"{PAPER}:uber"), mean(methods, PAPER)),
+        "default/paper": ratio(mean(variants, f"{PAPER}:quality={default_quality()}"),
+                               mean(variants, f"{PAPER}:quality=paper")),
+        f"default/{WANG}": ratio(mean(variants, f"{PAPER}:quality={default_quality()}"),
+                                  mean(methods, WANG)),
+        "skip/no_skip": ratio(mean(variants, f"{PAPER}:quality={default_quality()}"),
+                              mean(variants, f"{PAPER}:quality={default_quality()}:skip=off")),
     }
     for name in methods:
         out[f"uber/specialised:{name}"] = ratio(mean(variants, f"{name}:uber"),
@@ -147,7 +149,7 @@ def scene_ratios(methods: dict, variants: dict) -> dict:
 def _error_vs_time(frame: Scene, options: BenchOptions, progress: Progress) -> dict:
     """Errors at the error resolution, then frame times of the same configs at the bench
     resolution (interleaved within each SSAA level, whose renderers are freed after it)."""
-    sparkle_methods = [m for m in options.methods if m != registry.NONE.name]
+    sparkle_methods = [m for m in options.methods if m != NONE]
     configs: list[QualityConfig] = []
     seen = set()
     if options.study == "quality":
@@ -230,7 +232,7 @@ def _temporal(stage: StageScene, first: Scene, options: BenchOptions, progress: 
         frames = dolly(first, count)
         source = (f"dolly: the camera backs away by {DOLLY_STEP:.0%} of its distance to the "
                   f"scene centre per frame, {count} frames")
-    methods = [m for m in options.methods if m != registry.NONE.name]
+    methods = [m for m in options.methods if m != NONE]
     progress.plan(len(methods) * len(frames))
     progress.note("temporal")
     tw, th = options.temporal_resolution
@@ -332,7 +334,7 @@ def bench_scene(path: str, options: BenchOptions, progress: Progress | None = No
     if sparkle and options.wants_error(path) and options.study == "methods":
         progress.note(f"{Path(path).name}: methods against each other's references")
         result.update(_methods_study(first, options, progress))
-    elif sparkle and options.wants_error(path) and any(m != registry.NONE.name for m in options.methods):
+    elif sparkle and options.wants_error(path) and any(m != NONE for m in options.methods):
         progress.note(f"{Path(path).name}: error vs time")
         study = _error_vs_time(first, options, progress)
         result["error_vs_time"] = study.pop("entries")
@@ -343,11 +345,11 @@ def bench_scene(path: str, options: BenchOptions, progress: Progress | None = No
     if options.wants_light_study(path) and len(first.lights) > 1:
         from .lightcull import light_cull_study
         progress.note(f"{Path(path).name}: light culling")
-        methods = [m for m in options.methods if m in (registry.NONE.name, registry.PAPER.name)] or [registry.NONE.name]
+        methods = [m for m in options.methods if m in (NONE, PAPER)] or [NONE]
         result["light_culling"] = light_cull_study(
             first, methods, options.light_study, options.resolution, options.warmup,
             options.repeat, options.settle, tick=progress.tick)
-    if sparkle and options.wants_temporal(path) and any(m != registry.NONE.name for m in options.methods):
+    if sparkle and options.wants_temporal(path) and any(m != NONE for m in options.methods):
         progress.note(f"{Path(path).name}: temporal")
         result["temporal"] = _temporal(stage, first, options, progress)
     return result
@@ -402,7 +404,7 @@ def targets(scenes: Sequence[dict], lights: dict) -> list[dict]:
     base = next((s for s in scenes if s["name"] == TARGET_SCENE), scenes[0])
     stem = base["name"].rsplit("_1light", 1)[0] if base["name"].endswith("_1light") else None
     values = dict(base["ratios"])
-    values["3light/1light"] = (lights.get(stem, {}).get(registry.PAPER.name) if stem else None)
+    values["3light/1light"] = (lights.get(stem, {}).get(PAPER) if stem else None)
     out = []
     for key, label, target, paper in TARGETS:
         measured = values.get(key)
