@@ -17,13 +17,11 @@ from __future__ import annotations
 import MaterialX as mx
 from pxr import Sdf, Usd, UsdShade
 
-from ..scene.mtlx_materials import is_output, producing_attribute
+from ..scene.mtlx_materials import is_output, producing_attribute, set_image_sampler
 from ..scene.types import MtlxNetwork, TextureRef
 from .library import new_document, node_def
 
 MATERIAL_NODE = "usdsparkle_material"  # ("material" is a name the data library resolves first)
-_SRGB = ("srgb_texture", "srgb_rec709", "g22_rec709")
-_ADDRESS = {"periodic": "repeat", "clamp": "clamp", "mirror": "mirror", "constant": "black"}
 
 
 class MtlxNetworkError(ValueError):
@@ -117,13 +115,8 @@ class _Builder:
                 port = node.getInput(name) or nd.getActiveInput(name)
                 return port.getValue() if port and port.hasValueString() else None
 
-            ref.wrap_s = _ADDRESS.get(str(value("uaddressmode") or "periodic"), "repeat")
-            ref.wrap_t = _ADDRESS.get(str(value("vaddressmode") or "periodic"), "repeat")
-            default = value("default")
-            if default is not None:
-                d = [float(default)] * 3 if isinstance(default, (int, float)) else \
-                    [float(c) for c in default]
-                ref.fallback = tuple((d + [0.0, 0.0, 0.0, 1.0][len(d):])[:4])
+            set_image_sampler(ref, value("default"), value("uaddressmode"),
+                              value("vaddressmode"))
 
 
 def network_document(shader: UsdShade.Shader, tc: Usd.TimeCode) -> MtlxNetwork:

@@ -107,6 +107,17 @@ def usd_value(value):
         return value
 
 
+def set_image_sampler(ref: TextureRef, default, uaddressmode, vaddressmode) -> None:
+    """A MaterialX image node's sampler state on its TextureRef: `default` (a number or a
+    colour) as the RGBA fallback, the address modes as wrap modes (unset: periodic)."""
+    if default is not None:
+        d = [float(default)] * 3 if isinstance(default, (int, float)) else \
+            [float(c) for c in default]
+        ref.fallback = tuple((d + [0.0, 0.0, 0.0, 1.0][len(d):])[:4])
+    ref.wrap_s = _ADDRESS.get(str(uaddressmode or "periodic"), "repeat")
+    ref.wrap_t = _ADDRESS.get(str(vaddressmode or "periodic"), "repeat")
+
+
 def _scale_value(value, factor: float):
     if isinstance(value, tuple):
         return tuple(c * factor for c in value)
@@ -165,12 +176,8 @@ class MtlxNetworkReader:
         ref = TextureRef(file=resolved, output="r" if out_type == "float" else "rgb",
                          color_space="sRGB" if space in _COLOR_SPACES_SRGB else "raw")
         get = lambda key, default: self._node_value(node, key, default)  # noqa: E731
-        default = get("default", nodedef_default(node_id, "default"))
-        if default is not None:
-            d = default if isinstance(default, tuple) else (default,) * 3
-            ref.fallback = tuple((tuple(d) + (0.0, 0.0, 0.0, 1.0)[len(d):])[:4])
-        ref.wrap_s = _ADDRESS.get(str(get("uaddressmode", "periodic")), "repeat")
-        ref.wrap_t = _ADDRESS.get(str(get("vaddressmode", "periodic")), "repeat")
+        set_image_sampler(ref, get("default", nodedef_default(node_id, "default")),
+                          get("uaddressmode", "periodic"), get("vaddressmode", "periodic"))
         if category == "tiledimage":
             tiling = get("uvtiling", (1.0, 1.0))
             offset = get("uvoffset", (0.0, 0.0))
