@@ -122,7 +122,8 @@ DELIOT = Method(
     "deliot2023", "deliot2023 (Deliot & Belcour 2023 binomial glints, point and distant lights)",
     shader="deliot2023.glsl", shader_defines=("GLINT_DELIOT",), light_kinds=POINT_LIGHT_KINDS,
     reference="usdsparkle.reference.deliot2023:deliot_radiance",
-    bound="usdsparkle.reference.deliot2023:deliot_peak", inputs=("deliot:",),
+    bound="usdsparkle.reference.deliot2023:deliot_peak",
+    uniforms="usdsparkle.peers.uniforms:deliot_uniforms", inputs=("deliot:",),
     presets={
         # usdsparkle's defaults for the Deliot & Belcour method (core/params.py fallbacks).
         "deliot2023": _preset(method="deliot2023"),
@@ -142,7 +143,8 @@ ZIRR = Method(
     "zirr2016", "zirr2016 (Zirr & Kaplanyan 2016 biscale glints)",
     shader="zirr2016.glsl", shader_defines=("GLINT_ZIRR",), light_kinds=DIRECTIONAL_LIGHT_KINDS,
     reference="usdsparkle.reference.zirr2016:zirr_radiance",
-    bound="usdsparkle.reference.zirr2016:zirr_peak", inputs=("zirr:",),
+    bound="usdsparkle.reference.zirr2016:zirr_peak",
+    uniforms="usdsparkle.peers.uniforms:zirr_uniforms", inputs=("zirr:",),
     presets={
         # The defaults of Zirr & Kaplanyan's shading code ("snow"): total roughness 0.6 (meso
         # sqrt(0.6^2 - mu^2) = 0.5998), microfacet roughness 0.0144, density 5e8 (per UV^2
@@ -158,7 +160,8 @@ CHERMAIN = Method(
     shader="chermain2020.glsl", shader_defines=("GLINT_CHERMAIN",),
     light_kinds=DIRECTIONAL_LIGHT_KINDS,
     reference="usdsparkle.reference.chermain2020:chermain_radiance",
-    bound="usdsparkle.reference.chermain2020:chermain_peak", inputs=("chermain:",))
+    bound="usdsparkle.reference.chermain2020:chermain_peak",
+    uniforms="usdsparkle.peers.uniforms:chermain_uniforms", inputs=("chermain:",))
 NONE = Method("none", "none (base shading only)", bench_default=True)
 
 _REGISTRY: dict[str, Method] = {}

@@ -1,9 +1,10 @@
 """Uniform values of the glint (peer) shaders, computed on the CPU in float64.
 
 The renderer writes these next to the multi-grid uniforms: `footprint_uniforms` once per frame
-(the camera's pixel axes, shaders/footprint.glsl) and `glint_uniforms` per draw (the material's
-Deliot, hybrid, Zirr and Chermain parameters, shaders/deliot2023.glsl, zirr2016.glsl,
-chermain2020.glsl and glints.glsl).
+(the camera's pixel axes, shaders/footprint.glsl), and per draw `glint_uniforms` (what every
+glint method reads, glints.glsl) and the function its method's record names as `uniforms`
+(Deliot, hybrid, Zirr and Chermain parameters: shaders/deliot2023.glsl, zirr2016.glsl,
+chermain2020.glsl).
 """
 from __future__ import annotations
 
@@ -26,13 +27,17 @@ def footprint_uniforms(camera: CameraData, width: int, height: int) -> dict[str,
 
 
 def glint_uniforms(params: SparkleParams) -> dict[str, tuple]:
-    """{uniform: (value, dtype)} of one material's glint parameters."""
+    """{uniform: (value, dtype)} every glint method reads (shaders/glints.glsl); each method's
+    own come from its record's `uniforms` (core/methods.py)."""
+    return {"u_glColor": (np.asarray(params.color, np.float64) * float(params.intensity), "f4")}
+
+
+def deliot_uniforms(params: SparkleParams) -> dict[str, tuple]:
+    """deliot2023 (shaders/deliot2023.glsl)."""
     ax = max(float(params.roughness_x), MIN_ROUGHNESS)
     ay = max(float(params.roughness_y), MIN_ROUGHNESS)
     r = float(params.deliot_microfacet_roughness)
-    colour = np.asarray(params.color, np.float64) * float(params.intensity)
     return {
-        "u_glColor": (colour, "f4"),
         "u_dlScreenScale": (float(params.deliot_screen_space_scale), "f4"),
         "u_dlLogDensity": (float(params.deliot_log_microfacet_density), "f4"),
         "u_dlRoughness": (r, "f4"),
@@ -41,10 +46,6 @@ def glint_uniforms(params: SparkleParams) -> dict[str, tuple]:
         "u_dlAx": (ax, "f4"),
         "u_dlAy": (ay, "f4"),
         "u_dlDmaxOverR": (1.0 / (math.pi * ax * ay * r), "f4"),
-        "u_hyTransition": (float(params.hybrid_transition_distance), "f4"),
-        "u_ptSeed": (int(params.seed), "u4"),
-        **zirr_uniforms(params),
-        **chermain_uniforms(params),
     }
 
 
@@ -59,8 +60,11 @@ def hybrid_mean_intensity(params: SparkleParams) -> np.ndarray:
 
 
 def hybrid_uniforms(params: SparkleParams) -> dict[str, tuple]:
-    """The hybrid (shaders/glints.glsl): E[I_total] per view cosine."""
-    return {"u_hyMeanI": (hybrid_mean_intensity(params), "f4")}
+    """The hybrid (shaders/glints.glsl): Deliot's, the transition distance and E[I_total] per
+    view cosine."""
+    return {**deliot_uniforms(params),
+            "u_hyTransition": (float(params.hybrid_transition_distance), "f4"),
+            "u_hyMeanI": (hybrid_mean_intensity(params), "f4")}
 
 
 ZIRR_SEARCH_CONE = 0.01  # the authors' default search cone, paraboloid-map units
@@ -78,6 +82,7 @@ def zirr_uniforms(params: SparkleParams) -> dict[str, tuple]:
     atx, aty = math.hypot(max(float(params.roughness_x), MIN_ROUGHNESS), mu), \
         math.hypot(max(float(params.roughness_y), MIN_ROUGHNESS), mu)
     return {
+        "u_ptSeed": (int(params.seed), "u4"),
         "u_zrLogDensity": (float(params.zirr_log_microdetail_density), "f4"),
         "u_zrVariation": (float(params.zirr_size_variation), "f4"),
         "u_zrDynamicRange": (float(params.zirr_dynamic_range), "f4"),
@@ -94,6 +99,7 @@ def chermain_uniforms(params: SparkleParams) -> dict[str, tuple]:
     renderer (`dictionary_texture_data`)."""
     from .dictionary import ALPHA_DICT, DISTRIBUTIONS, LEVELS, SLOPE_MAX
     return {
+        "u_ptSeed": (int(params.seed), "u4"),
         "u_chLogDensity": (float(params.chermain_log_microfacet_density), "f4"),
         "u_chRelativeArea": (float(params.chermain_microfacet_relative_area), "f4"),
         "u_chRandomization": (float(params.chermain_density_randomization), "f4"),
