@@ -2,14 +2,16 @@
 // (whose cell and flake functions, uniforms and noise helpers it uses):
 //   QUALITY_FOOTPRINT: each (level, seed, instance) term is alpha' X + (1 - alpha') E, X the
 //     paper's flake intensity, E its expected value over the pixel footprint (a table
-//     computed on the CPU, usdsparkle/core/footprint.py), alpha' the point-sample weight
+//     computed on the CPU, usdsparkle/core/footprint.py; an instance's E is summed over its
+//     seeds before the clamp at 0), alpha' the point-sample weight
 //     from the footprint area in cells; X (its noise and cell) is not evaluated where
 //     alpha' = 0 and QUALITY_SKIP_ZERO_WEIGHT is 1 (always, but for the bench's measure of
 //     what the skip saves): alpha' X is then 0 exactly, so the skip changes no pixel. The
 //     skipped instances leave a loop early (spLevel), which llvmpipe does jump over.
 //   QUALITY_SMOOTHLOD: levels z0 = floor(x) and z0 + 1 blended by w = fract(x),
 //     x = log2(0.3 dist + 3) / log2 1.3, instead of eq 2's floor alone.
-// Value macros (literals, or uniforms in the uber shader): QUALITY_FOOTPRINT, QUALITY_SMOOTHLOD.
+// Value macros (literals, or uniforms in the uber shader): QUALITY_FOOTPRINT, QUALITY_SMOOTHLOD,
+// QUALITY_HARMONICS (how many harmonics of the layer-mean table are not 0).
 // The constants are those of footprint.py (tests/test_quality.py checks they agree).
 #include "common.glsl"
 #include "sparkle.glsl"
@@ -20,12 +22,13 @@
 #define SP_C_MIN 0.0625
 #define SP_KAPPA 1.0
 #define SP_AREA_MIN 1e-30
-#define SP_ALPHA_LO 0.05
-#define SP_ALPHA_HI 0.1
+#define SP_ALPHA_LO 0.3
+#define SP_ALPHA_HI 0.4
 #define SP_COEFS (1 + 2 * SP_HARMONICS)
 
 // Layer mean H(h; c) / peak as Fourier rows [M, a_1, b_1, .., a_6, b_6] at c = i / 16
-// (footprint.fourier_table), 17 x 13 row-major.
+// (footprint.fourier_table), 17 x 13 row-major. Harmonics above QUALITY_HARMONICS are 0 in
+// the table (footprint.harmonic_count, a literal of the variant): the loops stop there.
 uniform float u_spLayerFourier[SP_C_NODES * SP_COEFS];
 
 // Point-sample weight alpha' from the footprint area A in cells^2 and c = |V.N|.
@@ -44,57 +47,80 @@ float spInstanceWeight(SparkleGrid grid, float sqrtArea, float cosV) {
     return QUALITY_FOOTPRINT != 0 ? spPointWeight(cellArea, cosV) : 1.0;
 }
 
-// Instances gBegin .. gEnd - 1 of level z, each seed's alpha' X + (1 - alpha') E added to
-// `total` in the order (instance, seed). withFlakes false: E alone, for instances at
-// alpha' = 0 (X is not evaluated). do-while loops, as sparkleIntensity's: on llvmpipe a for
+// The seeds' share of the layer-mean harmonics of level z: sum over seeds of
+// e^(2 pi i n v_s) for n = 1 .. QUALITY_HARMONICS, v_s the seed's view term on `axis`. The
+// grid position on that axis is k P_a + v_s, so harmonic n of seed s is
+// e^(2 pi i n k P_a) e^(2 pi i n v_s): an instance sums its seeds' expected values with one
+// sincos of its own (spInstanceExpected), not one per seed.
+void spSeedPhases(vec3 viewTerms[SEED_COUNT_MAX], int axis, out vec2 phases[SP_HARMONICS]) {
+    for (int n = 0; n < SP_HARMONICS; ++n) phases[n] = vec2(0.0);
+    int s = 0;
+    if (SEED_COUNT > 0) do {
+        float angle = 2.0 * PI * fract(viewTerms[s][axis]);
+        vec2 e1 = vec2(cos(angle), sin(angle));
+        vec2 en = e1;
+        for (int n = 0; n < QUALITY_HARMONICS; ++n) {
+            phases[n] += en;
+            en = vec2(en.x * e1.x - en.y * e1.y, en.x * e1.y + en.y * e1.x);
+        }
+    } while (++s < SEED_COUNT);
+}
+
+// (1 - alpha') E summed over the seeds of one instance: peak max(0, seeds M + sum_n
+// sinc(n sigma) (a_n Re + b_n Im)(e^(2 pi i n k P_a) phases_n)), harmonics and the sinc's
+// sin(n pi sigma) by angle-addition recurrences.
+float spInstanceExpected(SparklePoint sp, SparkleGrid grid, float alpha, float sigma, int axis,
+                         float coef[SP_COEFS], vec2 phases[SP_HARMONICS]) {
+    float h;
+#if WITH_WORLD_SPACE
+    if (SPACE_WORLD != 0) h = float(fract(grid.kD * sp.Pw[axis]));
+    else
+#endif
+    h = fract(grid.k * sp.P[axis]);
+    float angle = 2.0 * PI * h;
+    vec2 e1 = vec2(cos(angle), sin(angle));
+    vec2 en = e1;
+    float px = PI * sigma;
+    vec2 r1 = vec2(cos(px), sin(px));
+    vec2 rn = r1;
+    float mean = float(SEED_COUNT) * coef[0];
+    for (int n = 0; n < QUALITY_HARMONICS; ++n) {
+        float npx = float(n + 1) * px;
+        float boxed = npx < 1e-4 ? 1.0 : rn.y / npx;
+        vec2 w = vec2(en.x * phases[n].x - en.y * phases[n].y,
+                      en.x * phases[n].y + en.y * phases[n].x);
+        mean += boxed * (coef[2 * n + 1] * w.x + coef[2 * n + 2] * w.y);
+        en = vec2(en.x * e1.x - en.y * e1.y, en.x * e1.y + en.y * e1.x);
+        rn = vec2(rn.x * r1.x - rn.y * r1.y, rn.x * r1.y + rn.y * r1.x);
+    }
+    return (1.0 - alpha) * u_spPeak * max(mean, 0.0);
+}
+
+// Instances gBegin .. gEnd - 1 of level z, each adding its seeds' (1 - alpha') E, then (with
+// flakes) alpha' X of each seed, to `total`. withFlakes false: E alone, for instances at
+// alpha' = 0 (no cell, no noise). do-while loops, as sparkleIntensity's: on llvmpipe a for
 // loop runs one more masked pass of its body, and a loop ends once no lane is left in it,
 // whereas an `if` runs its block under a mask even when no lane takes it.
 void spInstances(inout vec3 total, int gBegin, int gEnd, bool withFlakes, int z,
                  SparklePoint sp, vec3 viewTerms[SEED_COUNT_MAX], float tenZeta, float cosV,
-                 int axis, float sqrtArea, float spread, float coef[SP_COEFS]) {
+                 int axis, float sqrtArea, float spread, float coef[SP_COEFS],
+                 vec2 phases[SP_HARMONICS]) {
     if (gBegin >= gEnd || SEED_COUNT <= 0) return;
     int g = gBegin;
     do {
         SparkleGrid grid = sparkleGrid(g, z, tenZeta);
-        float sigma = min(min(abs(grid.k), 1e18) * spread, SP_SIGMA_MAX);
         float alpha = spInstanceWeight(grid, sqrtArea, cosV);
-        // The box over h of width sigma scales harmonic n by sinc(n sigma): per instance.
-        float boxed[SP_HARMONICS];
         if (QUALITY_FOOTPRINT != 0 && alpha < 1.0) {
-            // sin(n pi sigma) by the angle-addition recurrence; sinc = 1 for sigma -> 0.
-            float px = PI * sigma;
-            vec2 r1 = vec2(cos(px), sin(px));
-            vec2 rn = r1;
-            for (int n = 0; n < SP_HARMONICS; ++n) {
-                float npx = float(n + 1) * px;
-                boxed[n] = npx < 1e-4 ? 1.0 : rn.y / npx;
-                rn = vec2(rn.x * r1.x - rn.y * r1.y, rn.x * r1.y + rn.y * r1.x);
-            }
+            float sigma = min(min(abs(grid.k), 1e18) * spread, SP_SIGMA_MAX);
+            total += vec3(spInstanceExpected(sp, grid, alpha, sigma, axis, coef, phases));
         }
-        int s = 0;
-        do {
-            SparkleCell cell = sparkleCell(sp, grid, viewTerms[s]);
-            vec3 term = vec3(0.0);
-            if (QUALITY_FOOTPRINT != 0 && alpha < 1.0) {
-                // Expected I / peak: M + sum_n sinc(n sigma) (a_n cos 2 pi n h + b_n sin ..),
-                // harmonics by the angle-addition recurrence from n = 1.
-                float angle = 2.0 * PI * cell.frac[axis];
-                vec2 e1 = vec2(cos(angle), sin(angle));
-                vec2 en = e1;
-                float mean = coef[0];
-                for (int n = 0; n < SP_HARMONICS; ++n) {
-                    mean += boxed[n] * (coef[2 * n + 1] * en.x + coef[2 * n + 2] * en.y);
-                    en = vec2(en.x * e1.x - en.y * e1.y, en.x * e1.y + en.y * e1.x);
-                }
-                term = vec3((1.0 - alpha) * u_spPeak * max(mean, 0.0));
-            }
-            if (!withFlakes || (QUALITY_SKIP_ZERO_WEIGHT != 0 && alpha <= 0.0)) {
-                total += term;
-                continue;
-            }
-            term += alpha * sparkleCellFlake(sp, cell, s, grid.inst);
-            total += term;
-        } while (++s < SEED_COUNT);
+        if (withFlakes && !(QUALITY_SKIP_ZERO_WEIGHT != 0 && alpha <= 0.0)) {
+            int s = 0;
+            do {
+                total += alpha * sparkleCellFlake(sp, sparkleCell(sp, grid, viewTerms[s]), s,
+                                                  grid.inst);
+            } while (++s < SEED_COUNT);
+        }
     } while (++g < gEnd);
 }
 
@@ -109,6 +135,8 @@ vec3 spLevel(int z, SparklePoint sp, vec3 viewDir, float cosV, int axis, float s
     vec3 total = vec3(0.0);
     vec3 viewTerms[SEED_COUNT_MAX];
     float tenZeta = sparkleViewTerms(z, viewDir, viewTerms);
+    vec2 phases[SP_HARMONICS];
+    spSeedPhases(viewTerms, axis, phases);
     int live = GRID_COUNT;
     if (QUALITY_FOOTPRINT != 0 && QUALITY_SKIP_ZERO_WEIGHT != 0) {
         live = 0;
@@ -117,10 +145,10 @@ vec3 spLevel(int z, SparklePoint sp, vec3 viewDir, float cosV, int axis, float s
                 live = g + 1;
     }
     spInstances(total, 0, live, true, z, sp, viewTerms, tenZeta, cosV, axis, sqrtArea,
-                spread, coef);
+                spread, coef, phases);
     if (QUALITY_FOOTPRINT != 0 && QUALITY_SKIP_ZERO_WEIGHT != 0)
         spInstances(total, live, GRID_COUNT, false, z, sp, viewTerms, tenZeta, cosV, axis,
-                    sqrtArea, spread, coef);
+                    sqrtArea, spread, coef, phases);
     return total;
 }
 
@@ -150,7 +178,7 @@ vec3 sparkleIntensityQuality(vec3 P, vec3 viewDir, vec3 N, vec3 rel, float dist,
         float ci = clamp(cosV, 0.0, 1.0) * float(SP_C_NODES - 1);
         int row0 = min(int(floor(ci)), SP_C_NODES - 2);
         float rowMix = ci - float(row0);
-        for (int n = 0; n < SP_COEFS; ++n)
+        for (int n = 0; n < 1 + 2 * QUALITY_HARMONICS; ++n)
             coef[n] = u_spLayerFourier[row0 * SP_COEFS + n] * (1.0 - rowMix)
                       + u_spLayerFourier[(row0 + 1) * SP_COEFS + n] * rowMix;
     }

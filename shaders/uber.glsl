@@ -15,6 +15,7 @@ uniform int u_fadeOn;
 uniform int u_spaceWorld;
 uniform int u_qualityFootprint;
 uniform int u_qualitySmoothLod;
+uniform int u_qualityHarmonics;  // layer-mean harmonics summed (footprint modes)
 uniform int u_normalMapOn;
 uniform int u_cutoutOn;
 uniform int u_vertexColorsOn;

@@ -90,7 +90,11 @@ def test_quality_study_rows_cover_every_mode_on_the_view_the_crop_and_in_time(tm
     assert labels == expected and len(expected) == len(quality_tokens()) + 1
     assert [e["label"] for e in report["quality_crop"]["entries"]] == expected
     assert report["quality_crop"]["window"] == [12, 6, 24, 14]  # the centre of 48x27
-    for e in report["error_vs_time"] + report["quality_crop"]["entries"]:
+    sampled = report["quality_sampled"]  # windows of the timed 48x27 view: one fits
+    assert [e["label"] for e in sampled["entries"]] == [c.label() for c in
+                                                        quality_configs((1,)) if c.ssaa == 1]
+    assert (sampled["view"], sampled["windows"], sampled["pixels"]) == ([48, 27], 1, 16 * 16)
+    for e in report["error_vs_time"] + report["quality_crop"]["entries"] + sampled["entries"]:
         assert np.isfinite(e["error"]) and e["error"] >= 0
     temporal = report["temporal"]["methods"]
     assert list(temporal) == [f"{registry.PAPER.name} {q}" for q in quality_tokens()]

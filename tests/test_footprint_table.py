@@ -50,9 +50,20 @@ def test_fourier_table_is_the_old_fourier_series_of_the_direct_quadrature():
     a = 2.0 * (means[:, None, :] * np.cos(2 * np.pi * n * centres)).mean(-1) / sinc
     b = 2.0 * (means[:, None, :] * np.sin(2 * np.pi * n * centres)).mean(-1) / sinc
     table = fp.fourier_table(params)
+    kept = fp.harmonic_count(table)
+    assert kept == fp.FEW_HARMONICS  # jittered flakes: the highest harmonics are dropped
     np.testing.assert_allclose(table[:, 0], means.mean(axis=1), rtol=1e-10, atol=1e-14)
-    np.testing.assert_allclose(table[:, 1::2], a, rtol=1e-9, atol=1e-13)
-    np.testing.assert_allclose(table[:, 2::2], b, rtol=1e-9, atol=1e-13)
+    np.testing.assert_allclose(table[:, 1:2 * kept:2], a[:, :kept], rtol=1e-9, atol=1e-13)
+    np.testing.assert_allclose(table[:, 2:2 * kept + 1:2], b[:, :kept], rtol=1e-9, atol=1e-13)
+    assert not table[:, 1 + 2 * kept:].any()
+    # what is dropped moves H by at most HARMONIC_TOL of the volume mean in every row
+    tail = np.hypot(a, b)[:, kept:].sum(axis=1)
+    assert np.all(tail <= fp.HARMONIC_TOL * table[:, 0])
+
+
+def test_sharp_layers_keep_every_harmonic():
+    # without jitter every flake sits at the cell's centre: the layers are sharp
+    assert fp.harmonic_count(fp.fourier_table(SparkleParams(jitter=0.0))) == fp.HARMONICS
 
 
 # The taus of the cases above that take the fast path, with others between them: tables of

@@ -2,11 +2,13 @@
 what a variant's source contains, program caching, and what buffers get uploaded."""
 from __future__ import annotations
 
+import dataclasses
 import re
 
 import numpy as np
 import pytest
 
+from usdsparkle.core import footprint as fp
 from usdsparkle.core.params import SparkleParams
 from usdsparkle.render import Renderer, VariantKey
 from usdsparkle.render.context import gl_context
@@ -166,8 +168,14 @@ def _keys(scene) -> list[VariantKey]:
 
 def test_variant_keys_differ_only_by_what_the_scene_uses():
     base = _keys(sparkle_quad_scene(SparkleParams()))[0]
-    # Values that are uniforms do not change the key.
-    assert _keys(sparkle_quad_scene(SparkleParams(scale=40.0, peak=5.0, seed=7)))[0] == base
+    # Values that are uniforms do not change the key ...
+    assert _keys(sparkle_quad_scene(SparkleParams(peak=5.0, seed=7)))[0] == base
+    # ... but for the harmonic count of the footprint modes' layer mean, which follows tau:
+    # 3 for the default flakes, all 6 for the sharper layers of small flakes (footprint.py)
+    small = _keys(sparkle_quad_scene(SparkleParams(scale=40.0, peak=5.0, seed=7)))[0]
+    assert dataclasses.replace(small, harmonics=base.harmonics) == base
+    assert (base.harmonics, small.harmonics) == (fp.FEW_HARMONICS, fp.HARMONICS)
+    assert _keys(sparkle_quad_scene(SparkleParams(quality="paper")))[0].harmonics == 0
     aniso = _keys(sparkle_quad_scene(SparkleParams(roughness_x=0.2, roughness_y=0.6)))[0]
     assert aniso != base and aniso.anisotropic and aniso.tangents
     assert not base.tangents

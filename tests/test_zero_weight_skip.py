@@ -18,12 +18,12 @@ W, H = 160, 90
 PLANE = Path(__file__).resolve().parents[1] / "samples" / "paper" / "plane_1light.usda"
 
 
-def _point_weights_at_the_centre(params: SparkleParams) -> dict[int, float]:
+def _point_weights_at_the_centre(params: SparkleParams, rows: int) -> dict[int, float]:
     """alpha' of each grid instance at the image centre of sparkle_quad_scene (camera 1.5 m in
-    front of the quad, vertical aperture 36 mm, focal length 50 mm, H rows): the docs/quality.md
-    footprint of a pixel-sized square facing the camera (c = 1)."""
+    front of the quad, vertical aperture 36 mm, focal length 50 mm, `rows` rows): the
+    docs/quality.md footprint of a pixel-sized square facing the camera (c = 1)."""
     dist = 1.5
-    pixel = dist * 0.036 / 0.05 / H  # metres per pixel on the quad
+    pixel = dist * 0.036 / 0.05 / rows  # metres per pixel on the quad
     z = math.floor(math.log2(0.3 * dist + 3.0) / math.log2(1.3))
     out = {}
     for inst in (0, -1, 1):
@@ -44,22 +44,23 @@ def _sparkle(scene, size=(W, H), **options):
 
 def test_the_skip_changes_no_pixel_of_the_default_mode():
     params = SparkleParams(quality="footprint")
-    weights = _point_weights_at_the_centre(params)
+    size = (480, 270)
+    weights = _point_weights_at_the_centre(params, size[1])
     assert weights[1] == 0.0 < weights[0]  # both regimes are in the image
     scene = sparkle_quad_scene(params)
-    skipped, keys_on = _sparkle(scene)
-    evaluated, keys_off = _sparkle(scene, zero_weight_skip=False)
+    skipped, keys_on = _sparkle(scene, size)
+    evaluated, keys_off = _sparkle(scene, size, zero_weight_skip=False)
     assert [k.zero_weight_skip for k in keys_on] == [True]
     assert [k.zero_weight_skip for k in keys_off] == [False]
     assert skipped.max() > 0.0
     np.testing.assert_array_equal(skipped, evaluated)
 
 
-@pytest.mark.parametrize("size", [(W, H), (480, 270)])
+@pytest.mark.parametrize("size", [(W, H), (960, 540)])
 def test_the_skip_changes_no_pixel_of_the_paper_plane_in_the_default_mode(size):
     # The paper's plane at grazing angles holds many footprint sizes. At 160x90 the skip
-    # leaves instance 0 alone; at 480x270 pixels where +1 is skipped border pixels where all
-    # three instances are evaluated, so blocks of pixels leave the instance loop at different
+    # leaves no instance with its flakes; at 960x540 instance +1 is skipped everywhere and
+    # -1 in some pixels only, so blocks of pixels leave the instance loop at different
     # counts (the shader's per-pixel trip count).
     from usdsparkle.bench.quality import with_sparkle_params
     from usdsparkle.scene import StageScene

@@ -340,18 +340,27 @@ def quality_section(scenes: Sequence[dict], plot: str | None) -> list[str]:
         base = next((e["frame_ms"] for e in entries if e["label"] == "ssaa 1, quality paper"),
                     None)
         crop_error = {e["label"]: e["error"] for e in crop["entries"]}
+        sampled = s.get("quality_sampled") or {"entries": [], "windows": 0}
+        sampled_error = {e["label"]: e["error"] for e in sampled["entries"]}
         lines += [f"### {s['name']}", "",
                   f"Relative RMSE of the sparkle AOV against the converged float64 reference "
                   f"of the paper mode ({study['reference_ssaa']} x {study['reference_ssaa']} "
                   f"samples per pixel) on the whole view at {_res(study['error_resolution'])} "
                   f"and on the 1:1 crop {_res(crop['window'][2:])} at the centre of the "
-                  f"{_res(crop['view'])} view; frame ms: median at "
+                  f"{_res(crop['view'])} view"
+                  + (f", and on {sampled['windows']} windows of {sampled['window']} x "
+                     f"{sampled['window']} pixels spread over the timed "
+                     f"{_res(sampled['view'])} view ({sampled['pixels']} pixels, SSAA-1 "
+                     f"modes)" if sampled["entries"] else "")
+                  + f"; frame ms: median at "
                   f"{_res(study['timing_resolution'])}, ratio to the paper mode at SSAA 1.", ""]
         rows = [[e["label"], _ms(e["frame_ms"]), _x(None if base is None else e["frame_ms"] / base),
                  _num(e["error"]), _num(crop_error.get(e["label"])),
+                 _num(sampled_error.get(e["label"])),
                  "yes" if e["pareto"] else ""] for e in entries]
         lines += _table(["config", "frame ms", "time ratio", "rel. RMSE (view)",
-                         "rel. RMSE (crop)", "Pareto front"], rows)
+                         "rel. RMSE (crop)", "rel. RMSE (timed view, sampled)", "Pareto front"],
+                        rows)
     for s in temporal:
         t = s["temporal"]
         lines += [f"Temporal, {s['name']}: {t['source']}; {t['frames']} frames at "

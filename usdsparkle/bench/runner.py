@@ -266,14 +266,16 @@ def _methods_study(frame: Scene, options: BenchOptions, progress: Progress) -> d
 
 def _quality_crop(frame: Scene, options: BenchOptions, progress: Progress) -> dict:
     """The quality study's 1:1 crop of the timed view (usdsparkle/bench/studies.py)."""
-    from .studies import crop_study, quality_configs
+    from .studies import crop_study, quality_configs, sampled_study, window_grid
     configs = quality_configs(tuple(options.error_ssaa))
-    progress.plan(len(configs) + 1)
-    progress.note("errors on a 1:1 crop")
+    progress.plan(2 * len(configs) + 1 + len(window_grid(options.resolution)))
+    progress.note("errors on a 1:1 crop and on windows of the timed view")
     with RendererPool(options.light_cutoff, options.light_merge) as pool:
         crop, panels = crop_study(frame, configs, options.resolution, options.error_resolution,
                                   options.reference_ssaa, pool, tick=progress.tick)
-    return {"quality_crop": crop, "panels": panels}
+        sampled = sampled_study(frame, configs, options.resolution, options.reference_ssaa,
+                                pool, tick=progress.tick)
+    return {"quality_crop": crop, "quality_sampled": sampled, "panels": panels}
 
 
 def bench_scene(path: str, options: BenchOptions, progress: Progress | None = None,

@@ -277,3 +277,70 @@ def teapot_panels(assets: Path, variant: str, screenshot: str) -> dict[str, np.n
         panels["the authors' screenshot (usdview)"] = shot
     panels["usdsparkle, with a sparkle material"] = images[1]
     return panels
+
+
+# Sampled windows of the timed view: the quality modes' error where their weights are those
+# of the frame that is timed (at 960x540 no grid instance of the paper's plane has weight 0
+# under the earlier weight curve, at the error study's 160x90 two of three do), against a
+# converged reference that stays affordable on a few thousand pixels.
+SAMPLED_WINDOW = 16        # pixels per side of a window
+SAMPLED_GRID = (8, 6)      # windows across and down the view: 48 x 256 = 12288 pixels
+
+
+def window_grid(view: tuple[int, int], size: int = SAMPLED_WINDOW,
+                grid: tuple[int, int] = SAMPLED_GRID) -> list[tuple[int, int, int, int]]:
+    """(x0, y0, size, size) windows on an even columns x rows grid over the view (fewer
+    where the view holds fewer than two windows' width per column), at even offsets (a
+    window's 2x2 quads, and so its footprint axes, are those of the full view)."""
+    vw, vh = view
+    size = min(size, vw, vh)
+    nx = max(1, min(grid[0], vw // (2 * size)))
+    ny = max(1, min(grid[1], vh // (2 * size)))
+    xs = (np.linspace(0, vw - size, nx).astype(int) // 2) * 2
+    ys = (np.linspace(0, vh - size, ny).astype(int) // 2) * 2
+    return [(int(x), int(y), size, size) for y in ys for x in xs]
+
+
+def sampled_reference(scene: Scene, view: tuple[int, int],
+                      windows: list[tuple[int, int, int, int]], reference_ssaa: int,
+                      tick: Callable[[int], None] = lambda n: None, **reference) -> np.ndarray:
+    """(pixels, 3) the float64 reference on `windows` of the view, window after window
+    (each through `crop_camera`); `reference`: reference_sparkle's keywords."""
+    out = []
+    for window in windows:
+        crop = crop_camera(scene, view[0], view[1], window)
+        out.append(reference_sparkle(crop, window[2], window[3], reference_ssaa,
+                                     **reference).reshape(-1, 3))
+        tick(1)
+    return np.concatenate(out)
+
+
+def window_pixels(image: np.ndarray, windows: list[tuple[int, int, int, int]]) -> np.ndarray:
+    """(pixels, 3) of a full-view image on `windows`, in sampled_reference's order."""
+    return np.concatenate([image[y:y + h, x:x + w, :3].reshape(-1, 3)
+                           for x, y, w, h in windows])
+
+
+def sampled_study(scene: Scene, configs: list[QualityConfig], view: tuple[int, int],
+                  reference_ssaa: int, pool: RendererPool,
+                  tick: Callable[[int], None] = lambda n: None) -> dict:
+    """Relative RMSE of each SSAA-1 config's GL sparkle AOV, rendered at the full `view`,
+    against the converged paper reference on the `window_grid` windows of that view."""
+    windows = window_grid(view)
+    config = configs[0].reference_config()
+    reference = sampled_reference(with_sparkle_params(scene, **config.param_changes()), view,
+                                  windows, reference_ssaa, tick=tick,
+                                  method_override=config.method,
+                                  noise=config.reference_noise)
+    entries = []
+    for config in configs:
+        if config.ssaa != 1:
+            continue
+        image = pool.get(*view, method=config.method, noise=config.renderer_noise).render(
+            with_sparkle_params(scene, **config.param_changes()), ("sparkle",))["sparkle"]
+        entries.append({"label": config.label(),
+                        "error": relative_rmse(window_pixels(image, windows)[None],
+                                               reference[None])})
+        tick(1)
+    return {"view": list(view), "window": SAMPLED_WINDOW, "windows": len(windows),
+            "pixels": len(reference), "reference_ssaa": reference_ssaa, "entries": entries}

@@ -41,9 +41,18 @@ SIGMA_MAX = 1024.0  # the box over h is clamped to this many cells (sinc < 3e-4 
 C_MIN = 1.0 / 16.0  # flake-area stretch 1/c is capped at 16 (the cell clips it anyway)
 # Point-sample weight alpha = 1 / (1 + A / (KAPPA a_f)): A the footprint area in cells^2,
 # a_f the flake's area; below ALPHA_CUT the point sample is faded out and not evaluated.
+# The cut (0.3, 0.4), not the earlier (0.05, 0.1): measured on the paper's plane at 960x540
+# against the converged reference it errs less (docs/quality.md, "The weight curve"), and
+# instances whose alpha is below 0.3 skip their noise and cell.
 KAPPA = 1.0
 AREA_MIN = 1e-30  # floor of the flake area a_f (tau -> 0), so that A / a_f is never 0 / 0
-ALPHA_CUT = (0.05, 0.1)
+ALPHA_CUT = (0.3, 0.4)
+# The harmonics a material's layer mean keeps: FEW_HARMONICS when the others' amplitudes sum
+# to at most HARMONIC_TOL of the volume mean M in every row (H moves by at most 1% of M:
+# small jittered flakes, whose layers are smooth), else all HARMONICS. Two counts only,
+# since the count is a literal of the shader variant (a program per count).
+HARMONIC_TOL = 0.01
+FEW_HARMONICS = 3
 _XZ = 32  # quadrature points per in-plane axis of the table integral
 _JITTER_BINS = 24
 _AZIMUTHS = np.pi * (np.arange(4) + 0.5) / 4.0  # in-plane view directions t, averaged
@@ -365,11 +374,12 @@ def flake_mean_analytic(tau: float, falloff: float) -> float:
 
 def fourier_table(params) -> np.ndarray:
     """The layer mean H(h; c) / peak as a Fourier series, (17, 1 + 2 HARMONICS):
-    row i (c = i / 16) holds [M, a_1, b_1, .., a_K, b_K] with
+    row i (c = i / 16) holds [M, a_1, b_1, .., a_6, b_6] with
     H(h) = M + sum_n a_n cos(2 pi n h) + b_n sin(2 pi n h), from the 32 bin means of
     `mean_table` (each harmonic divided by the bin average's sinc(n / 32)). M is the volume
-    mean exactly; K = 6 harmonics keep H to about 1% of M (5% without jitter, where the
-    layers are sharp)."""
+    mean exactly; 6 harmonics keep H to about 1% of M (5% without jitter, where the layers
+    are sharp). The highest harmonics whose amplitudes sum to at most HARMONIC_TOL M are
+    set to 0 (`harmonic_count` is what is left: the shader sums only those)."""
     return _fourier_cached(*_table_inputs(params))
 
 
@@ -391,15 +401,38 @@ def _fourier_cached(tau: float, falloff: float, jitter: float) -> np.ndarray:
     table = np.empty((C_NODES, 1 + 2 * HARMONICS))
     table[:, 0] = means.mean(axis=1)
     table[:, 1::2], table[:, 2::2] = a, b
+    table[:, 1 + 2 * _kept_harmonics(table):] = 0.0
     table.setflags(write=False)
     return table
 
 
+def _kept_harmonics(table: np.ndarray) -> int:
+    """FEW_HARMONICS if the dropped tail, sum over n > FEW_HARMONICS of |(a_n, b_n)|, is at
+    most HARMONIC_TOL M in every row, else HARMONICS."""
+    amplitude = np.hypot(table[:, 1::2], table[:, 2::2])  # (rows, HARMONICS)
+    tail = amplitude[:, FEW_HARMONICS:].sum(axis=1)
+    return FEW_HARMONICS if np.all(tail <= HARMONIC_TOL * np.abs(table[:, 0])) else HARMONICS
+
+
+def harmonic_count(table: np.ndarray) -> int:
+    """How many leading harmonics of a `fourier_table` are not all zero: the shader's loop
+    bound (the rest add exactly 0)."""
+    nonzero = np.any(table[:, 1::2] != 0.0, axis=0) | np.any(table[:, 2::2] != 0.0, axis=0)
+    return int(np.nonzero(nonzero)[0].max() + 1) if nonzero.any() else 0
+
+
 def layer_box_mean(table: np.ndarray, h: np.ndarray, sigma: np.ndarray, c: np.ndarray
                    ) -> np.ndarray:
-    """Expected I / peak over a footprint: the mean of H over the box [h - s/2, h + s/2],
-    s = min(sigma, 1024): M + sum_n sinc(n s) (a_n cos 2 pi n h + b_n sin 2 pi n h), with
-    the coefficients of `fourier_table` linear in c between rows; clamped at >= 0."""
+    """Expected I / peak over a footprint: `layer_box_series` clamped at >= 0."""
+    return np.maximum(layer_box_series(table, h, sigma, c), 0.0)
+
+
+def layer_box_series(table: np.ndarray, h: np.ndarray, sigma: np.ndarray, c: np.ndarray
+                     ) -> np.ndarray:
+    """The mean of H over the box [h - s/2, h + s/2], s = min(sigma, 1024), as its
+    truncated Fourier series M + sum_n sinc(n s) (a_n cos 2 pi n h + b_n sin 2 pi n h),
+    with the coefficients of `fourier_table` linear in c between rows; not clamped (a
+    grid instance clamps the sum over its seeds)."""
     h = np.asarray(h, np.float64)
     s = np.minimum(np.asarray(sigma, np.float64), SIGMA_MAX)
     ci = np.clip(np.asarray(c, np.float64), 0.0, 1.0) * (C_NODES - 1)
@@ -407,11 +440,11 @@ def layer_box_mean(table: np.ndarray, h: np.ndarray, sigma: np.ndarray, c: np.nd
     fc = (ci - i0)[..., None]
     coef = table[i0] * (1.0 - fc) + table[i0 + 1] * fc
     out = coef[..., 0]
-    for n in range(1, HARMONICS + 1):
+    for n in range(1, harmonic_count(table) + 1):  # the rest are 0
         angle = 2.0 * np.pi * n * h
         out = out + np.sinc(n * s) * (coef[..., 2 * n - 1] * np.cos(angle)
                                       + coef[..., 2 * n] * np.sin(angle))
-    return np.maximum(out, 0.0)
+    return out
 
 
 def point_weight(area_cells: np.ndarray, c: np.ndarray, tau: float) -> np.ndarray:
@@ -419,7 +452,7 @@ def point_weight(area_cells: np.ndarray, c: np.ndarray, tau: float) -> np.ndarra
 
     alpha = 1 / (1 + A / (KAPPA a_f)) with A the footprint area in cells^2 and
     a_f = min(pi tau / max(c, 1/16), 1) the (stretched) flake's area; alpha' = alpha
-    smoothstep(0.05, 0.1, alpha), so that tiny weights fade to exactly 0 (not evaluated);
+    smoothstep(ALPHA_CUT, alpha), so that small weights fade to exactly 0 (not evaluated);
     a_f is at least 1e-30 cells^2 (tau -> 0: no flake, any weight gives 0).
     """
     a_f = np.clip(np.pi * np.float64(min(tau, 1.0)) / np.maximum(c, C_MIN), AREA_MIN, 1.0)

@@ -287,7 +287,7 @@ def quality_intensity(view: _View, r: np.ndarray, params: SparkleParams,
     """I_total of the quality modes footprint, smoothlod and filtered (docs/quality.md).
 
     Each (level, seed, instance) term is `alpha' X + (1 - alpha') E`: X the paper's flake
-    intensity, E = peak x the footprint's expected I/peak (`footprint.layer_box_mean` over the
+    intensity, E = peak x the footprint's expected I/peak (`footprint.layer_box_series` over the
     dominant axis a of N, at h = fract(p_a), spread sigma = |k| (|dP/dx_a| + |dP/dy_a|)), and
     alpha' = `footprint.point_weight(k^2 |dP/dx x dP/dy|, |Vdir.N|, tau)` (1 without
     footprint awareness). The smooth LOD sums the levels of `lod_levels` with their weights.
@@ -314,28 +314,34 @@ def quality_intensity(view: _View, r: np.ndarray, params: SparkleParams,
     total = np.zeros(shape + ((3,) if return_rgb else ()), dtype=np.float64)
     for z, level_weight in lod_levels(view.dist, smooth):
         lview = _view_at_level(view, z)
+        lw = level_weight[..., None] if return_rgb else level_weight
+        alphas = {}
+        for instance in INSTANCE_ORDER[:params.grid_count]:
+            if aware:
+                with np.errstate(over="ignore"):
+                    k = np.minimum(np.abs(np.float64(params.scale)
+                                          * instance_level(lview.zeta, instance)), 1e150)
+                    area = np.square(np.minimum(k * sqrt_area, 1e150))
+                    sigma = np.minimum(k * spread, 1e300)
+                alpha = fp.point_weight(area, cos_view, params.tau)
+                # E of the instance: its seeds' layer means summed, then clamped at 0 (the
+                # shader sums the seeds' harmonics first: sparkle_quality.glsl)
+                series = sum(fp.layer_box_series(table, p_a - np.floor(p_a), sigma, cos_view)
+                             for p_a in (pick(grid_position(lview, r_s, instance, params))
+                                         for r_s in r))
+                expected = (1.0 - alpha) * peak * np.maximum(series, 0.0)
+                if return_rgb:
+                    alpha, expected = alpha[..., None], expected[..., None]
+                alphas[instance] = alpha
+                total += lw * expected
+        # X in the paper's order (seed, then instance): where alpha' = 1 (no footprint) E is
+        # 0 and the sum is the paper's bit for bit
         for s, r_s in enumerate(r):
             for instance in INSTANCE_ORDER[:params.grid_count]:
                 intensity, cell = _flake(lview, r_s, instance, params, noise, noise_texels)
                 if return_rgb:
                     intensity = intensity[..., None] * flake_tint(
                         cell, s, instance, params.seed, params.color_variation)
-                if aware:
-                    with np.errstate(over="ignore"):
-                        k = np.minimum(np.abs(np.float64(params.scale)
-                                              * instance_level(lview.zeta, instance)), 1e150)
-                        area = np.square(np.minimum(k * sqrt_area, 1e150))
-                        sigma = np.minimum(k * spread, 1e300)
-                    alpha = fp.point_weight(area, cos_view, params.tau)
-                    p_a = pick(grid_position(lview, r_s, instance, params))
-                    expected = peak * fp.layer_box_mean(table, p_a - np.floor(p_a), sigma,
-                                                        cos_view)
-                    if return_rgb:
-                        alpha, expected = alpha[..., None], expected[..., None]
-                    term = alpha * intensity + (1.0 - alpha) * expected
-                else:
-                    term = intensity
-                lw = level_weight[..., None] if return_rgb else level_weight
-                total += lw * term
+                total += lw * (alphas[instance] * intensity if aware else intensity)
     fade = fade_factor(view.dist, params.fade_distance)
     return total * (fade[..., None] if return_rgb else fade)

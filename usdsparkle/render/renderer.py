@@ -177,6 +177,11 @@ def sparkle_variant_fields(params: SparkleParams, method: str) -> dict:
     if spec.pure_glint:  # no multi-grid code: only what the glint shader reads
         return dict(method=method, anisotropic=params.roughness_x != params.roughness_y)
     grid_count, seed_count = spec.drawn_layers(params.grid_count, params.seed_count)
+    quality = params.quality if spec.qualities else "paper"
+    harmonics = 0
+    if quality in ("footprint", "filtered"):  # the loop bound of the layer-mean harmonics
+        from ..core.footprint import fourier_table, harmonic_count
+        harmonics = harmonic_count(fourier_table(params))
     return dict(
         method=method,
         anisotropic=params.roughness_x != params.roughness_y,
@@ -186,7 +191,8 @@ def sparkle_variant_fields(params: SparkleParams, method: str) -> dict:
         color_variation=params.color_variation > 0.0,
         fade=params.fade_distance > 0.0,
         space=params.space,
-        quality=params.quality if spec.qualities else "paper",
+        quality=quality,
+        harmonics=harmonics,
         stretch=params.grazing_stretch == "on",
         wang_view=spec.wang_view,
         unlit=spec.wang_view and params.wang_lighting == "unlit",
@@ -461,6 +467,14 @@ class Renderer:
         local = [(x, reach_of[id(x)]) for x in lights if light_group(x) == "sphere"]
         spheres = {id(x) for x, _ in local}
         tree = None
+        # The frame's expected-value tables in one batch, before the draws' variant keys
+        # (which hold each table's harmonic count): a stage of many materials does not pay
+        # a table at a time.
+        from ..core.footprint import prefetch_tables
+        drawn = (scene.materials.get(item.material_path) for item in scene.meshes
+                 if id(item) in boxes and item.material_path)
+        prefetch_tables(m.sparkle for m in drawn if m is not None and m.sparkle is not None
+                        and m.sparkle.quality in ("footprint", "filtered"))
         for item in scene.meshes:
             if id(item) not in boxes:
                 continue
@@ -534,11 +548,6 @@ class Renderer:
                                mtlx=mtlx, mtlx_pass=mtlx is not None and (aovs_on or key.sparkle),
                                light_count=reaching, environment=environment,
                                tiled=tiled))
-        # The frame's expected-value tables in one batch: a stage of many materials does not
-        # pay a table at a time when its draws set their uniforms.
-        from ..core.footprint import prefetch_tables
-        prefetch_tables(d.sparkle for d in draws
-                        if d.sparkle is not None and d.key.quality in ("footprint", "filtered"))
         # Opaque draws nearest far extent first: a ground or backdrop reaching behind what
         # stands on it is shaded last, so the early depth test skips its hidden fragments
         # (the image is the same in any order, but for exact depth ties).

@@ -69,6 +69,7 @@ class VariantKey:
     fade: bool = False
     space: str = "object"                         # object | world
     quality: str = "paper"                        # multigrid quality mode (docs/quality.md)
+    harmonics: int = 0                            # footprint modes: layer-mean harmonics summed
     stretch: bool = True                          # eq 8's grazing stretch (grazingStretch)
     wang_view: bool = False                       # wang2016's view term p_v normalize(v), no r_s
     unlit: bool = False                           # wang2016 unlit: sparkle whatever the lights
@@ -157,6 +158,7 @@ class VariantKey:
                 "JITTER": "u_jitterOn", "COLOR_VARIATION": "u_colorVariationOn",
                 "FADE": "u_fadeOn", "SPACE_WORLD": "u_spaceWorld", "NORMAL_MAP": "u_normalMapOn",
                 "QUALITY_FOOTPRINT": "u_qualityFootprint", "QUALITY_SMOOTHLOD": "u_qualitySmoothLod",
+                "QUALITY_HARMONICS": "u_qualityHarmonics",
                 "CUTOUT": "u_cutoutOn", "VERTEX_COLORS": "u_vertexColorsOn",
                 "STRETCH": "u_stretchOn", "WANG_VIEW": "u_wangViewOn", "UNLIT": "u_unlitOn",
                 "ENV_MAP": "u_envMapOn",
@@ -178,6 +180,7 @@ class VariantKey:
             "QUALITY_FOOTPRINT": int(self.quality in ("footprint", "filtered")),
             "QUALITY_SMOOTHLOD": int(self.quality in ("smoothlod", "filtered")),
             "QUALITY_SKIP_ZERO_WEIGHT": int(self.zero_weight_skip),
+            "QUALITY_HARMONICS": self.harmonics,
         })
         for name in TEXTURE_INPUTS:
             d[f"USE_TEX_{name.upper()}"] = int(name in self.textures
@@ -198,6 +201,7 @@ class VariantKey:
             "u_unlitOn": int(self.unlit),
             "u_qualityFootprint": int(self.quality in ("footprint", "filtered")),
             "u_qualitySmoothLod": int(self.quality in ("smoothlod", "filtered")),
+            "u_qualityHarmonics": self.harmonics,
         }
         return u
 
