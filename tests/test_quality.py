@@ -184,3 +184,29 @@ def test_uber_shader_draws_the_filtered_mode_like_its_variant():
     special = Renderer(64, 48).render(scene, aovs=("sparkle",))["sparkle"]
     uber = Renderer(64, 48, uber=True).render(scene, aovs=("sparkle",))["sparkle"]
     assert relative_l1(uber, special.astype(np.float64)) < 2e-3
+
+
+@pytest.mark.gl
+def test_the_default_weight_curve_errs_no_more_than_the_earlier_one_at_960x540(monkeypatch):
+    # The paper's plane at 960x540, where the earlier cut (0.05, 0.1) left every instance
+    # with weight > 0: the mode's float64 image at 1 sample per pixel on the bench's 48
+    # sampled windows, against the converged paper reference there (8 x 8 samples here).
+    from pathlib import Path
+
+    from usdsparkle.bench.quality import with_sparkle_params
+    from usdsparkle.bench.studies import sampled_reference, window_grid
+    from usdsparkle.core.metrics import relative_rmse
+    from usdsparkle.scene.loader import load_scene
+
+    view = (960, 540)
+    plane = Path(__file__).resolve().parents[1] / "samples" / "paper" / "plane_1light.usda"
+    scene = load_scene(str(plane), aspect=view[0] / view[1])
+    windows = window_grid(view)
+    converged = sampled_reference(with_sparkle_params(scene, quality="paper"), view, windows, 8)
+    footprint = with_sparkle_params(scene, quality="footprint")
+    default = sampled_reference(footprint, view, windows, 1)
+    monkeypatch.setattr(fp, "ALPHA_CUT", (0.05, 0.1))
+    earlier = sampled_reference(footprint, view, windows, 1)
+    assert np.all(np.isfinite(default)) and not np.allclose(default, earlier)
+    assert relative_rmse(default[None], converged[None]) <= relative_rmse(earlier[None],
+                                                                          converged[None])
