@@ -40,7 +40,10 @@ def _base_for(spec: ParamSpec) -> SparkleParams:
 @pytest.fixture(scope="module")
 def renderer():
     from usdsparkle.render.renderer import Renderer
-    return Renderer(64, 48)
+    # 256x192, not smaller: at 64x48 the default quality's footprint puts every grid
+    # instance at weight 0 on this plane, and the inputs that act on the point samples
+    # only (noise density, colour variation, space) leave its expected value unchanged
+    return Renderer(256, 192)
 
 
 @pytest.mark.parametrize("spec", PARAMETERS, ids=[p.name for p in PARAMETERS])
