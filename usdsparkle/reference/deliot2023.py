@@ -58,10 +58,6 @@ LOD_BIAS = 64                    # lod + LOD_BIAS >= 0 feeds the grid seed hash
 GRIDS = 4                        # vertices of the (rotation, ratio, lod) tetrahedron
 
 
-
-
-
-
 def log1m(p: np.ndarray) -> np.ndarray:
     """log(1 - p) for p in [0, 1), with the series where float32's 1 - p would round."""
     return np.where(p < 1e-4, -p * (1.0 + 0.5 * p), np.log1p(-np.minimum(p, P_MAX)))

@@ -37,7 +37,6 @@ FRAME_PIXELS = 3840 * 2160
 MIN_FADE_DISTANCE = 0.01  # metres: 2^(-0.1 / 0.01) < 1e-3
 
 
-
 _ARTICLE = {"float": "a float", "int": "an int", "color3f": "a color3f", "token": "a token"}
 
 
