@@ -33,6 +33,19 @@ from .preprocess import ShaderCompileError, ShaderSource, preprocess, translate_
 
 # Light groups of the shader, in array order; "point" shares the sphere formula.
 LIGHT_GROUPS = ("sphere", "distant", "rect", "disk", "dome")
+# The switches the uber program reads from uniforms (define -> uniform; shaders/uber.glsl):
+# a specialised program has their values as literals (VariantKey.switch_values).
+UBER_SWITCHES = {
+    "SPARKLE": "u_sparkleOn", "GRID_COUNT": "u_gridCount", "SEED_COUNT": "u_seedCount",
+    **{f"N_{g.upper()}": f"u_n{g.capitalize()}" for g in LIGHT_GROUPS},
+    "ANISOTROPIC": "u_anisotropic", "JITTER": "u_jitterOn",
+    "COLOR_VARIATION": "u_colorVariationOn", "FADE": "u_fadeOn", "SPACE_WORLD": "u_spaceWorld",
+    "NORMAL_MAP": "u_normalMapOn", "QUALITY_FOOTPRINT": "u_qualityFootprint",
+    "QUALITY_SMOOTHLOD": "u_qualitySmoothLod", "QUALITY_HARMONICS": "u_qualityHarmonics",
+    "CUTOUT": "u_cutoutOn",
+    "VERTEX_COLORS": "u_vertexColorsOn", "STRETCH": "u_stretchOn", "WANG_VIEW": "u_wangViewOn",
+    "UNLIT": "u_unlitOn", "ENV_MAP": "u_envMapOn",
+}
 UBER_LIGHT_SLOTS = 256 # per-kind counts are uniforms in the uber shader, up to this many lights
 # shaders/glints.glsl's light-kind switches: each is on when the method's record takes every
 # kind of its group (the glint term sees a group as one kind: GLINT_LIGHT_POINT, _AREA).
@@ -151,23 +164,22 @@ class VariantKey:
         if self.uber:
             d["LIGHT_SLOTS"] = UBER_LIGHT_SLOTS
             d["QUALITY_SKIP_ZERO_WEIGHT"] = 1
-            d.update({
-                "SPARKLE": "u_sparkleOn", "GRID_COUNT": "u_gridCount", "SEED_COUNT": "u_seedCount",
-                "N_SPHERE": "u_nSphere", "N_DISTANT": "u_nDistant", "N_RECT": "u_nRect",
-                "N_DISK": "u_nDisk", "N_DOME": "u_nDome", "ANISOTROPIC": "u_anisotropic",
-                "JITTER": "u_jitterOn", "COLOR_VARIATION": "u_colorVariationOn",
-                "FADE": "u_fadeOn", "SPACE_WORLD": "u_spaceWorld", "NORMAL_MAP": "u_normalMapOn",
-                "QUALITY_FOOTPRINT": "u_qualityFootprint", "QUALITY_SMOOTHLOD": "u_qualitySmoothLod",
-                "QUALITY_HARMONICS": "u_qualityHarmonics",
-                "CUTOUT": "u_cutoutOn", "VERTEX_COLORS": "u_vertexColorsOn",
-                "STRETCH": "u_stretchOn", "WANG_VIEW": "u_wangViewOn", "UNLIT": "u_unlitOn",
-                "ENV_MAP": "u_envMapOn",
-            })
+            d.update(UBER_SWITCHES)
             for i, name in enumerate(TEXTURE_INPUTS):
                 d[f"USE_TEX_{name.upper()}"] = f"u_useTex[{i}]"
             return d
         d["LIGHT_SLOTS"] = max(1, sum(self.lights))
-        d.update({
+        d.update(self.switch_values())
+        for name in TEXTURE_INPUTS:
+            d[f"USE_TEX_{name.upper()}"] = int(name in self.textures
+                                               or (name == "normal" and self.normal_map))
+        return d
+
+    def switch_values(self) -> dict[str, int]:
+        """The value of each UBER_SWITCHES switch for a draw described by this key: a #define
+        of its specialised program, a uniform of the uber one (and QUALITY_SKIP_ZERO_WEIGHT,
+        which the uber program defines as 1)."""
+        return {
             "SPARKLE": int(self.multigrid), "GRID_COUNT": self.grid_count,
             "SEED_COUNT": self.seed_count,
             **{f"N_{g.upper()}": n for g, n in zip(LIGHT_GROUPS, self.lights)},
@@ -181,29 +193,13 @@ class VariantKey:
             "QUALITY_SMOOTHLOD": int(self.quality in ("smoothlod", "filtered")),
             "QUALITY_SKIP_ZERO_WEIGHT": int(self.zero_weight_skip),
             "QUALITY_HARMONICS": self.harmonics,
-        })
-        for name in TEXTURE_INPUTS:
-            d[f"USE_TEX_{name.upper()}"] = int(name in self.textures
-                                               or (name == "normal" and self.normal_map))
-        return d
+        }
 
     def uber_uniforms(self) -> dict[str, int]:
-        """Values of the uber shader's switch uniforms for a draw described by this key."""
-        u = {
-            "u_sparkleOn": int(self.multigrid), "u_gridCount": self.grid_count,
-            "u_seedCount": self.seed_count,
-            **{f"u_n{g.capitalize()}": n for g, n in zip(LIGHT_GROUPS, self.lights)},
-            "u_anisotropic": int(self.anisotropic), "u_jitterOn": int(self.jitter),
-            "u_colorVariationOn": int(self.color_variation), "u_fadeOn": int(self.fade),
-            "u_spaceWorld": int(self.space == "world"), "u_normalMapOn": int(self.normal_map),
-            "u_cutoutOn": int(self.cutout), "u_vertexColorsOn": int(self.vertex_colors),
-            "u_stretchOn": int(self.stretch), "u_wangViewOn": int(self.wang_view),
-            "u_unlitOn": int(self.unlit),
-            "u_qualityFootprint": int(self.quality in ("footprint", "filtered")),
-            "u_qualitySmoothLod": int(self.quality in ("smoothlod", "filtered")),
-            "u_qualityHarmonics": self.harmonics,
-        }
-        return u
+        """Values of the uber shader's switch uniforms for a draw described by this key
+        (u_envMapOn, which says whether a textured dome is bound, the renderer writes)."""
+        return {UBER_SWITCHES[k]: v for k, v in self.switch_values().items()
+                if k in UBER_SWITCHES and k != "ENV_MAP"}
 
     def as_uber(self) -> "VariantKey":
         """The key of the one uber program that can draw what this key describes."""
