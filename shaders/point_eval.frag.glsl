@@ -1,4 +1,4 @@
-// Point-evaluation harness (usdsparkle/render/point_eval.py): the sparkle radiance of one
+// Point-evaluation harness (tests/point_eval.py): the sparkle radiance of one
 // delta light of unit irradiance from L, at one chosen point, through the same shader files
 // and the same composition as surface.frag.glsl (Ward x I_total for the multi-grid family,
 // the glint term for the peers, both for the hybrid), without the early-out of the surface

@@ -1,4 +1,4 @@
-// Point-evaluation harness (usdsparkle/render/point_eval.py): one full-screen triangle; the
+// Point-evaluation harness (tests/point_eval.py): one full-screen triangle; the
 // fragment stage evaluates the sparkle of one chosen (P, N, V, L, T) per draw. The object
 // space is the world (identity transform), so the footprint axes pass through unchanged.
 #if WITH_GLINTS
