@@ -3,8 +3,10 @@
 `material_grid_stage(count, distinct)` builds, in memory, `count` quads on a grid under one
 sphere light, each bound to its own Material with SparkleMaterialAPI (distinct scale, hence
 flake size and expected-value table, seed, colour and intensity), or all bound to a single
-Material. Every distinct material has the same shader variant key, so the renderer compiles
-one program for all of them and sets only their uniforms.
+Material. The distinct materials' variant keys differ only in the expected-value series'
+harmonic count (3 where a scale's layers are smooth, else 6; core/footprint.py), so the
+renderer compiles one program per count present (two here) and sets only the materials'
+uniforms.
 
 `materials_study` times the two stages interleaved, with the shader compile time apart: the
 first (cold) frame of each, with every per-material table cache emptied before it, and then
