@@ -223,9 +223,25 @@ def farm_client(workers: int | None = None, scheduler: str | None = None,
         try:
             yield client
         finally:
-            client.close()
+            with _quiet_teardown():
+                client.close()
     finally:
-        cluster.close()
+        with _quiet_teardown():
+            cluster.close()
+
+
+@contextlib.contextmanager
+def _quiet_teardown():
+    """Silence distributed's loggers while a local cluster shuts down. Its scheduler runs in
+    this process and can log a CRITICAL "Closed comm" traceback when the client's comm closes
+    under a write (seen after Ctrl-C): that is Dask tearing down, not an error of the user's."""
+    logger = logging.getLogger("distributed")
+    level = logger.level
+    logger.setLevel(logging.CRITICAL + 1)
+    try:
+        yield
+    finally:
+        logger.setLevel(level)
 
 
 def chunks(frames: list[Frame], size: int) -> list[list[Frame]]:
