@@ -23,6 +23,9 @@ WANG_LIGHTINGS = ("ward", "unlit")
 METHODS = methods.names()
 # Quality modes of the multigrid method (docs/quality.md): paper is the paper's method exactly.
 QUALITIES = ("paper", "footprint", "smoothlod", "filtered")
+# The modes that blend each grid instance toward its expected value (the footprint table,
+# core/footprint.py; QUALITY_FOOTPRINT in the shader).
+FOOTPRINT_QUALITIES = ("footprint", "filtered")
 
 
 # tau = size * scale^2 / TAU_DIVISOR (eq 10 with the size multiplier; paper: 75000).

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core.params import SparkleParams, tau_of
+from ..core.params import FOOTPRINT_QUALITIES, SparkleParams, tau_of
 from ..core import methods, pcg
 from ..core.perlin import perlin3, texture_noise
 from .vec import as_vectors, dot, safe_normalize
@@ -293,7 +293,7 @@ def quality_intensity(view: _View, r: np.ndarray, params: SparkleParams,
     footprint awareness). The smooth LOD sums the levels of `lod_levels` with their weights.
     """
     from ..core import footprint as fp
-    aware = params.quality in ("footprint", "filtered")
+    aware = params.quality in FOOTPRINT_QUALITIES
     smooth = params.quality in ("smoothlod", "filtered")
     shape = view.dist.shape
     if footprint is None:

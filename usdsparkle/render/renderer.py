@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import moderngl
 import numpy as np
 
-from ..core.params import SparkleParams, sparkle_bound
+from ..core.params import FOOTPRINT_QUALITIES, SparkleParams, sparkle_bound
 from ..core import methods
 from ..peers.uniforms import footprint_uniforms, glint_uniforms
 from ..scene.light_reach import too_many_lights_message
@@ -179,7 +179,7 @@ def sparkle_variant_fields(params: SparkleParams, method: str) -> dict:
     grid_count, seed_count = spec.drawn_layers(params.grid_count, params.seed_count)
     quality = params.quality if spec.qualities else "paper"
     harmonics = 0
-    if quality in ("footprint", "filtered"):  # the loop bound of the layer-mean harmonics
+    if quality in FOOTPRINT_QUALITIES:  # the loop bound of the layer-mean harmonics
         from ..core.footprint import fourier_table, harmonic_count
         harmonics = harmonic_count(fourier_table(params))
     return dict(
@@ -474,7 +474,7 @@ class Renderer:
         drawn = (scene.materials.get(item.material_path) for item in scene.meshes
                  if id(item) in boxes and item.material_path)
         prefetch_tables(m.sparkle for m in drawn if m is not None and m.sparkle is not None
-                        and m.sparkle.quality in ("footprint", "filtered"))
+                        and m.sparkle.quality in FOOTPRINT_QUALITIES)
         for item in scene.meshes:
             if id(item) not in boxes:
                 continue
@@ -538,7 +538,7 @@ class Renderer:
             )
             if key.sparkle and not key.jitter:
                 key = VariantKey(**{**key.__dict__, "noise": "runtime"})
-            if not self.zero_weight_skip and key.quality in ("footprint", "filtered"):
+            if not self.zero_weight_skip and key.quality in FOOTPRINT_QUALITIES:
                 key = VariantKey(**{**key.__dict__, "zero_weight_skip": False})
             centre = 0.5 * (lo + hi)
             far = np.maximum(np.abs(lo - cam), np.abs(hi - cam))  # the box's farthest corner
@@ -931,7 +931,7 @@ class Renderer:
         if extra is not None:
             for name, (value, dtype) in methods.resolve(extra)(params).items():
                 _write(program, name, value, dtype)
-        if key.quality in ("footprint", "filtered"):
+        if key.quality in FOOTPRINT_QUALITIES:
             from ..core.footprint import fourier_table  # CPU table, like 1.3^z above
             _write(program, "u_spLayerFourier", fourier_table(params))
         elif self.uber:  # its quality switches leave the table unread
