@@ -45,9 +45,10 @@ def test_plastic_has_the_colour_of_the_authors_screenshot(usda, variant, screens
     from usdsparkle.render.renderer import Renderer
     from usdsparkle.scene import StageScene
     stage = Usd.Stage.Open(str(MTLX_TEST / usda))
-    if variant:
-        stage.GetPrimAtPath("/Teapot").GetVariantSet("materialvariants").SetVariantSelection(
-            variant)
+    if variant:  # chosen in the session layer: the asset's own layers stay as on disk
+        with Usd.EditContext(stage, stage.GetSessionLayer()):
+            stage.GetPrimAtPath("/Teapot").GetVariantSet("materialvariants").SetVariantSelection(
+                variant)
     renderer = Renderer(96, 72)
     try:
         image = renderer.render(StageScene(stage).frame())["beauty"]
