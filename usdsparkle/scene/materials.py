@@ -24,8 +24,8 @@ from ..material import (SparkleParamError, has_sparkle, read_sparkle_params,
 from ..core.params import SparkleParams, sparkle_overflow
 from .errors import SceneError
 from .images import open_texture
-from .mtlx_materials import (is_output, mtlx_surface, producing_attribute, read_mtlx_material,
-                             shader_id, usd_value)
+from .mtlx_materials import (input_value, is_output, mtlx_surface, producing_attribute,
+                             read_mtlx_material, shader_id, usd_value)
 from .types import MaterialData, TextureRef
 
 # UsdPreviewSurface inputs and their fallbacks (UsdPreviewSurface specification 2.5).
@@ -55,19 +55,6 @@ PRIMVAR_READER_WIDTHS = {"UsdPrimvarReader_float": 1, "UsdPrimvarReader_int": 1,
                          "UsdPrimvarReader_normal": 3, "UsdPrimvarReader_point": 3,
                          "UsdPrimvarReader_vector": 3, "UsdPrimvarReader_float4": 4}
 _VECTOR_INPUTS = ("diffuseColor", "emissiveColor", "specularColor", "normal")
-
-
-def input_value(shader: UsdShade.Shader, name: str, tc: Usd.TimeCode, default=None):
-    """Value of `inputs:name` through interface connections; `default` when unauthored or
-    connected to another node's output."""
-    inp = shader.GetInput(name)
-    if not inp:
-        return default
-    attr = producing_attribute(inp)
-    if attr is None or is_output(attr):
-        return default
-    value = attr.Get(tc)
-    return default if value is None else value
 
 
 def texture_cache_dir() -> Path:

@@ -82,6 +82,18 @@ def is_output(attr: Usd.Attribute) -> bool:
     return UsdShade.Utils.GetType(attr.GetName()) == UsdShade.AttributeType.Output
 
 
+def input_value(shader: UsdShade.Shader, name: str, tc: Usd.TimeCode, default=None):
+    """Value of `inputs:name` through interface connections; `default` when unauthored or
+    connected to another node's output (the one reader of a node's value, UsdPreviewSurface
+    and MaterialX alike)."""
+    inp = shader.GetInput(name)
+    attr = producing_attribute(inp) if inp else None
+    if attr is None or is_output(attr):
+        return default
+    value = attr.Get(tc)
+    return default if value is None else value
+
+
 def nodedef_default(node_id: str, name: str):
     """The default of input `name` in the library nodedef `node_id` (None if it has none)."""
     from ..mtlx.library import node_def
@@ -194,12 +206,7 @@ class MtlxNetworkReader:
         return ref
 
     def _node_value(self, node: UsdShade.Shader, name: str, default):
-        inp = node.GetInput(name)
-        attr = producing_attribute(inp) if inp else None
-        if attr is None or is_output(attr):
-            return default
-        value = attr.Get(self.tc)
-        return default if value is None else usd_value(value)
+        return usd_value(input_value(node, name, self.tc, default))
 
     def _uv_set(self, image: UsdShade.Shader) -> str:
         """The primvar an image's texcoord reads: texcoord index 0 -> st (others stN),
