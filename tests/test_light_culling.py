@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from usdsparkle.render.lights import (LIGHT_CUTOFF, LIGHT_CUTOFF_MAX_ERROR, light_power,
-                                      light_reaches, pack_lights)
+from usdsparkle.render.lights import LIGHT_CUTOFF_MAX_ERROR, pack_lights
 from usdsparkle.render.renderer import Renderer
+from usdsparkle.scene.light_reach import LIGHT_CUTOFF, light_power, light_reaches
 from usdsparkle.scene.testscenes import quad, scene_with, sparkle_material, translate
 from usdsparkle.scene.types import LightData
 from usdsparkle.stability import relative_l1

@@ -11,11 +11,12 @@ import numpy as np
 import pytest
 
 from usdsparkle.render.camera import clip_range, projection, view_rotation
-from usdsparkle.render.light_clusters import (LIGHT_MERGE, MERGE_FULL_ALPHA, TILED_MIN_LIGHTS,
-                                              build_tree, camera_frame, cut, draw_tiles,
-                                              lobe_merge_scale, narrowest_lobe)
-from usdsparkle.render.lights import LIGHT_CUTOFF_MAX_ERROR, aabb_distance
+from usdsparkle.render.light_clusters import (LIGHT_MERGE, MERGE_FULL_ALPHA, build_tree,
+                                              camera_frame, cut, draw_tiles, lobe_merge_scale,
+                                              narrowest_lobe)
+from usdsparkle.render.lights import LIGHT_CUTOFF_MAX_ERROR
 from usdsparkle.render.renderer import Renderer
+from usdsparkle.scene.light_reach import TILED_MIN_LIGHTS, aabb_distance
 from usdsparkle.scene.testscenes import cube, quad, scene_with, sparkle_material, translate
 from usdsparkle.scene.types import LightData
 from usdsparkle.stability import relative_l1

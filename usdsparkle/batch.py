@@ -35,7 +35,7 @@ class RenderJob:
     purposes: tuple[str, ...] = ("proxy",)
     camera: str | None = None
     pixel_aspect: float = 1.0    # pixel width / height (RenderSettings pixelAspectRatio)
-    light_cutoff: float | None = None  # None: the renderer's default (render/lights.py)
+    light_cutoff: float | None = None  # None: the renderer's default (scene/light_reach.py)
     light_merge: float | None = None   # None: the renderer's default (render/light_clusters.py)
 
     def scene_key(self) -> tuple:
@@ -58,7 +58,7 @@ class RenderJob:
                 "light_merge": self.effective_light_merge()}
 
     def effective_light_cutoff(self) -> float:
-        from .render.lights import LIGHT_CUTOFF
+        from .scene.light_reach import LIGHT_CUTOFF
         return LIGHT_CUTOFF if self.light_cutoff is None else float(self.light_cutoff)
 
     def effective_light_merge(self) -> float:

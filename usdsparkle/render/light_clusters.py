@@ -48,7 +48,6 @@ import numpy as np
 
 from ..scene.types import CameraData, LightData
 from .lights import pack_lights
-from .variants import TILED_MIN_LIGHTS  # noqa: F401  (a draw reached by more is tiled)
 from .variants import LIGHT_NODE_ROWS
 
 TILE_COLUMNS = 16         # screen tiles across (square tiles)

@@ -12,8 +12,7 @@ import math
 import numpy as np
 
 from ..scene.lights import default_camera_light as scene_default_light
-from ..scene.light_reach import (LIGHT_CUTOFF, NO_REACH, aabb_distance,  # noqa: F401
-                                 cull_lights, light_power, light_reaches, reach_table)
+from ..scene.light_reach import NO_REACH, aabb_distance
 from ..scene.types import LightData, Scene
 from .variants import LIGHT_GROUPS
 

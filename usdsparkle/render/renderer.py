@@ -27,20 +27,20 @@ import numpy as np
 from ..core.params import FOOTPRINT_QUALITIES, SparkleParams, sparkle_bound
 from ..core import methods
 from ..peers.uniforms import footprint_uniforms, glint_uniforms
-from ..scene.light_reach import too_many_lights_message
+from ..scene.images import texture_without_uvs_message, unreadable_texture_message
+from ..scene.light_reach import (LIGHT_CUTOFF, MAX_LIGHTS, TILED_MIN_LIGHTS, cull_lights,
+                                 light_reaches, reach_table, too_many_lights_message)
 from ..scene.types import MaterialData, MeshItem, Scene
 from .camera import clip_range, projection, view_rotation
 from .context import gl_context
 from .environment import (MATERIALX_FROM_DOME, EnvironmentTextures, MaterialXEnvironment,
                           dome_from_world, textured_dome)
 from .gpu_mesh import GpuMesh, GpuMeshCache
-from .light_clusters import (LIGHT_MERGE, LIGHT_NODE_ROWS, TILED_MAX_LIGHTS, TILED_MIN_LIGHTS,
-                             LightTree, TileGrid, build_tree, camera_frame, frame_tile_lists,
+from .light_clusters import (LIGHT_MERGE, LIGHT_NODE_ROWS, TILED_MAX_LIGHTS, LightTree, TileGrid, build_tree, camera_frame, frame_tile_lists,
                              frame_tiles, lobe_merge_scale, merge_problem, narrowest_lobe,
                              tile_size, tree_key)
-from .lights import (LIGHT_CUTOFF, cull_lights, default_camera_light, light_cutoff_problem,
-                     light_group, light_reaches, pack_lights, pad_lights, padded_counts,
-                     reach_table, strongest_lights)
+from .lights import (default_camera_light, light_cutoff_problem, light_group, pack_lights,
+                     pad_lights, padded_counts, strongest_lights)
 from .mtlx_draw import (MAX_MTLX_LIGHTS, EnvironmentMaps, MtlxProgram, MtlxPrograms, bind_images,
                         light_data, object_from_world, set_lights)
 from .noise_texture import RESOLUTION, noise_texture_data
@@ -50,10 +50,8 @@ from ..core.pcg import seed_vectors
 from .uniforms import UnwrittenUniformError, unwritten_uniforms
 from .uniforms import write_uniform as _write, written as _written
 from .textures import (CHANNEL_CODES, WRAP_CODES, TextureCache, TextureReadError, resolve_wrap,
-                       texture_without_uvs_message, transform_rows,
-                       unreadable_texture_message)
-from .variants import (LIGHT_GROUPS, MAX_LIGHTS, TEXTURE_INPUTS, UBER_LIGHT_SLOTS, ProgramCache,
-                       VariantKey)
+                       transform_rows)
+from .variants import LIGHT_GROUPS, TEXTURE_INPUTS, UBER_LIGHT_SLOTS, ProgramCache, VariantKey
 
 AOVS = ("beauty", "sparkle", "normal", "depth")
 NOISE_MODES = ("runtime", "texture")
@@ -212,7 +210,7 @@ class Renderer:
         new ones (the viewer draws interaction frames and still strips at other sizes).
         `materialx`: draw MaterialX materials with MaterialXGenGlsl programs (else through
         their UsdPreviewSurface mapping).
-        `light_cutoff`: light culling by bounded contribution (render/lights.py); 0: none.
+        `light_cutoff`: light culling by bounded contribution (scene/light_reach.py); 0: none.
         `zero_weight_skip`: False only to measure the footprint modes' exact skip.
         `light_tiles`: draws reached by many local lights loop, per pixel, over their screen
         tile's light list (render/light_clusters.py), where far lights merge into

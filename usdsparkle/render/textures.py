@@ -19,8 +19,7 @@ import moderngl
 import numpy as np
 import OpenImageIO as oiio
 
-from ..scene.images import (open_texture, texture_read_problem,  # noqa: F401 (the renderer's words)
-                            texture_without_uvs_message, unreadable_texture_message)
+from ..scene.images import open_texture
 from ..scene.types import TextureRef
 
 GL_SRGB8_ALPHA8 = 0x8C43
