@@ -117,8 +117,8 @@ def _default_methods() -> str:
               "(default: the stage's whole range).")
 @click.option("--max-frames", type=click.IntRange(1), help="Thin each scene's frames evenly "
               "to at most this many.")
-@click.option("--resolution", default="960x540", show_default=True,
-              help="WIDTHxHEIGHT of the timed frames.")
+@click.option("--resolution", help="WIDTHxHEIGHT of the timed frames (default 960x540; "
+              "--study contact-sheet: of each tile, default 128x96).")
 @click.option("--study", type=click.Choice(STUDIES), default="scenes", show_default=True,
               help="scenes: the default bench. methods: every method's frame time per scene, "
               "each method's error against other methods' converged references "
@@ -131,7 +131,10 @@ def _default_methods() -> str:
               "an untextured one, and the figure beside the authors' screenshots (--plot). "
               "farm: frames per second of `usdsparkle render` of one SCENE's --frames, "
               "serial and on Dask LocalClusters (--workers), with Mesa's shader cache off "
-              "and on (--shader-cache), --repeat runs each, interleaved.")
+              "and on (--shader-cache), --repeat runs each, interleaved. contact-sheet: "
+              "every USD file under --assets (no SCENES) drawn as `usdsparkle render` opens "
+              "it into one sheet (--plot), the black renders counted and explained, "
+              "compared file by file with an earlier run's --json (--before).")
 @click.option("--workers", "workers_text", default="1,2", show_default=True,
               help="--study farm: comma-separated Dask LocalCluster sizes.")
 @click.option("--shader-cache", "cache_text", default=",".join(SHADER_CACHES),
@@ -139,7 +142,10 @@ def _default_methods() -> str:
               "settings: off (MESA_SHADER_CACHE_DISABLE=true, every process compiles), on.")
 @click.option("--assets", "assets", default="../shared/assets/usd-wg", show_default=True,
               type=click.Path(file_okay=False), help="--study materialx: the usd-wg assets "
-              "folder (test_assets/MaterialXTest/basicTextured.usda in it).")
+              "folder (test_assets/MaterialXTest/basicTextured.usda in it); --study "
+              "contact-sheet: the folder whose USD files are drawn.")
+@click.option("--before", "before_path", type=click.Path(dir_okay=False),
+              help="--study contact-sheet: an earlier run's --json to compare with.")
 @click.option("--methods", "methods_text", default=None,
               help="Comma-separated sparkle methods to compare (default: "
               f"{_default_methods()}; with --study methods every method; with --study "
@@ -208,7 +214,7 @@ def _default_methods() -> str:
 @click.option("--mkdir", is_flag=True,
               help="Create the folders of --json, --plot and --markdown when they do not exist.")
 def bench(scenes, frame_spec, max_frames, resolution, study, workers_text, cache_text, assets,
-          methods_text, cross_text, warmup, repeat, settle, uber,
+          before_path, methods_text, cross_text, warmup, repeat, settle, uber,
           error, error_resolution, reference_ssaa, error_ssaa, error_scenes, temporal, temporal_frames,
           temporal_resolution, temporal_reference_ssaa, temporal_scenes, camera, sparkle_all, materials,
           materials_resolution, light_cutoff, light_merge, light_study_text, light_scenes, json_path, plot_path,
@@ -226,6 +232,10 @@ def bench(scenes, frame_spec, max_frames, resolution, study, workers_text, cache
     from usdsparkle.render.light_clusters import merge_problem
     from usdsparkle.render.lights import light_cutoff_problem
 
+    if study == "contact-sheet":
+        return _contact_sheet(assets, scenes, parse_resolution(resolution or "128x96"),
+                              before_path, json_path, plot_path, markdown_path, mkdir)
+    resolution = resolution or "960x540"
     if study == "farm":
         return _farm(scenes, frame_spec, parse_resolution(resolution), repeat,
                      parse_int_list(workers_text, "--workers", 1, 64, "1,2"),
@@ -303,7 +313,6 @@ def _farm(scenes, frame_spec, resolution, repeat, workers, caches, json_path, ma
     """--study farm: one scene rendered serially and on Dask (usdsparkle/bench/farm.py)."""
     import os
 
-    from usdsparkle.atomic import atomic_path
     from usdsparkle.farm import FarmUnavailable
 
     if len(scenes) != 1:
@@ -336,15 +345,77 @@ def _farm(scenes, frame_spec, resolution, repeat, workers, caches, json_path, ma
         raise InputError(str(exc)) from None
     except FarmRunFailed as exc:
         raise ProblemsFound(str(exc)) from None
+    _write_texts((json_path, json.dumps(report, indent=1) + "\n"),
+                 (markdown_path, markdown(report)))
+    click.echo(markdown(report))
+
+
+def _write_texts(*outputs: tuple[str | None, str]) -> None:
+    """Each (path, text) with a path, written atomically; a failed write is exit 1."""
+    from usdsparkle.atomic import atomic_path
     try:
-        for path, text in ((json_path, json.dumps(report, indent=1) + "\n"),
-                           (markdown_path, markdown(report))):
+        for path, text in outputs:
             if path:
                 with atomic_path(path) as tmp:
                     tmp.write_text(text)
     except OSError as exc:
         raise ProblemsFound(f"cannot write the bench output: {exc}") from None
-    click.echo(markdown(report))
+
+
+def _contact_sheet(assets, scenes, size, before_path, json_path, plot_path, markdown_path,
+                   mkdir) -> None:
+    """--study contact-sheet: every USD file under --assets into one sheet
+    (usdsparkle/bench/contact_sheet.py)."""
+    from usdsparkle.bench.contact_sheet import contact_sheet, markdown, state
+    from usdsparkle.bench.report import relative_link
+    from usdsparkle.render.context import GLUnavailable
+    from usdsparkle.render.imagefile import write_image
+
+    if scenes:
+        raise InputError(f"--study contact-sheet: draws every USD file under --assets, it "
+                         f"takes no SCENES (got {scenes[0]})")
+    if not Path(assets).is_dir():
+        raise InputError(f"--assets {assets}: no such folder")
+    before = None
+    if before_path:
+        try:
+            before = json.loads(Path(before_path).read_text())
+            ok = {"black", "errors", "records"} <= set(before) and all(
+                {"file", "black", "error"} <= set(r) for r in before["records"])
+        except OSError as exc:
+            raise InputError(f"--before {before_path}: cannot read ({exc.strerror})") from None
+        except (ValueError, TypeError):
+            ok = False
+        if not ok:
+            raise InputError(f"--before {before_path}: not a contact-sheet report (the --json "
+                             "of --study contact-sheet)")
+    for option, path in (("--plot", plot_path), ("--markdown", markdown_path),
+                         ("--json", json_path)):
+        if path:
+            ensure_parent(path, option, mkdir)
+    if plot_path and Path(plot_path).suffix.lower() != ".png":
+        raise InputError(f"--plot {plot_path}: the sheet is written as PNG (use a .png path)")
+
+    def on_file(record, total):
+        click.echo(f"{record['index']:3d}/{total} {state(record):5s} "
+                   f"{record['seconds']:6.2f}s {record['file']}", err=True)
+
+    try:
+        report, image = contact_sheet(Path(assets), size, _command_line(()), on_file)
+    except GLUnavailable as exc:
+        raise ProblemsFound(str(exc)) from None
+    report["before"] = before_path
+    try:
+        if plot_path:
+            write_image(plot_path, image)
+    except OSError as exc:
+        raise ProblemsFound(f"cannot write the bench output: {exc}") from None
+    link = relative_link(Path(plot_path), Path(markdown_path)) if plot_path and markdown_path \
+        else None
+    _write_texts((json_path, json.dumps(report, indent=1) + "\n"),
+                 (markdown_path, markdown(report, before, link)))
+    click.echo(f"{report['black']} black renders of {report['files']} files "
+               f"({report['errors']} could not be rendered)")
 
 
 def _check_materialx_assets(assets: str, scenes) -> None:

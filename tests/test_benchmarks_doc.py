@@ -1,13 +1,15 @@
 """The generated bench reports in docs/ are what `usdsparkle bench` makes of their recorded
 JSON, not hand edits (the materialx study's own section, at least): docs/materialx_bench.md (`--study materialx`, which replaced
 docs/materialx_figures.py and its kept section in docs/benchmarks.md) and
-docs/benchmarks_farm.md (`--study farm`, which replaced `python -m usdsparkle.farm_bench`)."""
+docs/benchmarks_farm.md (`--study farm`, which replaced `python -m usdsparkle.farm_bench`) and
+docs/contact_sheet_bench.md (`--study contact-sheet`, which replaced docs/contact_sheet.py)."""
 from __future__ import annotations
 
 import json
 from pathlib import Path
 
 from usdsparkle.bench.report import materialx_section
+from usdsparkle.bench.contact_sheet import markdown as contact_sheet_markdown
 from usdsparkle.bench.farm import markdown as farm_markdown
 
 DOCS = Path(__file__).resolve().parents[1] / "docs"
@@ -36,3 +38,17 @@ def test_the_farm_report_is_the_recorded_run():
     assert farm_markdown(report) == (DOCS / "benchmarks_farm.md").read_text()
     assert "usdsparkle bench --study farm" in report["command"]
     assert len(report["runs"]) == report["repeats"] * 2 * 3  # 2 caches x serial, 1, 2 workers
+
+
+def test_the_contact_sheet_report_is_the_recorded_run():
+    after = json.loads((DOCS / "contact_sheet.json").read_text())
+    assert after["command"].startswith("usdsparkle bench --study contact-sheet")
+    before = json.loads((DOCS.parent / after["before"]).read_text())
+    text = contact_sheet_markdown(after, before, "images/contact_sheet_after.png")
+    assert text == (DOCS / "contact_sheet_bench.md").read_text()
+    # the prose doc names the command, links the report and quotes its counts
+    doc = (DOCS / "contact_sheet.md").read_text()
+    assert after["command"] in doc and "(contact_sheet_bench.md)" in doc
+    assert f"All {after['black']} black renders left are" in doc
+    assert f"of which {before['black']} were\nblack before issue 15" in doc
+    assert f"({after['files']} files in this workspace's copy" in doc
