@@ -47,6 +47,34 @@ def test_pack_lights_puts_each_reach_squared_in_the_axis_row():
     assert uncut[2, 3] == uncut[5, 3] == np.finfo(np.float32).max
 
 
+def test_frame_lights_gather_each_draws_rows_as_pack_lights_packs_them():
+    """The renderer packs the frame's lights once and gathers a draw's rows: the same
+    float32 rows as packing that draw's lights alone, whatever order they come in."""
+    from usdsparkle.render.renderer import FrameLights
+
+    rng = np.random.default_rng(3)
+    lights = [_sphere(f"/S{k}", 1.0 + k, tuple(rng.normal(size=3)), radius=0.01 * (k + 1))
+              for k in range(9)]
+    lights += [LightData("/Sun", "distant", (2.0, 1.0, 0.5), direction=(0.3, -1.0, 0.2),
+                         angle=0.53),
+               LightData("/R", "rect", (1.0, 1.0, 1.0), position=(0.0, 2.0, 0.0), width=0.5,
+                         height=0.25),
+               LightData("/D", "disk", (1.0, 2.0, 1.0), position=(1.0, 2.0, 0.0), radius=0.2),
+               LightData("/Dome", "dome", (0.1, 0.2, 0.3))]
+    reaches = list(rng.uniform(1.0, 9.0, size=len(lights)))
+    reaches[3] = math.inf
+    camera = np.array([0.5, -1.0, 7.0])
+    frame = FrameLights(lights, camera, reaches)
+    reach_of = {id(x): r for x, r in zip(lights, reaches)}
+    for subset in (lights, lights[::-1], [lights[k] for k in rng.permutation(len(lights))[:6]],
+                   [lights[9]], []):
+        counts, rows = frame.pack(subset)
+        want_counts, want = pack_lights(subset, camera, [reach_of[id(x)] for x in subset])
+        assert counts == want_counts
+        assert rows.dtype == want.dtype == np.float32
+        np.testing.assert_array_equal(rows, want)
+
+
 def _two_quads_two_lights():
     """Two 6 m quads 40 m apart, each with a light 1 m in front of its centre."""
     left, right = quad(size=6.0, prim_path="/L"), quad(size=6.0, prim_path="/R")

@@ -94,6 +94,28 @@ class RenderStats:
     shading: dict[str, str] = field(default_factory=dict)
 
 
+class FrameLights:
+    """The frame's lights packed once (pack_lights); a draw's culled subset is then a gather
+    of their rows, the same rows pack_lights gives that subset (each light's rows depend on
+    the light, the camera and its reach alone), without packing every light once per draw."""
+
+    def __init__(self, lights: list, camera_position, reaches: list[float]):
+        group = [LIGHT_GROUPS.index(light_group(x)) for x in lights]
+        order = sorted(range(len(lights)), key=group.__getitem__)  # pack_lights' order
+        _, packed = pack_lights([lights[k] for k in order], camera_position,
+                                [reaches[k] for k in order])
+        self._blocks = packed.reshape(-1, 3, 4)
+        self._block_of = {id(lights[k]): (group[k], i) for i, k in enumerate(order)}
+
+    def pack(self, subset: list) -> tuple[tuple[int, ...], np.ndarray]:
+        """pack_lights(subset, camera, their reaches): counts per group and (n*3, 4) rows."""
+        found = sorted((self._block_of[id(x)] for x in subset), key=lambda gb: gb[0])
+        counts = tuple(sum(g == k for g, _ in found) for k in range(len(LIGHT_GROUPS)))
+        rows = self._blocks[[b for _, b in found]].reshape(-1, 4) if found else \
+            np.zeros((0, 4), np.float32)
+        return counts, rows
+
+
 @dataclass
 class _Draw:
     item: MeshItem
@@ -464,6 +486,7 @@ class Renderer:
         in_scene = tuple(sum(light_group(x) == g for x in lights) for g in LIGHT_GROUPS)
         local = [(x, reach_of[id(x)]) for x in lights if light_group(x) == "sphere"]
         spheres = {id(x) for x, _ in local}
+        frame_lights = FrameLights(lights, cam, reaches)
         tree = None
         # The frame's expected-value tables in one batch, before the draws' variant keys
         # (which hold each table's harmonic count): a stage of many materials does not pay
@@ -499,7 +522,7 @@ class Renderer:
             if len(culled) > limit:
                 warnings.append(too_many_lights_message(item.prim_path, len(culled), limit))
                 culled = strongest_lights(culled, lo, hi, limit)
-            counts, packed = pack_lights(culled, cam, [reach_of[id(x)] for x in culled])
+            counts, packed = frame_lights.pack(culled)
             if mtlx is not None:  # the MaterialX program shades; the variant adds the sparkle
                 if sum(counts) - counts[-1] > MAX_MTLX_LIGHTS:
                     warnings.append(f"{item.prim_path}: MaterialX shading uses the first "
