@@ -31,6 +31,9 @@
 // the table (footprint.harmonic_count, a literal of the variant): the loops stop there.
 uniform float u_spLayerFourier[SP_C_NODES * SP_COEFS];
 
+// The complex product a b of a = a.x + i a.y and b (the harmonics' angle-addition recurrences).
+vec2 spComplexMul(vec2 a, vec2 b) { return vec2(a.x * b.x - a.y * b.y, a.x * b.y + a.y * b.x); }
+
 // Point-sample weight alpha' from the footprint area A in cells^2 and c = |V.N|.
 float spPointWeight(float area, float c) {
     float af = clamp(PI * min(u_spTau, 1.0) / max(c, SP_C_MIN), SP_AREA_MIN, 1.0);
@@ -61,7 +64,7 @@ void spSeedPhases(vec3 viewTerms[SEED_COUNT_MAX], int axis, out vec2 phases[SP_H
         vec2 en = e1;
         for (int n = 0; n < QUALITY_HARMONICS; ++n) {
             phases[n] += en;
-            en = vec2(en.x * e1.x - en.y * e1.y, en.x * e1.y + en.y * e1.x);
+            en = spComplexMul(en, e1);
         }
     } while (++s < SEED_COUNT);
 }
@@ -87,11 +90,10 @@ float spInstanceExpected(SparklePoint sp, SparkleGrid grid, float alpha, float s
     for (int n = 0; n < QUALITY_HARMONICS; ++n) {
         float npx = float(n + 1) * px;
         float boxed = npx < 1e-4 ? 1.0 : rn.y / npx;
-        vec2 w = vec2(en.x * phases[n].x - en.y * phases[n].y,
-                      en.x * phases[n].y + en.y * phases[n].x);
+        vec2 w = spComplexMul(en, phases[n]);
         mean += boxed * (coef[2 * n + 1] * w.x + coef[2 * n + 2] * w.y);
-        en = vec2(en.x * e1.x - en.y * e1.y, en.x * e1.y + en.y * e1.x);
-        rn = vec2(rn.x * r1.x - rn.y * r1.y, rn.x * r1.y + rn.y * r1.x);
+        en = spComplexMul(en, e1);
+        rn = spComplexMul(rn, r1);
     }
     return (1.0 - alpha) * u_spPeak * max(mean, 0.0);
 }
