@@ -46,7 +46,8 @@ layout(std430, binding = 1) buffer LightIterations { uint u_lightIterations; };
 #define MULTIGRID_AREA_TERM(N, T, B, V, L) sparkleWard(N, T, B, V, L)
 #endif
 // One light of irradiance E along L, the one accumulation every light loop below shares: the
-// surface shading, the multi-grid Ward sum (its factor `mgTerm`) and the glints (`kind`).
+// shading of `surface` (surf, or a merged light's widened copy), the multi-grid Ward sum (its
+// factor `mgTerm`) and the glints (`kind`). A dome adds only its sparkle term (it shades apart).
 #if WITH_SPARKLE
 #define ACCUMULATE_SPARKLE(mgTerm) if (SPARKLE != 0) wardSum += mgTerm * E;
 #else
@@ -57,8 +58,8 @@ layout(std430, binding = 1) buffer LightIterations { uint u_lightIterations; };
 #else
 #define ACCUMULATE_GLINTS(kind)
 #endif
-#define ACCUMULATE_LIGHT(mgTerm, kind) \
-    shadeLight(surf, N, V, L, E, color, specular); ACCUMULATE_SPARKLE(mgTerm) ACCUMULATE_GLINTS(kind)
+#define ACCUMULATE_LIGHT(surface, mgTerm, kind) \
+    shadeLight(surface, N, V, L, E, color, specular); ACCUMULATE_SPARKLE(mgTerm) ACCUMULATE_GLINTS(kind)
 
 in vec3 v_rel;
 in vec3 v_normal;
@@ -255,7 +256,7 @@ void main() {
         if (lightOutOfReach(i, v_rel)) continue;
         vec3 L, E;
         sphereLight(i, v_rel, L, E);
-        ACCUMULATE_LIGHT(MULTIGRID_POINT_TERM(N, T, B, V, L), GLINT_LIGHT_POINT)
+        ACCUMULATE_LIGHT(surf, MULTIGRID_POINT_TERM(N, T, B, V, L), GLINT_LIGHT_POINT)
     }
 #if LIGHT_TILED
     // The sphere lights of this pixel's tile (light_tiles.glsl): a loop bounded per pixel,
@@ -266,7 +267,7 @@ void main() {
         if (nodeOutOfReach(j, v_rel)) continue;
         vec3 L, E;
         nodeSphereLight(j, v_rel, L, E);
-        ACCUMULATE_LIGHT(MULTIGRID_POINT_TERM(N, T, B, V, L), GLINT_LIGHT_POINT)
+        ACCUMULATE_LIGHT(surf, MULTIGRID_POINT_TERM(N, T, B, V, L), GLINT_LIGHT_POINT)
     }
 #endif
 #if LIGHT_MERGED
@@ -282,13 +283,7 @@ void main() {
         lit.alpha = sqrt(surf.alpha * surf.alpha + MERGED_LOBE_WIDEN * spread2);
         lit.clearcoatAlpha = sqrt(surf.clearcoatAlpha * surf.clearcoatAlpha
                                   + MERGED_LOBE_WIDEN * spread2);
-        shadeLight(lit, N, V, L, E, color, specular);
-#if WITH_SPARKLE
-        if (SPARKLE != 0) wardSum += MULTIGRID_POINT_TERM(N, T, B, V, L) * E;
-#endif
-#if WITH_GLINTS
-        glintSum += glintLight(glints, N, T, B, V, L, E, GLINT_LIGHT_POINT);
-#endif
+        ACCUMULATE_LIGHT(lit, MULTIGRID_POINT_TERM(N, T, B, V, L), GLINT_LIGHT_POINT)
     }
 #endif
 #if COUNT_LIGHT_ITERATIONS
@@ -301,13 +296,13 @@ void main() {
     for (int i = DISTANT_BEGIN; i < DISTANT_BEGIN + N_DISTANT; ++i) {
         vec3 L, E;
         distantLight(i, L, E);
-        ACCUMULATE_LIGHT(MULTIGRID_POINT_TERM(N, T, B, V, L), GLINT_LIGHT_POINT)
+        ACCUMULATE_LIGHT(surf, MULTIGRID_POINT_TERM(N, T, B, V, L), GLINT_LIGHT_POINT)
     }
     for (int i = RECT_BEGIN; i < DISK_BEGIN + N_DISK; ++i) {  // rect and disk: same formula
         if (lightOutOfReach(i, v_rel)) continue;
         vec3 L, E;
         areaLight(i, v_rel, L, E);
-        ACCUMULATE_LIGHT(MULTIGRID_AREA_TERM(N, T, B, V, L), GLINT_LIGHT_AREA)
+        ACCUMULATE_LIGHT(surf, MULTIGRID_AREA_TERM(N, T, B, V, L), GLINT_LIGHT_AREA)
     }
     for (int i = DOME_BEGIN; i < DOME_BEGIN + N_DOME; ++i) {
         vec3 Le = domeRadiance(i);
@@ -327,7 +322,9 @@ void main() {
 #endif
 #if WITH_SPARKLE
         // For the sparkle a dome is one light from the mirror direction with E = Le pi.
-        if (SPARKLE != 0) wardSum += sparkleWard(N, T, B, V, reflect(-V, N)) * (Le * PI);
+        vec3 L = reflect(-V, N);
+        vec3 E = Le * PI;
+        ACCUMULATE_SPARKLE(sparkleWard(N, T, B, V, L))
 #endif
     }
 
