@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from pxr import Sdf, Usd, UsdGeom, UsdShade
+from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade
 
 from usdsparkle.scene import StageScene
 
@@ -123,6 +123,34 @@ def test_mtlx_image_node_becomes_a_texture(tmp_path):
     assert ref.color_space == "sRGB"
     assert ref.uv_set == "st"
     assert ref.scale[:3] == pytest.approx((1.0, 1.0, 1.0))  # standard_surface base = 1
+
+
+MATRIX_INPUT = """<?xml version="1.0"?>
+<materialx version="1.39">
+  <transformmatrix name="turn" type="vector3">
+    <input name="in" type="vector3" value="0, 0, 1" />
+    <input name="mat" type="matrix33" value="0, 1, 0, -1, 0, 0, 0, 0, 1" />
+  </transformmatrix>
+  <standard_surface name="SR" type="surfaceshader">
+    <input name="normal" type="vector3" nodename="turn" />
+  </standard_surface>
+  <surfacematerial name="Turned" type="material">
+    <input name="surfaceshader" type="surfaceshader" nodename="SR" />
+  </surfacematerial>
+</materialx>
+"""
+
+
+def test_a_matrix_input_composes_and_goes_back_into_the_network(tmp_path):
+    """MaterialX's Matrix33 is indexed [row, column] and Gf iterates a matrix by rows: both
+    conversions keep the 9 values in row-major order (they used to raise TypeError)."""
+    (tmp_path / "turned.mtlx").write_text(MATRIX_INPUT)
+    stage_scene = StageScene(_stage_file(tmp_path, "turned.mtlx", "Turned"))
+    attr = stage_scene.stage.GetAttributeAtPath("/MaterialX/Materials/Turned/turn.inputs:mat")
+    assert attr.Get() == Gf.Matrix3d(0, 1, 0, -1, 0, 0, 0, 0, 1)
+    data = stage_scene.frame().materials["/MaterialX/Materials/Turned"]
+    assert data.shading == "MaterialX ND_standard_surface_surfaceshader"
+    assert 'value="0, 1, 0, -1, 0, 0, 0, 0, 1"' in data.mtlx.document.replace(".0", "")
 
 
 def test_broken_mtlx_is_a_warning_with_file_and_line_and_falls_back(tmp_path):

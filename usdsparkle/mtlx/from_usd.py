@@ -15,6 +15,7 @@ feeding it), as the renderer's own variants do.
 from __future__ import annotations
 
 import MaterialX as mx
+import numpy as np
 from pxr import Sdf, Usd, UsdShade
 
 from ..scene.mtlx_materials import is_output, producing_attribute, set_image_sampler
@@ -35,9 +36,9 @@ def _value_string(mx_type: str, value) -> str:
         return repr(int(value)) if mx_type == "integer" else repr(float(value))
     if isinstance(value, str):
         return value
-    try:
-        return ", ".join(repr(float(c)) for c in value)
-    except TypeError:
+    try:  # vectors, colours, arrays, and matrices (Gf iterates those by row) row-major
+        return ", ".join(repr(float(c)) for c in np.ravel(value))
+    except (TypeError, ValueError):
         return str(value)
 
 

@@ -41,51 +41,42 @@ from pxr import Gf, Sdf, Vt
 
 ROOT = "MaterialX"
 
-_SDF_TYPES = {
-    "float": Sdf.ValueTypeNames.Float, "integer": Sdf.ValueTypeNames.Int,
-    "boolean": Sdf.ValueTypeNames.Bool, "string": Sdf.ValueTypeNames.String,
-    "filename": Sdf.ValueTypeNames.Asset, "color3": Sdf.ValueTypeNames.Color3f,
-    "color4": Sdf.ValueTypeNames.Color4f, "vector2": Sdf.ValueTypeNames.Float2,
-    "vector3": Sdf.ValueTypeNames.Float3, "vector4": Sdf.ValueTypeNames.Float4,
-    "matrix33": Sdf.ValueTypeNames.Matrix3d, "matrix44": Sdf.ValueTypeNames.Matrix4d,
-    "floatarray": Sdf.ValueTypeNames.FloatArray, "integerarray": Sdf.ValueTypeNames.IntArray,
+def _sequence(usd_type, cast=float):
+    return lambda value: usd_type([cast(c) for c in value])
+
+
+def _matrix(gf_type, n: int):
+    """MaterialX's Matrix33/44 (indexed [row, column], not iterable) -> the Gf matrix."""
+    return lambda m: gf_type(*[float(m[r, c]) for r in range(n) for c in range(n)])
+
+
+# MaterialX type -> (USD value type, converter of the value MaterialX's Python binding gives).
+_TYPES = {
+    "float": (Sdf.ValueTypeNames.Float, float), "integer": (Sdf.ValueTypeNames.Int, int),
+    "boolean": (Sdf.ValueTypeNames.Bool, bool), "string": (Sdf.ValueTypeNames.String, str),
+    "filename": (Sdf.ValueTypeNames.Asset, str),
+    "color3": (Sdf.ValueTypeNames.Color3f, _sequence(Gf.Vec3f)),
+    "color4": (Sdf.ValueTypeNames.Color4f, _sequence(Gf.Vec4f)),
+    "vector2": (Sdf.ValueTypeNames.Float2, _sequence(Gf.Vec2f)),
+    "vector3": (Sdf.ValueTypeNames.Float3, _sequence(Gf.Vec3f)),
+    "vector4": (Sdf.ValueTypeNames.Float4, _sequence(Gf.Vec4f)),
+    "matrix33": (Sdf.ValueTypeNames.Matrix3d, _matrix(Gf.Matrix3d, 3)),
+    "matrix44": (Sdf.ValueTypeNames.Matrix4d, _matrix(Gf.Matrix4d, 4)),
+    "floatarray": (Sdf.ValueTypeNames.FloatArray, _sequence(Vt.FloatArray)),
+    "integerarray": (Sdf.ValueTypeNames.IntArray, _sequence(Vt.IntArray, int)),
 }
-_TOKEN = Sdf.ValueTypeNames.Token  # shader-typed ports: surfaceshader, BSDF, EDF, material...
+# Shader-typed ports (surfaceshader, BSDF, EDF, material, ...): tokens without a value.
+_TOKEN = (Sdf.ValueTypeNames.Token, None)
 
 
 def sdf_type(mx_type: str):
-    return _SDF_TYPES.get(mx_type, _TOKEN)
+    return _TYPES.get(mx_type, _TOKEN)[0]
 
 
 def usd_value(mx_type: str, value):
     """A MaterialX value (as MaterialX's Python binding gives it) -> a USD value."""
-    if value is None:
-        return None
-    if mx_type == "float":
-        return float(value)
-    if mx_type == "integer":
-        return int(value)
-    if mx_type == "boolean":
-        return bool(value)
-    if mx_type in ("string", "filename"):
-        return str(value)
-    if mx_type in ("color3", "vector3"):
-        return Gf.Vec3f(*[float(c) for c in value])
-    if mx_type in ("color4", "vector4"):
-        return Gf.Vec4f(*[float(c) for c in value])
-    if mx_type == "vector2":
-        return Gf.Vec2f(*[float(c) for c in value])
-    if mx_type == "matrix33":
-        return Gf.Matrix3d(*[float(c) for c in value.asTuple()]) if hasattr(value, "asTuple") \
-            else Gf.Matrix3d(*value)
-    if mx_type == "matrix44":
-        return Gf.Matrix4d(*[float(c) for c in value.asTuple()]) if hasattr(value, "asTuple") \
-            else Gf.Matrix4d(*value)
-    if mx_type == "floatarray":
-        return Vt.FloatArray([float(c) for c in value])
-    if mx_type == "integerarray":
-        return Vt.IntArray([int(c) for c in value])
-    return None
+    convert = _TYPES.get(mx_type, _TOKEN)[1]
+    return None if value is None or convert is None else convert(value)
 
 
 def nodedef_name(node: mx.Node) -> str:
@@ -104,7 +95,7 @@ def resolve_filename(port: mx.ValueElement, source: str) -> str:
     if not value:
         return ""
     folder = Path(source).resolve().parent
-    prefix = port.getActiveFilePrefix() if hasattr(port, "getActiveFilePrefix") else ""
+    prefix = port.getActiveFilePrefix()
     candidates = [prefix + value, value] if prefix else [value]
     for candidate in candidates:
         full = candidate if os.path.isabs(candidate) else str(folder / candidate)
@@ -171,8 +162,7 @@ class _Writer:
             self.warnings.append(f"{self.source}: {port.getNamePath()} names nodegraph "
                                  f"{graph_name!r}, which the document does not define")
         if node_name:
-            parent = port.getParent().getParent()
-            upstream = parent.getNode(node_name) if hasattr(parent, "getNode") else None
+            upstream = port.getParent().getParent().getNode(node_name)
             if upstream:
                 target = self.write_node(upstream, scope, graph_path)
                 attr.connectionPathList.Prepend(target.AppendProperty(
@@ -234,7 +224,8 @@ class _Writer:
             target = self.write_node(shader, path, None)
             context_output = {"surfaceshader": "surface", "displacementshader": "displacement",
                               "volumeshader": "volume"}.get(port.getType(), port.getName())
-            attr = self.attribute(prim, f"outputs:mtlx:{context_output}", _TOKEN)
+            attr = self.attribute(prim, f"outputs:mtlx:{context_output}",
+                                  Sdf.ValueTypeNames.Token)
             attr.connectionPathList.Prepend(target.AppendProperty(
                 f"outputs:{self.output_name(shader)}"))
 
@@ -388,9 +379,8 @@ class _LookWriter:
             spec.referenceList.Prepend(Sdf.Reference(primPath=base_path))
         moved = Sdf.AttributeSpec(base, name, attr.typeName)
         moved.default = attr.default
-        for key in ("colorSpace",):
-            if attr.HasInfo(key):
-                moved.SetInfo(key, attr.GetInfo(key))
+        if attr.HasInfo("colorSpace"):
+            moved.SetInfo("colorSpace", attr.GetInfo("colorSpace"))
         attr.ClearDefaultValue()
 
     def variant_selections(self, look: mx.Look, assign: mx.MaterialAssign) -> dict[str, str]:
