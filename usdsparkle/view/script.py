@@ -159,7 +159,5 @@ def run_steps(session: ViewerSession, steps: list[tuple[str, Any]],
                 window_screenshot(arg)
             elif kind == "quit":
                 return
-        except EditError as exc:
-            raise StepError(f"step {index} ({kind}): {exc}") from None
-        except OSError as exc:
+        except (EditError, OSError) as exc:
             raise StepError(f"step {index} ({kind}): {exc}") from None

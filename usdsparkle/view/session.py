@@ -491,7 +491,7 @@ class ViewerSession:
         if self._image is None or self._strips_done is None:
             return 0.0
         done = self._strips_done / self.strip_count
-        return 1.0 + done * (self.ssaa * self.ssaa - 1)
+        return 1.0 + done * (self.strip_count - 1)
 
     def _interaction_renderer(self) -> Renderer:
         d = self.interaction_divisor
@@ -524,7 +524,7 @@ class ViewerSession:
         """Make the next frame; returns the image of the current AOV, (H, W, C) float32.
         After a change: one sample per pixel (at 1/d size); then one strip of the K x K image
         per call; once converged nothing is drawn again until the next change."""
-        if self._strips_done is not None and self._strips_done >= self.strip_count:
+        if self.converged:
             return self.image()
         start = _time.perf_counter()
         scene = self.scene()
