@@ -2,14 +2,15 @@
 
 Each light gives, per point P (..., 3) in world space, metres: `E` (..., 3) RGB, the
 irradiance on a plane facing the light, and `L` (..., 3), the unit vector towards the light.
-`LightData.radiance` already holds Le = intensity x 2^exposure x color (/ area when normalize).
+`LightData.radiance` already holds Le = intensity x 2^exposure x color (/ area when normalize);
+the power factors and floors are core/light_power.py's.
 - point / sphere (radius r): `E = Le pi r^2 / max(d^2, r^2)`, L towards the centre. A point
   light is a SphereLight with treatAsPoint: the same power from its centre, so the same formula
   (a radius of 0 carries no power: E = 0).
 - rect (w x h) and disk (radius r), a point at the centre with the emitter's cosine:
   `E = Le A max(0, cos theta_e) / max(d^2, A / pi)`, cos theta_e = direction . (-L).
-- distant (angular diameter theta): `E = Le 2 pi (1 - cos(theta/2))` (evaluated as
-  4 pi sin^2(theta/4) for precision), `E = Le` for theta = 0; L = -direction.
+- distant (angular diameter theta): `E = Le 2 pi (1 - cos(theta/2))`, `E = Le` for theta = 0;
+  L = -direction.
 - dome: a light from the mirror direction `L = reflect(-V, N) = 2 (N.V) N - V`, `E = Le pi`;
   a textured dome multiplies Le by its texture in that direction, in the dome's frame, read
   from the prefiltered chain scene/environment.py builds at the level of `env_alpha` (the
@@ -19,10 +20,9 @@ ignored: culling by range is an optimisation of the renderer.
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
+from ..core.light_power import floor_d2, power_factor
 from ..scene.environment import alpha_level, environment_map, sample_level
 from ..scene.types import LightData
 from .vec import as_vectors, dot, safe_normalize
@@ -45,25 +45,19 @@ def light_irradiance(light: LightData, P: np.ndarray, *, N: np.ndarray | None = 
         raise ValueError(f"{light.prim_path}: radiance must be 3 finite numbers, "
                          f"got {light.radiance!r}")
     kind = light.kind
-    if kind in ("point", "sphere"):
+    if kind in ("point", "sphere", "rect", "disk"):
         to_light, d = safe_normalize(np.asarray(light.position, dtype=np.float64) - P)
-        r2 = float(light.radius) ** 2
-        scale = math.pi * r2 / np.maximum(np.maximum(d * d, r2), _TINY)
-        return scale[..., None] * le, to_light
-    if kind in ("rect", "disk"):
-        area = (float(light.width) * float(light.height) if kind == "rect"
-                else math.pi * float(light.radius) ** 2)
-        to_light, d = safe_normalize(np.asarray(light.position, dtype=np.float64) - P)
+        floor = np.maximum(np.maximum(d * d, floor_d2(light)), _TINY)
+        if kind in ("point", "sphere"):
+            return (power_factor(light) / floor)[..., None] * le, to_light
         axis, _ = safe_normalize(np.asarray(light.direction, dtype=np.float64))
         cos_e = np.maximum(0.0, -dot(to_light, axis))
-        scale = area * cos_e / np.maximum(np.maximum(d * d, area / math.pi), _TINY)
-        return scale[..., None] * le, to_light
+        return (power_factor(light) * cos_e / floor)[..., None] * le, to_light
     if kind == "distant":
         axis, _ = safe_normalize(np.asarray(light.direction, dtype=np.float64))
-        theta = math.radians(float(light.angle))
-        scale = 1.0 if theta == 0.0 else 4.0 * math.pi * math.sin(theta / 4.0) ** 2
         shape = P.shape
-        return np.broadcast_to(scale * le, shape).copy(), np.broadcast_to(-axis, shape).copy()
+        return (np.broadcast_to(power_factor(light) * le, shape).copy(),
+                np.broadcast_to(-axis, shape).copy())
     if kind == "dome":
         if N is None or V is None:
             raise ValueError(f"{light.prim_path}: a dome light needs N and V for its mirror "
@@ -81,7 +75,7 @@ def light_irradiance(light: LightData, P: np.ndarray, *, N: np.ndarray | None = 
                               -np.asarray(light.direction, np.float64)], axis=1)
             texture = sample_level(env, mirror @ frame,  # frame^T m, row vectors
                                    alpha_level(env_alpha, env.levels))
-            return math.pi * le * texture, mirror
-        return np.broadcast_to(math.pi * le, shape).copy(), mirror
+            return power_factor(light) * le * texture, mirror
+        return np.broadcast_to(power_factor(light) * le, shape).copy(), mirror
     raise ValueError(f"{light.prim_path}: unknown light kind {kind!r} "
                      f"(expected one of {', '.join(LIGHT_KINDS)})")

@@ -1,9 +1,9 @@
 """Light culling and packing for the shader (three vec4 per light, see shaders/lights.glsl).
 
-Irradiance follows docs/model.md: sphere/point `Le pi r^2 / max(d^2, r^2)`, rect/disk
-`Le A cos(theta_e) / max(d^2, A/pi)`, distant `Le 2 pi (1 - cos(theta/2))` (`Le` for theta 0),
-dome `Le` (ambient) and `Le pi` for the sparkle. Positions are packed camera-relative, computed
-in float64, so a light 1e5 m from the origin is as precise as one at the origin.
+Each local or distant light is packed with its power Le x power_factor and its floor of d^2
+(core/light_power.py, docs/model.md); a dome with its Le (the shader multiplies by pi for the
+sparkle). Positions are packed camera-relative, computed in float64, so a light 1e5 m from the
+origin is as precise as one at the origin.
 """
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 
+from ..core.light_power import floor_d2, power_factor
 from ..scene.lights import default_camera_light as scene_default_light
 from ..scene.light_reach import NO_REACH, aabb_distance
 from ..scene.types import LightData, Scene
@@ -92,23 +93,11 @@ def pack_lights(lights: list[LightData], camera_position: np.ndarray,
             le = np.asarray(light.radiance, dtype=np.float64)
             rel = np.asarray(light.position, dtype=np.float64) - camera_position
             axis = _unit(light.direction)
-            floor_d2 = 0.0
-            if group == "sphere":
-                r2 = float(light.radius) ** 2
-                power = le * math.pi * r2
-                floor_d2 = r2
-            elif group in ("rect", "disk"):
-                area = (float(light.width) * float(light.height) if group == "rect"
-                        else math.pi * float(light.radius) ** 2)
-                power = le * area
-                floor_d2 = area / math.pi
-            elif group == "distant":
-                theta = math.radians(float(light.angle))
-                power = le * (2.0 * math.pi * (1.0 - math.cos(theta / 2.0)) if theta > 0 else 1.0)
-            else:  # dome; row 0's w flags the textured dome (shaders/environment.glsl)
-                power = le
-                floor_d2 = 1.0 if light.texture_file else 0.0
-            rows += [[*rel, floor_d2], [*power, 0.0], [*axis, reach2]]
+            if group == "dome":  # row 0's w flags the textured dome (shaders/environment.glsl)
+                power, floor = le, (1.0 if light.texture_file else 0.0)
+            else:
+                power, floor = le * power_factor(light), floor_d2(light)
+            rows += [[*rel, floor], [*power, 0.0], [*axis, reach2]]
     counts = tuple(len(by_group[g]) for g in LIGHT_GROUPS)
     data = np.asarray(rows, dtype=np.float32).reshape(-1, 4) if rows else np.zeros((0, 4), np.float32)
     return counts, data

@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from ..core.light_power import floor_d2, power_factor
 from .types import LightData, MeshItem
 
 # Light culling by bounded contribution (issue 17): a light is left out wherever its
@@ -25,23 +26,11 @@ TILED_MIN_LIGHTS = 16  # a draw reached by more local lights than this is tiled
 
 def light_power(light: LightData) -> float:
     """The far-field numerator of the light's irradiance, brightest channel: E = power / d^2
-    for sphere/point (Le pi r^2), rect and disk (Le A, times the emitter cosine <= 1)."""
-    le = float(np.max(light.radiance))
-    if light.kind in ("point", "sphere"):
-        return le * math.pi * float(light.radius) ** 2
-    if light.kind == "rect":
-        return le * float(light.width) * float(light.height)
-    if light.kind == "disk":
-        return le * math.pi * float(light.radius) ** 2
-    return math.inf
-
-
-def _floor_d2(light: LightData) -> float:
-    if light.kind in ("point", "sphere"):
-        return float(light.radius) ** 2
-    area = (float(light.width) * float(light.height) if light.kind == "rect"
-            else math.pi * float(light.radius) ** 2)
-    return area / math.pi
+    for sphere/point, rect and disk lights (Le x core/light_power's factor, times the emitter
+    cosine <= 1); inf for distant and dome lights."""
+    if light.kind in ("distant", "dome"):
+        return math.inf
+    return float(np.max(light.radiance)) * power_factor(light)
 
 
 def light_reaches(lights: list[LightData], boxes: list[tuple[np.ndarray, np.ndarray]],
@@ -59,15 +48,11 @@ def light_reaches(lights: list[LightData], boxes: list[tuple[np.ndarray, np.ndar
                         for lo, hi in boxes])
     e_ref = 0.0
     for light in lights:
-        if light.kind == "distant":
-            theta = math.radians(float(light.angle))
-            factor = 2.0 * math.pi * (1.0 - math.cos(theta / 2.0)) if theta > 0 else 1.0
-            e_ref = max(e_ref, float(np.max(light.radiance)) * factor)
-        elif light.kind == "dome":
-            e_ref = max(e_ref, float(np.max(light.radiance)) * math.pi)
+        if light.kind in ("distant", "dome"):
+            e_ref = max(e_ref, float(np.max(light.radiance)) * power_factor(light))
         else:
             d2 = float(np.min(np.sum((centres - np.asarray(light.position, float)) ** 2, -1)))
-            e_ref = max(e_ref, light_power(light) / max(d2, _floor_d2(light), 1e-12))
+            e_ref = max(e_ref, light_power(light) / max(d2, floor_d2(light), 1e-12))
     if not e_ref > 0.0 or not math.isfinite(e_ref):
         return [NO_REACH] * len(lights)
     return [NO_REACH if light.kind in ("distant", "dome")

@@ -18,6 +18,7 @@ import math
 import numpy as np
 from pxr import Sdf, Usd, UsdLux
 
+from ..core.light_power import distant_solid_angle
 from .types import LightData
 
 RANGE_IRRADIANCE = 1e-3
@@ -200,7 +201,7 @@ def read_light(prim: Usd.Prim, world: np.ndarray, tc: Usd.TimeCode, mpu: float
                         range=max(radius, _range(le, math.pi * radius ** 2)), **data)
     elif kind == "DistantLight":
         angle = float(UsdLux.DistantLight(prim).GetAngleAttr().Get(tc))
-        solid = 2.0 * math.pi * (1.0 - math.cos(math.radians(angle) / 2.0))
+        solid = distant_solid_angle(angle)
         if normalize and solid > 0:
             le = le / solid
         out = LightData(kind="distant", radiance=_rgb(le), angle=angle, **data)
