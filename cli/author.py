@@ -11,6 +11,7 @@ from usdsparkle.framespec import time_code_problem
 from usdsparkle.core import methods
 from usdsparkle.material import apply_sparkle
 from usdsparkle.plugin import SCHEMA_NAME
+from usdsparkle.scene.usd_diagnostics import usd_error_text
 from usdsparkle.core.params import PARAMETERS, SPEC_BY_NAME, parse_value
 
 from .errors import InputError
@@ -50,7 +51,7 @@ def _open_stage(file: Path, create: bool) -> Usd.Stage:
     try:
         stage = Usd.Stage.Open(str(file))
     except Tf.ErrorException as exc:
-        raise InputError(f"{file}: cannot open as USD: {str(exc).strip().splitlines()[-1]}") from None
+        raise InputError(f"{file}: cannot open as USD: {usd_error_text(exc)}") from None
     if stage is None:
         raise InputError(f"{file}: cannot open as USD")
     return stage

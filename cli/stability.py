@@ -18,6 +18,7 @@ def _materials(spec: str) -> list[tuple[str, SparkleParams]]:
     from pxr import Tf, Usd
 
     from usdsparkle.material import SparkleParamError, has_sparkle, read_sparkle_params
+    from usdsparkle.scene.usd_diagnostics import usd_error_text
 
     file, sep, rest = spec.partition(":/")
     prim_path = "/" + rest if sep else ""
@@ -26,7 +27,7 @@ def _materials(spec: str) -> list[tuple[str, SparkleParams]]:
     try:
         stage = Usd.Stage.Open(file)
     except Tf.ErrorException as exc:
-        raise InputError(f"{file}: cannot open as USD: {str(exc).strip().splitlines()[-1]}") from None
+        raise InputError(f"{file}: cannot open as USD: {usd_error_text(exc)}") from None
     if stage is None:
         raise InputError(f"{file}: cannot open as USD")
     if prim_path:

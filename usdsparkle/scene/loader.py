@@ -18,7 +18,7 @@ import numpy as np
 from pxr import Sdf, Tf, Usd, UsdGeom, UsdShade, UsdUtils
 
 from ..mtlx.compose import compose_mtlx_references
-from .usd_diagnostics import usd_warnings_captured
+from .usd_diagnostics import usd_error_text, usd_warnings_captured
 from .cameras import framing_camera, read_camera
 from .errors import SceneError, WarningSink
 from .geometry import UV_FALLBACK_NAMES, GprimReader, MeshReader
@@ -531,7 +531,7 @@ def _open(stage_or_path, load_payloads: bool) -> tuple[Usd.Stage, str]:
     try:
         stage = Usd.Stage.Open(path, load)
     except Tf.ErrorException as exc:
-        raise SceneError(f"cannot open the stage: {_first_line(exc)}", file=path) from None
+        raise SceneError(f"cannot open the stage: {usd_error_text(exc)}", file=path) from None
     if stage is None:
         raise SceneError("cannot open the stage", file=path)
     return stage, path
@@ -541,11 +541,6 @@ def _said_by(message: str, errors: list[str]) -> bool:
     """Whether a USD warning repeats one of the stage's composition errors (already noted)."""
     core = message.split(" (instantiating stage", 1)[0]
     return any(e.split(" -- ", 1)[0].rstrip(".") in core or core in e for e in errors if e)
-
-
-def _first_line(exc: Exception) -> str:
-    text = " ".join(str(exc).split())
-    return text[:300]
 
 
 def _meters_per_unit(stage: Usd.Stage, source: str) -> float:

@@ -8,7 +8,8 @@ no diagnostic delegate to catch them. The loader and validate open stages inside
 then gives back each warning's message (the part after ` -- `, with the C++ function and file
 left out), once each, in order. What is not a USD diagnostic goes back to stderr unchanged.
 The callers drop what the project handles itself (the .mtlx arcs that mtlx/compose.py
-composes) and report the rest in their own words.
+composes) and report the rest in their own words. An error USD raises (Tf.ErrorException) is
+quoted in one line by `usd_error_text`, the same way by the loader, validate and the CLI.
 """
 from __future__ import annotations
 
@@ -23,6 +24,9 @@ import threading
 _DIAGNOSTIC = re.compile(
     r"^(?:Warning|Error|Coding Error|Coding error|Status|Runtime Error|Fatal Error):?"
     r"(?: in \S+ at line \d+ of \S+)? -- (?P<message>.*)$")
+# one error of a Tf.ErrorException: "Error in '<function>' at line <n> in file <file> : '<message>'"
+_RAISED = re.compile(r"Error in '[^']*' at line \d+ in file \S+ : '(?P<message>.*?)'\s*"
+                     r"(?=Error in '|$)", re.S)
 _LOCK = threading.RLock()  # one redirection of fd 2 at a time (nested ones: the innermost)
 
 
@@ -49,6 +53,13 @@ def parse_diagnostics(text: str) -> tuple[list[str], str]:
     if current is not None:
         messages.append(" ".join(current))
     return list(dict.fromkeys(messages)), "".join(f"{x}\n" for x in other)
+
+
+def usd_error_text(exc: BaseException) -> str:
+    """A USD error in one line: each message without its C++ function and file, root cause
+    first (e.g. "/a/x.usda:3:3: Expected } at 'foo' in </A>; Failed to open layer @x.usda@")."""
+    found = [" ".join(m.group("message").split()) for m in _RAISED.finditer(str(exc))]
+    return "; ".join(dict.fromkeys(found)) or " ".join(str(exc).split()) or "unknown USD error"
 
 
 @contextlib.contextmanager

@@ -18,6 +18,7 @@ from typing import Callable, Iterator
 
 from pxr import Sdf, Tf, Usd, UsdValidation
 
+from ..scene.usd_diagnostics import usd_error_text
 from . import rules
 from .problems import ERROR, WARNING, Problem
 from .rules import RULES, Rule
@@ -85,9 +86,8 @@ def run_rule(rule: Rule, target, time_range, where: str | None) -> list[Problem]
     try:
         return list(rule.function(target, time_range))
     except Tf.ErrorException as exc:
-        text = " ".join(str(exc).split())
         return [Problem(rule.name, ERROR, f"could not be checked: USD failed to read the data "
-                        f"({text}). The file may be corrupt.", where)]
+                        f"({usd_error_text(exc)}). The file may be corrupt.", where)]
     except Exception as exc:  # noqa: BLE001 - one rule's crash must not end the run
         return [internal_error(rule.name, exc, where)]
 

@@ -17,6 +17,7 @@ from typing import Sequence
 
 from pxr import Sdf, Tf, Usd, UsdValidation, Work
 
+from ..scene.usd_diagnostics import usd_error_text
 from .opinions import full_time_range
 from .problems import ERROR, INFO, WARNING, Problem
 from .registration import INTERNAL_ERROR, collecting, internal_error, register_validators
@@ -76,18 +77,6 @@ def collect_files(paths: Sequence[Path]) -> tuple[list[Path], list[Path]]:
     return files, empty_dirs
 
 
-def _tf_message(exc: Tf.ErrorException) -> str:
-    """USD's error messages without the C++ locations, root cause first."""
-    messages = []
-    for line in str(exc).strip().splitlines():
-        line = line.strip()
-        if line.startswith("Error in") and " : " in line:
-            line = line.split(" : ", 1)[1].strip().strip("'")
-        if line and line not in messages:
-            messages.append(line)
-    return "; ".join(messages) or "unknown USD error"
-
-
 def open_stage(path: Path) -> tuple[Usd.Stage | None, Problem | None]:
     """The stage of `path`, or a ReadableLayer problem saying why it cannot be opened."""
     if not path.exists():
@@ -98,7 +87,7 @@ def open_stage(path: Path) -> tuple[Usd.Stage | None, Problem | None]:
     try:
         stage = Usd.Stage.Open(str(path.resolve()))
     except Tf.ErrorException as exc:
-        stage, why = None, _tf_message(exc)
+        stage, why = None, usd_error_text(exc)
     if stage is None:
         return None, Problem(READABLE_LAYER, ERROR,
                              f"{path} cannot be opened as USD ({why or 'unknown format'}): "
@@ -202,7 +191,7 @@ def usd_problems(stage: Usd.Stage) -> list[Problem]:
     try:
         errors = UsdValidation.ValidationContext(usd_validators()).Validate(stage)
     except Tf.ErrorException as exc:
-        return [Problem(READABLE_LAYER, ERROR, f"USD validation stopped: {_tf_message(exc)}. "
+        return [Problem(READABLE_LAYER, ERROR, f"USD validation stopped: {usd_error_text(exc)}. "
                         "The file may be corrupt.")]
     return [to_problem(stage, error) for error in errors if not error.HasNoError()]
 
