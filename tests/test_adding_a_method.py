@@ -17,7 +17,7 @@ from usdsparkle.core.params import SparkleParams
 from usdsparkle.peers.footprint import surface_coords
 from usdsparkle.reference.lights import light_irradiance
 from usdsparkle.reference.vec import dot
-from usdsparkle.scene.testscenes import sparkle_quad_scene
+from testscenes import sparkle_quad_scene
 from usdsparkle.scene.types import LightData
 
 SIZE = 48

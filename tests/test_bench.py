@@ -19,7 +19,7 @@ from usdsparkle.bench.stats import frame_time_stats, pareto_front
 from usdsparkle.bench.temporal import change_figures, dolly, lod_level
 from usdsparkle.bench.timing import TimingVariant, interleaved_order, time_variants
 from usdsparkle.core.params import SparkleParams
-from usdsparkle.scene.testscenes import sparkle_quad_scene
+from testscenes import sparkle_quad_scene
 from usdsparkle_cli.main import cli
 
 REPO = Path(__file__).resolve().parents[1]

@@ -12,7 +12,7 @@ from usdsparkle.reference.chermain2020 import (MAX_ANISOTROPY, MAX_CELLS, cherma
                                                footprint_axes, glint_ndf)
 from usdsparkle.gl_reference import reference_sparkle
 from usdsparkle.render import Renderer
-from usdsparkle.scene.testscenes import sparkle_quad_scene
+from testscenes import sparkle_quad_scene
 
 SIZE = 48
 N_POINTS = 20000

@@ -13,7 +13,7 @@ from usdsparkle.core.params import SparkleParams
 from usdsparkle.reference.deliot2023 import MAX_ANISOTROPY, prism_weights, tetra_grids
 from usdsparkle.gl_reference import reference_sparkle
 from usdsparkle.render import Renderer
-from usdsparkle.scene.testscenes import quad, scene_with, sparkle_material
+from testscenes import quad, scene_with, sparkle_material
 from usdsparkle.scene.types import LightData
 
 RNG_SEED = 11

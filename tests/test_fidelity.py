@@ -160,7 +160,7 @@ def test_hybrid_parents_have_one_mean(light, view):
     them (Deliot alone), with its middle at them (both blended) and with it before them (the
     flakes alone)."""
     from usdsparkle.reference.glints import glint_radiance, hybrid_near_weight
-    from usdsparkle.scene.testscenes import look_at
+    from usdsparkle.scene.types import look_at
     from usdsparkle.scene.types import CameraData, LightData
     rng = np.random.default_rng(5)
     n = _unit3([0.2, 1.0, 0.3])
@@ -371,7 +371,7 @@ def test_zirr_authors_preset_renders_alike_on_both_backends():
     from usdsparkle.presets import preset_values
     from usdsparkle.gl_reference import reference_sparkle
     from usdsparkle.render.renderer import Renderer
-    from usdsparkle.scene.testscenes import sparkle_quad_scene
+    from testscenes import sparkle_quad_scene
     values = {SPEC_BY_NAME[k].field: v for k, v in preset_values("zirr2016-authors").items()}
     params = SparkleParams(**values)
     assert params.zirr_size_variation == 100.0 and params.zirr_micro_roughness == 0.0144

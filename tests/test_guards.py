@@ -18,7 +18,7 @@ def test_a_uniform_left_unwritten_fails_the_check(method, uber):
     uber program too (it declares every uniform and switches the unused ones off at run time:
     it writes those as well), also where the sparkle is off (None: no sparkle material)."""
     from usdsparkle.render import renderer as module
-    from usdsparkle.scene.testscenes import sparkle_quad_scene
+    from testscenes import sparkle_quad_scene
 
     dropped = {"deliot2023": "u_dlRoughness", "zirr2016": "u_zrCone"}.get(method, "u_spPeak")
 

@@ -151,7 +151,7 @@ def test_stiff_cases_do_not_load_the_gl_stack():
     test scenes used to live in render/, whose package loads the renderer)."""
     import subprocess
     import sys
-    code = ("import sys, usdsparkle.stiff_cases, usdsparkle.scene.testscenes; "
+    code = ("import sys, usdsparkle.stiff_cases; "
             "print(sorted(m for m in sys.modules if m.split('.')[0] in ('moderngl', 'glcontext')))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]", out.stdout

@@ -11,7 +11,7 @@ import pytest
 from usdsparkle.render.lights import LIGHT_CUTOFF_MAX_ERROR, pack_lights
 from usdsparkle.render.renderer import Renderer
 from usdsparkle.scene.light_reach import LIGHT_CUTOFF, light_power, light_reaches
-from usdsparkle.scene.testscenes import quad, scene_with, sparkle_material, translate
+from testscenes import quad, scene_with, sparkle_material, translate
 from usdsparkle.scene.types import LightData
 from usdsparkle.stability import relative_l1
 

@@ -17,7 +17,7 @@ from usdsparkle.render.light_clusters import (LIGHT_MERGE, MERGE_FULL_ALPHA, bui
 from usdsparkle.render.lights import LIGHT_CUTOFF_MAX_ERROR
 from usdsparkle.render.renderer import Renderer
 from usdsparkle.scene.light_reach import TILED_MIN_LIGHTS, aabb_distance
-from usdsparkle.scene.testscenes import cube, quad, scene_with, sparkle_material, translate
+from testscenes import cube, quad, scene_with, sparkle_material, translate
 from usdsparkle.scene.types import LightData
 from usdsparkle.stability import relative_l1
 

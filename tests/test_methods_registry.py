@@ -106,7 +106,7 @@ def test_fixed_counts_agree_between_renderer_reference_and_validation():
     seedCount seeds) come from one record for all three."""
     from usdsparkle.core.params import SparkleParams
     from usdsparkle.reference.image import effective_params
-    from usdsparkle.scene.testscenes import sparkle_quad_scene
+    from testscenes import sparkle_quad_scene
     from usdsparkle.validation.sparkle_rules import drawn_flake_layers
     from usdsparkle.render.renderer import sparkle_variant_fields
 

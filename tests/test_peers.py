@@ -16,7 +16,7 @@ from usdsparkle.reference.deliot2023 import glint_factor, glint_vertices
 from usdsparkle.reference.glints import hybrid_near_weight
 from usdsparkle.gl_reference import reference_sparkle
 from usdsparkle.render import Renderer, VariantKey
-from usdsparkle.scene.testscenes import sparkle_quad_scene
+from testscenes import sparkle_quad_scene
 from usdsparkle.resources import shaders_dir
 from usdsparkle.render.preprocess import preprocess
 from usdsparkle.scene.types import LightData
@@ -183,7 +183,7 @@ def test_glint_ndf_mean_converges_to_the_smooth_lobe():
 
 
 def test_footprint_is_the_pixel_step_on_a_facing_plane():
-    from usdsparkle.scene.testscenes import look_at
+    from usdsparkle.scene.types import look_at
     from usdsparkle.scene.types import CameraData
     camera = CameraData("/C", look_at((0.0, 0.0, 2.0), (0.0, 0.0, 0.0)), focal_length=0.05,
                         horizontal_aperture=0.036, vertical_aperture=0.036)

@@ -14,7 +14,7 @@ from usdsparkle.reference.zirr2016 import glint_ndf as zirr_ndf
 from usdsparkle.reference.zirr2016 import lobe_alphas, zirr_patches
 from usdsparkle.render import Renderer, VariantKey
 from usdsparkle.render.preprocess import preprocess
-from usdsparkle.scene.testscenes import sparkle_quad_scene
+from testscenes import sparkle_quad_scene
 from usdsparkle.resources import shaders_dir
 from usdsparkle.scene.types import LightData
 

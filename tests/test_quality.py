@@ -126,7 +126,7 @@ def test_lod_blend_is_continuous_where_the_paper_pops():
 def test_footprint_axes_of_an_orthographic_view_are_the_sample_spacing():
     from usdsparkle.reference.image import sample_geometry
     from usdsparkle.render.visibility import render_visibility
-    from usdsparkle.scene.testscenes import look_at
+    from usdsparkle.scene.types import look_at
     scene = plane_scene(SparkleParams(), eye=(0.0, 3.0, 0.0), target=(0.0, 0.0, 0.0))
     scene.camera.projection = "orthographic"
     scene.camera.camera_to_world = look_at((0.0, 3.0, 0.0), (0.0, 0.0, 0.0), up=(0.0, 0.0, -1.0))

@@ -14,7 +14,7 @@ from usdsparkle.core.params import SparkleParams
 from usdsparkle.render import Renderer, render_visibility
 from usdsparkle.core.perlin import perlin3
 from usdsparkle.render.noise_texture import PERIOD, RESOLUTION, noise_texture_data
-from usdsparkle.scene.testscenes import (cube, look_at, quad, scene_with, sparkle_material,
+from testscenes import (cube, look_at, quad, scene_with, sparkle_material,
                                           sparkle_quad_scene, translate, uv_sphere)
 from usdsparkle.scene.types import LightData, MaterialData, TextureRef
 

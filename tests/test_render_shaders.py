@@ -15,7 +15,7 @@ from usdsparkle.render.context import gl_context
 from usdsparkle.core.perlin import PERMUTATION
 from usdsparkle.render.preprocess import (LINE_STRIDE, ShaderCompileError, ShaderSourceError,
                                           preprocess)
-from usdsparkle.scene.testscenes import quad, scene_with, sparkle_material, sparkle_quad_scene
+from testscenes import quad, scene_with, sparkle_material, sparkle_quad_scene
 from usdsparkle.render.variants import compile_program
 from usdsparkle.resources import shaders_dir
 

@@ -12,7 +12,7 @@ import pytest
 from usdsparkle.core.params import SparkleParams
 from usdsparkle.core import footprint as fp
 from usdsparkle.render.renderer import Renderer
-from usdsparkle.scene.testscenes import sparkle_quad_scene
+from testscenes import sparkle_quad_scene
 
 W, H = 160, 90
 PLANE = Path(__file__).resolve().parents[1] / "samples" / "paper" / "plane_1light.usda"

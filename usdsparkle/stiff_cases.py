@@ -15,8 +15,7 @@ from typing import Callable
 import numpy as np
 
 from .core.params import SparkleParams
-from .scene.testscenes import look_at
-from .scene.types import CameraData, LightData, MaterialData, MeshItem, Scene
+from .scene.types import CameraData, LightData, MaterialData, MeshItem, Scene, look_at
 
 MATERIAL = "/Looks/Sparkle"
 

@@ -25,7 +25,7 @@ from ..material import apply_sparkle
 from ..core.params import SparkleParams
 from ..core import footprint
 from ..render.renderer import Renderer
-from ..scene.testscenes import look_at
+from ..scene.types import look_at
 from ..scene import StageScene
 from .timing import TimingVariant, time_variants
 

@@ -1,6 +1,6 @@
 """usdsparkle scene package: USD stage -> plain numpy scene arrays (see types.py).
 
-The arrays (`types`) and the test scenes need no USD; the loader, which does, is imported on
+The arrays (`types`) need no USD; the loader, which does, is imported on
 first use of `StageScene`, `load_scene` or the purposes."""
 from .errors import SceneError
 from .types import CameraData, LightData, MaterialData, MeshItem, Scene, TextureRef

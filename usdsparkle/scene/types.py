@@ -163,6 +163,21 @@ class CameraData:
         return self.camera_to_world[:3, 3].copy()
 
 
+def look_at(eye, target, up=(0.0, 1.0, 0.0)) -> np.ndarray:
+    """camera_to_world of a camera at `eye` looking at `target` (camera looks down -Z)."""
+    eye, target, up = (np.asarray(v, dtype=np.float64) for v in (eye, target, up))
+    back = eye - target
+    back /= np.linalg.norm(back)
+    right = np.cross(up, back)
+    if np.linalg.norm(right) < 1e-12:
+        right = np.cross((0.0, 0.0, 1.0), back)
+    right /= np.linalg.norm(right)
+    true_up = np.cross(back, right)
+    m = np.eye(4)
+    m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = right, true_up, back, eye
+    return m
+
+
 @dataclass
 class Scene:
     """Everything a renderer needs for one frame."""

@@ -1,33 +1,19 @@
-"""Procedural scenes built from numpy alone (no USD): a quad, a cube, a UV sphere.
+"""Procedural scenes built from numpy alone (no USD) for the tests: a quad, a cube, a UV sphere.
 
-Used by the renderer's tests and the bench, and as an example of the `Scene` contract.
+Also an example of the `Scene` contract (usdsparkle/scene/types.py).
 """
 from __future__ import annotations
 
 import numpy as np
 
-from ..core.params import SparkleParams
-from ..scene.types import CameraData, LightData, MaterialData, MeshItem, Scene, TextureRef
+from usdsparkle.core.params import SparkleParams
+from usdsparkle.scene.types import (CameraData, LightData, MaterialData, MeshItem, Scene,
+                                    TextureRef, look_at)
 
 
 def translate(t) -> np.ndarray:
     m = np.eye(4)
     m[:3, 3] = t
-    return m
-
-
-def look_at(eye, target, up=(0.0, 1.0, 0.0)) -> np.ndarray:
-    """camera_to_world of a camera at `eye` looking at `target` (camera looks down -Z)."""
-    eye, target, up = (np.asarray(v, dtype=np.float64) for v in (eye, target, up))
-    back = eye - target
-    back /= np.linalg.norm(back)
-    right = np.cross(up, back)
-    if np.linalg.norm(right) < 1e-12:
-        right = np.cross((0.0, 0.0, 1.0), back)
-    right /= np.linalg.norm(right)
-    true_up = np.cross(back, right)
-    m = np.eye(4)
-    m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = right, true_up, back, eye
     return m
 
 
