@@ -12,14 +12,26 @@ import pytest
 
 from usdsparkle.render.camera import clip_range, projection, view_rotation
 from usdsparkle.render.light_clusters import (LIGHT_MERGE, MERGE_FULL_ALPHA, build_tree,
-                                              camera_frame, cut, draw_tiles, lobe_merge_scale,
-                                              narrowest_lobe)
+                                              camera_frame, cut_pairs, frame_tiles,
+                                              lobe_merge_scale, narrowest_lobe)
 from usdsparkle.render.lights import LIGHT_CUTOFF_MAX_ERROR
 from usdsparkle.render.renderer import Renderer
 from usdsparkle.scene.light_reach import TILED_MIN_LIGHTS, aabb_distance
 from testscenes import cube, quad, scene_with, sparkle_material, translate
 from usdsparkle.scene.types import LightData
 from usdsparkle.stability import relative_l1
+
+
+def draw_tiles(camera, proj, view, samples, lo, hi, columns=None):
+    """The tiles a draw with world box [lo, hi] covers, each with its cell (frame_tiles)."""
+    return frame_tiles(camera, proj, view, samples, [(lo, hi)], columns)[0]
+
+
+def cut(tree, lo, hi, frame, origin, merge) -> list[np.ndarray]:
+    """Per cell, the node ids of its cut, ascending (light_clusters.cut_pairs)."""
+    cc, cn = cut_pairs(tree, lo, hi, frame, origin, merge)
+    bounds = np.searchsorted(cc, np.arange(len(lo) + 1))
+    return [cn[bounds[k]:bounds[k + 1]] for k in range(len(lo))]
 
 
 def _field(n: int, seed: int = 3, height: float = 0.4, spread: float = 6.0) -> list[LightData]:

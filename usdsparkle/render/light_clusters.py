@@ -252,13 +252,6 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.stack([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx], -1)
 
 
-def draw_tiles(camera: CameraData, proj: np.ndarray, view: np.ndarray,
-               samples: tuple[int, int], lo: np.ndarray, hi: np.ndarray,
-               columns: int | None = None) -> list[Tile]:
-    """The tiles a draw with world box [lo, hi] covers, each with its cell (frame_tiles)."""
-    return frame_tiles(camera, proj, view, samples, [(lo, hi)], columns)[0]
-
-
 def frame_tiles(camera: CameraData, proj: np.ndarray, view: np.ndarray,
                 samples: tuple[int, int], boxes: list, columns: int | None = None
                 ) -> list[list[Tile]]:
@@ -400,14 +393,6 @@ def cut_pairs(tree: LightTree, lo: np.ndarray, hi: np.ndarray, frame: np.ndarray
     return cc[order], cn[order]
 
 
-def cut(tree: LightTree, lo: np.ndarray, hi: np.ndarray, frame: np.ndarray,
-        origin: np.ndarray, merge) -> list[np.ndarray]:
-    """Per cell, the node ids of its cut, ascending (cut_pairs)."""
-    cc, cn = cut_pairs(tree, lo, hi, frame, origin, merge)
-    bounds = np.searchsorted(cc, np.arange(len(lo) + 1))
-    return [cn[bounds[k]:bounds[k + 1]] for k in range(len(lo))]
-
-
 @dataclass
 class TileGrid:
     """One tiled draw's place in the frame's lists: its header's first int, the first
@@ -428,7 +413,7 @@ def frame_tile_lists(tree: LightTree, draws: list[list[Tile]], frame: np.ndarray
                      ) -> tuple[np.ndarray, list[TileGrid]]:
     """The frame's light lists, one int32 array (shaders/light_tiles.glsl's storage
     buffer), and each draw's TileGrid. Per draw, `draws[k]` are the tiles its box covers
-    (draw_tiles) and `merges[k]` its merge ratio; one cut for all cells. The array holds
+    (frame_tiles) and `merges[k]` its merge ratio; one cut for all cells. The array holds
     every draw's header, 3 ints per tile of its grid's rectangle (row-major: first list
     entry, leaves, representatives; a tile without a cell has none), then the lists."""
     cells = [t for tiles in draws for t in tiles]
