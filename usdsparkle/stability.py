@@ -61,18 +61,21 @@ def _sparkle_samples(scene: Scene, visibility: dict[str, np.ndarray]):
 
 def sparkle_bound(scene: Scene, visibility: dict[str, np.ndarray], width: int | None = None,
                   height: int | None = None) -> float:
-    """An upper bound of the sparkle radiance over the scene's samples:
-    max flake sum x max Ward term x the largest summed irradiance any sample receives."""
+    """An upper bound of the sparkle radiance over the scene's samples: the glint term's
+    (glint_bound, by the method's record) plus max flake sum x max Ward term x the largest
+    summed irradiance any sample receives."""
     bound = 0.0
     for index, item, params, geo in _sparkle_samples(scene, visibility):
         method = methods.get(params.method)
+        glint = 0.0
         if method.glint:
             h, w = visibility["item"].shape
             world = _world_from_instance(item)
             for k in np.unique(geo.instance):  # the footprint uses the output pixel size
                 sel = geo.instance == k
-                bound = max(bound, glint_bound(params, scene.camera, width or w, height or h,
+                glint = max(glint, glint_bound(params, scene.camera, width or w, height or h,
                                                world[k], geo.P[sel], geo.N[sel], scene.lights))
+            bound = max(bound, glint)
             if not method.multigrid:
                 continue
         flakes = params.peak * params.seed_count * params.grid_count * (1 + params.color_variation)
@@ -83,18 +86,7 @@ def sparkle_bound(scene: Scene, visibility: dict[str, np.ndarray], width: int | 
                     / (4 * np.pi * max(params.roughness_x, 1e-6) * max(params.roughness_y, 1e-6)))
         irradiance = sum(light_irradiance(light, geo.P, N=geo.N)[0].max(axis=-1)
                          for light in scene.lights) if scene.lights else np.zeros(1)
-        far = 0.0
-        if method.glint:  # a multi-grid part beside glints: the hybrid
-            # The brightness-matched far parent: I_total / E[I_total] <= max I / min E times
-            # (N.L) Vis D_GGX(h) <= D(n) / (4 NV_MIN) (usdsparkle.reference.glints).
-            from .peers.uniforms import hybrid_mean_intensity
-            from .reference.deliot2023 import d_max
-            grid = params.replace(method=methods.PAPER.name)
-            mean = float(np.min(hybrid_mean_intensity(grid)))
-            if mean > 1e-30:
-                far = (flakes / mean * max(params.color) * params.intensity * d_max(params)
-                       / (4 * NV_MIN) * float(np.max(irradiance)))
-        bound = max(bound, far + flakes * max(params.color) * params.intensity * ward_max
+        bound = max(bound, glint + flakes * max(params.color) * params.intensity * ward_max
                     * float(np.max(irradiance)))
     return bound
 

@@ -22,7 +22,8 @@ from ..core.params import SparkleParams
 from ..peers.footprint import footprint, pixel_axes, surface_coords
 from ..core import methods
 from ..scene.types import CameraData, LightData
-from .deliot2023 import DEBIAS_RANGE, deliot_mean_term, deliot_peak, deliot_radiance
+from .deliot2023 import (DEBIAS_RANGE, NV_MIN, d_max, deliot_mean_term, deliot_peak,
+                         deliot_radiance)
 from .lights import light_irradiance
 from .radiance import sparkle_radiance
 
@@ -107,9 +108,15 @@ def hybrid_radiance(P_obj: np.ndarray, N_obj: np.ndarray, dPx: np.ndarray, dPy: 
 
 def hybrid_peak(st: np.ndarray, dsx: np.ndarray, dsy: np.ndarray,
                 params: SparkleParams) -> float:
-    """The hybrid's glint peak (its record's `bound`): Deliot's, its near parent's debiased
-    counts being at most DEBIAS_RANGE[1] times the plain ones."""
-    return DEBIAS_RANGE[1] * deliot_peak(st, dsx, dsy, params)
+    """The hybrid's peak under the lights its glints take (its record's `bound`; w_near +
+    w_far = 1, so the larger part's): near, Deliot's, the debiased counts being at most
+    DEBIAS_RANGE[1] times the plain ones; far, the brightness-matched flakes, I_total /
+    E[I_total] <= max I / min E, times (N.L) Vis D_GGX(h) <= D(n) / (4 NV_MIN)."""
+    from ..peers.uniforms import hybrid_mean_intensity
+    flakes = params.peak * params.seed_count * params.grid_count * (1 + params.color_variation)
+    mean = float(np.min(hybrid_mean_intensity(params.replace(method=methods.PAPER.name))))
+    far = flakes / mean * d_max(params) / (4 * NV_MIN) if mean > 1e-30 else 0.0
+    return max(DEBIAS_RANGE[1] * deliot_peak(st, dsx, dsy, params), far)
 
 
 def glint_bound(params: SparkleParams, camera: CameraData, width: int, height: int,
