@@ -134,7 +134,10 @@ def _default_methods() -> str:
               "and on (--shader-cache), --repeat runs each, interleaved. contact-sheet: "
               "every USD file under --assets (no SCENES) drawn as `usdsparkle render` opens "
               "it into one sheet (--plot), the black renders counted and explained, "
-              "compared file by file with an earlier run's --json (--before).")
+              "compared file by file with an earlier run's --json (--before). viewer: "
+              "`usdsparkle view SCENE --script FILE --stats` run --repeat times in a real "
+              "window (the current DISPLAY, else xvfb-run), the viewer's frame figures per "
+              "run (--screenshot: the last run also writes the window).")
 @click.option("--workers", "workers_text", default="1,2", show_default=True,
               help="--study farm: comma-separated Dask LocalCluster sizes.")
 @click.option("--shader-cache", "cache_text", default=",".join(SHADER_CACHES),
@@ -144,6 +147,12 @@ def _default_methods() -> str:
               type=click.Path(file_okay=False), help="--study materialx: the usd-wg assets "
               "folder (test_assets/MaterialXTest/basicTextured.usda in it); --study "
               "contact-sheet: the folder whose USD files are drawn.")
+@click.option("--script", "script_path", type=click.Path(dir_okay=False),
+              help="--study viewer: the `usdsparkle view --script` steps of every run "
+              "(docs/viewer.md; no save step).")
+@click.option("--screenshot", "screenshot_path", type=click.Path(dir_okay=False),
+              help="--study viewer: write the whole window, panel included, as PNG at the end "
+              "of the last run's script.")
 @click.option("--before", "before_path", type=click.Path(dir_okay=False),
               help="--study contact-sheet: an earlier run's --json to compare with.")
 @click.option("--methods", "methods_text", default=None,
@@ -156,7 +165,8 @@ def _default_methods() -> str:
 @click.option("--warmup", type=click.IntRange(0), default=1, show_default=True,
               help="Untimed renders per method before each frame is timed.")
 @click.option("--repeat", type=click.IntRange(1), default=3, show_default=True,
-              help="Timed renders per method and frame.")
+              help="Timed renders per method and frame (--study farm: runs per "
+              "configuration; --study viewer: runs of the window).")
 @click.option("--settle", type=click.IntRange(0), default=1, show_default=True,
               help="Untimed renders of the same method right before each timed one, so a "
               "program the driver evicted while others ran recompiles untimed (Mesa "
@@ -214,7 +224,8 @@ def _default_methods() -> str:
 @click.option("--mkdir", is_flag=True,
               help="Create the folders of --json, --plot and --markdown when they do not exist.")
 def bench(scenes, frame_spec, max_frames, resolution, study, workers_text, cache_text, assets,
-          before_path, methods_text, cross_text, warmup, repeat, settle, uber,
+          script_path, screenshot_path, before_path, methods_text, cross_text, warmup, repeat,
+          settle, uber,
           error, error_resolution, reference_ssaa, error_ssaa, error_scenes, temporal, temporal_frames,
           temporal_resolution, temporal_reference_ssaa, temporal_scenes, camera, sparkle_all, materials,
           materials_resolution, light_cutoff, light_merge, light_study_text, light_scenes, json_path, plot_path,
@@ -236,6 +247,9 @@ def bench(scenes, frame_spec, max_frames, resolution, study, workers_text, cache
         return _contact_sheet(assets, scenes, parse_resolution(resolution or "128x96"),
                               before_path, json_path, plot_path, markdown_path, mkdir)
     resolution = resolution or "960x540"
+    if study == "viewer":
+        return _viewer(scenes, parse_resolution(resolution), repeat, script_path,
+                       screenshot_path, json_path, markdown_path, mkdir)
     if study == "farm":
         return _farm(scenes, frame_spec, parse_resolution(resolution), repeat,
                      parse_int_list(workers_text, "--workers", 1, 64, "1,2"),
@@ -416,6 +430,61 @@ def _contact_sheet(assets, scenes, size, before_path, json_path, plot_path, mark
                  (markdown_path, markdown(report, before, link)))
     click.echo(f"{report['black']} black renders of {report['files']} files "
                f"({report['errors']} could not be rendered)")
+
+
+def _viewer(scenes, resolution, repeat, script_path, screenshot_path, json_path, markdown_path,
+            mkdir) -> None:
+    """--study viewer: the viewer window's --stats over --repeat runs
+    (usdsparkle/bench/viewer.py)."""
+    from usdsparkle.view.app import missing_extra
+
+    from .view import INSTALL_LINE
+
+    if len(scenes) != 1:
+        raise InputError(f"--study viewer: expected one SCENE, got {len(scenes)}")
+    if not Path(scenes[0]).is_file():
+        raise InputError(f"{scenes[0]}: no such scene file")
+    missing = missing_extra()
+    if missing:
+        raise InputError(f"--study viewer needs the viewer extra ({missing}); install it with: "
+                         f"{INSTALL_LINE}")
+    if script_path is None:
+        raise InputError("--study viewer: needs --script FILE, the steps every run performs "
+                         "(e.g. docs/viewer_bench.json)")
+    from usdsparkle.view.script import ScriptError, parse_script
+    try:
+        text = Path(script_path).read_text()
+        parse_script(text, script_path)
+    except OSError as exc:
+        raise InputError(f"--script {script_path}: cannot read ({exc.strerror})") from None
+    except ScriptError as exc:
+        raise InputError(f"--script {script_path}: {exc}") from None
+    steps = json.loads(text)
+    saves = [i for i, step in enumerate(steps) if "save" in step]
+    if saves:
+        raise InputError(f"--script {script_path}: step {saves[0]}: a benchmark does not save "
+                         "the scene's layers; remove the save step")
+    if screenshot_path and Path(screenshot_path).suffix.lower() != ".png":
+        raise InputError(f"--screenshot {screenshot_path}: the window is written as PNG "
+                         "(use a .png path)")
+    for option, path in (("--screenshot", screenshot_path), ("--markdown", markdown_path),
+                         ("--json", json_path)):
+        if path:
+            ensure_parent(path, option, mkdir)
+    from usdsparkle.bench.viewer import (ViewerRunFailed, ViewerUnavailable, markdown,
+                                         viewer_study)
+    try:
+        report = viewer_study(scenes[0], script_path, steps, resolution, repeat,
+                              _command_line(tuple(scenes)), screenshot_path,
+                              on_run=lambda r: click.echo(
+                                  f"run {r['run']}: {r['stats']['frames']} frames", err=True))
+    except ViewerUnavailable as exc:
+        raise InputError(str(exc)) from None
+    except ViewerRunFailed as exc:
+        raise (InputError if exc.exit_code == 2 else ProblemsFound)(str(exc)) from None
+    _write_texts((json_path, json.dumps(report, indent=1) + "\n"),
+                 (markdown_path, markdown(report)))
+    click.echo(markdown(report))
 
 
 def _check_materialx_assets(assets: str, scenes) -> None:

@@ -155,15 +155,18 @@ def test_materialx_study_without_the_assets_is_a_usage_error(tmp_path):
 
 def test_the_replaced_scripts_and_their_callers_are_gone():
     """peers/measure.py, peers/figure.py, docs/quality_figures.py,
-    docs/materialx_figures.py and docs/contact_sheet.py became bench studies."""
+    docs/materialx_figures.py, docs/contact_sheet.py and docs/viewer_screenshot.sh became
+    bench studies."""
     for module in ("usdsparkle.peers.measure", "usdsparkle.peers.figure"):
         assert importlib.util.find_spec(module) is None, module
-    for script in ("quality_figures.py", "materialx_figures.py", "contact_sheet.py"):
+    for script in ("quality_figures.py", "materialx_figures.py", "contact_sheet.py",
+                   "viewer_screenshot.sh"):
         assert not (REPO / "docs" / script).exists()
     tracked = subprocess.run(["git", "ls-files"], cwd=REPO, capture_output=True, text=True,
                              check=True).stdout.split()
     names = ("peers.measure", "peers/measure", "peers.figure", "peers/figure",
-             "quality_figures", "materialx_figures", "materialx_timing", "docs/contact_sheet.py")
+             "quality_figures", "materialx_figures", "materialx_timing", "docs/contact_sheet.py",
+             "viewer_screenshot.sh")
     callers = [f for f in tracked if f.endswith((".py", ".md", ".toml", ".sh", ".cfg", "run"))
                and f not in ("tests/test_bench_studies.py", "tests/test_benchmarks_doc.py")
                and any(n in (REPO / f).read_text(errors="replace") for n in names)]

@@ -2,7 +2,9 @@
 JSON, not hand edits (the materialx study's own section, at least): docs/materialx_bench.md (`--study materialx`, which replaced
 docs/materialx_figures.py and its kept section in docs/benchmarks.md) and
 docs/benchmarks_farm.md (`--study farm`, which replaced `python -m usdsparkle.farm_bench`) and
-docs/contact_sheet_bench.md (`--study contact-sheet`, which replaced docs/contact_sheet.py)."""
+docs/contact_sheet_bench.md (`--study contact-sheet`, which replaced docs/contact_sheet.py) and
+docs/viewer_study.md (`--study viewer`, which replaced hand-copied `view --stats` tables and
+docs/viewer_screenshot.sh)."""
 from __future__ import annotations
 
 import json
@@ -11,6 +13,7 @@ from pathlib import Path
 from usdsparkle.bench.report import materialx_section
 from usdsparkle.bench.contact_sheet import markdown as contact_sheet_markdown
 from usdsparkle.bench.farm import markdown as farm_markdown
+from usdsparkle.bench.viewer import markdown as viewer_markdown, table as viewer_table
 
 DOCS = Path(__file__).resolve().parents[1] / "docs"
 
@@ -52,3 +55,17 @@ def test_the_contact_sheet_report_is_the_recorded_run():
     assert f"All {after['black']} black renders left are" in doc
     assert f"of which {before['black']} were\nblack before issue 15" in doc
     assert f"({after['files']} files in this workspace's copy" in doc
+
+
+def test_the_viewer_report_is_the_recorded_run_and_the_viewer_doc_quotes_it():
+    report = json.loads((DOCS / "viewer_study.json").read_text())
+    assert report["command"].startswith("usdsparkle bench --study viewer")
+    assert viewer_markdown(report) == (DOCS / "viewer_study.md").read_text()
+    assert len(report["runs"]) == report["repeats"] and report["script"] == "docs/viewer_bench.json"
+    doc = (DOCS / "viewer.md").read_text()
+    assert viewer_table(report) in doc and report["command"] in doc
+    # the README's window picture names the study run that takes it
+    readme = (DOCS.parent / "README.md").read_text()
+    assert "--study viewer samples/showroom.usda --script\ndocs/viewer_screenshot.json --repeat 1 " \
+        "--screenshot docs/images/viewer.png" in readme
+    assert "--screenshot docs/images/viewer.png" in doc

@@ -12,7 +12,7 @@ DEFAULT_REFERENCE_SSAA = 8
 # The temporal reference is one image per frame: fewer samples keep it affordable.
 DEFAULT_TEMPORAL_REFERENCE_SSAA = 4
 # `--study`: the default bench, or one of the studies of usdsparkle/bench/studies.py.
-STUDIES = ("scenes", "methods", "quality", "materialx", "farm", "contact-sheet")
+STUDIES = ("scenes", "methods", "quality", "materialx", "farm", "contact-sheet", "viewer")
 # `--study farm --shader-cache`: Mesa's on-disk shader cache off (every process compiles) or on.
 SHADER_CACHES = ("off", "on")
 # The methods study's default cross references: the hybrid's two parents.

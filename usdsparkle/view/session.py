@@ -623,6 +623,8 @@ class ViewerSession:
             return {"mean": float(ms.mean()), "p95": float(np.percentile(ms, 95)),
                     "max": float(ms.max()), "count": len(values)}
 
+        drawn = self.last_renderer.stats
+
         return {
             "frames": self.stats.frames,
             "frame_ms": summary(self.stats.frame_ms),
@@ -632,6 +634,8 @@ class ViewerSession:
             "edit_to_frame_ms": [float(x) for x in self.stats.edit_to_frame_ms],
             "gpu_uploads_after_first_frame": int(self.stats.uploads),
             "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+            "scene": {"draws": drawn.draw_calls, "triangles": drawn.triangles,
+                      "lights": drawn.lights_after_culling},  # what the last frame drew
         }
 
     def close(self) -> None:
