@@ -40,6 +40,7 @@ other scenes compile and compute none of this.
 """
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from dataclasses import dataclass
@@ -252,6 +253,19 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.stack([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx], -1)
 
 
+@functools.lru_cache(maxsize=4)
+def _vertex_triples(planes: int) -> np.ndarray:
+    """The plane triples whose meeting point can be a vertex of a tile's polytope (planes: 6
+    box faces, the near plane unless `ortho`, the tile's x0, x1, y0, y1). Left out: both
+    faces of one box axis (parallel, they never meet) and both x or both y planes of the
+    tile: parallel (orthographic) or meeting only in the camera's plane w = 0, behind the
+    near plane (perspective), so never inside."""
+    tile = planes - 4
+    pairs = [(2 * a, 2 * a + 1) for a in range(3)] + [(tile, tile + 1), (tile + 2, tile + 3)]
+    return np.array([t for t in itertools.combinations(range(planes), 3)
+                     if not any(a in t and b in t for a, b in pairs)])
+
+
 def frame_tiles(camera: CameraData, proj: np.ndarray, view: np.ndarray,
                 samples: tuple[int, int], boxes: list, columns: int | None = None
                 ) -> list[list[Tile]]:
@@ -317,9 +331,7 @@ def frame_tiles(camera: CameraData, proj: np.ndarray, view: np.ndarray,
         # every tile's planes at once: (tiles, planes, 4), the vertices of each polytope from
         # every triple of its planes (singular triples replaced by the identity, then dropped)
         allp = np.concatenate(planes_all)
-        # (no triple holds both faces of one box axis: parallel, they never meet)
-        triples = np.array([t for t in itertools.combinations(range(allp.shape[1]), 3)
-                            if not any(2 * a in t and 2 * a + 1 in t for a in range(3))])
+        triples = _vertex_triples(allp.shape[1])
         # (Cramer's rule: n_i.p = -d_i gives p = -(d1 n2 x n3 + d2 n3 x n1 + d3 n1 x n2) / det)
         n1, n2, n3 = (allp[:, triples[:, i], :3] for i in range(3))
         d1, d2, d3 = (allp[:, triples[:, i], 3:] for i in range(3))
@@ -327,7 +339,7 @@ def frame_tiles(camera: CameraData, proj: np.ndarray, view: np.ndarray,
         det = np.einsum("tqk,tqk->tq", n1, c23)
         ok = np.abs(det) > 1e-12
         pts = -(d1 * c23 + d2 * c31 + d3 * c12) / np.where(ok, det, 1.0)[..., None]
-        slack = np.einsum("tpk,tqk->tpq", pts, allp[:, :, :3]) + allp[:, None, :, 3]
+        slack = pts @ allp[:, :, :3].transpose(0, 2, 1) + allp[:, None, :, 3]
         inside = ok & np.all(slack >= -1e-7 * (1.0 + np.abs(pts).max(2, keepdims=True)),
                              axis=2)
         # bounds in the camera's orthonormal frame (camera space may carry the camera's
