@@ -15,13 +15,17 @@ layout(std430, binding = 0) readonly buffer LightTileLists { int u_tileLists[]; 
 uniform ivec4 u_tileGrid;
 uniform ivec2 u_tileSize;
 
-// This fragment's list: x its first entry, y its leaves, z its representatives (after them).
-ivec3 tileList() {
-    ivec2 t = ivec2(gl_FragCoord.xy) / u_tileSize.x - u_tileGrid.yz;
-    t = clamp(t, ivec2(0), ivec2(u_tileGrid.w, u_tileSize.y) - 1);
-    int h = u_tileGrid.x + 3 * (t.y * u_tileGrid.w + t.x);
+// This fragment's list in a draw's tile grid (u_tileGrid's layout) of `rows` rows: x its
+// first entry, y its leaves, z its representatives (after them).
+ivec3 tileListOf(ivec4 grid, int rows) {
+    ivec2 t = ivec2(gl_FragCoord.xy) / u_tileSize.x - grid.yz;
+    t = clamp(t, ivec2(0), ivec2(grid.w, rows) - 1);
+    int h = grid.x + 3 * (t.y * grid.w + t.x);
     return ivec3(u_tileLists[h], u_tileLists[h + 1], u_tileLists[h + 2]);
 }
+
+// This fragment's list in this draw's grid.
+ivec3 tileList() { return tileListOf(u_tileGrid, u_tileSize.y); }
 
 int tileNode(int k) { return u_tileLists[k]; }
 

@@ -6,12 +6,21 @@
 //   [2] w: (reach + radius)^2 (float max: no limit),
 //   [3] Cxx Cyy Czz Cxy, [4] Cxz Cyz - -: the power-weighted covariance C of the lights'
 //   positions about the centroid.
+#include "brdf.glsl"
 #include "light_tiles.glsl"
 
 // A representative's highlight: the GGX alpha^2 grows by this times its lights' angular
 // variance across L (their highlights blur into one wider lobe; chosen on the animated
 // sample, docs/benchmarks.md).
 #define MERGED_LOBE_WIDEN 0.25
+
+// The surface a representative shades: its GGX lobes widened by its lights' spread2.
+Surface widenedLobes(Surface s, float spread2) {
+    Surface lit = s;
+    lit.alpha = sqrt(s.alpha * s.alpha + MERGED_LOBE_WIDEN * spread2);
+    lit.clearcoatAlpha = sqrt(s.clearcoatAlpha * s.clearcoatAlpha + MERGED_LOBE_WIDEN * spread2);
+    return lit;
+}
 
 bool mergedOutOfReach(int i, vec3 P) {
     vec3 d = u_nodes[5 * i].xyz - P;

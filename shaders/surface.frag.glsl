@@ -104,6 +104,20 @@ layout(location = 1) out vec4 o_sparkle;
 layout(location = 2) out vec4 o_normal;
 layout(location = 3) out vec4 o_depth;
 #endif
+#if LIGHT_DEFERRED
+// A deferred draw (render/renderer.py): its tile lights are shaded once per visible pixel by
+// deferred_lights.frag.glsl, which reads this G-buffer (written after the AOVs' targets).
+#if WITH_AOVS
+#define GBUFFER_AT 4
+#else
+#define GBUFFER_AT 1
+#endif
+layout(location = GBUFFER_AT) out vec4 o_gPosition;     // v_rel, this draw's slot + 1
+layout(location = GBUFFER_AT + 1) out vec4 o_gNormal;   // N, GGX alpha
+layout(location = GBUFFER_AT + 2) out vec4 o_gDiffuse;  // diffuse albedo, clearcoat
+layout(location = GBUFFER_AT + 3) out vec4 o_gF0;       // F0, clearcoat alpha (F90 is 1)
+uniform int u_deferredSlot;
+#endif
 
 Surface evaluateSurface(vec2 st, out float opacity, out float opacityThreshold) {
     vec3 diffuse = VERTEX_COLORS != 0 ? v_color : u_diffuseColor;
@@ -279,10 +293,7 @@ void main() {
         vec3 L, E;
         float spread2;
         mergedLight(i, v_rel, N, L, E, spread2);
-        Surface lit = surf;
-        lit.alpha = sqrt(surf.alpha * surf.alpha + MERGED_LOBE_WIDEN * spread2);
-        lit.clearcoatAlpha = sqrt(surf.clearcoatAlpha * surf.clearcoatAlpha
-                                  + MERGED_LOBE_WIDEN * spread2);
+        Surface lit = widenedLobes(surf, spread2);
         ACCUMULATE_LIGHT(lit, MULTIGRID_POINT_TERM(N, T, B, V, L), GLINT_LIGHT_POINT)
     }
 #endif
@@ -365,6 +376,12 @@ void main() {
     o_beauty = vec4(sparkle * alpha, 0.0);
 #else
     o_beauty = vec4(color * alpha + specular, alpha);  // premultiplied
+#endif
+#if LIGHT_DEFERRED
+    o_gPosition = vec4(v_rel, float(u_deferredSlot + 1));
+    o_gNormal = vec4(N, surf.alpha);
+    o_gDiffuse = vec4(surf.diffuseAlbedo, surf.clearcoat);
+    o_gF0 = vec4(surf.F0, surf.clearcoatAlpha);
 #endif
 #if WITH_AOVS
     o_sparkle = vec4(sparkle * alpha, alpha);

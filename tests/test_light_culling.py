@@ -155,8 +155,11 @@ def test_default_cutoff_on_the_animated_scene_stays_within_its_stated_error():
             a = uncut.render(frame)["beauty"]
             b = cut.render(frame)["beauty"]
             assert cut.stats.tile_draws > len(frame.meshes)  # the ground has tile lists
-            assert any(k.merged_lights for k in cut.stats.variant_keys)
+            assert cut.stats.merged_lights
             assert cut.stats.draw_calls == uncut.stats.draw_calls  # one pass per draw
+            # the tile lights of every base-shading draw in the deferred pass: all of them
+            # without the sparkle, the ground alone with it
+            assert cut.stats.deferred_draws == (len(frame.meshes) if method else 1)
         finally:
             uncut.release()
             cut.release()

@@ -216,20 +216,75 @@ def test_tiled_lists_give_the_flat_image_when_nothing_is_cut():
 
 
 def test_merged_render_is_close_in_one_pass():
+    """Merged far lights, shaded in the draw's own pass (forward) or by the deferred pass:
+    close to the flat loop, one draw call, and the two paths give the same image to float
+    rounding (the same sums in another order)."""
     scene = _floor_scene(_field(60, spread=12.0))
     flat = Renderer(160, 90, light_cutoff=0.0, light_tiles=False)
-    merged = Renderer(160, 90, light_cutoff=0.0, light_merge=0.3)
+    forward = Renderer(160, 90, light_cutoff=0.0, light_merge=0.3, deferred_lights=False)
+    deferred = Renderer(160, 90, light_cutoff=0.0, light_merge=0.3)
     try:
-        a, b = flat.render(scene)["beauty"], merged.render(scene)["beauty"]
-        assert np.all(np.isfinite(b))
-        assert any(k.merged_lights for k in merged.stats.variant_keys)
-        assert merged.stats.tile_mean_lights < 60  # merging shortened the lists
+        a = flat.render(scene)["beauty"]
+        b, c = forward.render(scene)["beauty"], deferred.render(scene)["beauty"]
+        assert np.all(np.isfinite(b)) and np.all(np.isfinite(c))
+        assert any(k.merged_lights for k in forward.stats.variant_keys)
+        assert forward.stats.merged_lights and deferred.stats.merged_lights
+        assert forward.stats.tile_mean_lights < 60  # merging shortened the lists
         assert not np.array_equal(a, b)
         assert relative_l1(b[..., :3], a[..., :3]) < 0.02
-        assert len(merged.programs) == 1 and merged.stats.draw_calls == 1  # one pass
+        assert len(forward.programs) == 1 and forward.stats.draw_calls == 1  # one pass
+        assert forward.stats.deferred_draws == 0
+        assert deferred.stats.draw_calls == 1 and deferred.stats.deferred_draws == 1
+        assert [k.deferred_lights for k in deferred.stats.variant_keys] == [True]
+        np.testing.assert_allclose(c, b, rtol=1e-5, atol=1e-6 * float(b.max()))
     finally:
         flat.release()
-        merged.release()
+        forward.release()
+        deferred.release()
+
+
+def _deferred_mix_scene():
+    """A floor of base shading (deferred), a sparkle cube standing on it (tiled, forward:
+    it hides floor pixels from the deferred pass), a clearcoated emissive quad, a half
+    transparent quad in front (blended, drawn after the deferred pass) and a sun."""
+    from usdsparkle.core.params import SparkleParams
+
+    floor = quad(12.0, prim_path="/Floor", material="/Floor")
+    box = cube(1.0, prim_path="/Box", material="/Sparkle")
+    box.local_to_world = translate((0.5, 0.0, 0.5))
+    coat = quad(1.2, prim_path="/Coat", material="/Coat")
+    coat.local_to_world = translate((-1.5, 0.5, 0.3))
+    glass = quad(1.5, prim_path="/Glass", material="/Glass")
+    glass.local_to_world = translate((-0.3, -1.5, 1.2))
+    materials = [sparkle_material("/Floor", sparkle=None, roughness=0.6),
+                 sparkle_material("/Sparkle", SparkleParams()),
+                 sparkle_material("/Coat", sparkle=None, clearcoat=0.8, clearcoatRoughness=0.1,
+                                  emissiveColor=(0.02, 0.01, 0.0)),
+                 sparkle_material("/Glass", sparkle=None, opacity=0.5)]
+    lights = _field(TILED_MIN_LIGHTS + 24, spread=8.0) + [
+        LightData("/Sun", "distant", (0.5, 0.5, 0.4), direction=(0.3, 0.4, -1.0), angle=1.0)]
+    return scene_with([floor, box, coat, glass], materials, lights, eye=(0.0, -5.0, 4.0))
+
+
+def test_deferred_tile_lights_give_the_forward_image():
+    """Deferring the base-shading draws' tile lights to one screen pass (after the other
+    opaque draws, before the blended ones) changes no pixel beyond float rounding: behind
+    a forward draw, under a blended one, with a clearcoat, emission and a sun."""
+    scene = _deferred_mix_scene()
+    forward = Renderer(160, 90, light_merge=0.3, deferred_lights=False)
+    deferred = Renderer(160, 90, light_merge=0.3)
+    try:
+        a, b = forward.render(scene)["beauty"], deferred.render(scene)["beauty"]
+        assert deferred.stats.deferred_draws == 2  # the floor and the coated quad
+        assert forward.stats.tile_draws == deferred.stats.tile_draws > 8
+        assert forward.stats.deferred_draws == 0
+        rows = deferred.render_rows(scene, 0, 40)["beauty"]
+    finally:
+        forward.release()
+        deferred.release()
+    assert (a[..., 3] > 0).mean() > 0.5
+    np.testing.assert_allclose(b, a, rtol=1e-5, atol=1e-6 * float(a.max()))
+    np.testing.assert_array_equal(rows, b[:40])  # strips are the image, row for row
 
 
 def test_each_pixel_loops_over_its_own_tiles_list():

@@ -51,7 +51,8 @@ from .uniforms import UnwrittenUniformError, unwritten_uniforms
 from .uniforms import write_uniform as _write, written as _written
 from .textures import (CHANNEL_CODES, WRAP_CODES, TextureCache, TextureReadError, resolve_wrap,
                        transform_rows)
-from .variants import LIGHT_GROUPS, TEXTURE_INPUTS, UBER_LIGHT_SLOTS, ProgramCache, VariantKey
+from .variants import (LIGHT_GROUPS, TEXTURE_INPUTS, UBER_LIGHT_SLOTS, CompiledProgram,
+                       ProgramCache, VariantKey, compile_program)
 
 AOVS = ("beauty", "sparkle", "normal", "depth")
 NOISE_MODES = ("runtime", "texture")
@@ -62,6 +63,8 @@ NOISE_UNIT = 15             # texture unit of the noise texture; inputs use unit
 DICTIONARY_UNIT = 14        # texture unit of the chermain2020 dictionary
 ENV_RADIANCE_UNIT = 10      # a textured dome's prefiltered radiance and irradiance maps
 ENV_IRRADIANCE_UNIT = 11
+GBUFFER_UNIT = 4            # the deferred pass's four G-buffer targets: units 4..7
+DEFERRED_SLOTS = 256        # deferred draws in one frame (more are shaded forward)
 
 # UsdPreviewSurface fallbacks (spec) for inputs a MaterialData leaves out.
 PREVIEW_FALLBACKS: dict[str, object] = {
@@ -87,6 +90,8 @@ class RenderStats:
     compile_ms: float = 0.0            # shader compile + link time inside this frame
     tile_draws: int = 0                # screen tiles of tiled draws (each its light list)
     tile_mean_lights: float = 0.0      # their mean light-list length (lights + merged)
+    merged_lights: bool = False        # some tile's list held a merged representative
+    deferred_draws: int = 0            # tiled draws whose tile lights the deferred pass shaded
     light_iterations: int | None = None  # local-light loop trips summed over the shaded
                                        # fragments (count_light_iterations only)
     warnings: list[str] = field(default_factory=list)
@@ -227,7 +232,8 @@ class Renderer:
                  sparkle_skip_below: float = SPARKLE_SKIP_BELOW, share: "Renderer | None" = None,
                  materialx: bool = True, light_cutoff: float = LIGHT_CUTOFF,
                  zero_weight_skip: bool = True, light_merge: float = LIGHT_MERGE,
-                 light_tiles: bool = True, count_light_iterations: bool = False):
+                 light_tiles: bool = True, count_light_iterations: bool = False,
+                 deferred_lights: bool = True):
         """`share`: use that renderer's programs, GPU geometry and textures instead of making
         new ones (the viewer draws interaction frames and still strips at other sizes).
         `materialx`: draw MaterialX materials with MaterialXGenGlsl programs (else through
@@ -238,7 +244,10 @@ class Renderer:
         tile's light list (render/light_clusters.py), where far lights merge into
         representatives by `light_merge` (0: none).
         `count_light_iterations`: measurement only: each frame counts the local-light loop
-        trips of its shaded fragments (stats.light_iterations), a load-independent cost."""
+        trips of its shaded fragments (stats.light_iterations), a load-independent cost.
+        `deferred_lights`: opaque tiled draws without sparkle write a G-buffer and one screen
+        pass shades their tile lights once per visible pixel (shaders/deferred_lights.frag.glsl;
+        False: in each draw's own pass, e.g. to measure what deferring buys)."""
         if width < 1 or height < 1 or ssaa < 1:
             raise ValueError(f"bad render size {width}x{height} ssaa {ssaa}")
         if noise not in NOISE_MODES:
@@ -259,6 +268,11 @@ class Renderer:
         self.light_merge = float(light_merge)
         self.light_tiles = bool(light_tiles)
         self.count_light_iterations = bool(count_light_iterations)
+        self.deferred_lights = bool(deferred_lights)
+        # per target framebuffer: its G-buffer framebuffer, the light pass's, the 4 targets
+        self._gbuffers: dict[int, tuple] = {}
+        self._deferred_programs: dict[tuple, CompiledProgram] = {}
+        self._screen_vaos: dict[int, moderngl.VertexArray] = {}
         self._tree: LightTree | None = None  # the light tree, kept while the lights stay
         # the frame's tree nodes (a uniform block), tile lists and trip counter (storage)
         self._light_buffers: dict[str, moderngl.Buffer] = {}
@@ -353,6 +367,16 @@ class Renderer:
         for buffer in self._light_buffers.values():
             buffer.release()
         self._light_buffers.clear()
+        for gfbo, light_fbo, gtargets in self._gbuffers.values():
+            for obj in (gfbo, light_fbo, *gtargets):
+                obj.release()
+        self._gbuffers.clear()
+        for vao in self._screen_vaos.values():
+            vao.release()
+        self._screen_vaos.clear()
+        for compiled in self._deferred_programs.values():
+            compiled.program.release()
+        self._deferred_programs.clear()
         if self._owner is not None:
             return  # the caches are the owner's to release
         self.mtlx_programs.release()
@@ -632,6 +656,96 @@ class Renderer:
         lists.write(data.tobytes())
         return {id(d): g for d, g in zip(tiled, grids)}
 
+    def _deferred(self, draws: list[_Draw], grids: dict[int, TileGrid]) -> list[_Draw]:
+        """The frame's deferred draws, in draw order: opaque tiled base shading (a sparkle or
+        glint draw sums its lights with its own terms: it stays forward), at most
+        DEFERRED_SLOTS."""
+        if not self.deferred_lights:
+            return []
+        chosen = [d for d in draws if id(d) in grids and d.mtlx is None and not d.blended
+                  and not d.key.sparkle and not d.key.glints]
+        return chosen[:DEFERRED_SLOTS]
+
+    @staticmethod
+    def _has_clearcoat(d: _Draw) -> bool:
+        """Whether `d` may shade a clearcoat lobe (a value above 0, or fed per texel or
+        vertex); without one the shader's clearcoat block never runs."""
+        fed = set(d.textures) | {name for name, _ in d.primvar_layout}
+        return "clearcoat" in fed or float(d.inputs["clearcoat"]) > 0.0
+
+    def _gbuffer(self, fbo: moderngl.Framebuffer) -> tuple:
+        """(G-buffer framebuffer: `fbo`'s targets, then the four G-buffer targets, and its
+        depth; the light pass's framebuffer: the beauty target alone; the four targets)."""
+        found = self._gbuffers.get(id(fbo))
+        if found is None:
+            size = self.sample_size
+            gtargets = [self.ctx.texture(size, 4, dtype="f4") for _ in range(4)]
+            for tex in gtargets:
+                tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+            gfbo = self.ctx.framebuffer(color_attachments=[*fbo.color_attachments, *gtargets],
+                                        depth_attachment=fbo.depth_attachment)
+            light_fbo = self.ctx.framebuffer(color_attachments=[fbo.color_attachments[0]])
+            found = (gfbo, light_fbo, gtargets)
+            self._gbuffers[id(fbo)] = found
+        return found
+
+    def _deferred_program(self, merged: bool, clearcoat: bool) -> moderngl.Program:
+        """The deferred pass's program, with the merged loop and the clearcoat lobe only when
+        some deferred draw needs them (compile time counted with the surface programs')."""
+        key = (merged, clearcoat, self.count_light_iterations)
+        found = self._deferred_programs.get(key)
+        if found is None:
+            start = time.perf_counter()
+            found = compile_program(self.ctx, "fullscreen.vert.glsl",
+                                    "deferred_lights.frag.glsl", {
+                                        "LIGHT_MERGED": int(merged), "LIGHT_SLOTS": 1,
+                                        "WITH_CLEARCOAT": int(clearcoat),
+                                        "LIGHT_NODE_ROWS": LIGHT_NODE_ROWS,
+                                        "DEFERRED_SLOTS": DEFERRED_SLOTS,
+                                        "COUNT_LIGHT_ITERATIONS":
+                                            int(self.count_light_iterations)})
+            self.programs.compile_ms += (time.perf_counter() - start) * 1000.0
+            self._deferred_programs[key] = found
+        return found.program
+
+    def _deferred_pass(self, deferred: list[_Draw], grids: dict[int, TileGrid], frame: dict,
+                       fbo: moderngl.Framebuffer, scissor) -> None:
+        """One screen pass adding the deferred draws' tile lights to the beauty target
+        (shaders/deferred_lights.frag.glsl), inside `scissor`."""
+        ctx = self.ctx
+        _, light_fbo, gtargets = self._gbuffer(fbo)
+        tiled = [grids[id(d)] for d in deferred]
+        program = self._deferred_program(any(g.merged for g in tiled),
+                                         any(map(self._has_clearcoat, deferred)))
+        _write(program, "u_drawGrids", [[g.base, g.column, g.row, g.columns] for g in tiled],
+               "i4")
+        _write(program, "u_drawRows", [g.rows for g in tiled], "i4")
+        _write(program, "u_tileSize", [tile_size(self.sample_size[0]), 0], "i4")
+        camera = frame["camera"]
+        _write(program, "u_ortho", int(camera.projection == "orthographic"), "i4")
+        to_camera = np.asarray(camera.camera_to_world, float)[:3, 2]
+        _write(program, "u_orthoToCamera", to_camera / (np.linalg.norm(to_camera) or 1.0))
+        for k, (name, tex) in enumerate(zip(("u_gPosition", "u_gNormal", "u_gDiffuse", "u_gF0"),
+                                            gtargets)):
+            tex.use(GBUFFER_UNIT + k)
+            _write(program, name, GBUFFER_UNIT + k, "i4")
+        self._light_buffers["nodes"].bind_to_uniform_block(0)
+        self._light_buffers["lists"].bind_to_storage_buffer(0)
+        light_fbo.use()
+        light_fbo.viewport = (0, 0, *self.sample_size)
+        light_fbo.scissor = scissor
+        ctx.disable(moderngl.DEPTH_TEST)
+        ctx.enable(moderngl.BLEND)
+        ctx.blend_func = moderngl.ONE, moderngl.ONE
+        ctx.disable(moderngl.CULL_FACE)
+        vao = self._screen_vaos.get(program.glo)
+        if vao is None:
+            vao = self._screen_vaos[program.glo] = ctx.vertex_array(program, [])
+        vao.render(moderngl.TRIANGLES, vertices=3)
+        ctx.blend_func = moderngl.ONE, moderngl.ONE_MINUS_SRC_ALPHA
+        ctx.enable(moderngl.DEPTH_TEST)
+        fbo.use()
+
     def _light_buffer(self, name: str, size: int) -> moderngl.Buffer:
         """One of the frame's light buffers, of at least `size` bytes (grown in steps)."""
         buffer = self._light_buffers.get(name)
@@ -703,11 +817,6 @@ class Renderer:
         compiled_before = self.programs.compile_ms
         draws = self._prepare(scene, aovs_on)
         ctx = self.ctx
-        fbo.use()
-        fbo.viewport = (0, 0, *self.sample_size)
-        fbo.depth_mask = True
-        fbo.scissor = scissor  # None: the whole target
-        fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0, viewport=scissor)
         lo, hi = np.asarray(scene.bounds_min, float), np.asarray(scene.bounds_max, float)
         if draws:  # the scene's bounds may be unset: the drawn items' bounds count too
             lo = np.minimum(lo, np.min([d.bounds[0] for d in draws], axis=0))
@@ -719,6 +828,21 @@ class Renderer:
             "camera": scene.camera,
         }
         grids = self._tile_lists(draws, frame, scissor)
+        deferred = self._deferred(draws, grids)
+        target = self._gbuffer(fbo)[0] if deferred else fbo  # cleared with its G-buffer
+        for f in {target, fbo}:
+            f.use()
+            f.viewport = (0, 0, *self.sample_size)
+            f.depth_mask = True
+            f.scissor = scissor  # None: the whole target
+        target.clear(0.0, 0.0, 0.0, 0.0, depth=1.0, viewport=scissor)
+        fbo.use()
+        if deferred:  # the others' opaque draws first, then the deferred ones, so that no
+            # later draw can hide a deferred pixel without clearing its G-buffer slot
+            chosen = {id(d) for d in deferred}
+            draws = ([d for d in draws if not d.blended and id(d) not in chosen] + deferred
+                     + [d for d in draws if d.blended])
+        slots = {id(d): k for k, d in enumerate(deferred)}
         if self.count_light_iterations:
             counter = self._light_buffer("iterations", 4)
             counter.write(np.zeros(1, np.uint32).tobytes())
@@ -728,6 +852,9 @@ class Renderer:
         ctx.enable(moderngl.DEPTH_TEST)
         ctx.blend_func = moderngl.ONE, moderngl.ONE_MINUS_SRC_ALPHA
         for d in draws:
+            if deferred and d.blended and slots:  # the opaque draws are done
+                self._deferred_pass(deferred, grids, frame, fbo, scissor)
+                stats.deferred_draws, slots = len(deferred), {}
             if d.mtlx is not None:
                 self._draw_mtlx(d, frame, fbo)
                 stats.shading[d.material.path] = shading_label(d.material, d.mtlx)
@@ -737,12 +864,21 @@ class Renderer:
                     continue
             grid = grids.get(id(d))
             key = d.key
+            slot = slots.get(id(d))
             if grid is not None:
                 key = VariantKey(**{**key.__dict__, "merged_lights": grid.merged})
+                if slot is not None:  # its tile lists are the deferred pass's
+                    key = VariantKey(**{**key.__dict__, "light_tiles": False,
+                                        "merged_lights": False, "deferred_lights": True})
                 stats.tile_draws += grid.tiles
                 stats.tile_mean_lights += grid.tiles * grid.mean_length
+                stats.merged_lights |= grid.merged
             compiled = self.programs.get(key.as_uber() if self.uber else key)
-            self._draw_pass(d, key, compiled.program, grid, scissor, frame, scene, fbo)
+            if slot is not None:
+                self._draw_pass(d, key, compiled.program, None, scissor, frame, scene,
+                                self._gbuffer(fbo)[0], slot)
+            else:
+                self._draw_pass(d, key, compiled.program, grid, scissor, frame, scene, fbo)
             if key not in stats.variant_keys:
                 stats.variant_keys.append(key)
             stats.draw_calls += 1
@@ -754,6 +890,10 @@ class Renderer:
                 sparkle_materials.add(d.material.path)
             if d.material is not None:
                 stats.shading[d.material.path] = shading_label(d.material, d.mtlx)
+        if slots:  # no blended draw came after the deferred ones
+            self._deferred_pass(deferred, grids, frame, fbo, scissor)
+            stats.deferred_draws = len(deferred)
+        fbo.use()
         ctx.disable(moderngl.BLEND)
         ctx.disable(moderngl.CULL_FACE)
         ctx.front_face = "ccw"
@@ -773,13 +913,17 @@ class Renderer:
 
     def _draw_pass(self, d: _Draw, key: VariantKey, program: moderngl.Program,
                    grid: TileGrid | None, rect, frame: dict, scene: Scene,
-                   fbo: moderngl.Framebuffer) -> None:
+                   fbo: moderngl.Framebuffer, slot: int | None = None) -> None:
         """The draw call of `d` with `key`'s program (and its place in the frame's tile
-        lists, when tiled) inside the scissor `rect` (None: the whole target)."""
+        lists, when tiled; its G-buffer slot, when deferred) inside the scissor `rect`
+        (None: the whole target)."""
         ctx = self.ctx
+        fbo.use()
         _written[program.glo] = set()
         self._set_frame_uniforms(program, frame)
         self._set_draw_uniforms(program, d, scene)
+        if slot is not None:
+            _write(program, "u_deferredSlot", slot, "i4")
         if grid is not None:
             _write(program, "u_tileGrid", [grid.base, grid.column, grid.row, grid.columns],
                    "i4")

@@ -89,6 +89,7 @@ class VariantKey:
     zero_weight_skip: bool = True                 # footprint modes: X skipped where alpha' = 0
     light_tiles: bool = False                     # per-pixel tile light lists (light_clusters.py)
     merged_lights: bool = False                   # ... listing merged far lights
+    deferred_lights: bool = False                 # ... shaded by the deferred pass (G-buffer)
     count_iterations: bool = False                # measurement: light-loop trips counted
     uvs: bool = False                             # UVs uploaded (some texture needs them)
     vertex_colors: bool = False                   # displayColor drives the diffuse colour
@@ -144,6 +145,7 @@ class VariantKey:
             "WITH_ENV_MAP": int(self.uber or self.environment),
             "LIGHT_TILED": int(self.light_tiles and not self.uber),
             "LIGHT_MERGED": int(self.light_tiles and self.merged_lights and not self.uber),
+            "LIGHT_DEFERRED": int(self.deferred_lights and not self.uber),
             "LIGHT_NODE_ROWS": LIGHT_NODE_ROWS,
             "COUNT_LIGHT_ITERATIONS": int(self.count_iterations),
             "SPARKLE_ONLY": int(self.sparkle_only and not self.uber),
