@@ -183,9 +183,11 @@ def test_bench_light_study_reports_time_and_error_per_cutoff(tmp_path):
         "--json", str(out), "--markdown", str(md)])
     assert result.exit_code == 0, result.output
     study = json.loads(out.read_text())["light_culling"]
-    assert [(e["cutoff"], e["merge"]) for e in study["entries"]] == [
-        (0.0, None), (0.01, None), (0.3, None), (0.0, 0.2)]
-    assert [e["tiled"] for e in study["entries"]] == [False, False, False, True]
+    # a tiled setting twice: its tile lights deferred to the screen pass, and forward
+    assert [(e["cutoff"], e["merge"], e["deferred"]) for e in study["entries"]] == [
+        (0.0, None, False), (0.01, None, False), (0.3, None, False), (0.0, 0.2, True),
+        (0.0, 0.2, False)]
+    assert [e["tiled"] for e in study["entries"]] == [False, False, False, True, True]
     uncut = study["entries"][0]
     assert uncut["relative_l1"] == 0.0 and uncut["speedup"] == pytest.approx(1.0)
     assert all(e["frame_ms"] > 0 for e in study["entries"])

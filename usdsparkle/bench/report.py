@@ -82,7 +82,12 @@ def light_culling_section(scenes: Sequence[dict]) -> list[str]:
              "where far lights merge into representatives when a group's radius is at most "
              "`merge` times its distance to the tile's cell, times min(1, (alpha / 0.5)^2) of "
              "the draw's narrowest lobe (GGX alpha), so shiny surfaces merge less "
-             "(`usdsparkle/render/light_clusters.py`; list = mean entries per tile). Each "
+             "(`usdsparkle/render/light_clusters.py`; list = mean entries per tile). Pass "
+             "`deferred` (the renderer's default): the tiled draws without a sparkle write a "
+             "G-buffer and one screen pass after the opaque draws runs each visible pixel's "
+             "tile loop once (`shaders/deferred_lights.frag.glsl`); `forward`: in each draw's "
+             "own pass, where llvmpipe shades a whole fragment block for each of the animated "
+             "sample's sub-pixel triangles (deferred = draws shaded so). Each "
              "render is compared with the uncut flat one (cutoff 0) of the same "
              "method, GL against GL at the timing resolution: relative L1 = sum |cut - uncut| "
              "/ sum |uncut| of the beauty RGB. Frame times are medians of interleaved renders, "
@@ -94,6 +99,7 @@ def light_culling_section(scenes: Sequence[dict]) -> list[str]:
         lines += [f"### {s['name']} ({study['lights']} lights, {_res(study['resolution'])}, "
                   f"time code {study['time_code']:g})", ""]
         rows = [[e["method"], "tiled" if e.get("tiled") else "flat",
+                 (f"deferred ({e['deferred_draws']})" if e.get("deferred") else "forward"),
                  f"{e['cutoff']:g}", "-" if e.get("merge") is None else f"{e['merge']:g}",
                  "-" if not e.get("tiled") else f"{e['tile_mean_lights']:.1f}",
                  str(e["lights_after_culling"]),
@@ -102,7 +108,7 @@ def light_culling_section(scenes: Sequence[dict]) -> list[str]:
                  f"{100 * e['relative_l1']:.3f}%", f"{100 * e['relative_rmse']:.3f}%",
                  f"{100 * e['max_relative']:.2f}%"]
                 for e in study["entries"]]
-        lines += _table(["method", "loop", "cutoff", "merge", "list", "light-draw pairs",
+        lines += _table(["method", "loop", "pass", "cutoff", "merge", "list", "light-draw pairs",
                          "programs", "loop trips", "fewer", "frame ms",
                          "speed-up", "rel. L1", "rel. RMSE", "max / peak"], rows)
         from ..render.lights import LIGHT_CUTOFF_MAX_ERROR
@@ -112,7 +118,9 @@ def light_culling_section(scenes: Sequence[dict]) -> list[str]:
             if ok:
                 best = max(ok, key=lambda e: e["speedup"])
                 setting = (f"cutoff {best['cutoff']:g}" + (
-                    f", merge {best['merge']:g} (tiled)" if best.get("tiled") else " (flat)"))
+                    f", merge {best['merge']:g} (tiled, "
+                    f"{'deferred' if best.get('deferred') else 'forward'})"
+                    if best.get("tiled") else " (flat)"))
                 verdict = "met" if best["speedup"] >= 3.0 else "**not met**"
                 lines += [f"{method}: the fastest setting within "
                           f"{100 * LIGHT_CUTOFF_MAX_ERROR:g}% relative L1 is {setting}, "
