@@ -243,19 +243,13 @@ PERTURB_ULPS = 4.0
 
 def lobe_widths(params: SparkleParams) -> tuple[float, float | None]:
     """(smooth, random) widths in slope space (tan of the half vector's angle to N) of
-    `params.method`: the smooth lobe (Ward's roughness; GGX's for deliot2023 and the hybrid;
-    the total Beckmann roughness of zirr2016; chermain2020 has none of its own) and the
-    scale of the random glint pattern in slope (the microfacet lattice r_m, the microdetail
-    roughness, a dictionary lobe), None for the multi-grid family."""
-    from usdsparkle.peers.dictionary import ALPHA_DICT, LOBE_SIGMA
-    a = max(min(params.roughness_x, params.roughness_y), 1e-6)
-    if params.method in (methods.DELIOT.name, methods.HYBRID.name):
-        return a, params.deliot_microfacet_roughness
-    if params.method == methods.ZIRR.name:
-        return float(np.hypot(a, params.zirr_micro_roughness)), params.zirr_micro_roughness
-    if params.method == methods.CHERMAIN.name:
-        return np.inf, a * LOBE_SIGMA / ALPHA_DICT
-    return a, None
+    `params.method`: the smooth lobe and the scale of the random glint pattern in slope, from
+    its record's `lobes` (e.g. GGX's alpha and the microfacet lattice r_m for deliot2023);
+    Ward's roughness and None for the multi-grid family, whose record names none."""
+    lobes = methods.get(params.method).lobes
+    if lobes is not None:
+        return methods.resolve(lobes)(params)
+    return max(min(params.roughness_x, params.roughness_y), 1e-6), None
 
 
 def resolvable(params: SparkleParams, point: EvalPoint) -> bool:

@@ -6,8 +6,8 @@ stability and the CLI all read these records; a method name appears as a literal
 (tests/test_methods_registry.py checks it), in the schema's tokens and in shader file names.
 docs/adding-a-method.md says how to add one.
 
-`reference`, `uniforms` and `bound` name functions as "module:function" strings, resolved on use
-(`resolve`), so this module imports nothing above numpy.
+`reference`, `uniforms`, `bound` and `lobes` name functions as "module:function" strings, resolved
+on use (`resolve`), so this module imports nothing above numpy.
 """
 from __future__ import annotations
 
@@ -54,6 +54,7 @@ class Method:
     reference: str | None = None               # "module:function" of its float64 glint term
     uniforms: str | None = None                # "module:function": its extra per-draw uniforms
     bound: str | None = None                   # "module:function": its glint term's peak
+    lobes: str | None = None                   # "module:function": its lobes' slope widths
     # Schema-name prefixes ("deliot:") of the inputs it reads beyond the paper's. The first
     # registered method that reads a prefix owns it: its applied API (`api`) declares them.
     inputs: tuple[str, ...] = ()
@@ -123,6 +124,7 @@ DELIOT = Method(
     shader="deliot2023.glsl", shader_defines=("GLINT_DELIOT",), light_kinds=POINT_LIGHT_KINDS,
     reference="usdsparkle.reference.deliot2023:deliot_radiance",
     bound="usdsparkle.reference.deliot2023:deliot_peak",
+    lobes="usdsparkle.reference.deliot2023:deliot_lobes",
     uniforms="usdsparkle.peers.uniforms:deliot_uniforms", inputs=("deliot:",),
     presets={
         # usdsparkle's defaults for the Deliot & Belcour method (core/params.py fallbacks).
@@ -138,12 +140,14 @@ HYBRID = Method(
     multigrid=True, shader="glints.glsl", shader_defines=("GLINT_DELIOT", "HYBRID"),
     light_kinds=POINT_LIGHT_KINDS, reference="usdsparkle.reference.glints:hybrid_radiance",
     bound="usdsparkle.reference.glints:hybrid_peak",
+    lobes="usdsparkle.reference.deliot2023:deliot_lobes",
     uniforms="usdsparkle.peers.uniforms:hybrid_uniforms", inputs=("deliot:", "hybrid:"))
 ZIRR = Method(
     "zirr2016", "zirr2016 (Zirr & Kaplanyan 2016 biscale glints)",
     shader="zirr2016.glsl", shader_defines=("GLINT_ZIRR",), light_kinds=DIRECTIONAL_LIGHT_KINDS,
     reference="usdsparkle.reference.zirr2016:zirr_radiance",
     bound="usdsparkle.reference.zirr2016:zirr_peak",
+    lobes="usdsparkle.reference.zirr2016:zirr_lobes",
     uniforms="usdsparkle.peers.uniforms:zirr_uniforms", inputs=("zirr:",),
     presets={
         # The defaults of Zirr & Kaplanyan's shading code ("snow"): total roughness 0.6 (meso
@@ -161,6 +165,7 @@ CHERMAIN = Method(
     light_kinds=DIRECTIONAL_LIGHT_KINDS,
     reference="usdsparkle.reference.chermain2020:chermain_radiance",
     bound="usdsparkle.reference.chermain2020:chermain_peak",
+    lobes="usdsparkle.reference.chermain2020:chermain_lobes",
     uniforms="usdsparkle.peers.uniforms:chermain_uniforms", inputs=("chermain:",))
 NONE = Method("none", "none (base shading only)", bench_default=True)
 

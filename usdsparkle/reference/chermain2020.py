@@ -36,7 +36,8 @@ from typing import Sequence
 import numpy as np
 
 from ..core.params import SparkleParams
-from ..peers.dictionary import ALPHA_DICT, DISTRIBUTIONS, LEVELS, SLOPE_MAX, TEXELS, dictionary
+from ..peers.dictionary import (ALPHA_DICT, DISTRIBUTIONS, LEVELS, LOBE_SIGMA, SLOPE_MAX, TEXELS,
+                               dictionary)
 from ..peers.footprint import surface_coords
 from ..scene.types import LightData
 from .patches import MIN_COS_H, NV_MIN, delta_light_sum
@@ -236,6 +237,11 @@ def vcavity_shadowing(V, L, h, nv, nl, hz) -> np.ndarray:
     lh = np.maximum(np.sum(L * h, -1), 1e-30)
     g = np.minimum(1.0, 2.0 * hz * nv_c / vh) * np.minimum(1.0, 2.0 * hz * nl / lh)
     return g / (4.0 * nv_c)
+
+
+def chermain_lobes(params: SparkleParams) -> tuple[float, float]:
+    """Slope widths (the record's `lobes`): no smooth lobe of its own, a dictionary lobe."""
+    return np.inf, min(alphas(params)) * LOBE_SIGMA / ALPHA_DICT
 
 
 def chermain_peak(st: np.ndarray, dsx: np.ndarray, dsy: np.ndarray,

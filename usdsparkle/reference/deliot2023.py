@@ -372,6 +372,12 @@ def d_max(params: SparkleParams) -> float:
                   * max(float(params.roughness_y), MIN_ROUGHNESS))
 
 
+def deliot_lobes(params: SparkleParams) -> tuple[float, float]:
+    """Slope widths (the record's `lobes`): the smooth GGX lobe's alpha, the lattice's r_m."""
+    return (max(min(params.roughness_x, params.roughness_y), MIN_ROUGHNESS),
+            params.deliot_microfacet_roughness)
+
+
 def deliot_peak(st: np.ndarray, dsx: np.ndarray, dsy: np.ndarray, params: SparkleParams) -> float:
     """Upper bound of (N.L) Vis D_glint at surface points st (the record's `bound`): a vertex
     counts at most max(N_b, 1) microfacets of its N, so G <= max(1, 1 / min N) (a cell holding

@@ -162,6 +162,12 @@ def glint_ndf(zp: ZirrPatches, slope: np.ndarray, hz: np.ndarray, params: Sparkl
     return total / (np.pi * mu * mu * hz ** 4)
 
 
+def zirr_lobes(params: SparkleParams) -> tuple[float, float]:
+    """Slope widths (the record's `lobes`): the total Beckmann roughness, the microdetail's."""
+    mu, atx, aty = lobe_alphas(params)
+    return min(atx, aty), mu
+
+
 def zirr_peak(st: np.ndarray, dsx: np.ndarray, dsy: np.ndarray, params: SparkleParams) -> float:
     """Upper bound of G2 / (4 N.V) D_glint at surface points st (the record's `bound`):
     X / N <= max(1, 1 / min N), so D <= max(1, 1 / min N) / (pi alpha_mu^2 h.N^4) with
