@@ -20,7 +20,8 @@ from usdsparkle.reference import (
     remapped_view, seed_vectors, sparkle_intensity, sparkle_radiance, tangent_frame,
     texture_noise, ward)
 from usdsparkle.core.perlin import fade, grad
-from usdsparkle.reference.ward import NV_MIN, ROUGHNESS_MIN, S_MAX
+from usdsparkle.core.params import ROUGHNESS_MIN
+from usdsparkle.reference.ward import NV_MIN, S_MAX
 from usdsparkle.scene.types import LightData
 
 pytestmark = pytest.mark.filterwarnings("error")
@@ -844,13 +845,12 @@ def test_randomised_sweep_stays_finite_and_bounded():
 
 
 def test_ward_guards_are_the_renderers():
-    """The roughness clamp and the log-s cap are one number in both backends."""
+    """The log-s cap and N.V clamp are one number in both backends (the roughness clamp has one
+    home, core/params.SparkleParams.alphas)."""
     import re
     from pathlib import Path
 
     from usdsparkle.reference.ward import LOG_S_MAX
-    from usdsparkle.render.renderer import MIN_SPARKLE_ROUGHNESS
-    assert ROUGHNESS_MIN == MIN_SPARKLE_ROUGHNESS
     shader = (Path(__file__).resolve().parents[1] / "shaders" / "sparkle.glsl").read_text()
     defined = dict(re.findall(r"#define (SPARKLE_\w+) ([-+.\deE]+)", shader))
     assert float(defined["SPARKLE_LOG_S_MAX"]) == LOG_S_MAX

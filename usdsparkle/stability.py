@@ -83,7 +83,7 @@ def sparkle_bound(scene: Scene, visibility: dict[str, np.ndarray], width: int | 
             bound = max(bound, flakes * max(params.color) * params.intensity)
             continue
         ward_max = (np.sqrt(params.specular / NV_MIN)
-                    / (4 * np.pi * max(params.roughness_x, 1e-6) * max(params.roughness_y, 1e-6)))
+                    / (4 * np.pi * params.alphas[0] * params.alphas[1]))
         irradiance = sum(light_irradiance(light, geo.P, N=geo.N)[0].max(axis=-1)
                          for light in scene.lights) if scene.lights else np.zeros(1)
         bound = max(bound, glint + flakes * max(params.color) * params.intensity * ward_max
@@ -103,7 +103,7 @@ def reached_extremes(scene: Scene, visibility: dict[str, np.ndarray]) -> dict[st
     max_jitter (the smaller of jitter and noise density; of the sparkle params), samples (their number), zero_area_triangles (of the drawn meshes) and
     samples_beside_zero_area (samples on a triangle sharing a vertex with one). Empty when no
     sample sees a sparkle surface."""
-    from .reference.ward import ROUGHNESS_MIN, tangent_frame
+    from .reference.ward import tangent_frame
     C = np.asarray(scene.camera.position, np.float64)
     parts: dict[str, list[float]] = {}
 
@@ -134,8 +134,7 @@ def reached_extremes(scene: Scene, visibility: dict[str, np.ndarray]) -> dict[st
         note("min_nv", -vn[has_n])
         note("min_tt", np.einsum("ij,ij->i", t, t)[has_n])
         fn, ft, fb = tangent_frame(n, geo.T)
-        ax = max(params.roughness_x, ROUGHNESS_MIN)
-        ay = max(params.roughness_y, ROUGHNESS_MIN)
+        ax, ay = params.alphas
         for light in scene.lights:
             _, L = light_irradiance(light, geo.P, N=n, V=-vdir)
             nl = np.einsum("ij,ij->i", L, n)

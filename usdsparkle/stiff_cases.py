@@ -179,7 +179,7 @@ def fit_lobe(scene: Scene, width: int, height: int) -> None:
     moves LOBE_STEP x the narrower roughness per pixel (half the ray's angle per pixel)."""
     centre_a_pixel(scene, width, height)
     params = scene.materials[MATERIAL].sparkle
-    alpha = max(min(params.roughness_x, params.roughness_y), 1e-6)
+    alpha = min(params.alphas)
     cam = scene.camera
     cam.focal_length = float(cam.vertical_aperture) / (2.0 * LOBE_STEP * alpha * height)
 

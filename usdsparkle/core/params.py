@@ -30,6 +30,9 @@ FOOTPRINT_QUALITIES = ("footprint", "filtered")
 
 # tau = size * scale^2 / TAU_DIVISOR (eq 10 with the size multiplier; paper: 75000).
 TAU_DIVISOR = 75000.0
+# The floor of roughnessX/Y in every lobe the sparkle shades with (Ward's, GGX's, the glint
+# methods'): 1 / a stays finite. SparkleParams.alphas applies it, in both backends.
+ROUGHNESS_MIN = 1.0e-6
 
 
 def tau_of(scale, size):
@@ -357,6 +360,12 @@ class SparkleParams:
     def tau(self) -> float:
         """Squared flake radius in cell units (eq 10 with the size multiplier)."""
         return tau_of(self.scale, self.size)
+
+    @property
+    def alphas(self) -> tuple[float, float]:
+        """(a_x, a_y): roughnessX and roughnessY at least ROUGHNESS_MIN."""
+        return max(float(self.roughness_x), ROUGHNESS_MIN), max(float(self.roughness_y),
+                                                                ROUGHNESS_MIN)
 
     def replace(self, **changes: Any) -> "SparkleParams":
         """A copy with some fields changed (validated again)."""

@@ -16,7 +16,6 @@ from ..core.params import SparkleParams
 from ..scene.types import CameraData
 from .footprint import pixel_axes
 
-MIN_ROUGHNESS = 1.0e-6  # the GGX alpha floor of the reference (usdsparkle.reference.deliot2023)
 
 
 def footprint_uniforms(camera: CameraData, width: int, height: int) -> dict[str, tuple]:
@@ -34,8 +33,7 @@ def glint_uniforms(params: SparkleParams) -> dict[str, tuple]:
 
 def deliot_uniforms(params: SparkleParams) -> dict[str, tuple]:
     """deliot2023 (shaders/deliot2023.glsl)."""
-    ax = max(float(params.roughness_x), MIN_ROUGHNESS)
-    ay = max(float(params.roughness_y), MIN_ROUGHNESS)
+    ax, ay = params.alphas
     r = float(params.deliot_microfacet_roughness)
     return {
         "u_dlScreenScale": (float(params.deliot_screen_space_scale), "f4"),
@@ -79,8 +77,7 @@ def zirr_cone(params: SparkleParams) -> float:
 def zirr_uniforms(params: SparkleParams) -> dict[str, tuple]:
     """zirr2016 (shaders/zirr2016.glsl): the biscale lobe's alphas and constants."""
     mu = float(params.zirr_micro_roughness)
-    atx, aty = math.hypot(max(float(params.roughness_x), MIN_ROUGHNESS), mu), \
-        math.hypot(max(float(params.roughness_y), MIN_ROUGHNESS), mu)
+    atx, aty = (math.hypot(a, mu) for a in params.alphas)
     return {
         "u_ptSeed": (int(params.seed), "u4"),
         "u_zrLogDensity": (float(params.zirr_log_microdetail_density), "f4"),
@@ -107,6 +104,6 @@ def chermain_uniforms(params: SparkleParams) -> dict[str, tuple]:
         "u_chAlphaDict": (ALPHA_DICT, "f4"),
         "u_chDistributions": (DISTRIBUTIONS, "i4"),
         "u_chLevels": (LEVELS, "i4"),
-        "u_chAx": (max(float(params.roughness_x), MIN_ROUGHNESS), "f4"),
-        "u_chAy": (max(float(params.roughness_y), MIN_ROUGHNESS), "f4"),
+        "u_chAx": (params.alphas[0], "f4"),
+        "u_chAy": (params.alphas[1], "f4"),
     }

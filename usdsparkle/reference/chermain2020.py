@@ -50,14 +50,12 @@ MAX_CELLS = 128
 LEVEL_MAX = 28.0     # cells up to 2^13 m; keeps the coherent index shift below 32 bits
 WRAP = 16777216      # cell indices wrap mod 2^24 (exact in float32)
 MAX_ROWS = 40        # row guard of the shader's loop (S_yy <= 1 + 2 * 16^2 -> <= 33 rows)
-MIN_ROUGHNESS = 1.0e-6
 LN4 = np.log(4.0)
 EWA_ALPHA = 2.0
 
 
 def alphas(params: SparkleParams) -> tuple[float, float]:
-    return (max(float(params.roughness_x), MIN_ROUGHNESS),
-            max(float(params.roughness_y), MIN_ROUGHNESS))
+    return params.alphas
 
 
 def footprint_axes(dsx: np.ndarray, dsy: np.ndarray):

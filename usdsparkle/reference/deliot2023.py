@@ -50,7 +50,6 @@ MAX_ANISOTROPY = 16.0
 LOD_RANGE = (-40.0, 40.0)       # cell sizes 2^-40 .. 2^40 m: areas stay float32-normal
 LOG_DENSITY_RANGE = (0.0, 50.0)  # the paper's clamp of the per-cell log density
 NV_MIN = 1.0e-4                  # grazing view clamp of the visibility term
-MIN_ROUGHNESS = 1.0e-6           # GGX alpha floor (as the renderer's Ward clamp)
 P_MAX = 1.0 - 1.0e-6             # p < 1 keeps log(1 - p) finite
 SMOOTH_MIN = 1.0e-7              # below this smoothing width the gate is a hard step
 SKEW = (np.sqrt(3.0) - 1.0) / 2.0  # square -> triangular lattice (simplex skew)
@@ -338,8 +337,7 @@ def glint_factor(vertices: GlintVertices, slope: np.ndarray, p: np.ndarray,
 def ggx_terms(n: np.ndarray, t: np.ndarray, b: np.ndarray, L: np.ndarray, V: np.ndarray,
               params: SparkleParams):
     """(lit, slope (S, 2), D(h)/D(n), N.L, Vis) of anisotropic GGX with alpha = roughnessX/Y."""
-    ax = max(float(params.roughness_x), MIN_ROUGHNESS)
-    ay = max(float(params.roughness_y), MIN_ROUGHNESS)
+    ax, ay = params.alphas
     nl, nv = dot(n, L), dot(n, V)
     lit = (nl > 0.0) & (nv > 0.0)
     h, _ = safe_normalize(L + V)
@@ -368,14 +366,12 @@ def deliot_mean_term(N: np.ndarray, T: np.ndarray, L: np.ndarray, V: np.ndarray,
 
 def d_max(params: SparkleParams) -> float:
     """D(n) = 1 / (pi a_x a_y) of the GGX lobe."""
-    return 1.0 / (np.pi * max(float(params.roughness_x), MIN_ROUGHNESS)
-                  * max(float(params.roughness_y), MIN_ROUGHNESS))
+    return 1.0 / (np.pi * params.alphas[0] * params.alphas[1])
 
 
 def deliot_lobes(params: SparkleParams) -> tuple[float, float]:
     """Slope widths (the record's `lobes`): the smooth GGX lobe's alpha, the lattice's r_m."""
-    return (max(min(params.roughness_x, params.roughness_y), MIN_ROUGHNESS),
-            params.deliot_microfacet_roughness)
+    return min(params.alphas), params.deliot_microfacet_roughness
 
 
 def deliot_peak(st: np.ndarray, dsx: np.ndarray, dsy: np.ndarray, params: SparkleParams) -> float:

@@ -18,7 +18,7 @@ from ..scene.types import LightData
 from .lights import light_irradiance
 from .sparkle import sparkle_intensity
 from .vec import as_vectors, safe_normalize
-from .ward import ROUGHNESS_MIN, ward
+from .ward import ward
 
 
 def _transform_points(m: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -81,8 +81,7 @@ def sparkle_radiance(P: np.ndarray, C: np.ndarray, N: np.ndarray, T: np.ndarray,
         color = np.asarray(params.color, dtype=np.float64)
         return color * np.float64(params.intensity) * intensity
     # a textured dome is read at the Ward lobe's roughness (renderer.sparkle_env_alpha)
-    env_alpha = math.sqrt(max(float(params.roughness_x), ROUGHNESS_MIN)
-                          * max(float(params.roughness_y), ROUGHNESS_MIN))
+    env_alpha = math.sqrt(params.alphas[0] * params.alphas[1])
     lit = np.zeros(shape, dtype=np.float64)
     for light in lights:
         E, L = light_irradiance(light, P, N=N, V=V, env_alpha=env_alpha)

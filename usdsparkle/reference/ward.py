@@ -15,7 +15,7 @@ Guards (text for docs/model.md):
 - Roughness -> 0: beta overflows while gamma underflows. s is evaluated in log space,
   `log s = log alpha + log beta - 2 (t1^2 + t2^2) / (1 + H.N)`, then exponentiated: an
   overflowing t1^2 gives log s = -inf, s = 0, never inf * 0. a_x and a_y are clamped to
-  ROUGHNESS_MIN = 1e-6 (the renderer's MIN_SPARKLE_ROUGHNESS) and log s is capped at
+  ROUGHNESS_MIN = 1e-6 (core/params: SparkleParams.alphas, as the renderer) and log s is capped at
   LOG_S_MAX = 40 (s <= 2.4e17), the shader's SPARKLE_LOG_S_MAX: float32 products of s with
   I_total and E then stay finite.
 - Tangent: T is made orthogonal to N (Gram-Schmidt) and unit. When T is zero or parallel to N
@@ -37,7 +37,6 @@ NV_MIN = 1.0e-4
 HN_MIN = 1.0e-6
 LOG_S_MAX = 40.0
 S_MAX = math.exp(LOG_S_MAX)
-ROUGHNESS_MIN = 1.0e-6
 TANGENT_MIN = 1.0e-6  # |T - (T.N)N| below this fraction of |T| counts as degenerate
 TANGENT_FLOOR = 1.0e-18  # ... and below this length (float32 t.t underflows past 1e-36)
 _LOG_4PI = math.log(4.0 * math.pi)
@@ -76,8 +75,7 @@ def ward(N: np.ndarray, T: np.ndarray, L: np.ndarray, V: np.ndarray,
     lit = (nl > 0.0) & (nv > 0.0)
     h, _ = safe_normalize(l_unit + v_unit)
     hn = dot(h, n)
-    ax = np.float64(max(params.roughness_x, ROUGHNESS_MIN))
-    ay = np.float64(max(params.roughness_y, ROUGHNESS_MIN))
+    ax, ay = (np.float64(a) for a in params.alphas)
     nl_lit = np.where(lit, nl, 1.0)
     nv_lit = np.where(lit, np.maximum(nv, NV_MIN), 1.0)
     with np.errstate(divide="ignore", over="ignore"):

@@ -49,14 +49,12 @@ SALT = 1
 POISSON_BELOW = 6.0
 POISSON_TERMS = 24
 LOG_COUNT_RANGE = (-80.0, 80.0)
-MIN_ROUGHNESS = 1.0e-6
 
 
 def lobe_alphas(params: SparkleParams) -> tuple[float, float, float]:
     """(alpha_mu, alpha_tx, alpha_ty) of the biscale NDF."""
     mu = float(params.zirr_micro_roughness)
-    ax = max(float(params.roughness_x), MIN_ROUGHNESS)
-    ay = max(float(params.roughness_y), MIN_ROUGHNESS)
+    ax, ay = params.alphas
     return mu, float(np.hypot(ax, mu)), float(np.hypot(ay, mu))
 
 

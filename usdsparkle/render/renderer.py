@@ -57,7 +57,6 @@ from .variants import (LIGHT_GROUPS, TEXTURE_INPUTS, UBER_LIGHT_SLOTS, CompiledP
 AOVS = ("beauty", "sparkle", "normal", "depth")
 NOISE_MODES = ("runtime", "texture")
 SPARKLE_SKIP_BELOW = 1e-6   # default early-out threshold (absolute sparkle radiance)
-MIN_SPARKLE_ROUGHNESS = 1e-6  # Ward a_x, a_y are clamped to this (finite 1/a)
 SPARKLE_LEVELS = 96
 NOISE_UNIT = 15             # texture unit of the noise texture; inputs use units 0..9
 DICTIONARY_UNIT = 14        # texture unit of the chermain2020 dictionary
@@ -167,8 +166,7 @@ def sparkle_env_alpha(params: SparkleParams | None) -> float:
     each clamped as the Ward term clamps it); 0 without a sparkle."""
     if params is None:
         return 0.0
-    ax = max(float(params.roughness_x), MIN_SPARKLE_ROUGHNESS)
-    ay = max(float(params.roughness_y), MIN_SPARKLE_ROUGHNESS)
+    ax, ay = params.alphas
     return math.sqrt(ax * ay)
 
 
@@ -1059,8 +1057,7 @@ class Renderer:
         else:
             switched_off = False
         ps = float(params.scale)
-        ax = max(float(params.roughness_x), MIN_SPARKLE_ROUGHNESS)
-        ay = max(float(params.roughness_y), MIN_SPARKLE_ROUGHNESS)
+        ax, ay = params.alphas
         rs = seed_vectors(params.seed, 16)
         pow13 = 1.3 ** np.arange(SPARKLE_LEVELS, dtype=np.float64)
         colour = np.asarray(params.color, float) * float(params.intensity)
