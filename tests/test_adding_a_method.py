@@ -15,8 +15,8 @@ from usdsparkle.core.pcg import pcg3d
 from usdsparkle.gl_reference import reference_sparkle
 from usdsparkle.core.params import SparkleParams
 from usdsparkle.peers.footprint import surface_coords
-from usdsparkle.reference.lights import light_irradiance
-from usdsparkle.reference.vec import dot
+from usdsparkle.core.lights import light_irradiance
+from usdsparkle.core.vec import dot
 from testscenes import sparkle_quad_scene
 from usdsparkle.scene.types import LightData
 

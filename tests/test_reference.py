@@ -15,11 +15,12 @@ import pytest
 from usdsparkle.core.params import SparkleParams
 from usdsparkle.reference import (
     INSTANCE_ORDER, NOISE_TEXTURE_PERIOD, NOISE_TEXTURE_RESOLUTION, PERMUTATION, fade_factor,
-    flake_intensity, flake_tint, grid_level, instance_level, light_irradiance, make_noise_texture,
+    flake_intensity, flake_tint, grid_level, instance_level, make_noise_texture,
     pcg3d, perlin3,
     remapped_view, seed_vectors, sparkle_intensity, sparkle_radiance, tangent_frame,
     texture_noise, ward)
 from usdsparkle.core.perlin import fade, grad
+from usdsparkle.core.lights import light_irradiance
 from usdsparkle.core.params import ROUGHNESS_MIN
 from usdsparkle.reference.ward import NV_MIN, S_MAX
 from usdsparkle.scene.types import LightData

@@ -19,7 +19,7 @@ from .gl_reference import reference_sparkle
 from .reference.image import _world_from_instance, effective_params, sample_geometry
 from .core import methods
 from .reference.glints import glint_bound
-from .reference.lights import light_irradiance
+from .core.lights import light_irradiance
 from .scene.types import Scene
 from .stiff_cases import STIFF_CASES, StiffCase
 

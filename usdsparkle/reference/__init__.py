@@ -3,7 +3,6 @@
 Tests compare the shader against these functions; see sparkle.py for the stiff-case table,
 ward.py for the guards of eq 11 and perlin.py for the noise texture mapping.
 """
-from .lights import LIGHT_KINDS, light_irradiance
 from ..core.pcg import pcg3d, seed_vectors
 from ..core.perlin import (NOISE_TEXTURE_PERIOD, NOISE_TEXTURE_RESOLUTION, PERMUTATION,
                      make_noise_texture, perlin3, texture_noise)
@@ -13,7 +12,7 @@ from .sparkle import (INSTANCE_ORDER, fade_factor, flake_intensity, flake_tint, 
 from .ward import tangent_frame, ward
 
 __all__ = [
-    "LIGHT_KINDS", "light_irradiance", "pcg3d", "seed_vectors", "NOISE_TEXTURE_PERIOD",
+    "pcg3d", "seed_vectors", "NOISE_TEXTURE_PERIOD",
     "NOISE_TEXTURE_RESOLUTION", "PERMUTATION", "make_noise_texture", "perlin3",
     "texture_noise", "sparkle_radiance", "INSTANCE_ORDER", "fade_factor", "flake_intensity",
     "flake_tint", "grid_level", "instance_level", "remapped_view", "sparkle_intensity",

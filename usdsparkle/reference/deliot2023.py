@@ -41,9 +41,9 @@ from ..core.params import SparkleParams
 from ..peers.footprint import surface_coords
 from ..core import methods
 from ..scene.types import LightData
-from .lights import light_irradiance
+from ..core.lights import light_irradiance
 from ..core.pcg import gaussian, pcg3d, unit24
-from .vec import dot, safe_normalize
+from ..core.vec import dot, safe_normalize
 from .ward import tangent_frame
 
 MAX_ANISOTROPY = 16.0

@@ -24,7 +24,7 @@ from ..core import methods
 from ..scene.types import CameraData, LightData
 from .deliot2023 import (DEBIAS_RANGE, NV_MIN, d_max, deliot_mean_term, deliot_peak,
                          deliot_radiance)
-from .lights import light_irradiance
+from ..core.lights import light_irradiance
 from .radiance import sparkle_radiance
 
 

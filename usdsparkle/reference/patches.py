@@ -28,9 +28,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core import methods
-from .lights import light_irradiance
+from ..core.lights import light_irradiance
 from ..core.pcg import pcg3d
-from .vec import dot, safe_normalize
+from ..core.vec import dot, safe_normalize
 from .ward import tangent_frame
 
 LOD_RANGE = (-40.0, 40.0)

@@ -15,10 +15,23 @@ import numpy as np
 from ..core import methods
 from ..core.params import SparkleParams
 from ..scene.types import LightData
-from .lights import light_irradiance
+from ..core.lights import light_irradiance
+from ..core.vec import as_vectors, safe_normalize
+from ..scene.environment import alpha_level, environment_map, sample_level
 from .sparkle import sparkle_intensity
-from .vec import as_vectors, safe_normalize
 from .ward import ward
+
+
+def dome_texture(light: LightData, env_alpha: float):
+    """A textured dome's texture as a function of world directions (None for other lights):
+    the prefiltered chain scene/environment.py builds, at the level of `env_alpha` (the
+    sparkle's Ward roughness), trilinear as the shader's textureLod, in the dome's frame."""
+    if light.kind != "dome" or not light.texture_file:
+        return None
+    env = environment_map(light.texture_file)
+    frame = np.stack([np.asarray(light.axis_u, np.float64), np.asarray(light.axis_v, np.float64),
+                      -np.asarray(light.direction, np.float64)], axis=1)
+    return lambda mirror: sample_level(env, mirror @ frame, alpha_level(env_alpha, env.levels))
 
 
 def _transform_points(m: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -84,7 +97,7 @@ def sparkle_radiance(P: np.ndarray, C: np.ndarray, N: np.ndarray, T: np.ndarray,
     env_alpha = math.sqrt(params.alphas[0] * params.alphas[1])
     lit = np.zeros(shape, dtype=np.float64)
     for light in lights:
-        E, L = light_irradiance(light, P, N=N, V=V, env_alpha=env_alpha)
+        E, L = light_irradiance(light, P, N=N, V=V, texture=dome_texture(light, env_alpha))
         factor = ward(N, T, L, V, params) if light_term is None else light_term(N, T, L, V)
         lit += factor[..., None] * E
     color = np.asarray(params.color, dtype=np.float64)

@@ -37,7 +37,7 @@ import numpy as np
 from ..core.params import FOOTPRINT_QUALITIES, SparkleParams, tau_of
 from ..core import methods, pcg
 from ..core.perlin import perlin3, texture_noise
-from .vec import as_vectors, dot, safe_normalize
+from ..core.vec import as_vectors, dot, safe_normalize
 
 LOG2_1_3 = 0.37851162325  # the paper's constant for log2(1.3) (eq 2)
 INSTANCE_ORDER = (0, -1, 1)  # grid instances i, in the order gridCount takes them

@@ -31,7 +31,7 @@ import math
 import numpy as np
 
 from ..core.params import SparkleParams
-from .vec import as_vectors, dot, safe_normalize
+from ..core.vec import as_vectors, dot, safe_normalize
 
 NV_MIN = 1.0e-4
 HN_MIN = 1.0e-6

@@ -1,7 +1,7 @@
 """Light culling and packing for the shader (three vec4 per light, see shaders/lights.glsl).
 
 Each local or distant light is packed with its power Le x power_factor and its floor of d^2
-(core/light_power.py, docs/model.md); a dome with its Le (the shader multiplies by pi for the
+(core/lights.py, docs/model.md); a dome with its Le (the shader multiplies by pi for the
 sparkle). Positions are packed camera-relative, computed in float64, so a light 1e5 m from the
 origin is as precise as one at the origin.
 """
@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from ..core.light_power import floor_d2, power_factor
+from ..core.lights import floor_d2, power_factor
 from ..scene.lights import default_camera_light as scene_default_light
 from ..scene.light_reach import NO_REACH, aabb_distance
 from ..scene.types import LightData, Scene

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from ..core.light_power import floor_d2, power_factor
+from ..core.lights import floor_d2, power_factor
 from .types import LightData, MeshItem
 
 # Light culling by bounded contribution (issue 17): a light is left out wherever its
@@ -26,7 +26,7 @@ TILED_MIN_LIGHTS = 16  # a draw reached by more local lights than this is tiled
 
 def light_power(light: LightData) -> float:
     """The far-field numerator of the light's irradiance, brightest channel: E = power / d^2
-    for sphere/point, rect and disk lights (Le x core/light_power's factor, times the emitter
+    for sphere/point, rect and disk lights (Le x core/lights' power factor, times the emitter
     cosine <= 1); inf for distant and dome lights."""
     if light.kind in ("distant", "dome"):
         return math.inf

@@ -18,7 +18,7 @@ import math
 import numpy as np
 from pxr import Sdf, Usd, UsdLux
 
-from ..core.light_power import distant_solid_angle
+from ..core.lights import distant_solid_angle
 from .types import LightData
 
 RANGE_IRRADIANCE = 1e-3

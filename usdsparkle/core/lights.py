@@ -1,9 +1,7 @@
-"""Light irradiance E at shading points for the sparkle term (docs/model.md, UsdLux conventions).
-
-Each light gives, per point P (..., 3) in world space, metres: `E` (..., 3) RGB, the
-irradiance on a plane facing the light, and `L` (..., 3), the unit vector towards the light.
-`LightData.radiance` already holds Le = intensity x 2^exposure x color (/ area when normalize);
-the power factors and floors are core/light_power.py's.
+"""Light irradiance E at shading points (docs/model.md, UsdLux conventions): the one copy that
+the float64 reference, the renderer's packed lights (render/lights.py) and the light culling
+(scene/light_reach.py) read. A light is anything with LightData's fields (scene/types.py);
+`radiance` holds Le = intensity x 2^exposure x color (/ area when normalize).
 - point / sphere (radius r): `E = Le pi r^2 / max(d^2, r^2)`, L towards the centre. A point
   light is a SphereLight with treatAsPoint: the same power from its centre, so the same formula
   (a radius of 0 carries no power: E = 0).
@@ -11,33 +9,56 @@ the power factors and floors are core/light_power.py's.
   `E = Le A max(0, cos theta_e) / max(d^2, A / pi)`, cos theta_e = direction . (-L).
 - distant (angular diameter theta): `E = Le 2 pi (1 - cos(theta/2))`, `E = Le` for theta = 0;
   L = -direction.
-- dome: a light from the mirror direction `L = reflect(-V, N) = 2 (N.V) N - V`, `E = Le pi`;
-  a textured dome multiplies Le by its texture in that direction, in the dome's frame, read
-  from the prefiltered chain scene/environment.py builds at the level of `env_alpha` (the
-  sparkle's Ward roughness), trilinear as the shader's textureLod.
-A point at the light's centre (d = 0) gets L = 0, hence no sparkle (N.L = 0). `range` is
-ignored: culling by range is an optimisation of the renderer.
+- dome: a light from the mirror direction `L = reflect(-V, N) = 2 (N.V) N - V`, `E = Le pi`,
+  times its texture in that direction where it has one (reference/radiance.py reads it).
+So a local light's `E = Le power_factor cos_e / max(d^2, floor_d2)`. A point at the light's
+centre (d = 0) gets L = 0, hence no sparkle (N.L = 0). `range` is ignored: culling by range is
+an optimisation of the renderer.
 """
-from __future__ import annotations
+import math
+from typing import Callable
 
 import numpy as np
 
-from ..core.light_power import floor_d2, power_factor
-from ..scene.environment import alpha_level, environment_map, sample_level
-from ..scene.types import LightData
+from .methods import ALL_LIGHT_KINDS
 from .vec import as_vectors, dot, safe_normalize
 
-LIGHT_KINDS = ("point", "sphere", "rect", "disk", "distant", "dome")
 _TINY = 1.0e-300  # floor of squared distances: turns 0/0 (no power at d = 0) into 0
 
 
-def light_irradiance(light: LightData, P: np.ndarray, *, N: np.ndarray | None = None,
-                     V: np.ndarray | None = None, env_alpha: float = 0.0
+def distant_solid_angle(angle: float) -> float:
+    """2 pi (1 - cos(theta / 2)) of a distant light of angular diameter `angle` (degrees), as
+    4 pi sin^2(theta / 4), which does not cancel for a small sun."""
+    return 4.0 * math.pi * math.sin(math.radians(float(angle)) / 4.0) ** 2
+
+
+def power_factor(light) -> float:
+    """E / Le at d^2 = 1: pi r^2 (point, sphere, disk), w h (rect), see the module docstring."""
+    if light.kind in ("point", "sphere", "disk"):
+        return math.pi * float(light.radius) ** 2
+    if light.kind == "rect":
+        return float(light.width) * float(light.height)
+    if light.kind == "distant":
+        return distant_solid_angle(light.angle) if light.angle > 0 else 1.0
+    return math.pi  # dome
+
+
+def floor_d2(light) -> float:
+    """A local light's floor of d^2 (r^2 for spheres, A / pi for rect and disk), else 0."""
+    if light.kind in ("point", "sphere"):
+        return float(light.radius) ** 2
+    return power_factor(light) / math.pi if light.kind in ("rect", "disk") else 0.0
+
+
+def light_irradiance(light, P: np.ndarray, *, N: np.ndarray | None = None,
+                     V: np.ndarray | None = None,
+                     texture: Callable[[np.ndarray], np.ndarray] | None = None
                      ) -> tuple[np.ndarray, np.ndarray]:
     """(E rgb (..., 3), L unit (..., 3)) of `light` at world points P (..., 3).
 
     A dome light needs the unit normal N and view vector V (towards the camera) for its
-    mirror direction; the other kinds ignore them.
+    mirror direction, and multiplies by `texture(mirror)` (..., 3) where given; the other
+    kinds ignore them.
     """
     P = as_vectors(P, "P")
     le = np.asarray(light.radiance, dtype=np.float64)
@@ -68,14 +89,8 @@ def light_irradiance(light: LightData, P: np.ndarray, *, N: np.ndarray | None = 
         mirror = 2.0 * dot(n, v)[..., None] * n - v
         shape = np.broadcast_shapes(P.shape, mirror.shape)
         mirror = np.broadcast_to(mirror, shape).copy()
-        if light.texture_file:
-            env = environment_map(light.texture_file)
-            frame = np.stack([np.asarray(light.axis_u, np.float64),
-                              np.asarray(light.axis_v, np.float64),
-                              -np.asarray(light.direction, np.float64)], axis=1)
-            texture = sample_level(env, mirror @ frame,  # frame^T m, row vectors
-                                   alpha_level(env_alpha, env.levels))
-            return power_factor(light) * le * texture, mirror
+        if texture is not None:
+            return power_factor(light) * le * texture(mirror), mirror
         return np.broadcast_to(power_factor(light) * le, shape).copy(), mirror
     raise ValueError(f"{light.prim_path}: unknown light kind {kind!r} "
-                     f"(expected one of {', '.join(LIGHT_KINDS)})")
+                     f"(expected one of {', '.join(ALL_LIGHT_KINDS)})")

@@ -1,4 +1,4 @@
-"""Small float64 vector helpers shared by the reference modules (arrays of shape (..., 3))."""
+"""Small float64 vector helpers of the core and the reference (arrays of shape (..., 3))."""
 from __future__ import annotations
 
 import numpy as np
