@@ -367,6 +367,11 @@ class SparkleParams:
         return max(float(self.roughness_x), ROUGHNESS_MIN), max(float(self.roughness_y),
                                                                 ROUGHNESS_MIN)
 
+    @property
+    def env_alpha(self) -> float:
+        """The roughness the sparkle reads a textured dome at: its Ward lobe's, sqrt(a_x a_y)."""
+        return math.sqrt(self.alphas[0] * self.alphas[1])
+
     def replace(self, **changes: Any) -> "SparkleParams":
         """A copy with some fields changed (validated again)."""
         return dataclasses.replace(self, **changes)

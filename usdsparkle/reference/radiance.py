@@ -7,7 +7,6 @@ images. I_total comes from `sparkle_intensity` (in sparkle space), s from `ward`
 """
 from __future__ import annotations
 
-import math
 from typing import Sequence
 
 import numpy as np
@@ -93,8 +92,7 @@ def sparkle_radiance(P: np.ndarray, C: np.ndarray, N: np.ndarray, T: np.ndarray,
         # Wang & Bowles 2016: the sparkle is added independently of the lights.
         color = np.asarray(params.color, dtype=np.float64)
         return color * np.float64(params.intensity) * intensity
-    # a textured dome is read at the Ward lobe's roughness (renderer.sparkle_env_alpha)
-    env_alpha = math.sqrt(params.alphas[0] * params.alphas[1])
+    env_alpha = params.env_alpha  # a textured dome is read at the Ward lobe's roughness
     lit = np.zeros(shape, dtype=np.float64)
     for light in lights:
         E, L = light_irradiance(light, P, N=N, V=V, texture=dome_texture(light, env_alpha))

@@ -162,12 +162,9 @@ def shading_label(material: MaterialData, mtlx: MtlxProgram | None) -> str:
 
 
 def sparkle_env_alpha(params: SparkleParams | None) -> float:
-    """The roughness at which the sparkle reads a textured dome (its Ward lobe's, sqrt(ax ay),
-    each clamped as the Ward term clamps it); 0 without a sparkle."""
-    if params is None:
-        return 0.0
-    ax, ay = params.alphas
-    return math.sqrt(ax * ay)
+    """The roughness at which the sparkle reads a textured dome (SparkleParams.env_alpha); 0
+    without a sparkle."""
+    return 0.0 if params is None else params.env_alpha
 
 
 def finish_aov(aov: str, mean: np.ndarray) -> np.ndarray:
