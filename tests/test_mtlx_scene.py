@@ -164,6 +164,18 @@ def test_broken_mtlx_is_a_warning_with_file_and_line_and_falls_back(tmp_path):
     assert frame.meshes and frame.meshes[0].material_path is None
 
 
+def test_a_broken_xincluded_mtlx_is_named_with_its_own_line(tmp_path):
+    """MaterialX writes xi:include without an xmlns declaration: the line of a parse error is
+    found without namespace processing, in the file the error is in (here the included one)."""
+    (tmp_path / "broken.mtlx").write_text(BROKEN)
+    (tmp_path / "looks.mtlx").write_text(STANDARD_SURFACE.replace(
+        '<materialx version="1.39" colorspace="lin_rec709">',
+        '<materialx version="1.39" colorspace="lin_rec709">\n  <xi:include href="broken.mtlx" />'))
+    stage_scene = StageScene(_stage_file(tmp_path, "looks.mtlx", "Red"))
+    expected = f"{tmp_path / 'broken.mtlx'}:5: not a valid MaterialX document (not well-formed"
+    assert any(expected in w for w in stage_scene.mtlx.warnings), stage_scene.mtlx.warnings
+
+
 def test_usdshade_network_of_the_usdpreviewsurface_node(tmp_path):
     """A MaterialX network authored in UsdShade form (no .mtlx file), mtlx surface output."""
     stage = Usd.Stage.CreateInMemory()

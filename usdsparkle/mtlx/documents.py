@@ -1,13 +1,16 @@
 """Reading .mtlx files: a parse failure becomes an MtlxReadError naming the file and line."""
 from __future__ import annotations
 
+import re
 from pathlib import Path
+from xml.parsers import expat
 
 import MaterialX as mx
 
 from .library import new_document
 
-_CHARACTER = "at character "
+# MaterialX's parse error: the file (the document, or one it XIncludes) and a character offset.
+_PARSE_ERROR = re.compile(r"XML parse error in (.+) \((.*) at character (\d+)\)")
 
 
 class MtlxReadError(Exception):
@@ -28,15 +31,16 @@ def _line_of_character(path: str, offset: int) -> int | None:
 
 
 def _xml_line(path: str) -> tuple[int | None, str | None]:
-    """Line and message of the first XML error Python's parser finds (it reports lines,
-    MaterialX's parser reports character offsets)."""
-    import xml.etree.ElementTree as ET
+    """Line and message of the first XML error expat finds (MaterialX's parser reports
+    character offsets). Without namespace processing: MaterialX writes `xi:include` with no
+    xmlns declaration, which a namespace-aware parser refuses as an unbound prefix."""
+    parser = expat.ParserCreate()
     try:
-        ET.parse(path)
-    except ET.ParseError as exc:
-        return exc.position[0], str(exc).split(":")[0]
+        parser.Parse(Path(path).read_bytes(), True)
+    except expat.ExpatError as exc:
+        return exc.lineno, expat.ErrorString(exc.code)
     except OSError:
-        return None, None
+        pass
     return None, None
 
 
@@ -50,12 +54,12 @@ def read_document(path: str | Path) -> mx.Document:
     except mx.ExceptionFileMissing:
         raise MtlxReadError("cannot open the file", path) from None
     except mx.ExceptionParseError as exc:
-        text = str(exc)
-        line, reason = _xml_line(path)
-        if line is None and _CHARACTER in text:
-            digits = text.split(_CHARACTER, 1)[1].split(")")[0]
-            line = _line_of_character(path, int(digits)) if digits.isdigit() else None
-        raise MtlxReadError(f"not a valid MaterialX document ({reason or text})", path,
+        found = _PARSE_ERROR.search(str(exc))
+        file = found.group(1) if found else path  # the XIncluded file the error is in
+        line, reason = _xml_line(file)
+        if line is None and found:
+            line = _line_of_character(file, int(found.group(3)))
+        raise MtlxReadError(f"not a valid MaterialX document ({reason or exc})", file,
                             line) from None
     except Exception as exc:  # MaterialX raises plain Exceptions for bad structure
         raise MtlxReadError(f"cannot read the document ({exc})", path) from None
