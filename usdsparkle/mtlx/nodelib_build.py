@@ -68,13 +68,9 @@ def node_inputs():
 
 
 def _input_lines(indent: str, interface: bool = False) -> list[str]:
-    lines = []
-    for name, mx_type, default in node_inputs():
-        if interface:
-            lines.append(f'{indent}<input name="{name}" type="{mx_type}" interfacename="{name}" />')
-        else:
-            lines.append(f'{indent}<input name="{name}" type="{mx_type}" value="{default}" />')
-    return lines
+    return [f'{indent}<input name="{name}" type="{mx_type}" '
+            + (f'interfacename="{name}" />' if interface else f'value="{default}" />')
+            for name, mx_type, default in node_inputs()]
 
 
 def definitions() -> str:

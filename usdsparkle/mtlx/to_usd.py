@@ -388,10 +388,8 @@ class _LookWriter:
         strongest opinion per variant set wins, the last one within an element."""
         out: dict[str, str] = {}
         for element in [assign] + self._inheritance(look):
-            mine = {}
-            for va in element.getChildren():
-                if va.getCategory() == "variantassign":
-                    mine[va.getAttribute("variantset")] = va.getAttribute("variant")
+            mine = {va.getAttribute("variantset"): va.getAttribute("variant")
+                    for va in element.getChildren() if va.getCategory() == "variantassign"}
             for vs_name, v_name in mine.items():
                 out.setdefault(vs_name, v_name)
         return out

@@ -40,9 +40,6 @@ class FileReport:
     # (scene/usd_diagnostics.py); the CLI prints them once each
     usd_warnings: list[str] = field(default_factory=list)
 
-    def count(self, severity: str) -> int:
-        return sum(1 for p in self.problems if p.severity == severity)
-
 
 def collect_files(paths: Sequence[Path]) -> tuple[list[Path], list[Path]]:
     """(files to validate, directories that hold no USD file).

@@ -49,9 +49,8 @@ class FreeCamera:
         depth = float(np.dot(centre_bounds - camera.position, forward))
         radius = 0.5 * float(np.linalg.norm(np.asarray(bounds_max, float) - bounds_min))
         distance = depth if depth > 1e-6 else max(radius, 1.0)
-        cam = cls(camera, up_axis, camera.position + forward * distance, distance, yaw,
-                  max(-MAX_PITCH, min(MAX_PITCH, pitch)))
-        return cam
+        return cls(camera, up_axis, camera.position + forward * distance, distance, yaw,
+                   max(-MAX_PITCH, min(MAX_PITCH, pitch)))
 
     # -- moves (the UI's drags and the script's steps call these) --------------------------
     def orbit(self, degrees_x: float, degrees_y: float) -> None:
