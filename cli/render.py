@@ -171,15 +171,13 @@ def render(scene: str, output: str, frame_spec: str | None, camera: str | None, 
     Exit codes: 0 ok, 1 rendering failed (a frame whose image would hold NaN or Inf is not
     written), 2 bad usage or unreadable scene.
     """
-    if light_cutoff is not None:
-        from usdsparkle.render.lights import light_cutoff_problem
-        if light_cutoff_problem(light_cutoff):
-            raise InputError(f"--light-cutoff {light_cutoff!r}: "
-                             f"{light_cutoff_problem(light_cutoff)}")
-    if light_merge is not None:
-        from usdsparkle.render.light_clusters import merge_problem
-        if merge_problem(light_merge):
-            raise InputError(f"--light-merge {light_merge!r}: {merge_problem(light_merge)}")
+    from usdsparkle.render.light_clusters import merge_problem
+    from usdsparkle.render.lights import light_cutoff_problem
+    for option, value, problem in (("--light-cutoff", light_cutoff, light_cutoff_problem),
+                                   ("--light-merge", light_merge, merge_problem)):
+        why = None if value is None else problem(value)
+        if why:
+            raise InputError(f"{option} {value!r}: {why}")
     if workers and scheduler:
         raise InputError("--workers and --scheduler: give one (a local cluster of N workers, "
                          "or an existing scheduler)")
@@ -407,13 +405,13 @@ class _FrameLog:
             self._bar.__exit__(*exc)
 
     def done(self, d) -> None:
-        if self._bar is not None:
-            self._bar.update(1)
-        elif not self.tty:
-            click.echo(f"frame {d.time:.12g} {d.path} {d.ms:.1f} ms worker {d.worker}")
+        self._frame(f"frame {d.time:.12g} {d.path} {d.ms:.1f} ms worker {d.worker}")
 
     def failed(self, f) -> None:
+        self._frame(f"frame {f.time:.12g} {f.path} FAILED: {f.error}")
+
+    def _frame(self, line: str) -> None:
         if self._bar is not None:
             self._bar.update(1)
         elif not self.tty:
-            click.echo(f"frame {f.time:.12g} {f.path} FAILED: {f.error}")
+            click.echo(line)

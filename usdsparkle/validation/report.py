@@ -112,7 +112,7 @@ def format_text(reports: Sequence[FileReport], summary: Summary) -> str:
     lines = [problem_line(r.path, p) for r in reports for p in r.problems if p.severity != INFO]
     if summary.info_note():
         lines.append(summary.info_note())
-    ignored = sum(getattr(r, "ignored", 0) for r in reports)
+    ignored = sum(r.ignored for r in reports)
     if ignored:
         lines.append(f"({ignored} problem(s) ignored by --ignore or --config)")
     lines.append(summary.line())

@@ -180,10 +180,6 @@ def check_input_ranges(prim: Usd.Prim, time_range: UsdValidation.ValidationTimeR
     return problems
 
 
-def _method_draws_flakes(inputs: _Inputs, time: Usd.TimeCode) -> bool:
-    return _draws_sparkle(inputs.value("method", time))
-
-
 def _draws_sparkle(method: str) -> bool:
     """Whether `method` draws a sparkle; an unknown token (reported by the range rule) counts
     as one, so the other rules still look at the material."""
@@ -214,7 +210,7 @@ def check_flakes_cover_everything(prim: Usd.Prim, time_range: UsdValidation.Vali
     problems = []
     for time in inputs.times(("scale", "size"), time_range):
         values = inputs.valid_values(("scale", "size"), time)
-        if values is None or not _method_draws_flakes(inputs, time):
+        if values is None or not _draws_sparkle(inputs.value("method", time)):
             continue
         scale, size = values["scale"], values["size"]
         tau = tau_of(scale, size)
