@@ -281,14 +281,8 @@ def bench(scenes, frame_spec, max_frames, resolution, study, workers_text, cache
         raise InputError(f"--reference-ssaa {reference_ssaa}: must exceed every --error-ssaa "
                          f"level ({max(options.error_ssaa)}), or the reference is no better "
                          "converged than the images it measures")
-    for option, path in (("--plot", plot_path), ("--markdown", markdown_path),
-                         ("--json", json_path)):
-        if path and Path(path).is_dir():
-            raise InputError(f"{path}: is a folder, expected a file path")
-        if path:
-            ensure_parent(path, option, mkdir)
-    if plot_path and Path(plot_path).suffix.lower() != ".png":
-        raise InputError(f"--plot {plot_path}: the figure is written as PNG (use a .png path)")
+    _check_outputs(mkdir, ("--plot", plot_path), ("--markdown", markdown_path),
+                   ("--json", json_path))
     if plot_path:
         from usdsparkle.bench.plot import PlotUnavailable, require_pyplot
         try:
@@ -333,9 +327,7 @@ def _farm(scenes, frame_spec, resolution, repeat, workers, caches, json_path, ma
         raise InputError(f"--study farm: expected one SCENE, got {len(scenes)}")
     if not Path(scenes[0]).is_file():
         raise InputError(f"{scenes[0]}: no such scene file")
-    for option, path in (("--markdown", markdown_path), ("--json", json_path)):
-        if path:
-            ensure_parent(path, option, mkdir)
+    _check_outputs(mkdir, ("--markdown", markdown_path), ("--json", json_path))
     if frame_spec is None:
         from usdsparkle.bench.runner import frame_times
         from usdsparkle.scene import SceneError, StageScene
@@ -362,6 +354,18 @@ def _farm(scenes, frame_spec, resolution, repeat, workers, caches, json_path, ma
     _write_texts((json_path, json.dumps(report, indent=1) + "\n"),
                  (markdown_path, markdown(report)))
     click.echo(markdown(report))
+
+
+def _check_outputs(mkdir: bool, *outputs: tuple[str, str | None]) -> None:
+    """Each (option, path) with a path, before any work: a file path, not a folder, whose
+    folder exists (or --mkdir creates it); --plot and --screenshot write PNG images."""
+    for option, path in outputs:
+        if path and Path(path).is_dir():
+            raise InputError(f"{path}: is a folder, expected a file path")
+        if path:
+            ensure_parent(path, option, mkdir)
+        if path and option in ("--plot", "--screenshot") and Path(path).suffix.lower() != ".png":
+            raise InputError(f"{option} {path}: the image is written as PNG (use a .png path)")
 
 
 def _write_texts(*outputs: tuple[str | None, str]) -> None:
@@ -403,12 +407,8 @@ def _contact_sheet(assets, scenes, size, before_path, json_path, plot_path, mark
         if not ok:
             raise InputError(f"--before {before_path}: not a contact-sheet report (the --json "
                              "of --study contact-sheet)")
-    for option, path in (("--plot", plot_path), ("--markdown", markdown_path),
-                         ("--json", json_path)):
-        if path:
-            ensure_parent(path, option, mkdir)
-    if plot_path and Path(plot_path).suffix.lower() != ".png":
-        raise InputError(f"--plot {plot_path}: the sheet is written as PNG (use a .png path)")
+    _check_outputs(mkdir, ("--plot", plot_path), ("--markdown", markdown_path),
+                   ("--json", json_path))
 
     def on_file(record, total):
         click.echo(f"{record['index']:3d}/{total} {state(record):5s} "
@@ -464,13 +464,8 @@ def _viewer(scenes, resolution, repeat, script_path, screenshot_path, json_path,
     if saves:
         raise InputError(f"--script {script_path}: step {saves[0]}: a benchmark does not save "
                          "the scene's layers; remove the save step")
-    if screenshot_path and Path(screenshot_path).suffix.lower() != ".png":
-        raise InputError(f"--screenshot {screenshot_path}: the window is written as PNG "
-                         "(use a .png path)")
-    for option, path in (("--screenshot", screenshot_path), ("--markdown", markdown_path),
-                         ("--json", json_path)):
-        if path:
-            ensure_parent(path, option, mkdir)
+    _check_outputs(mkdir, ("--screenshot", screenshot_path), ("--markdown", markdown_path),
+                   ("--json", json_path))
     from usdsparkle.bench.viewer import (ViewerRunFailed, ViewerUnavailable, markdown,
                                          viewer_study)
     try:
