@@ -15,7 +15,7 @@ from usdsparkle.render.context import gl_context
 from usdsparkle.core.perlin import PERMUTATION
 from usdsparkle.render.preprocess import (LINE_STRIDE, ShaderCompileError, ShaderSourceError,
                                           preprocess)
-from testscenes import quad, scene_with, sparkle_material, sparkle_quad_scene
+from testscenes import quad, scene_with, sparkle_material, sparkle_quad_scene, translate
 from usdsparkle.render.variants import compile_program
 from usdsparkle.resources import shaders_dir
 
@@ -188,6 +188,51 @@ def test_variant_keys_differ_only_by_what_the_scene_uses():
     plain_b = _keys(sparkle_quad_scene(SparkleParams(method="none", roughness_x=0.1)))[0]
     assert plain_a == plain_b and plain_a.method == "none" and plain_a.grid_count == 0
     assert _keys(sparkle_quad_scene(SparkleParams(space="world")))[0].space == "world"
+
+
+def _bucket_scene():
+    """Five quads 2 m apart; quad k has k + 1 dim sphere lights of reach about 1 m above it
+    (the light cutoff's reach against a distant light of E = 1), so its draw is reached by
+    the distant light and k + 1 sphere lights of the scene's 15."""
+    from usdsparkle.scene.types import LightData
+    quads = [quad(size=0.5, prim_path=f"/Q{k}") for k in range(5)]
+    for k, item in enumerate(quads):
+        item.local_to_world = translate((2.0 * k, 0.0, 0.0))
+    lights = [LightData("/Sun", "distant", (1.0, 1.0, 1.0), direction=(0.0, 0.0, -1.0))]
+    le = 1e-3 / (np.pi * 0.05 ** 2)  # power 1e-3: reach sqrt(1e-3 / (1e-3 x 1)) = 1 m
+    for k in range(5):
+        for j in range(k + 1):
+            lights.append(LightData(f"/L{k}_{j}", "sphere", (le, le, le), radius=0.05,
+                                    position=(2.0 * k + 0.1 * (j - k / 2), 0.05 * j, 0.3)))
+    return scene_with(quads, [sparkle_material()], lights, eye=(4.0, 0.0, 14.0),
+                      target=(4.0, 0.0, 0.0))
+
+
+def test_light_counts_in_the_key_are_bucketed_and_the_padding_adds_nothing(monkeypatch):
+    """Filament-like keys: a draw's light counts are rounded up to a power of two (not past
+    the scene's count, render/lights.padded_counts), so draws reached by 1..5 sphere lights
+    share 4 programs, not 5, and the null lights that pad them change no pixel."""
+    import usdsparkle.render.renderer as renderer_module
+    scene = _bucket_scene()
+    bucketed = Renderer(96, 32)
+    try:
+        assert sorted(k.lights for k in bucketed.variant_keys(scene)) == [
+            (n, 1, 0, 0, 0) for n in (1, 2, 4, 4, 8)]
+        image = bucketed.render(scene)["beauty"]
+        assert bucketed.programs.compile_count == 4
+    finally:
+        bucketed.release()
+    monkeypatch.setattr(renderer_module, "padded_counts", lambda counts, limits: tuple(counts))
+    exact = Renderer(96, 32)
+    try:
+        assert sorted(k.lights for k in exact.variant_keys(scene)) == [
+            (n, 1, 0, 0, 0) for n in (1, 2, 3, 4, 5)]
+        unpadded = exact.render(scene)["beauty"]
+        assert exact.programs.compile_count == 5
+    finally:
+        exact.release()
+    assert image[..., :3].max() > 0.0
+    assert np.array_equal(image, unpadded)
 
 
 def test_programs_are_cached_per_key():
