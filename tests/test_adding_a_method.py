@@ -1,9 +1,15 @@
 """docs/adding-a-method.md, done from this file: a toy method is registered (a record, its
 shader file tests/toy_method.glsl and its reference `toy_radiance` below), rendered by the GL
-renderer and by the float64 reference, and the two agree. Nothing in the library names it."""
+renderer and by the float64 reference, and the two agree. Nothing in the library names it.
+The page's own text (the record's fields, the names, files and shader entry points it cites)
+is checked against the code at the end."""
 from __future__ import annotations
 
+import ast
 import dataclasses
+import importlib
+import inspect
+import re
 from pathlib import Path
 
 import numpy as np
@@ -166,3 +172,93 @@ def test_an_unregistered_method_is_refused():
     assert TOY.name not in methods.names()
     with pytest.raises(ValueError, match="method"):
         SparkleParams(method=TOY.name)
+
+
+# ------------------------------------------------------------ the page itself (docs/adding-a-method.md)
+PAGE = Path(__file__).resolve().parents[1] / "docs" / "adding-a-method.md"
+
+
+def _blocks(text: str, language: str) -> list[str]:
+    return re.findall(rf"```{language}\n(.*?)```", text, flags=re.S)
+
+
+def page_problems(text: str) -> list[str]:
+    """What docs/adding-a-method.md says that the code does not: the record's fields, the
+    names and files it cites, and the shader entry points the method slot calls."""
+    repo = PAGE.parents[1]
+    problems = []
+    fields = [f.name for f in dataclasses.fields(methods.Method)]
+    for block in _blocks(text, "python"):
+        tree = ast.parse(block)
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom):
+                module = importlib.import_module(node.module)
+                problems += [f"`from {node.module} import {a.name}`: no such name"
+                             for a in node.names if not hasattr(module, a.name)]
+            is_record = (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
+                         and node.func.attr == "Method")
+            if is_record:
+                problems += [f"Method(...) has no field {k.arg!r}" for k in node.keywords
+                             if k.arg not in fields]
+    # the fields the prose names: `field=value`, "the record's `field`", "a `field` in its record"
+    named = re.findall(r"`(\w+)=[^`]*`", text) + re.findall(r"record's `(\w+)`", text) \
+        + re.findall(r"`(\w+)` in its record", text)
+    problems += [f"`{name}` is not a field of Method" for name in named if name not in fields]
+    # dotted library names (usdsparkle.x.y.name) and "module:function" references
+    for dotted in re.findall(r"`(usdsparkle(?:\.\w+)+)", text):
+        parts = dotted.split(".")
+        for cut in range(len(parts), 0, -1):
+            try:
+                obj = importlib.import_module(".".join(parts[:cut]))
+            except ImportError:
+                continue
+            try:
+                for attr in parts[cut:]:
+                    obj = getattr(obj, attr)
+            except AttributeError:
+                problems.append(f"`{dotted}` does not resolve")
+            break
+    for module, function in re.findall(r"`(reference\.\w+):(\w+)`", text):
+        if not hasattr(importlib.import_module(f"usdsparkle.{module}"), function):
+            problems.append(f"`{module}:{function}` does not resolve")
+    for path in re.findall(r"`((?:usdsparkle|shaders|tests|schemas)/[\w/.-]+\.\w+)`", text):
+        if not (repo / path).is_file():
+            problems.append(f"`{path}` does not exist")
+    # the shader entry points: declared as the page says in the toy's file, called by the slot
+    toy = " ".join(SHADER.read_text().split())
+    slot = (repo / "shaders" / "glints.glsl").read_text()
+    for block in _blocks(text, "glsl"):
+        for line in block.splitlines():
+            code = " ".join(line.split("//")[0].split()).rstrip(";").strip()
+            if not code:
+                continue
+            head = code.split("{")[0].strip()
+            if head not in toy:
+                problems.append(f"tests/toy_method.glsl does not declare `{head}`")
+            name = re.match(r"(?:struct\s+)?\w+\s+(\w+)", head).group(1)
+            if name not in slot:
+                problems.append(f"shaders/glints.glsl does not use `{name}`")
+    signature = re.search(r"def toy_radiance\(([^)]*)\)", text)
+    if signature is None or [p.strip() for p in signature.group(1).split(",")] != list(
+            inspect.signature(toy_radiance).parameters):
+        problems.append("the reference's signature differs from toy_radiance's")
+    return problems
+
+
+def test_the_page_says_what_the_code_does():
+    assert page_problems(PAGE.read_text()) == []
+
+
+def test_the_page_check_can_fail():
+    text = PAGE.read_text()
+    bad = (text.replace("light_kinds=DIRECTIONAL", "light_kind=DIRECTIONAL")
+           .replace("usdsparkle.core.pcg.pcg3d", "usdsparkle.core.pcg.pcg4d")
+           .replace("vec3 methodLight(MethodPixel mp,", "vec3 methodLight(MethodPixel p,")
+           .replace("`shaders/footprint.glsl`", "`shaders/footprints.glsl`")
+           .replace("lights, params) -> np.ndarray", "params) -> np.ndarray"))
+    found = page_problems(bad)
+    assert any("light_kind'" in p for p in found), found
+    assert any("pcg4d" in p for p in found), found
+    assert any("methodLight(MethodPixel p" in p for p in found), found
+    assert any("footprints.glsl" in p for p in found), found
+    assert any("signature" in p for p in found), found
