@@ -93,6 +93,34 @@ def _method_entry(variant: TimingVariant) -> dict:
     }
 
 
+def scene_entry(path, name: str, first: Scene, times: list, load_ms: float,
+                resolution: tuple[int, int], timed: dict[str, TimingVariant],
+                chosen: Sequence[str]) -> dict:
+    """A scene's report as every study starts it: what was drawn, one `_method_entry` per
+    timed configuration (label -> TimingVariant), those named in `chosen` under "methods"
+    and the others under "variants"; the error, temporal and study parts empty."""
+    entries = {label: _method_entry(v) for label, v in timed.items()}
+    methods = {label: entries[label] for label in chosen}
+    drawn = list(methods.values())
+    return {
+        "scene": str(path), "name": name, "resolution": list(resolution), "frames": times,
+        "load_ms": load_ms,
+        "stats": {
+            "triangles": first.triangle_count,
+            "meshes": len(first.meshes),
+            "draw_calls": max((e["draw_calls"] for e in drawn), default=0),
+            "lights": len(first.lights),
+            "lights_after_culling": max((e["lights_after_culling"] for e in drawn), default=0),
+            "sparkle_materials": max((e["sparkle_materials"] for e in drawn), default=0),
+            "shader_variants_compiled": {label: e["variants_compiled"]
+                                         for label, e in entries.items()},
+        },
+        "methods": methods,
+        "variants": {label: e for label, e in entries.items() if label not in methods},
+        "error_vs_time": [], "error_study": None, "temporal": None,
+    }
+
+
 def _timing_variants(pool: RendererPool, options: BenchOptions, sparkle: bool
                      ) -> list[TimingVariant]:
     w, h = options.resolution
@@ -293,38 +321,18 @@ def bench_scene(path: str, options: BenchOptions, progress: Progress | None = No
         first = frames[0]
     sparkle = has_sparkle(first)
     device = device or device_info()
-    w, h = options.resolution
-    result: dict = {
-        "scene": str(path), "name": Path(path).stem, "resolution": [w, h],
-        "device": device["description"], "frames": times, "load_ms": load_ms,
-    }
     progress.note(f"{Path(path).name}: timing")
     with RendererPool(options.light_cutoff, options.light_merge) as pool:
         variants = _timing_variants(pool, options, sparkle)
         progress.plan(len(frames) * len(variants) * (_renders_per_frame(options)))
         time_variants(frames, variants, options.warmup, options.repeat, tick=progress.tick,
                       settle=options.settle)
-        entries = {v.name: _method_entry(v) for v in variants}
-    methods = {m: entries[m] for m in options.methods}
-    extra = {name: e for name, e in entries.items() if name not in methods}
-    drawn = [e for e in methods.values()]
-    result["stats"] = {
-        "triangles": first.triangle_count,
-        "meshes": len(first.meshes),
-        "draw_calls": max((e["draw_calls"] for e in drawn), default=0),
-        "lights": len(first.lights),
-        "lights_after_culling": max((e["lights_after_culling"] for e in drawn), default=0),
-        "sparkle_materials": max((e["sparkle_materials"] for e in drawn), default=0),
-        "shader_variants_compiled": {name: e["variants_compiled"] for name, e in entries.items()},
-        "camera": stage.camera_path or "<framing camera>",
-        "warnings": list(dict.fromkeys(stage.warnings)),
-    }
-    result["methods"] = methods
-    result["variants"] = extra
-    result["ratios"] = scene_ratios(methods, extra)
-    result["error_vs_time"] = []
-    result["error_study"] = None
-    result["temporal"] = None
+        result = scene_entry(path, Path(path).stem, first, times, load_ms, options.resolution,
+                             {v.name: v for v in variants}, options.methods)
+    result["device"] = device["description"]
+    result["stats"]["camera"] = stage.camera_path or "<framing camera>"
+    result["stats"]["warnings"] = list(dict.fromkeys(stage.warnings))
+    result["ratios"] = scene_ratios(result["methods"], result["variants"])
     if not sparkle:
         result["notes"] = ["no material with SparkleMaterialAPI: the sparkle methods draw base "
                            "shading only here, the ratios are not sparkle costs, and the error "

@@ -188,14 +188,15 @@ def sky_texture(path: Path) -> str:
 
 
 def materialx_study(assets: Path, options, progress) -> list[dict]:
-    """The materialx study's scene entries (MATERIALX_SCENES): each scene drawn by one
+    """The materialx study's scene entries (MATERIALX_SCENES, started by the runner's
+    `scene_entry` as every study's): each scene drawn by one
     renderer per shading (SHADINGS), all timed in one interleaved loop (`time_variants`);
     per scene the relative RMSE of the MaterialX beauty against the UsdPreviewSurface one at
     the timing resolution; for the two variants the figure's panels (usdsparkle, the authors'
     screenshot, usdsparkle with a sparkle material over it, at the screenshot's size)."""
     from ..scene import StageScene
     from ..scene.environment import environment_map
-    from .runner import _method_entry
+    from .runner import scene_entry
     from .timing import TimingVariant, time_variants
 
     given, assets = Path(assets), Path(assets).resolve()  # anonymous layers resolve no ../
@@ -225,25 +226,18 @@ def materialx_study(assets: Path, options, progress) -> list[dict]:
                 arms = {arm: variants[name, arm] for arm in SHADINGS}
                 beauty = {arm: v.renderer.render(scene, ("beauty",))["beauty"][..., :3]
                           for arm, v in arms.items()}
-                stats = arms["materialx"].renderer.stats
                 variant, dome = MATERIALX_SCENES[name]
-                entries.append({
-                    "scene": str(given / TEAPOT), "name": name, "resolution": [w, h],
-                    "frames": [scene.time], "load_ms": load_ms[name],
-                    "stats": {"triangles": scene.triangle_count, "meshes": len(scene.meshes),
-                              "draw_calls": stats.draw_calls, "lights": len(scene.lights),
-                              "lights_after_culling": stats.lights_after_culling,
-                              "sparkle_materials": stats.sparkle_materials,
-                              "shading": {arm: dict(v.renderer.stats.shading)
-                                          for arm, v in arms.items()}},
-                    "methods": {arm: _method_entry(v) for arm, v in arms.items()},
-                    "variants": {}, "error_vs_time": [], "error_study": None, "temporal": None,
-                    "materialx": {
-                        "variant": variant,
-                        "dome": {"": "uniform", "sky": "textured"}.get(dome),
-                        "relative_rmse": relative_rmse(beauty["materialx"],
-                                                       beauty["usdpreviewsurface"]),
-                        "prefilter_ms": prefilter_ms if dome == "sky" else None}})
+                entry = scene_entry(given / TEAPOT, name, scene, [scene.time], load_ms[name],
+                                    (w, h), arms, list(SHADINGS))
+                entry["stats"]["shading"] = {arm: dict(v.renderer.stats.shading)
+                                             for arm, v in arms.items()}
+                entry["materialx"] = {
+                    "variant": variant,
+                    "dome": {"": "uniform", "sky": "textured"}.get(dome),
+                    "relative_rmse": relative_rmse(beauty["materialx"],
+                                                   beauty["usdpreviewsurface"]),
+                    "prefilter_ms": prefilter_ms if dome == "sky" else None}
+                entries.append(entry)
     by_name = {e["name"]: e for e in entries}
     for variant, (_, screenshot) in TEAPOT_VARIANTS.items():
         by_name[f"teapot {variant}"]["panels"] = teapot_panels(assets, variant, screenshot)
