@@ -19,14 +19,13 @@ from .gl_reference import reference_sparkle
 from .reference.image import _world_from_instance, effective_params, sample_geometry
 from .core import methods
 from .reference.glints import glint_bound
+from .reference.ward import NV_MIN  # Ward's alpha uses max(N.V, NV_MIN), as the shader
 from .core.lights import light_irradiance
 from .scene.types import Scene
 from .stiff_cases import STIFF_CASES, StiffCase
 
 # A statistics case passes while its means differ by at most this many standard errors.
 Z_LIMIT = 4.0
-# Ward's alpha uses max(N.V, 1e-4) in both backends (docs/model.md).
-NV_MIN = 1e-4
 
 
 @dataclass
