@@ -65,11 +65,12 @@ def test_the_literal_check_can_fail(tmp_path):
     assert len(_literals(REGISTRY)) >= len(NAMES)
 
 
-@pytest.mark.parametrize("module", ["usdsparkle.core", "usdsparkle.core.methods",
-                                    "usdsparkle.core.footprint", "usdsparkle.core.metrics",
-                                    "usdsparkle.core.params",
-                                    "usdsparkle.core.pcg", "usdsparkle.core.perlin",
-                                    "usdsparkle.stiff_cases"])
+# every module of the core package (a new one is covered without editing this list)
+CORE_MODULES = sorted(f"usdsparkle.core.{p.stem}"
+                      for p in (REPO / "usdsparkle" / "core").glob("*.py") if p.stem != "__init__")
+
+
+@pytest.mark.parametrize("module", ["usdsparkle.core", *CORE_MODULES, "usdsparkle.stiff_cases"])
 def test_core_and_stiff_cases_load_neither_pxr_nor_moderngl(module):
     code = (f"import sys, {module}; print(sorted({{m.split('.')[0] for m in sys.modules}} & "
             "{'pxr', 'moderngl', 'glcontext'}))")
