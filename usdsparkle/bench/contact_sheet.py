@@ -25,11 +25,6 @@ GAP = 2  # pixels between tiles
 COLUMNS = 10  # tiles per row
 
 
-def srgb(linear: np.ndarray) -> np.ndarray:
-    c = np.clip(linear, 0.0, None)
-    return np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.power(c, 1 / 2.4) - 0.055)
-
-
 def usd_files(folder: Path) -> list[Path]:
     return sorted(p for p in folder.rglob("*") if p.suffix.lower() in USD_SUFFIXES
                   and p.is_file())
@@ -37,6 +32,7 @@ def usd_files(folder: Path) -> list[Path]:
 
 def render_file(path: Path, renderer, aspect: float) -> tuple[dict, np.ndarray | None]:
     """One file's record and its beauty (None when it could not be rendered)."""
+    from ..render.textures import linear_to_srgb
     from ..scene import SceneError, StageScene
 
     record: dict = {"file": str(path), "meshes": 0, "coverage": 0.0, "peak_srgb": 0.0,
@@ -66,7 +62,7 @@ def render_file(path: Path, renderer, aspect: float) -> tuple[dict, np.ndarray |
         record["seconds"] = round(time.perf_counter() - start, 3)
     finite = np.where(np.isfinite(beauty), beauty, 0.0)
     record["coverage"] = float(np.mean(finite[..., 3] > 0.5))
-    record["peak_srgb"] = float(np.max(srgb(finite[..., :3]))) if finite.size else 0.0
+    record["peak_srgb"] = float(np.max(linear_to_srgb(finite[..., :3]))) if finite.size else 0.0
     record["black"] = record["peak_srgb"] < BLACK_SRGB
     record["nonfinite"] = int(np.count_nonzero(~np.isfinite(beauty)))
     return record, finite

@@ -67,12 +67,6 @@ def draw_panel(ax, title: str, entries: Sequence[dict], methods: Sequence[str]) 
     ax.legend(fontsize=8, loc="upper right")
 
 
-def _srgb(linear):
-    import numpy as np
-    c = np.clip(linear, 0.0, 1.0)
-    return np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.power(c, 1.0 / 2.4) - 0.055)
-
-
 def error_plot(scenes: Sequence[dict], path: str | Path, methods: Sequence[str]) -> Path | None:
     """Write the PNG figure: an error-against-time panel per scene with error measurements
     (two a row), then a row of image panels per scene that has them (a study's `panels`:
@@ -83,6 +77,10 @@ def error_plot(scenes: Sequence[dict], path: str | Path, methods: Sequence[str])
     if not plots and not images:
         return None
     plt = require_pyplot()
+    import numpy as np
+
+    from ..render.textures import linear_to_srgb
+
     columns = max([len(s["panels"]) for s in images] + [min(2, len(plots))])
     plot_rows = math.ceil(len(plots) / 2)
     first = next(iter(images[0]["panels"].values())) if images else None
@@ -110,7 +108,7 @@ def error_plot(scenes: Sequence[dict], path: str | Path, methods: Sequence[str])
         for r, scene in enumerate(images):
             for c, (name, image) in enumerate(scene["panels"].items()):
                 ax = fig.add_subplot(grid[plot_rows + r, 2 * c:2 * c + 2])
-                ax.imshow(_srgb(image), interpolation="nearest")
+                ax.imshow(np.clip(linear_to_srgb(image), 0.0, 1.0), interpolation="nearest")
                 ax.set_title(f"{scene['name']}: {name}" if len(images) > 1 else name,
                              fontsize=9)
                 ax.axis("off")

@@ -43,6 +43,12 @@ def srgb_to_linear(c: np.ndarray) -> np.ndarray:
     return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
 
 
+def linear_to_srgb(linear: np.ndarray) -> np.ndarray:
+    """The sRGB encoding of linear values (negative ones as 0; above 1 stays above 1)."""
+    c = np.clip(linear, 0.0, None)
+    return np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.power(c, 1.0 / 2.4) - 0.055)
+
+
 def _expand_rgba(pixels: np.ndarray) -> np.ndarray:
     h, w, n = pixels.shape
     if n == 1:
