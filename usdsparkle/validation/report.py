@@ -139,12 +139,9 @@ def format_junit(reports: Sequence[FileReport], summary: Summary) -> str:
     <system-out> too.
     """
     root = ET.Element("testsuites", name="usdsparkle validate")
-    total_tests = total_failures = total_errors = 0
-    total_time = 0.0
     for report in reports:
         suite = ET.SubElement(root, "testsuite", name=report.path, file=report.path,
                               time=f"{report.seconds:.3f}")
-        total_time += report.seconds
         classname = junit_classname(report.path)
         by_rule: dict[str, list[Problem]] = {rule: [] for rule in report.rules}
         for problem in report.problems:
@@ -176,13 +173,9 @@ def format_junit(reports: Sequence[FileReport], summary: Summary) -> str:
         suite.set("tests", str(len(by_rule)))
         suite.set("failures", str(failures))
         suite.set("errors", str(internal))
-        total_tests += len(by_rule)
-        total_failures += failures
-        total_errors += internal
-    root.set("tests", str(total_tests))
-    root.set("failures", str(total_failures))
-    root.set("errors", str(total_errors))
-    root.set("time", f"{total_time:.3f}")
+    for key in ("tests", "failures", "errors"):
+        root.set(key, str(sum(int(suite.get(key)) for suite in root)))
+    root.set("time", f"{sum(r.seconds for r in reports):.3f}")
     ET.indent(root)
     return ET.tostring(root, encoding="unicode", xml_declaration=True) + "\n"
 
