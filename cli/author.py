@@ -18,7 +18,6 @@ from .errors import InputError
 from .outputs import ensure_parent
 
 
-
 def _parse_sets(pairs: tuple[str, ...]) -> dict:
     values = {}
     for pair in pairs:

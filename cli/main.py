@@ -24,7 +24,6 @@ class _WarningEcho(logging.Handler):
                                                  getattr(record, "usd_time", None)), err=True)
 
 
-
 def _echo_library_warnings() -> None:
     logger = logging.getLogger("usdsparkle")
     if not any(isinstance(h, _WarningEcho) for h in logger.handlers):

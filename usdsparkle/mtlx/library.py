@@ -46,5 +46,4 @@ def new_document() -> mx.Document:
 
 def node_def(name: str):
     """The library nodedef called `name` (e.g. ND_standard_surface_surfaceshader) or None."""
-    found = standard_library().getNodeDef(name)
-    return found if found else None
+    return standard_library().getNodeDef(name)

@@ -15,6 +15,7 @@ another program are reloaded by `poll_files()` (the live link).
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import resource
@@ -435,10 +436,8 @@ class ViewerSession:
         out = {}
         for layer in self.stage.GetUsedLayers():
             if layer.realPath and not layer.anonymous:
-                try:
+                with contextlib.suppress(OSError):
                     out[layer.identifier] = os.stat(layer.realPath).st_mtime_ns
-                except OSError:
-                    pass
         return out
 
     def poll_files(self) -> list[str]:
