@@ -16,7 +16,7 @@ from .core.metrics import (mean_difference_z, onoff_disagreement, relative_l1,
                       relative_mean_difference)
 from .core.params import SparkleParams
 from .gl_reference import reference_sparkle
-from .reference.image import _world_from_instance, effective_params, sample_geometry
+from .reference.image import effective_params, sample_geometry
 from .core import methods
 from .reference.glints import glint_bound
 from .reference.ward import NV_MIN  # Ward's alpha uses max(N.V, NV_MIN), as the shader
@@ -69,7 +69,7 @@ def sparkle_bound(scene: Scene, visibility: dict[str, np.ndarray], width: int | 
         glint = 0.0
         if method.glint:
             h, w = visibility["item"].shape
-            world = _world_from_instance(item)
+            world = item.world_from_instances()
             for k in np.unique(geo.instance):  # the footprint uses the output pixel size
                 sel = geo.instance == k
                 glint = max(glint, glint_bound(params, scene.camera, width or w, height or h,

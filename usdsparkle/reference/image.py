@@ -91,13 +91,6 @@ def rays_through(camera: CameraData, width: int, height: int, cols: np.ndarray,
     return np.ascontiguousarray(origins, dtype=np.float64), np.ascontiguousarray(d)
 
 
-def _world_from_instance(item: MeshItem) -> np.ndarray:
-    l2w = np.asarray(item.local_to_world, np.float64)
-    if item.instance_transforms is None:
-        return l2w[None]
-    return l2w[None] @ np.asarray(item.instance_transforms, np.float64).reshape(-1, 4, 4)
-
-
 def _unit(v: np.ndarray) -> np.ndarray:
     n = np.linalg.norm(v, axis=-1, keepdims=True)
     return np.divide(v, n, out=np.zeros_like(v), where=n > 0)
@@ -138,7 +131,7 @@ def sample_geometry(scene: Scene, visibility: dict[str, np.ndarray], item_index:
     origins, dirs = rays_through(scene.camera, w, h, cols, rows)
     inst = visibility["instance"][rows, cols].astype(np.int64)
     tri = np.asarray(item.indices, np.int64)[visibility["triangle"][rows, cols]]
-    world = _world_from_instance(item)[inst]  # (S, 4, 4)
+    world = item.world_from_instances()[inst]  # (S, 4, 4)
     local = np.asarray(item.positions, np.float64)
     corners = [np.einsum("sij,sj->si", world[:, :3, :3], local[tri[:, k]]) + world[:, :3, 3]
                for k in range(3)]
@@ -201,7 +194,7 @@ def sparkle_at_samples(scene: Scene, visibility: dict[str, np.ndarray], width: i
         geo = sample_geometry(scene, visibility, index)
         if geo is None:
             continue
-        world = _world_from_instance(item)
+        world = item.world_from_instances()
         for start in range(0, len(geo.rows), _BATCH):
             sl = slice(start, start + _BATCH)
             radiance = np.zeros((len(geo.rows[sl]), 3))

@@ -129,12 +129,9 @@ class GpuMesh:
         Per instance: camera-relative world-from-centred-object (mat4) and the inverse of the
         linear part (mat3), both composed in float64, cast to float32 after.
         """
-        l2w = np.asarray(item.local_to_world, dtype=np.float64)
-        inst = (np.eye(4)[None] if item.instance_transforms is None
-                else np.asarray(item.instance_transforms, dtype=np.float64).reshape(-1, 4, 4))
         centre = np.eye(4)
         centre[:3, 3] = self.centre
-        world = l2w[None] @ inst  # (K, 4, 4) world from instance space
+        world = item.world_from_instances()  # (K, 4, 4) world from instance space
         camrel = camera_relative(camera, np.eye(4))[None] @ world @ centre[None]
         linear = world[:, :3, :3]
         try:

@@ -101,10 +101,7 @@ def draw_bounds(item: MeshItem) -> tuple[np.ndarray, np.ndarray]:
     positions = np.asarray(item.positions, dtype=np.float64).reshape(-1, 3)
     local_min, local_max = ((positions.min(axis=0), positions.max(axis=0)) if len(positions)
                             else (np.zeros(3), np.zeros(3)))
-    inst = (np.eye(4)[None] if item.instance_transforms is None
-            else np.asarray(item.instance_transforms, dtype=np.float64).reshape(-1, 4, 4))
-    world = np.asarray(item.local_to_world, dtype=np.float64)[None] @ inst
-    return box_through(world, local_min, local_max)
+    return box_through(item.world_from_instances(), local_min, local_max)
 
 
 def box_through(world: np.ndarray, local_min: np.ndarray, local_max: np.ndarray

@@ -56,6 +56,13 @@ class MeshItem:
         n = len(self.indices)
         return n * (1 if self.instance_transforms is None else len(self.instance_transforms))
 
+    def world_from_instances(self) -> np.ndarray:
+        """(K, 4, 4) float64: local_to_world after each instance's transform (K = 1, the
+        identity, for a plain prim)."""
+        inst = (np.eye(4)[None] if self.instance_transforms is None
+                else np.asarray(self.instance_transforms, dtype=np.float64).reshape(-1, 4, 4))
+        return np.asarray(self.local_to_world, dtype=np.float64)[None] @ inst
+
 
 @dataclass
 class TextureRef:
