@@ -4,6 +4,7 @@
 #include "common.glsl"
 #include "pcg.glsl"
 #include "hashrand.glsl"
+#include "footprint.glsl"
 
 #define DELIOT_GRIDS 4             // vertices of the (rotation, ratio, lod) tetrahedron
 #define DELIOT_SLOTS 12            // 3 simplex vertices per grid
@@ -89,15 +90,10 @@ void deliotTetraGrids(float theta, float ratio, float lod, out float level[DELIO
 DeliotPixel deliotSetup(vec2 st, vec2 dsx, vec2 dsy) {
     DeliotPixel px;
     px.count = 0;
-    float a = dsx.x * dsx.x + dsy.x * dsy.x;
-    float b = dsx.x * dsx.y + dsy.x * dsy.y;
-    float c = dsx.y * dsx.y + dsy.y * dsy.y;
-    float half_ = 0.5 * (a - c);
-    float major = max(sqrt(0.5 * (a + c) + sqrt(half_ * half_ + b * b)), 1e-30);
-    float det = abs(dsx.x * dsy.y - dsx.y * dsy.x);
-    float minor = max(det / major, major / DELIOT_MAX_ANISOTROPY);
+    float major, minor, theta;
+    footprintEllipse(dsx, dsy, DELIOT_MAX_ANISOTROPY, major, minor, theta);
     float ratio = clamp(major / minor, 1.0, DELIOT_MAX_ANISOTROPY);
-    float theta = (abs(b) + abs(half_)) == 0.0 ? 0.0 : degrees(0.5 * atan(2.0 * b, a - c));
+    theta = degrees(theta);
     if (theta < 0.0) theta += 180.0;
     if (theta >= 180.0) theta -= 180.0;
 

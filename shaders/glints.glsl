@@ -91,18 +91,14 @@ GlintPixel glintSetup(vec3 Pobj, vec3 Nobj, vec3 relObj, vec3 relWorld, float di
 #if GLINT_DELIOT
     gp.deliot.count = 0;
     if (gp.nearWeight > 0.0) {
-        vec3 dPx, dPy;
-        pixelFootprint(relObj, Nobj, relWorld, ortho, dPx, dPy);
         vec2 st, dsx, dsy;
-        surfaceCoords(Pobj, Nobj, dPx, dPy, st, dsx, dsy);
+        surfaceFootprint(Pobj, relObj, Nobj, relWorld, ortho, st, dsx, dsy);
         gp.deliot = deliotSetup(st, dsx, dsy);
     }
 #endif
 #if GLINT_ZIRR || GLINT_CHERMAIN || GLINT_METHOD
-    vec3 dPx, dPy;
-    pixelFootprint(relObj, Nobj, relWorld, ortho, dPx, dPy);
     vec2 st, dsx, dsy;
-    surfaceCoords(Pobj, Nobj, dPx, dPy, st, dsx, dsy);
+    surfaceFootprint(Pobj, relObj, Nobj, relWorld, ortho, st, dsx, dsy);
 #if GLINT_ZIRR
     gp.zirr = zirrSetup(st, dsx, dsy);
 #endif

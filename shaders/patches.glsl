@@ -6,6 +6,7 @@
 // The float64 twin is usdsparkle/reference/patches.py.
 #include "common.glsl"
 #include "pcg.glsl"
+#include "footprint.glsl"
 
 #define PATCH_WRAP 16777216.0      // patch indices wrap mod 2^24 (exact in float32)
 #define GLINT_MIN_COS_H 0.01       // no glint where h.N <= this (slopes > 100)
@@ -63,14 +64,8 @@ uvec3 ptCoherentKey(uvec2 id, float level) {
 // sized by the short radius, lod = clamp(log2 x, -40, 40).
 PatchFootprint patchFootprint(vec2 st, vec2 dsx, vec2 dsy) {
     PatchFootprint fp;
-    float a = dsx.x * dsx.x + dsy.x * dsy.x;
-    float b = dsx.x * dsx.y + dsy.x * dsy.y;
-    float c = dsx.y * dsx.y + dsy.y * dsy.y;
-    float half_ = 0.5 * (a - c);
-    float major = max(sqrt(0.5 * (a + c) + sqrt(half_ * half_ + b * b)), 1e-30);
-    float det = abs(dsx.x * dsy.y - dsx.y * dsy.x);
-    float minor = max(det / major, major / PATCH_MAX_ANISOTROPY);
-    float theta = (abs(b) + abs(half_)) == 0.0 ? 0.0 : 0.5 * atan(2.0 * b, a - c);
+    float major, minor, theta;
+    footprintEllipse(dsx, dsy, PATCH_MAX_ANISOTROPY, major, minor, theta);
     float lod = clamp(log2(minor), -40.0, 40.0);
     fp.st = st;
     fp.axis = vec2(cos(theta), sin(theta));
