@@ -2,7 +2,7 @@
 // Real-Time Rendering of Glints" (CGF 39(7)), Algorithms 1-3 as docs/methods.md reads them:
 // the pixel footprint's EWA ellipse over square cells at two levels of detail; each cell's slope
 // distribution is the product of two 1D marginals of the multiscale dictionary
-// (usdsparkle/peers/dictionary.py), scaled and randomly rotated, at a dictionary level that
+// (usdsparkle/core/slope_dictionary.py), scaled and randomly rotated, at a dictionary level that
 // follows the cell's microfacet count. The float64 twin is usdsparkle/reference/chermain2020.py.
 #include "common.glsl"
 #include "pcg.glsl"

@@ -1,6 +1,6 @@
 // The output pixel's footprint on the tangent plane by ray differentials (Igehy 1999), in object
 // space, and metric triplanar surface coordinates. The float64 twin is
-// usdsparkle/peers/footprint.py, whose docstring gives the derivation.
+// usdsparkle/core/pixel_footprint.py, whose docstring gives the derivation.
 //   perspective:  dP = e - rel (e.N) / (rel.N),  e = depth * (object-space pixel step)
 //   orthographic: dP = e - F (e.N) / (F.N),      e = ray-origin step per pixel
 // |w.N| is clamped to >= 1e-3 |w| |N| (grazing incidence keeps a finite footprint).

@@ -20,7 +20,7 @@ from usdsparkle.core.methods import DIRECTIONAL_LIGHT_KINDS, POINT_LIGHT_KINDS
 from usdsparkle.core.pcg import pcg3d
 from usdsparkle.gl_reference import reference_sparkle
 from usdsparkle.core.params import SparkleParams
-from usdsparkle.peers.footprint import surface_coords
+from usdsparkle.core.pixel_footprint import surface_coords
 from usdsparkle.core.lights import light_irradiance
 from usdsparkle.core.vec import dot
 from testscenes import sparkle_quad_scene

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from usdsparkle.core.params import SparkleParams
-from usdsparkle.peers import dictionary as dic
+from usdsparkle.core import slope_dictionary as dic
 from usdsparkle.reference.chermain2020 import (MAX_ANISOTROPY, MAX_CELLS, chermain_cells,
                                                footprint_axes, glint_ndf)
 from usdsparkle.gl_reference import reference_sparkle

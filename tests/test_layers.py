@@ -30,8 +30,6 @@ LAYERS: dict[str, tuple[int, str]] = {
     "usdsparkle.scene": (2, "scene"),
     "usdsparkle.mtlx": (2, "scene"),
     "usdsparkle.rendersettings": (2, "scene"),
-    "usdsparkle.peers.dictionary": (3, "method data"),
-    "usdsparkle.peers.footprint": (3, "method data"),
     "usdsparkle.peers.uniforms": (3, "method data"),
     "usdsparkle.peers": (3, "method data"),
     "usdsparkle.render": (4, "render"),

@@ -11,7 +11,7 @@ import pytest
 from pxr import Usd
 
 from usdsparkle.core.params import METHODS, PARAMETERS, SPEC_BY_NAME, SparkleParams
-from usdsparkle.peers.footprint import footprint, pixel_axes
+from usdsparkle.core.pixel_footprint import footprint, pixel_axes
 from usdsparkle.reference.deliot2023 import glint_factor, glint_vertices
 from usdsparkle.reference.glints import hybrid_near_weight
 from usdsparkle.gl_reference import reference_sparkle

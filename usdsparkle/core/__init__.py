@@ -7,5 +7,8 @@ cases, the reference and the tools can use it without a USD or GL stack.
 - `methods`: the method registry, one record per sparkle method;
 - `pcg`, `perlin`: the hash and the noise (one copy each, the shaders mirror them);
 - `footprint`: the quality modes' precomputed layer-mean tables;
+- `pixel_footprint`: the pixel footprint on the tangent plane (ray differentials) that the
+  glint methods' shaders and references share;
+- `slope_dictionary`: chermain2020's precomputed dictionary of slope distributions;
 - `metrics`: the error metrics (one relative RMSE).
 """

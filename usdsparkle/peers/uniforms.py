@@ -14,7 +14,7 @@ import numpy as np
 
 from ..core.params import SparkleParams
 from ..scene.types import CameraData
-from .footprint import pixel_axes
+from ..core.pixel_footprint import pixel_axes
 
 
 
@@ -94,7 +94,7 @@ def zirr_uniforms(params: SparkleParams) -> dict[str, tuple]:
 def chermain_uniforms(params: SparkleParams) -> dict[str, tuple]:
     """chermain2020 (shaders/chermain2020.glsl); the dictionary texture itself is bound by the
     renderer (`dictionary_texture_data`)."""
-    from .dictionary import ALPHA_DICT, DISTRIBUTIONS, LEVELS, SLOPE_MAX
+    from ..core.slope_dictionary import ALPHA_DICT, DISTRIBUTIONS, LEVELS, SLOPE_MAX
     return {
         "u_ptSeed": (int(params.seed), "u4"),
         "u_chLogDensity": (float(params.chermain_log_microfacet_density), "f4"),

@@ -3,7 +3,7 @@
 Chermain, Sauvage, Dischler and Dachsbacher, "Procedural Physically based BRDF for Real-Time
 Rendering of Glints" (CGF 39(7), 2020), Algorithms 1-3; docs/methods.md fixes the reading that
 this module and shaders/chermain2020.glsl implement. Deterministic: the cell hashes are pcg3d
-and the dictionary is the same float32 texels (`usdsparkle.peers.dictionary`), so the two
+and the dictionary is the same float32 texels (`usdsparkle.core.slope_dictionary`), so the two
 backends differ by float32 rounding only.
 
 Alg. 1 (footprint and LOD). The footprint vectors dsx, dsy (metres per output pixel, metric
@@ -36,9 +36,9 @@ from typing import Sequence
 import numpy as np
 
 from ..core.params import SparkleParams
-from ..peers.dictionary import (ALPHA_DICT, DISTRIBUTIONS, LEVELS, LOBE_SIGMA, SLOPE_MAX, TEXELS,
-                               dictionary)
-from ..peers.footprint import surface_coords
+from ..core.slope_dictionary import (ALPHA_DICT, DISTRIBUTIONS, LEVELS, LOBE_SIGMA, SLOPE_MAX,
+                                     TEXELS, dictionary)
+from ..core.pixel_footprint import surface_coords
 from ..scene.types import LightData
 from .patches import MIN_COS_H, NV_MIN, delta_light_sum
 from ..core.pcg import gaussian, pcg3d, unit24

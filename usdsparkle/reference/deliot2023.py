@@ -6,7 +6,7 @@ shaders/deliot2023.glsl both implement; every random number comes from pcg3d, so
 the same binomial counts and differ only by float32 rounding. Summary:
 
 1. Footprint: the output pixel's ray differentials on the tangent plane
-   (`usdsparkle.peers.footprint`), projected with the surface point to metric triplanar
+   (`usdsparkle.core.pixel_footprint`), projected with the surface point to metric triplanar
    coordinates st (metres, object space).
 2. Ellipse: J = [dst/dx dst/dy]; major radius sqrt(lambda_max(J J^T)), minor = |det J| / major,
    clamped so that major / minor <= MAX_ANISOTROPY; theta = the major axis angle in [0, 180).
@@ -38,7 +38,7 @@ from typing import Sequence
 import numpy as np
 
 from ..core.params import SparkleParams
-from ..peers.footprint import surface_coords
+from ..core.pixel_footprint import surface_coords
 from ..core import methods
 from ..scene.types import LightData
 from ..core.lights import light_irradiance

@@ -1,8 +1,8 @@
 """Float64 reference radiance of the glint (peer) methods at world sample points.
 
 `glint_radiance` maps the samples to the material's object space (as the shader does: the
-point, the normal by the inverse transpose, the pixel footprint of `usdsparkle.peers.footprint`)
-and evaluates `deliot2023` or the `hybrid`:
+point, the normal by the inverse transpose, the pixel footprint of
+`usdsparkle.core.pixel_footprint`) and evaluates `deliot2023` or the `hybrid`:
     hybrid = w_near * deliot(the lights of its record's light_kinds: point and distant)
              + (1 - w_near) * I_total / E[I_total] * E[deliot](the same lights)
              + multigrid(the other lights),
@@ -19,7 +19,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from ..core.params import SparkleParams
-from ..peers.footprint import footprint, pixel_axes, surface_coords
+from ..core.pixel_footprint import footprint, pixel_axes, surface_coords
 from ..core import methods
 from ..scene.types import CameraData, LightData
 from .deliot2023 import (DEBIAS_RANGE, NV_MIN, d_max, deliot_mean_term, deliot_peak,

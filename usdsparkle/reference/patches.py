@@ -3,7 +3,7 @@ of zirr2016, and the light loop (`delta_light_sum`) that zirr2016 and chermain20
 (docs/methods.md).
 
 Patches are squares of side 2^level metres in the metric triplanar coordinates st
-(`usdsparkle.peers.footprint.surface_coords`), sized by the footprint's short axis and marched
+(`usdsparkle.core.pixel_footprint.surface_coords`), sized by the footprint's short axis and marched
 along its long axis, as Zirr & Kaplanyan's design (the weights are ours):
 1. The footprint ellipse of J = [dsx dsy]: long axis u (the major eigenvector of J J^T, angle
    theta = atan2(2b, a - c) / 2, 0 where J J^T is isotropic) of radius

@@ -39,7 +39,7 @@ from typing import Sequence
 import numpy as np
 
 from ..core.params import SparkleParams
-from ..peers.footprint import surface_coords
+from ..core.pixel_footprint import surface_coords
 from ..scene.types import LightData
 from .patches import MIN_COS_H, NV_MIN, PatchSet, delta_light_sum, patch_set
 from ..core.pcg import gaussian, pcg3d, unit24

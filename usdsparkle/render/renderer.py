@@ -432,12 +432,12 @@ class Renderer:
         return self._noise_texture
 
     def _dictionary(self) -> moderngl.Texture:
-        """The chermain2020 dictionary (usdsparkle/peers/dictionary.py) as an R32F texture,
+        """The chermain2020 dictionary (usdsparkle/core/slope_dictionary.py) as an R32F texture,
         read with texelFetch (the shader interpolates itself, like the reference)."""
         if self._owner is not None:
             return self._owner._dictionary()
         if self._dictionary_texture is None:
-            from ..peers.dictionary import dictionary
+            from ..core.slope_dictionary import dictionary
             table = dictionary()
             tex = self.ctx.texture((table.shape[1], table.shape[0]), 1, table.tobytes(),
                                    dtype="f4")

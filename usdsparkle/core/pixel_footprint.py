@@ -22,17 +22,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..scene.types import CameraData
 
 FOOTPRINT_MIN_COS = 1.0e-3
 
 
-def pixel_axes(camera: CameraData, width: int, height: int) -> tuple[np.ndarray, np.ndarray,
-                                                                       np.ndarray]:
+def pixel_axes(camera, width: int, height: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """World vectors (ex, ey, depth_axis) of one output pixel of a width x height image.
 
     Perspective: ex = k R, ey = -k U (per unit depth), depth_axis = F / (F . F).
     Orthographic: ex, ey are the ray-origin steps per pixel (scene units), depth_axis = F.
+    `camera` is a scene.types.CameraData (camera_to_world, projection, focal_length,
+    vertical_aperture, pixel_aspect), read by duck typing: the core imports no scene module.
     """
     m = np.asarray(camera.camera_to_world, np.float64)
     rot = m[:3, :3]

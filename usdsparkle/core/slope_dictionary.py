@@ -22,7 +22,7 @@ Generated with numpy the first time it is needed (no download, no file; 3072 x 6
 - the sum over up to 2^16 lobes per texel is evaluated by binning the centres (and twins) into
   bins of width BIN = (texel spacing) / 32 and multiplying the counts with the lobe sampled at
   the bin centres: moving a centre by at most BIN/2 = 0.017 LOBE_SIGMA changes a texel by less
-  than 1e-4 of its value (tests/test_chermain_dictionary.py checks rows against the direct sum);
+  than 1e-4 of its value (tests/test_chermain2020.py checks rows against the direct sum);
 - rounded to float32: the shader reads these values with texelFetch and interpolates itself,
   and the reference reads the same float32 values as float64, so both use the same texels.
 
