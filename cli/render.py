@@ -65,18 +65,20 @@ def check_aovs(aovs: tuple[str, ...], backend: str, output: str) -> None:
                          "multi-layer EXR; use a .exr output")
 
 
-def _render_settings(stage_scene, requested: str | None):
-    """The RenderSettings to apply (--settings, else the stage's renderSettingsPrimPath)."""
-    from usdsparkle.rendersettings import (RenderSettingsError, read_render_settings,
-                                           settings_prim_path)
+def _render_settings(stage_scene, requested: str | None) -> tuple[str | None, tuple]:
+    """(the RenderSettings prim to apply: --settings, else the stage's renderSettingsPrimPath;
+    its products), or (None, one product that sets nothing) when there is none."""
+    from usdsparkle.rendersettings import (ProductData, RenderSettingsError,
+                                           read_render_settings, settings_prim_path)
 
     path = settings_prim_path(stage_scene.stage, requested)
     if path is None:
-        return None
+        return None, (ProductData(path=None),)
     try:
-        return read_render_settings(stage_scene.stage, path, stage_scene.source)
+        rs = read_render_settings(stage_scene.stage, path, stage_scene.source)
     except RenderSettingsError as exc:
         raise InputError(str(exc)) from None
+    return rs.prim, rs.products
 
 
 def frame_names(output: str, times: list[float]) -> list[str]:
@@ -208,25 +210,24 @@ def render(scene: str, output: str, frame_spec: str | None, camera: str | None, 
         raise InputError(str(exc)) from None
     if times is None:
         times = [stage_scene.frame_range[0]]
-    rs = _render_settings(stage_scene, settings_prim)
-    products = rs.products if rs is not None else (None,)
+    settings, products = _render_settings(stage_scene, settings_prim)
     if output and len(products) > 1:
-        raise InputError(f"-o {output}: {rs.prim} has {len(products)} RenderProducts "
+        raise InputError(f"-o {output}: {settings} has {len(products)} RenderProducts "
                          f"({', '.join(p.path for p in products)}) and -o names one file: "
                          "drop -o to write each product's productName")
     scenes = {camera: stage_scene}  # one StageScene per camera the products look through
     work = []                       # (job, its stage scene, its (time, path) frames)
     for product in products:
-        where = (product.path if product and product.path else None) or (rs.prim if rs else None)
-        target = output or (product.output if product else None)
+        where = product.path or settings
+        target = output or product.output
         if not target:
             raise InputError("-o/--output: missing" + (
                 f" (the RenderProduct {where} has no productName)" if where else ""))
         check_extension(target)
-        width, height = size or (product.resolution if product else None) or (960, 540)
-        target_aovs = aovs or (product.aovs if product else None) or ("beauty",)
+        width, height = size or product.resolution or (960, 540)
+        target_aovs = aovs or product.aovs or ("beauty",)
         check_aovs(target_aovs, backend, target)
-        target_camera = camera or (product.camera if product else None)
+        target_camera = camera or product.camera
         if target_camera not in scenes:
             try:
                 scenes[target_camera] = StageScene(stage_scene.stage, purposes=purpose_list,
@@ -237,7 +238,7 @@ def render(scene: str, output: str, frame_spec: str | None, camera: str | None, 
                         width=width, height=height, ssaa=ssaa, method=method,
                         aovs=target_aovs, backend=backend, noise=noise, exposure=exposure,
                         half=half, purposes=purpose_list, camera=target_camera,
-                        pixel_aspect=(product.pixel_aspect if product else None) or 1.0,
+                        pixel_aspect=product.pixel_aspect or 1.0,
                         light_cutoff=light_cutoff, light_merge=light_merge)
         todo = list(zip(times, frame_names(target, times)))
         if resume:
