@@ -62,6 +62,9 @@ def test_viewer_study_tabulates_the_stats_of_its_run_and_writes_the_window(tmp_p
     assert f"| interaction frame, mean ms (draw + display) | {inter['mean']:.1f} |" in md
     assert f"| edit to updated frame, ms (1 edits) | {stats['edit_to_frame_ms'][0]:.0f} |" in md
     assert f"| frames drawn | {stats['frames']} |" in md
+    drawn = stats["scene"]  # what the viewer's last frame drew: the plane, its one light
+    assert drawn["draws"] >= 1 and drawn["triangles"] >= 2 and drawn["lights"] >= 1
+    assert f"({drawn['draws']} draws, {drawn['triangles']} triangles, {drawn['lights']} " in md
     import OpenImageIO as oiio
     spec = oiio.ImageInput.open(str(out / "window.png")).spec()
     assert spec.width > 160 and spec.height >= 90  # the viewport and the panel
