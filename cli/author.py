@@ -4,17 +4,16 @@ from __future__ import annotations
 from pathlib import Path
 
 import click
-from pxr import Sdf, Tf, Usd, UsdGeom, UsdShade
+from pxr import Sdf, Usd, UsdGeom, UsdShade
 
 from usdsparkle.atomic import editable_layer_problem, save_layer_atomically
 from usdsparkle.framespec import time_code_problem
 from usdsparkle.core import methods
 from usdsparkle.material import apply_sparkle
 from usdsparkle.plugin import SCHEMA_NAME
-from usdsparkle.scene.usd_diagnostics import usd_error_text
 from usdsparkle.core.params import PARAMETERS, SPEC_BY_NAME, parse_value
 
-from .errors import InputError
+from .errors import InputError, open_usd
 from .outputs import ensure_parent
 
 
@@ -47,13 +46,7 @@ def _open_stage(file: Path, create: bool) -> Usd.Stage:
         UsdGeom.SetStageMetersPerUnit(stage, UsdGeom.LinearUnits.meters)
         UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
         return stage
-    try:
-        stage = Usd.Stage.Open(str(file))
-    except Tf.ErrorException as exc:
-        raise InputError(f"{file}: cannot open as USD: {usd_error_text(exc)}") from None
-    if stage is None:
-        raise InputError(f"{file}: cannot open as USD")
-    return stage
+    return open_usd(file)
 
 
 def _edit_layer(stage: Usd.Stage, file: Path, layer_arg: str | None) -> Sdf.Layer:

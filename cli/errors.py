@@ -21,6 +21,19 @@ class InputError(click.ClickException):
         return self.message
 
 
+def open_usd(file):
+    """The stage of `file`, or an InputError naming it in USD's own words."""
+    from pxr import Tf, Usd
+    from usdsparkle.scene.usd_diagnostics import usd_error_text
+    try:
+        stage = Usd.Stage.Open(str(file))
+    except Tf.ErrorException as exc:
+        raise InputError(f"{file}: cannot open as USD: {usd_error_text(exc)}") from None
+    if stage is None:
+        raise InputError(f"{file}: cannot open as USD")
+    return stage
+
+
 class ProblemsFound(click.ClickException):
     """The command ran and found problems (validation errors, failed cases): exit 1."""
 

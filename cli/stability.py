@@ -9,27 +9,21 @@ import click
 from usdsparkle.core import methods as registry
 from usdsparkle.core.params import METHODS, QUALITIES, SparkleParams
 
-from .errors import InputError, ProblemsFound
+from .errors import InputError, ProblemsFound, open_usd
 from .outputs import ensure_parent
 
 
 def _materials(spec: str) -> list[tuple[str, SparkleParams]]:
     """(label, params) for FILE:PRIM, or for every sparkle material of FILE."""
-    from pxr import Tf, Usd
+    from pxr import Usd
 
     from usdsparkle.material import SparkleParamError, has_sparkle, read_sparkle_params
-    from usdsparkle.scene.usd_diagnostics import usd_error_text
 
     file, sep, rest = spec.partition(":/")
     prim_path = "/" + rest if sep else ""
     if not Path(file).is_file():
         raise InputError(f"--material {spec}: no such file {file}")
-    try:
-        stage = Usd.Stage.Open(file)
-    except Tf.ErrorException as exc:
-        raise InputError(f"{file}: cannot open as USD: {usd_error_text(exc)}") from None
-    if stage is None:
-        raise InputError(f"{file}: cannot open as USD")
+    stage = open_usd(file)
     if prim_path:
         prim = stage.GetPrimAtPath(prim_path)
         if not prim:
