@@ -9,6 +9,7 @@
 //       beyond which the light's irradiance is below the renderer's light cutoff (float max:
 //       no limit; usdsparkle/render/lights.py light_reaches)
 #include "common.glsl"
+#include "irradiance.glsl"
 uniform vec4 u_lights[LIGHT_SLOTS * 3];
 
 #define SPHERE_BEGIN 0
@@ -32,7 +33,7 @@ void sphereLightRows(vec4 row0, vec4 row1, vec3 P, out vec3 L, out vec3 E) {
     vec3 d = row0.xyz - P;
     float d2 = dot(d, d);
     L = safeNormalize(d, vec3(0.0, 0.0, 1.0));
-    E = row1.rgb / max(d2, max(row0.w, 1e-12));
+    E = sphereIrradiance(row1.rgb, d2, row0.w);
 }
 
 void sphereLight(int i, vec3 P, out vec3 L, out vec3 E) {
@@ -46,7 +47,7 @@ void areaLight(int i, vec3 P, out vec3 L, out vec3 E) {
     float d2 = dot(d, d);
     L = safeNormalize(d, -u_lights[3 * i + 2].xyz);
     float cosEmit = max(dot(u_lights[3 * i + 2].xyz, -L), 0.0);
-    E = u_lights[3 * i + 1].rgb * cosEmit / max(d2, max(u_lights[3 * i].w, 1e-12));
+    E = areaIrradiance(u_lights[3 * i + 1].rgb, cosEmit, d2, u_lights[3 * i].w);
 }
 
 // DistantLight: L is the opposite of the emitting axis, E = Le 2 pi (1 - cos(theta / 2)).
