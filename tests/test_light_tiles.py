@@ -279,12 +279,19 @@ def test_deferred_tile_lights_give_the_forward_image():
         assert forward.stats.tile_draws == deferred.stats.tile_draws > 8
         assert forward.stats.deferred_draws == 0
         rows = deferred.render_rows(scene, 0, 40)["beauty"]
+        # with the AOVs' targets bound, the G-buffer follows them: the same beauty
+        with_aovs = deferred.render(scene, aovs=("beauty", "sparkle", "normal", "depth"))
+        plain = forward.render(scene, aovs=("beauty", "sparkle", "normal", "depth"))
+        assert deferred.stats.deferred_draws == 2
     finally:
         forward.release()
         deferred.release()
     assert (a[..., 3] > 0).mean() > 0.5
     np.testing.assert_allclose(b, a, rtol=1e-5, atol=1e-6 * float(a.max()))
     np.testing.assert_array_equal(rows, b[:40])  # strips are the image, row for row
+    np.testing.assert_array_equal(with_aovs["beauty"], b)
+    for aov in ("sparkle", "normal", "depth"):
+        np.testing.assert_array_equal(with_aovs[aov], plain[aov])
 
 
 def test_each_pixel_loops_over_its_own_tiles_list():
