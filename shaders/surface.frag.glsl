@@ -163,39 +163,20 @@ Surface evaluateSurface(vec2 st, out float opacity, out float opacityThreshold) 
 #endif
 #if WITH_PRIMVARS
     // Inputs fed per vertex by primvar readers (an input has one source: no texture here).
-#if PV_DIFFUSECOLOR >= 0
-    diffuse = primvarColor(PV_DIFFUSECOLOR);
-#endif
-#if PV_EMISSIVECOLOR >= 0
-    emissive = primvarColor(PV_EMISSIVECOLOR);
-#endif
-#if PV_SPECULARCOLOR >= 0
-    specularColor = primvarColor(PV_SPECULARCOLOR);
-#endif
-#if PV_ROUGHNESS >= 0
-    roughness = primvarScalar(PV_ROUGHNESS);
-#endif
-#if PV_METALLIC >= 0
-    metallic = primvarScalar(PV_METALLIC);
-#endif
-#if PV_CLEARCOAT >= 0
-    clearcoat = primvarScalar(PV_CLEARCOAT);
-#endif
-#if PV_CLEARCOATROUGHNESS >= 0
-    clearcoatRoughness = primvarScalar(PV_CLEARCOATROUGHNESS);
-#endif
-#if PV_OPACITY >= 0
-    opacity = primvarScalar(PV_OPACITY);
-#endif
-#if PV_OCCLUSION >= 0
-    occlusion = primvarScalar(PV_OCCLUSION);
-#endif
-#if PV_IOR >= 0
-    ior = primvarScalar(PV_IOR);
-#endif
-#if PV_OPACITYTHRESHOLD >= 0
-    opacityThreshold = primvarScalar(PV_OPACITYTHRESHOLD);
-#endif
+// One primvar-fed input: `target` = its per-vertex value at offset PV_NAME (-1: not fed, a
+// constant condition the compiler drops).
+#define PRIMVAR_INPUT(NAME, target, read) if (PV_##NAME >= 0) target = read(PV_##NAME);
+    PRIMVAR_INPUT(DIFFUSECOLOR, diffuse, primvarColor)
+    PRIMVAR_INPUT(EMISSIVECOLOR, emissive, primvarColor)
+    PRIMVAR_INPUT(SPECULARCOLOR, specularColor, primvarColor)
+    PRIMVAR_INPUT(ROUGHNESS, roughness, primvarScalar)
+    PRIMVAR_INPUT(METALLIC, metallic, primvarScalar)
+    PRIMVAR_INPUT(CLEARCOAT, clearcoat, primvarScalar)
+    PRIMVAR_INPUT(CLEARCOATROUGHNESS, clearcoatRoughness, primvarScalar)
+    PRIMVAR_INPUT(OPACITY, opacity, primvarScalar)
+    PRIMVAR_INPUT(OCCLUSION, occlusion, primvarScalar)
+    PRIMVAR_INPUT(IOR, ior, primvarScalar)
+    PRIMVAR_INPUT(OPACITYTHRESHOLD, opacityThreshold, primvarScalar)
 #endif
     Surface s;
     diffuse = max(diffuse, vec3(0.0));
