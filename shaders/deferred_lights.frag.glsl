@@ -62,19 +62,15 @@ void main() {
     // The tile loops of surface.frag.glsl for base shading (no sparkle or glint sums).
     ivec3 tile = tileListOf(u_drawGrids[slot], u_drawRows[slot]);
     for (int k = tile.x; k < tile.x + tile.y; ++k) {
-        int j = tileNode(k);
-        if (nodeOutOfReach(j, v_rel)) continue;
         vec3 L, E;
-        nodeSphereLight(j, v_rel, L, E);
+        if (!tileLeafLight(k, v_rel, L, E)) continue;
         shadeLight(surf, N, V, L, E, color, specular);
     }
 #if LIGHT_MERGED
     for (int k = tile.x + tile.y; k < tile.x + tile.y + tile.z; ++k) {
-        int i = tileNode(k);
-        if (mergedOutOfReach(i, v_rel)) continue;
         vec3 L, E;
         float spread2;
-        mergedLight(i, v_rel, N, L, E, spread2);
+        if (!tileMergedLight(k, v_rel, N, L, E, spread2)) continue;
         shadeLight(widenedLobes(surf, spread2), N, V, L, E, color, specular);
     }
 #endif

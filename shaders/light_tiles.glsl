@@ -29,10 +29,11 @@ ivec3 tileList() { return tileListOf(u_tileGrid, u_tileSize.y); }
 
 int tileNode(int k) { return u_tileLists[k]; }
 
-bool nodeOutOfReach(int j, vec3 P) {
-    return outOfReach(u_nodes[5 * j], u_nodes[5 * j + 2], P);
-}
-
-void nodeSphereLight(int j, vec3 P, out vec3 L, out vec3 E) {
+// List entry k, a leaf, as a sphere light at P (L, E); false where P is beyond its reach.
+// The one body of every leaf loop (surface.frag.glsl, deferred_lights.frag.glsl).
+bool tileLeafLight(int k, vec3 P, out vec3 L, out vec3 E) {
+    int j = tileNode(k);
+    if (outOfReach(u_nodes[5 * j], u_nodes[5 * j + 2], P)) return false;
     sphereLightRows(u_nodes[5 * j], u_nodes[5 * j + 1], P, L, E);
+    return true;
 }

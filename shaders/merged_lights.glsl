@@ -22,11 +22,6 @@ Surface widenedLobes(Surface s, float spread2) {
     return lit;
 }
 
-bool mergedOutOfReach(int i, vec3 P) {
-    vec3 d = u_nodes[5 * i].xyz - P;
-    return dot(d, d) > u_nodes[5 * i + 2].w;
-}
-
 // L and E of a representative, E scaled so that its Lambert term N.L E is its lights' sum
 // to second order in their spread: the sum of w (n.v_j) / |v_j|^3 about the centroid v is
 // g(v) + 1/2 sum_ab H_ab C_ab, H the Hessian of g(v) = (n.v) / |v|^3, which gives the factor
@@ -45,4 +40,14 @@ void mergedLight(int i, vec3 P, vec3 N, out vec3 L, out vec3 E, out float spread
               - 3.0 * dot(N, Cd) / ((nd < 0.0 ? -1.0 : 1.0) * max(abs(nd), 1e-6 * sqrt(d2)) * d2);
     E = u_nodes[5 * i + 1].rgb / d2 * clamp(f, 0.0, 4.0);
     spread2 = max(c0.x + c0.y + c0.z - dot(d, Cd) / d2, 0.0) / d2;
+}
+
+// List entry k, a representative, as a light at P (mergedLight); false where P is beyond
+// reach + radius of its centroid. The one body of every merged loop.
+bool tileMergedLight(int k, vec3 P, vec3 N, out vec3 L, out vec3 E, out float spread2) {
+    int i = tileNode(k);
+    vec3 d = u_nodes[5 * i].xyz - P;
+    if (dot(d, d) > u_nodes[5 * i + 2].w) return false;
+    mergedLight(i, P, N, L, E, spread2);
+    return true;
 }

@@ -258,10 +258,8 @@ void main() {
     // which llvmpipe leaves once all lanes of a block are done.
     ivec3 tile = tileList();
     for (int k = tile.x; k < tile.x + tile.y; ++k) {
-        int j = tileNode(k);
-        if (nodeOutOfReach(j, v_rel)) continue;
         vec3 L, E;
-        nodeSphereLight(j, v_rel, L, E);
+        if (!tileLeafLight(k, v_rel, L, E)) continue;
         ACCUMULATE_LIGHT(surf, MULTIGRID_POINT_TERM(N, T, B, V, L), GLINT_LIGHT_POINT)
     }
 #endif
@@ -269,11 +267,9 @@ void main() {
     // Representatives of merged far lights (after the tile's leaves): the sphere loop's body
     // with the group's irradiance correction and a highlight widened by its spread.
     for (int k = tile.x + tile.y; k < tile.x + tile.y + tile.z; ++k) {
-        int i = tileNode(k);
-        if (mergedOutOfReach(i, v_rel)) continue;
         vec3 L, E;
         float spread2;
-        mergedLight(i, v_rel, N, L, E, spread2);
+        if (!tileMergedLight(k, v_rel, N, L, E, spread2)) continue;
         Surface lit = widenedLobes(surf, spread2);
         ACCUMULATE_LIGHT(lit, MULTIGRID_POINT_TERM(N, T, B, V, L), GLINT_LIGHT_POINT)
     }
