@@ -213,24 +213,22 @@ def test_light_counts_in_the_key_are_bucketed_and_the_padding_adds_nothing(monke
     the scene's count, render/lights.padded_counts), so draws reached by 1..5 sphere lights
     share 4 programs, not 5, and the null lights that pad them change no pixel."""
     import usdsparkle.render.renderer as renderer_module
+
+    def drawn(scene):  # (the keys' light counts, programs compiled, beauty)
+        renderer = Renderer(96, 32)
+        try:
+            counts = sorted(k.lights for k in renderer.variant_keys(scene))
+            image = renderer.render(scene)["beauty"]
+            return counts, renderer.programs.compile_count, image
+        finally:
+            renderer.release()
+
     scene = _bucket_scene()
-    bucketed = Renderer(96, 32)
-    try:
-        assert sorted(k.lights for k in bucketed.variant_keys(scene)) == [
-            (n, 1, 0, 0, 0) for n in (1, 2, 4, 4, 8)]
-        image = bucketed.render(scene)["beauty"]
-        assert bucketed.programs.compile_count == 4
-    finally:
-        bucketed.release()
+    counts, programs, image = drawn(scene)
+    assert (counts, programs) == ([(n, 1, 0, 0, 0) for n in (1, 2, 4, 4, 8)], 4)
     monkeypatch.setattr(renderer_module, "padded_counts", lambda counts, limits: tuple(counts))
-    exact = Renderer(96, 32)
-    try:
-        assert sorted(k.lights for k in exact.variant_keys(scene)) == [
-            (n, 1, 0, 0, 0) for n in (1, 2, 3, 4, 5)]
-        unpadded = exact.render(scene)["beauty"]
-        assert exact.programs.compile_count == 5
-    finally:
-        exact.release()
+    counts, programs, unpadded = drawn(scene)
+    assert (counts, programs) == ([(n, 1, 0, 0, 0) for n in (1, 2, 3, 4, 5)], 5)
     assert image[..., :3].max() > 0.0
     assert np.array_equal(image, unpadded)
 
