@@ -10,5 +10,8 @@ cases, the reference and the tools can use it without a USD or GL stack.
 - `pixel_footprint`: the pixel footprint on the tangent plane (ray differentials) that the
   glint methods' shaders and references share;
 - `slope_dictionary`: chermain2020's precomputed dictionary of slope distributions;
+- `lights`: a light's power and its irradiance E at shading points (the float64 reference, the
+  renderer's packed lights and the light culling read it);
+- `vec`: small float64 vector helpers;
 - `metrics`: the error metrics (one relative RMSE).
 """
