@@ -26,6 +26,8 @@ QUALITIES = ("paper", "footprint", "smoothlod", "filtered")
 # The modes that blend each grid instance toward its expected value (the footprint table,
 # core/footprint.py; QUALITY_FOOTPRINT in the shader).
 FOOTPRINT_QUALITIES = ("footprint", "filtered")
+# The modes that blend two LOD levels (QUALITY_SMOOTHLOD in the shader).
+SMOOTH_QUALITIES = ("smoothlod", "filtered")
 
 
 # tau = size * scale^2 / TAU_DIVISOR (eq 10 with the size multiplier; paper: 75000).

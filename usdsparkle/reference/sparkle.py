@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core.params import FOOTPRINT_QUALITIES, SparkleParams, tau_of
+from ..core.params import FOOTPRINT_QUALITIES, SMOOTH_QUALITIES, SparkleParams, tau_of
 from ..core import methods, pcg
 from ..core.perlin import perlin3, texture_noise
 from ..core.vec import as_vectors, dot, safe_normalize
@@ -294,7 +294,7 @@ def quality_intensity(view: _View, r: np.ndarray, params: SparkleParams,
     """
     from ..core import footprint as fp
     aware = params.quality in FOOTPRINT_QUALITIES
-    smooth = params.quality in ("smoothlod", "filtered")
+    smooth = params.quality in SMOOTH_QUALITIES
     shape = view.dist.shape
     if footprint is None:
         dx = dy = np.zeros(shape + (3,))

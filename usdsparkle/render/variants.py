@@ -21,7 +21,7 @@ from pathlib import Path
 import moderngl
 
 from ..core import methods
-from ..core.params import FOOTPRINT_QUALITIES
+from ..core.params import FOOTPRINT_QUALITIES, SMOOTH_QUALITIES
 from ..resources import shaders_dir
 from ..scene.images import TEXTURE_INPUTS
 # the light limits live with the reach test that validate shares (scene/light_reach.py)
@@ -192,7 +192,7 @@ class VariantKey:
             "STRETCH": int(self.stretch), "WANG_VIEW": int(self.wang_view),
             "UNLIT": int(self.unlit), "ENV_MAP": int(self.environment),
             "QUALITY_FOOTPRINT": int(self.quality in FOOTPRINT_QUALITIES),
-            "QUALITY_SMOOTHLOD": int(self.quality in ("smoothlod", "filtered")),
+            "QUALITY_SMOOTHLOD": int(self.quality in SMOOTH_QUALITIES),
             "QUALITY_SKIP_ZERO_WEIGHT": int(self.zero_weight_skip),
             "QUALITY_HARMONICS": self.harmonics,
         }
