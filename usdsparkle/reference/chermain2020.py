@@ -54,10 +54,6 @@ LN4 = np.log(4.0)
 EWA_ALPHA = 2.0
 
 
-def alphas(params: SparkleParams) -> tuple[float, float]:
-    return params.alphas
-
-
 def footprint_axes(dsx: np.ndarray, dsy: np.ndarray):
     """Alg. 1: (d0, d1, minor) with |d0| >= |d1| and |d0| <= MAX_ANISOTROPY |d1|."""
     lx, ly = np.sum(dsx * dsx, -1), np.sum(dsy * dsy, -1)
@@ -209,7 +205,7 @@ def marginal(row: np.ndarray, x: np.ndarray) -> np.ndarray:
 
 def cell_p22(cells: ChermainCells, slope: np.ndarray, params: SparkleParams) -> np.ndarray:
     """Alg. 3 lines 10-19: P22 (R,) of every cell record at its point's slope (S, 2)."""
-    ax, ay = alphas(params)
+    ax, ay = params.alphas
     sx, sy = slope[cells.point, 0], slope[cells.point, 1]
     beckmann = np.exp(-(sx / ax) ** 2 - (sy / ay) ** 2) / (np.pi * ax * ay)
     u, v = sx * (ALPHA_DICT / ax), sy * (ALPHA_DICT / ay)
@@ -239,7 +235,7 @@ def vcavity_shadowing(V, L, h, nv, nl, hz) -> np.ndarray:
 
 def chermain_lobes(params: SparkleParams) -> tuple[float, float]:
     """Slope widths (the record's `lobes`): no smooth lobe of its own, a dictionary lobe."""
-    return np.inf, min(alphas(params)) * LOBE_SIGMA / ALPHA_DICT
+    return np.inf, min(params.alphas) * LOBE_SIGMA / ALPHA_DICT
 
 
 def chermain_peak(st: np.ndarray, dsx: np.ndarray, dsy: np.ndarray,
@@ -248,7 +244,7 @@ def chermain_peak(st: np.ndarray, dsx: np.ndarray, dsy: np.ndarray,
     P22 <= max(table)^2 alpha_d^2 / (alpha_x alpha_y), or Beckmann's 1 / (pi alpha_x alpha_y),
     and the cells' weights sum to at most 1, so D <= the larger of the two / h.N^4 with
     h.N > MIN_COS_H; G <= 1 and N.V >= NV_MIN."""
-    ax, ay = alphas(params)
+    ax, ay = params.alphas
     peak = max(float(dictionary().max()) ** 2 * ALPHA_DICT ** 2, 1.0 / np.pi) / (ax * ay)
     return peak / MIN_COS_H ** 4 / (4.0 * NV_MIN)
 
@@ -259,7 +255,7 @@ def chermain_radiance(P_obj, N_obj, dPx, dPy, P, C, N, T, lights: Sequence[Light
     P, C, N, T for the lights of the record's `light_kinds` (all but domes, at their
     representative direction)."""
     cells = chermain_cells(*surface_coords(P_obj, N_obj, dPx, dPy), params)
-    ax, ay = alphas(params)
+    ax, ay = params.alphas
     return delta_light_sum(lambda mask, slope, hz: glint_ndf(cells.subset(mask), -slope, hz,
                                                              params),
                            ax, ay, P, C, N, T, lights, params, shadowing=vcavity_shadowing)
