@@ -14,7 +14,7 @@ import numpy as np
 
 from .core.metrics import (mean_difference_z, onoff_disagreement, relative_l1,
                       relative_mean_difference)
-from .core.params import SparkleParams
+from .core.params import SparkleParams, sparkle_bound as flake_bound
 from .gl_reference import reference_sparkle
 from .reference.image import effective_params, sample_geometry
 from .core import methods
@@ -77,16 +77,15 @@ def sparkle_bound(scene: Scene, visibility: dict[str, np.ndarray], width: int | 
             bound = max(bound, glint)
             if not method.multigrid:
                 continue
-        flakes = params.peak * params.seed_count * params.grid_count * (1 + params.color_variation)
+        flakes = flake_bound(params)  # peak x instances x seeds x (1 + cv) x color x intensity
         if method.wang_view and params.wang_lighting == "unlit":
-            bound = max(bound, flakes * max(params.color) * params.intensity)
+            bound = max(bound, flakes)
             continue
         ward_max = (np.sqrt(params.specular / NV_MIN)
                     / (4 * np.pi * params.alphas[0] * params.alphas[1]))
         irradiance = sum(light_irradiance(light, geo.P, N=geo.N)[0].max(axis=-1)
                          for light in scene.lights) if scene.lights else np.zeros(1)
-        bound = max(bound, glint + flakes * max(params.color) * params.intensity * ward_max
-                    * float(np.max(irradiance)))
+        bound = max(bound, glint + flakes * ward_max * float(np.max(irradiance)))
     return bound
 
 
