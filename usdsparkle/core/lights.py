@@ -23,6 +23,9 @@ import numpy as np
 from .methods import ALL_LIGHT_KINDS
 from .vec import as_vectors, dot, safe_normalize
 
+# Lights with no position (no d^2 falloff: they reach everywhere) and those with one.
+INFINITE_LIGHT_KINDS = ("distant", "dome")
+LOCAL_LIGHT_KINDS = tuple(k for k in ALL_LIGHT_KINDS if k not in INFINITE_LIGHT_KINDS)
 _TINY = 1.0e-300  # floor of squared distances: turns 0/0 (no power at d = 0) into 0
 
 
@@ -66,7 +69,7 @@ def light_irradiance(light, P: np.ndarray, *, N: np.ndarray | None = None,
         raise ValueError(f"{light.prim_path}: radiance must be 3 finite numbers, "
                          f"got {light.radiance!r}")
     kind = light.kind
-    if kind in ("point", "sphere", "rect", "disk"):
+    if kind in LOCAL_LIGHT_KINDS:
         to_light, d = safe_normalize(np.asarray(light.position, dtype=np.float64) - P)
         floor = np.maximum(np.maximum(d * d, floor_d2(light)), _TINY)
         if kind in ("point", "sphere"):

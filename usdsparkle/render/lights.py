@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from ..core.lights import floor_d2, power_factor
+from ..core.lights import INFINITE_LIGHT_KINDS, floor_d2, power_factor
 from ..scene.lights import default_camera_light as scene_default_light
 from ..scene.light_reach import NO_REACH, aabb_distance
 from ..scene.types import LightData, Scene
@@ -56,7 +56,7 @@ def strongest_lights(lights: list[LightData], lo: np.ndarray, hi: np.ndarray, li
         return lights
 
     def strength(light: LightData) -> float:
-        if light.kind in ("distant", "dome") or not math.isfinite(light.range):
+        if light.kind in INFINITE_LIGHT_KINDS or not math.isfinite(light.range):
             return math.inf
         # range is where the irradiance falls to a fixed threshold, so range^2 / d^2 ranks
         # the lights by irradiance at distance d.

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from ..core.lights import floor_d2, power_factor
+from ..core.lights import INFINITE_LIGHT_KINDS, floor_d2, power_factor
 from .types import LightData, MeshItem
 
 # Light culling by bounded contribution (issue 17): a light is left out wherever its
@@ -28,7 +28,7 @@ def light_power(light: LightData) -> float:
     """The far-field numerator of the light's irradiance, brightest channel: E = power / d^2
     for sphere/point, rect and disk lights (Le x core/lights' power factor, times the emitter
     cosine <= 1); inf for distant and dome lights."""
-    if light.kind in ("distant", "dome"):
+    if light.kind in INFINITE_LIGHT_KINDS:
         return math.inf
     return float(np.max(light.radiance)) * power_factor(light)
 
@@ -48,14 +48,14 @@ def light_reaches(lights: list[LightData], boxes: list[tuple[np.ndarray, np.ndar
                         for lo, hi in boxes])
     e_ref = 0.0
     for light in lights:
-        if light.kind in ("distant", "dome"):
+        if light.kind in INFINITE_LIGHT_KINDS:
             e_ref = max(e_ref, float(np.max(light.radiance)) * power_factor(light))
         else:
             d2 = float(np.min(np.sum((centres - np.asarray(light.position, float)) ** 2, -1)))
             e_ref = max(e_ref, light_power(light) / max(d2, floor_d2(light), 1e-12))
     if not e_ref > 0.0 or not math.isfinite(e_ref):
         return [NO_REACH] * len(lights)
-    return [NO_REACH if light.kind in ("distant", "dome")
+    return [NO_REACH if light.kind in INFINITE_LIGHT_KINDS
             else math.sqrt(light_power(light) / (cutoff * e_ref)) for light in lights]
 
 
@@ -73,7 +73,7 @@ def reach_table(lights: list[LightData], reaches: list[float] | None = None
     positions = np.zeros((len(lights), 3))
     reach = np.full(len(lights), np.inf)
     for k, light in enumerate(lights):
-        if light.kind in ("distant", "dome"):
+        if light.kind in INFINITE_LIGHT_KINDS:
             continue
         r = min(light.range, reaches[k]) if reaches is not None else light.range
         if math.isfinite(r):
