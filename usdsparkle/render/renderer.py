@@ -219,6 +219,16 @@ def sparkle_variant_fields(params: SparkleParams, method: str) -> dict:
     )
 
 
+def _release_cache(cache: dict, gl_objects) -> None:
+    """Release the GL objects `gl_objects(entry)` names for each entry of `cache` (None
+    skipped), then empty it - Renderer.release's one loop over its per-size caches."""
+    for entry in cache.values():
+        for obj in gl_objects(entry):
+            if obj is not None:
+                obj.release()
+    cache.clear()
+
+
 class Renderer:
     """Forward renderer of Scene frames into float32 numpy images (see module doc)."""
 
@@ -351,27 +361,13 @@ class Renderer:
         """Free this renderer's GL objects (targets, meshes, textures, programs). moderngl
         does not free them on garbage collection, so a process that makes many renderers
         (the bench) releases each one when done with it."""
-        for fbo, targets in self._framebuffers.values():
-            for obj in (*fbo.color_attachments, fbo.depth_attachment, fbo):
-                if obj is not None:
-                    obj.release()
-        self._framebuffers.clear()
-        for fbo in self._beauty_only.values():
-            fbo.release()
-        self._beauty_only.clear()
-        for buffer in self._light_buffers.values():
-            buffer.release()
-        self._light_buffers.clear()
-        for gfbo, light_fbo, gtargets in self._gbuffers.values():
-            for obj in (gfbo, light_fbo, *gtargets):
-                obj.release()
-        self._gbuffers.clear()
-        for vao in self._screen_vaos.values():
-            vao.release()
-        self._screen_vaos.clear()
-        for compiled in self._deferred_programs.values():
-            compiled.program.release()
-        self._deferred_programs.clear()
+        _release_cache(self._framebuffers,
+                       lambda entry: (*entry[0].color_attachments, entry[0].depth_attachment, entry[0]))
+        _release_cache(self._beauty_only, lambda fbo: (fbo,))
+        _release_cache(self._light_buffers, lambda buffer: (buffer,))
+        _release_cache(self._gbuffers, lambda entry: (entry[0], entry[1], *entry[2]))
+        _release_cache(self._screen_vaos, lambda vao: (vao,))
+        _release_cache(self._deferred_programs, lambda compiled: (compiled.program,))
         if self._owner is not None:
             return  # the caches are the owner's to release
         self.mtlx_programs.release()
