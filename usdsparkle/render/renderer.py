@@ -219,6 +219,14 @@ def sparkle_variant_fields(params: SparkleParams, method: str) -> dict:
     )
 
 
+def _write_view_direction(program: moderngl.Program, camera) -> None:
+    """The uniforms from which a fragment finds V (surface.frag.glsl, deferred_lights.frag.glsl):
+    u_ortho, and u_orthoToCamera, the world direction towards an orthographic camera."""
+    _write(program, "u_ortho", int(camera.projection == "orthographic"), "i4")
+    to_camera = np.asarray(camera.camera_to_world, float)[:3, 2]
+    _write(program, "u_orthoToCamera", to_camera / (np.linalg.norm(to_camera) or 1.0))
+
+
 def _release_cache(cache: dict, gl_objects) -> None:
     """Release the GL objects `gl_objects(entry)` names for each entry of `cache` (None
     skipped), then empty it - Renderer.release's one loop over its per-size caches."""
@@ -712,10 +720,7 @@ class Renderer:
                "i4")
         _write(program, "u_drawRows", [g.rows for g in tiled], "i4")
         _write(program, "u_tileSize", [tile_size(self.sample_size[0]), 0], "i4")
-        camera = frame["camera"]
-        _write(program, "u_ortho", int(camera.projection == "orthographic"), "i4")
-        to_camera = np.asarray(camera.camera_to_world, float)[:3, 2]
-        _write(program, "u_orthoToCamera", to_camera / (np.linalg.norm(to_camera) or 1.0))
+        _write_view_direction(program, frame["camera"])
         for k, (name, tex) in enumerate(zip(("u_gPosition", "u_gNormal", "u_gDiffuse", "u_gF0"),
                                             gtargets)):
             tex.use(GBUFFER_UNIT + k)
@@ -953,11 +958,7 @@ class Renderer:
         _write(program, "u_projection", frame["proj"].T)
         _write(program, "u_viewRotation", frame["view"].T)
         camera = frame["camera"]
-        ortho = camera.projection == "orthographic"
-        _write(program, "u_ortho", int(ortho), "i4")
-        to_camera = np.asarray(camera.camera_to_world, float)[:3, 2]
-        to_camera = to_camera / (np.linalg.norm(to_camera) or 1.0)
-        _write(program, "u_orthoToCamera", to_camera)
+        _write_view_direction(program, camera)
         _write(program, "u_cameraWorld", camera.position, "f8")
         for name, (value, dtype) in footprint_uniforms(camera, self.width, self.height).items():
             _write(program, name, value, dtype)
