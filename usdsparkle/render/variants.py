@@ -24,7 +24,6 @@ from ..core import methods
 from ..core.params import FOOTPRINT_QUALITIES, SMOOTH_QUALITIES
 from ..resources import shaders_dir
 from ..scene.images import TEXTURE_INPUTS
-# the light limits live with the reach test that validate shares (scene/light_reach.py)
 # vec4 rows of the tiled draws' node block (shaders/light_tiles.glsl): 64 KiB, the GL 4.5
 # floor of GL_MAX_UNIFORM_BLOCK_SIZE, in whole nodes of 5 rows (render/light_clusters.py)
 LIGHT_NODE_ROWS = 65536 // 16 // 5 * 5
