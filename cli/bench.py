@@ -323,10 +323,7 @@ def _farm(scenes, frame_spec, resolution, repeat, workers, caches, json_path, ma
 
     from usdsparkle.farm import FarmUnavailable
 
-    if len(scenes) != 1:
-        raise InputError(f"--study farm: expected one SCENE, got {len(scenes)}")
-    if not Path(scenes[0]).is_file():
-        raise InputError(f"{scenes[0]}: no such scene file")
+    _one_scene(scenes, "farm")
     _check_outputs(mkdir, ("--markdown", markdown_path), ("--json", json_path))
     if frame_spec is None:
         from usdsparkle.bench.runner import frame_times
@@ -354,6 +351,14 @@ def _farm(scenes, frame_spec, resolution, repeat, workers, caches, json_path, ma
     _write_texts((json_path, json.dumps(report, indent=1) + "\n"),
                  (markdown_path, markdown(report)))
     click.echo(markdown(report))
+
+
+def _one_scene(scenes, study: str) -> None:
+    """The studies of one SCENE (farm, viewer): exactly one, and an existing file."""
+    if len(scenes) != 1:
+        raise InputError(f"--study {study}: expected one SCENE, got {len(scenes)}")
+    if not Path(scenes[0]).is_file():
+        raise InputError(f"{scenes[0]}: no such scene file")
 
 
 def _check_outputs(mkdir: bool, *outputs: tuple[str, str | None]) -> None:
@@ -440,10 +445,7 @@ def _viewer(scenes, resolution, repeat, script_path, screenshot_path, json_path,
 
     from .view import INSTALL_LINE
 
-    if len(scenes) != 1:
-        raise InputError(f"--study viewer: expected one SCENE, got {len(scenes)}")
-    if not Path(scenes[0]).is_file():
-        raise InputError(f"{scenes[0]}: no such scene file")
+    _one_scene(scenes, "viewer")
     missing = missing_extra()
     if missing:
         raise InputError(f"--study viewer needs the viewer extra ({missing}); install it with: "
