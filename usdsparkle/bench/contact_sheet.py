@@ -18,6 +18,8 @@ from typing import Callable
 
 import numpy as np
 
+from .report import generated_at
+
 USD_SUFFIXES = (".usd", ".usda", ".usdc", ".usdz")
 BLACK_SRGB = 2.0 / 255.0  # below this everywhere, a render shows nothing
 GROUND = 0.02  # linear grey behind the tiles' uncovered pixels
@@ -117,7 +119,7 @@ def contact_sheet(folder: Path, size: tuple[int, int], command: str,
               "black": sum(r["black"] for r in records),
               "errors": sum(1 for r in records if r["error"]), "records": records,
               "command": command, "device": device,
-              "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}
+              "date": generated_at()}
     return report, sheet(tiles, width, height)
 
 

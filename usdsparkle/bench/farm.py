@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Callable
 
 from ..batch import FrameDone, RenderJob, make_renderer, open_scene, render_frame, scene_mtime_ns
+from .report import generated_at
 
 
 class FarmRunFailed(RuntimeError):
@@ -278,6 +279,6 @@ def farm_study(scene: str, frames: str, times: list[float], resolution: tuple[in
         shutil.rmtree(root, ignore_errors=True)
     return {"scene": scene, "frames": frames, "resolution":
             "x".join(map(str, resolution)), "repeats": repeats, "runs": results,
-            "command": command, "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+            "command": command, "date": generated_at(),
             "machine": platform.machine(), "cpu_count": os.cpu_count(),
             "lp_num_threads": os.environ.get("LP_NUM_THREADS", "unset")}

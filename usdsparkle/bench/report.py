@@ -7,6 +7,12 @@ from typing import Sequence
 from ..core import methods as registry
 
 
+def generated_at() -> str:
+    """The UTC minute a report is made, as its "Generated on" line prints it."""
+    import time
+    return time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
+
+
 def _ms(v: float | None) -> str:
     return "-" if v is None else (f"{v:.1f}" if v >= 10 else f"{v:.2f}")
 

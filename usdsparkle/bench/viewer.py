@@ -19,9 +19,10 @@ import shutil
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 from typing import Callable
+
+from .report import generated_at
 
 # The issue 13 targets the table checks each run against.
 TARGET_FPS = 15.0
@@ -101,7 +102,7 @@ def viewer_study(scene: str, script: str, steps: list, resolution: tuple[int, in
     return {"scene": scene, "script": script, "resolution": "x".join(map(str, resolution)),
             "repeats": repeats, "runs": runs, "display": display, "screenshot": screenshot,
             "device": device_info()["description"], "command": command,
-            "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}
+            "date": generated_at()}
 
 
 def _summary(values: list[float]) -> str:
