@@ -72,19 +72,11 @@ def light_cull_study(frame: Scene, methods: Sequence[str], settings: Sequence,
     runs = [(c, None, False) for c in flat] + [(c, g, p) for c, g in tiled for p in (True, False)]
     w, h = resolution
     entries = []
-    forward: list[Renderer] = []  # the tiled settings' forward twins (not the pool's)
-
-    def renderer(pool: RendererPool, method: str, cutoff: float, merge: float | None,
-                 deferred: bool) -> Renderer:
-        if merge is None or deferred:
-            return pool.get(w, h, method=method, light_cutoff=cutoff, light_merge=merge,
-                            light_tiles=merge is not None)
-        forward.append(Renderer(w, h, method_override=method, light_cutoff=cutoff,
-                                light_merge=merge, deferred_lights=False))
-        return forward[-1]
-
     with RendererPool() as pool:
-        variants = [TimingVariant(f"{m}@{setting_name(c, g, p)}", renderer(pool, m, c, g, p))
+        variants = [TimingVariant(f"{m}@{setting_name(c, g, p)}",
+                                  pool.get(w, h, method=m, light_cutoff=c, light_merge=g,
+                                           light_tiles=g is not None,
+                                           deferred_lights=g is None or p))
                     for m in methods for c, g, p in runs]
         images = {v.name: v.renderer.render(frame)["beauty"] for v in variants}
         trips = {f"{m}@{setting_name(c, g, p)}": loop_trips(frame, m, c, g, resolution, p)
@@ -110,7 +102,5 @@ def light_cull_study(frame: Scene, methods: Sequence[str], settings: Sequence,
                     "programs": len(v.renderer.programs),
                     **relative_error(images[name], images[uncut]),
                 })
-        for r in forward:
-            r.release()
     return {"resolution": [w, h], "time_code": frame.time, "lights": len(frame.lights),
             "cutoffs": flat, "tiled": [list(p) for p in tiled], "entries": entries}

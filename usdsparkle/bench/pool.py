@@ -19,13 +19,13 @@ class RendererPool:
             noise: str = "runtime", uber: bool = False, tag: str = "",
             light_cutoff: float | None = None, zero_weight_skip: bool = True,
             light_merge: float | None = None, light_tiles: bool = True,
-            materialx: bool = True) -> Renderer:
+            materialx: bool = True, deferred_lights: bool = True) -> Renderer:
         """The pool's renderer for these settings; `tag` keeps apart renderers whose stats
         must not mix (two timing variants with the same settings)."""
         cutoff = light_cutoff if light_cutoff is not None else self.light_cutoff
         light_merge = light_merge if light_merge is not None else self.light_merge
         key = (width, height, ssaa, method, noise, uber, cutoff, zero_weight_skip, light_merge,
-               light_tiles, materialx, tag)
+               light_tiles, materialx, deferred_lights, tag)
         found = self._renderers.get(key)
         if found is None:
             extra = {} if cutoff is None else {"light_cutoff": cutoff}
@@ -37,6 +37,8 @@ class RendererPool:
                 extra["light_tiles"] = False
             if not materialx:
                 extra["materialx"] = False
+            if not deferred_lights:
+                extra["deferred_lights"] = False
             found = Renderer(width, height, ssaa=ssaa, method_override=method, uber=uber,
                              noise=noise, **extra)
             self._renderers[key] = found
