@@ -13,7 +13,7 @@ from usdsparkle.bench.options import DEFAULT_CROSS_REFERENCES, SHADER_CACHES, ST
 from usdsparkle.core import methods as registry
 from usdsparkle.core.params import METHODS
 
-from .errors import InputError, ProblemsFound
+from .errors import InputError, ProblemsFound, checked
 from .outputs import ensure_parent
 from .render import parse_frames, parse_resolution
 
@@ -40,14 +40,6 @@ def parse_int_list(text: str, option: str, low: int, high: int, example: str
         raise InputError(f"{option} {text!r}: expected comma-separated integers {low}..{high}, "
                          f"e.g. {example}")
     return values
-
-
-def _checked(value: float | None, option: str, problem) -> float | None:
-    """`value` when `problem(value)` finds nothing (or it is None), else a usage error."""
-    message = None if value is None else problem(value)
-    if message:
-        raise InputError(f"{option} {value!r}: {message}")
-    return value
 
 
 def parse_cutoffs(text: str) -> tuple:
@@ -269,8 +261,8 @@ def bench(scenes, frame_spec, max_frames, resolution, study, workers_text, cache
         temporal_reference_ssaa=temporal_reference_ssaa,
         temporal_scenes=_patterns(temporal_scenes), camera=camera, sparkle_all=sparkle_all,
         materials=materials, materials_resolution=parse_resolution(materials_resolution),
-        light_cutoff=_checked(light_cutoff, "--light-cutoff", light_cutoff_problem),
-        light_merge=_checked(light_merge, "--light-merge", merge_problem),
+        light_cutoff=checked(light_cutoff, "--light-cutoff", light_cutoff_problem),
+        light_merge=checked(light_merge, "--light-merge", merge_problem),
         light_study=parse_cutoffs(light_study_text), light_scenes=_patterns(light_scenes),
         assets=assets, command=_command_line(tuple(scenes)))
     if study == "materialx":

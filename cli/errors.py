@@ -21,6 +21,15 @@ class InputError(click.ClickException):
         return self.message
 
 
+def checked(value, option: str, problem):
+    """`value` when `problem(value)` finds nothing (or it is None), else a usage error naming
+    `option` (e.g. light_cutoff_problem for --light-cutoff)."""
+    message = None if value is None else problem(value)
+    if message:
+        raise InputError(f"{option} {value!r}: {message}")
+    return value
+
+
 def open_usd(file):
     """The stage of `file`, or an InputError naming it in USD's own words."""
     from pxr import Tf, Usd

@@ -11,7 +11,7 @@ from usdsparkle.batch import RenderJob, frame_metadata, scene_mtime_ns
 from usdsparkle.core.params import METHODS
 
 from . import render_checks
-from .errors import InputError, ProblemsFound, located_warning
+from .errors import InputError, ProblemsFound, checked, located_warning
 from .outputs import ensure_parent
 
 AOV_CHOICES = ("beauty", "sparkle", "normal", "depth")
@@ -175,11 +175,8 @@ def render(scene: str, output: str, frame_spec: str | None, camera: str | None, 
     """
     from usdsparkle.render.light_clusters import merge_problem
     from usdsparkle.render.lights import light_cutoff_problem
-    for option, value, problem in (("--light-cutoff", light_cutoff, light_cutoff_problem),
-                                   ("--light-merge", light_merge, merge_problem)):
-        why = None if value is None else problem(value)
-        if why:
-            raise InputError(f"{option} {value!r}: {why}")
+    checked(light_cutoff, "--light-cutoff", light_cutoff_problem)
+    checked(light_merge, "--light-merge", merge_problem)
     if workers and scheduler:
         raise InputError("--workers and --scheduler: give one (a local cluster of N workers, "
                          "or an existing scheduler)")
