@@ -208,6 +208,57 @@ def test_bench_light_study_reports_time_and_error_per_cutoff(tmp_path):
             Renderer(8, 8, light_cutoff=value)
 
 
+def _tiled_scene_with_a_blended_quad():
+    """A floor under TILED_MIN_LIGHTS + 8 sphere lights and a sun (tiled, deferred) and a
+    half transparent quad in front (drawn after the deferred pass)."""
+    from usdsparkle.scene.light_reach import TILED_MIN_LIGHTS
+
+    floor = quad(12.0, prim_path="/Floor", material="/Floor")
+    glass = quad(1.5, prim_path="/Glass", material="/Glass")
+    glass.local_to_world = translate((-0.3, -1.5, 1.2))
+    rng = np.random.default_rng(5)
+    lights = [_sphere(f"/L{k}", 5.0 + 20.0 * rng.random(),
+                      (*((rng.random(2) - 0.5) * 8.0), 0.3 + 0.3 * rng.random()), radius=0.02)
+              for k in range(TILED_MIN_LIGHTS + 8)]
+    lights.append(LightData("/Sun", "distant", (0.5, 0.5, 0.4), direction=(0.3, 0.4, -1.0),
+                            angle=1.0))
+    return scene_with([floor, glass], [sparkle_material("/Floor", sparkle=None, roughness=0.6),
+                                       sparkle_material("/Glass", sparkle=None, opacity=0.5)],
+                      lights, eye=(0.0, -5.0, 4.0))
+
+
+def test_phase_figures_say_where_a_frame_goes():
+    """Renderer(time_phases=True): per phase the ms of the last frame, together at most the
+    frame's measured time; the deferred pass's share only where it ran; nothing recorded
+    (None) when off; the image the same either way."""
+    from usdsparkle.render.phases import PHASES
+
+    scene = _tiled_scene_with_a_blended_quad()
+    phased = Renderer(64, 36, light_merge=0.3, time_phases=True)
+    plain = Renderer(64, 36, light_merge=0.3)
+    forward = Renderer(64, 36, light_merge=0.3, deferred_lights=False, time_phases=True)
+    try:
+        image = phased.render(scene)["beauty"]
+        ms = phased.time_frame(scene)
+        p = phased.stats.phase_ms
+        assert phased.stats.deferred_draws == 1 and phased.stats.tile_draws > 0
+        assert list(p) == list(PHASES)
+        assert all(v > 0.0 for v in p.values()), p  # every phase ran
+        assert sum(p.values()) <= ms
+        np.testing.assert_array_equal(image, plain.render(scene)["beauty"])
+        assert plain.stats.phase_ms is None
+        phased.time_phases = False  # switched between frames: no figures
+        phased.render(scene)
+        assert phased.stats.phase_ms is None
+        ms = forward.time_frame(scene)
+        p = forward.stats.phase_ms
+        assert forward.stats.deferred_draws == 0 and p["deferred"] == 0.0
+        assert p["tile_lists"] > 0.0 and sum(p.values()) <= ms
+    finally:
+        for r in (phased, plain, forward):
+            r.release()
+
+
 def test_render_light_cutoff_is_an_input_and_bad_values_are_usage_errors(tmp_path):
     from click.testing import CliRunner
 

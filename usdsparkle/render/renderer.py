@@ -44,6 +44,7 @@ from .lights import (default_camera_light, light_cutoff_problem, light_group, pa
 from .mtlx_draw import (MAX_MTLX_LIGHTS, EnvironmentMaps, MtlxProgram, MtlxPrograms, bind_images,
                         light_data, object_from_world, set_lights)
 from .noise_texture import RESOLUTION, noise_texture_data
+from .phases import PhaseClock
 from ..scene import primvar_inputs as primvars
 from ..core.pcg import seed_vectors
 # the one uniform writer (renderer, point harness, MaterialX draws) and its record
@@ -93,6 +94,8 @@ class RenderStats:
     deferred_draws: int = 0            # tiled draws whose tile lights the deferred pass shaded
     light_iterations: int | None = None  # local-light loop trips summed over the shaded
                                        # fragments (count_light_iterations only)
+    phase_ms: dict[str, float] | None = None  # ms per phase of render/phases.PHASES
+                                       # (time_phases only)
     warnings: list[str] = field(default_factory=list)
     # material path -> the shading it was drawn with this frame (MaterialX, UsdPreviewSurface)
     shading: dict[str, str] = field(default_factory=dict)
@@ -246,7 +249,7 @@ class Renderer:
                  materialx: bool = True, light_cutoff: float = LIGHT_CUTOFF,
                  zero_weight_skip: bool = True, light_merge: float = LIGHT_MERGE,
                  light_tiles: bool = True, count_light_iterations: bool = False,
-                 deferred_lights: bool = True):
+                 deferred_lights: bool = True, time_phases: bool = False):
         """`share`: use that renderer's programs, GPU geometry and textures instead of making
         new ones (the viewer draws interaction frames and still strips at other sizes).
         `materialx`: draw MaterialX materials with MaterialXGenGlsl programs (else through
@@ -260,7 +263,11 @@ class Renderer:
         trips of its shaded fragments (stats.light_iterations), a load-independent cost.
         `deferred_lights`: opaque tiled draws without sparkle write a G-buffer and one screen
         pass shades their tile lights once per visible pixel (shaders/deferred_lights.frag.glsl;
-        False: in each draw's own pass, e.g. to measure what deferring buys)."""
+        False: in each draw's own pass, e.g. to measure what deferring buys).
+        `time_phases`: measurement only: each frame records the milliseconds of its phases
+        (stats.phase_ms, render/phases.py), with a ctx.finish() between phases, which slows
+        the frame a little; programs do not depend on it, so it may be switched between
+        frames."""
         if width < 1 or height < 1 or ssaa < 1:
             raise ValueError(f"bad render size {width}x{height} ssaa {ssaa}")
         if noise not in NOISE_MODES:
@@ -282,6 +289,7 @@ class Renderer:
         self.light_tiles = bool(light_tiles)
         self.count_light_iterations = bool(count_light_iterations)
         self.deferred_lights = bool(deferred_lights)
+        self.time_phases = bool(time_phases)
         # per target framebuffer: its G-buffer framebuffer, the light pass's, the 4 targets
         self._gbuffers: dict[int, tuple] = {}
         self._deferred_programs: dict[tuple, CompiledProgram] = {}
@@ -811,7 +819,11 @@ class Renderer:
         """Draw every item; `scissor` (x, y, w, h in samples) limits clearing and shading."""
         aovs_on = aovs != ("beauty",)
         compiled_before = self.programs.compile_ms
+        owner = self._owner or self  # a sharing renderer's noise texture is its owner's
+        clock = PhaseClock(self.ctx, lambda: owner.setup_ms) if self.time_phases else None
         draws = self._prepare(scene, aovs_on)
+        if clock:
+            clock.mark("prepare")
         ctx = self.ctx
         lo, hi = np.asarray(scene.bounds_min, float), np.asarray(scene.bounds_max, float)
         if draws:  # the scene's bounds may be unset: the drawn items' bounds count too
@@ -824,6 +836,8 @@ class Renderer:
             "camera": scene.camera,
         }
         grids = self._tile_lists(draws, frame, scissor)
+        if clock:
+            clock.mark("tile_lists")
         deferred = self._deferred(draws, grids)
         target = self._gbuffer(fbo)[0] if deferred else fbo  # cleared with its G-buffer
         for f in {target, fbo}:
@@ -849,7 +863,7 @@ class Renderer:
         ctx.blend_func = moderngl.ONE, moderngl.ONE_MINUS_SRC_ALPHA
         for d in draws:
             if deferred and d.blended and slots:  # the opaque draws are done
-                self._deferred_pass(deferred, grids, frame, fbo, scissor)
+                self._timed_deferred_pass(clock, deferred, grids, frame, fbo, scissor)
                 stats.deferred_draws, slots = len(deferred), {}
             if d.mtlx is not None:
                 self._draw_mtlx(d, frame, fbo)
@@ -887,8 +901,11 @@ class Renderer:
             if d.material is not None:
                 stats.shading[d.material.path] = shading_label(d.material, d.mtlx)
         if slots:  # no blended draw came after the deferred ones
-            self._deferred_pass(deferred, grids, frame, fbo, scissor)
+            self._timed_deferred_pass(clock, deferred, grids, frame, fbo, scissor)
             stats.deferred_draws = len(deferred)
+        if clock:
+            clock.mark("draws")
+            stats.phase_ms = clock.ms
         fbo.use()
         ctx.disable(moderngl.BLEND)
         ctx.disable(moderngl.CULL_FACE)
@@ -906,6 +923,14 @@ class Renderer:
         stats.compile_ms = self.programs.compile_ms - compiled_before
         stats.warnings = self.stats.warnings
         self.stats = stats
+
+    def _timed_deferred_pass(self, clock: PhaseClock | None, *args) -> None:
+        """_deferred_pass, its time apart from the draws' when phases are timed."""
+        if clock:
+            clock.mark("draws")
+        self._deferred_pass(*args)
+        if clock:
+            clock.mark("deferred")
 
     def _draw_pass(self, d: _Draw, key: VariantKey, program: moderngl.Program,
                    grid: TileGrid | None, rect, frame: dict, scene: Scene,
