@@ -196,6 +196,23 @@ def test_bench_light_study_reports_time_and_error_per_cutoff(tmp_path):
     assert all(0 < e["light_iterations"] <= uncut["light_iterations"]
                for e in study["entries"])
     assert "## Light culling" in md.read_text() and "loop trips" in md.read_text()
+    # where the time goes: each entry's phases (from phased renders apart from the timed ones)
+    from usdsparkle.render.phases import PHASES
+    for e in study["entries"]:
+        assert set(e["phase_ms"]) == set(PHASES) and min(e["phase_ms"].values()) >= 0.0
+        assert e["phase_frame_ms"] > 0.0
+        if not e["deferred_draws"]:
+            assert e["phase_ms"]["deferred"] == 0.0
+    # the floor: the frame without its local lights (plane_3light has only those), so no loop
+    # trip and another image; the bound is uncut / floor
+    floor = study["floor"]["none"]
+    assert floor["lights"] == 0 and floor["light_iterations"] == 0
+    assert floor["relative_l1"] > 0.5 and floor["phase_ms"]["tile_lists"] >= 0.0
+    assert floor["speedup_bound"] == pytest.approx(uncut["frame_ms"] / floor["frame_ms"])
+    text = md.read_text()
+    assert "| none | floor | no local light |" in text
+    assert "#### Where the time goes" in text and "| none | uncut flat |" in text
+    assert "none: the floor takes" in text
     bad = CliRunner().invoke(cli, ["bench", str(scene), "--light-study", "0.01,-1"])
     assert bad.exit_code == 2 and "--light-study" in bad.output
     # QA F18: a cutoff of 1 or more (it would cull the brightest light) is refused everywhere
@@ -206,6 +223,20 @@ def test_bench_light_study_reports_time_and_error_per_cutoff(tmp_path):
     for value in (1.0, 2.0, -0.5, float("nan")):
         with pytest.raises(ValueError, match="light cutoff"):
             Renderer(8, 8, light_cutoff=value)
+
+
+def test_without_local_lights_keeps_the_infinite_ones():
+    from usdsparkle.bench.lightcull import without_local_lights
+
+    lights = [_sphere("/S", 1.0, (0.0, 0.0, 1.0)),
+              LightData("/R", "rect", (1.0, 1.0, 1.0), position=(0.0, 2.0, 0.0), width=0.5,
+                        height=0.25),
+              LightData("/D", "disk", (1.0, 1.0, 1.0), position=(1.0, 2.0, 0.0), radius=0.2),
+              LightData("/Sun", "distant", (1.0, 1.0, 1.0), angle=1.0),
+              LightData("/Dome", "dome", (0.1, 0.2, 0.3))]
+    scene = scene_with([quad()], [sparkle_material(sparkle=None)], lights)
+    assert [x.prim_path for x in without_local_lights(scene).lights] == ["/Sun", "/Dome"]
+    assert len(scene.lights) == 5  # the frame itself is left as it was
 
 
 def _tiled_scene_with_a_blended_quad():

@@ -11,13 +11,24 @@ render (cutoff 0, no tiles: the renderer before any culling) of the same method 
 against GL, so the error is that of the cut and the merging alone. One more, untimed render per
 pair counts its light-loop trips (loop_trips): the light work, independent of the load. The relative errors are
 `core.metrics`' relative L1 and relative RMSE of the beauty's RGB.
+
+Where the time goes: after the timed renders, each renderer draws `settle` untimed frames and
+then PHASE_RENDERS frames with its phases timed (Renderer.time_phases: CPU preparation, tile
+lists, draws, deferred pass, a ctx.finish() between them); an entry holds each phase's median
+(`phase_ms`) and the median of those renders' whole frames (`phase_frame_ms`). The floor
+(`floor`, one per method): the same frame with the scene's local lights left out (its distant
+and dome lights kept; with none left the renderer's headlight), timed interleaved with the
+entries: what no culling of local lights can remove, so uncut / floor (`speedup_bound`)
+bounds the speed-up any light setting can reach.
 """
 from __future__ import annotations
 
+import dataclasses
 from typing import Callable, Sequence
 
 import numpy as np
 
+from ..core.lights import LOCAL_LIGHT_KINDS
 from ..core.metrics import relative_l1, relative_rmse
 from ..render.renderer import Renderer
 from ..scene.types import Scene
@@ -26,6 +37,7 @@ from .stats import frame_time_stats
 from .timing import TimingVariant, time_variants
 
 DEFAULT_STUDY_CUTOFFS = (0.0, 1e-3, 3e-3, 1e-2, 3e-2)
+PHASE_RENDERS = 3  # phased renders per entry (their medians: module doc)
 Setting = tuple  # (cutoff, merge or None): None is the flat loop
 
 
@@ -60,11 +72,43 @@ def loop_trips(frame: Scene, method: str, cutoff: float, merge: float | None,
         counter.release()
 
 
+def without_local_lights(frame: Scene) -> Scene:
+    """`frame` with its local lights (core.lights.LOCAL_LIGHT_KINDS) left out: the floor."""
+    return dataclasses.replace(frame, lights=[x for x in frame.lights
+                                              if x.kind not in LOCAL_LIGHT_KINDS])
+
+
+def phase_times(variants: Sequence[TimingVariant], frame: Scene, renders: int = PHASE_RENDERS,
+                settle: int = 1, tick: Callable[[int], None] = lambda n: None) -> dict:
+    """Per variant name: {"phase_ms": each phase's median over `renders` phased frames,
+    "phase_frame_ms": their whole frames' median}, each variant's phased frames after `settle`
+    untimed ones (module doc). Every renderer's time_phases is restored."""
+    out = {}
+    for v in variants:
+        scene = v.prepare(frame)
+        for _ in range(settle):
+            v.renderer.time_frame(scene)
+            tick(1)
+        was, v.renderer.time_phases = v.renderer.time_phases, True
+        try:
+            runs = []
+            for _ in range(renders):
+                runs.append((v.renderer.time_frame(scene), dict(v.renderer.stats.phase_ms)))
+                tick(1)
+        finally:
+            v.renderer.time_phases = was
+        out[v.name] = {"phase_ms": {k: float(np.median([p[k] for _, p in runs]))
+                                    for k in runs[0][1]},
+                       "phase_frame_ms": float(np.median([ms for ms, _ in runs]))}
+    return out
+
+
 def light_cull_study(frame: Scene, methods: Sequence[str], settings: Sequence,
                      resolution: tuple[int, int], warmup: int = 1, repeat: int = 3,
-                     settle: int = 1, tick: Callable[[int], None] = lambda n: None) -> dict:
+                     settle: int = 1, tick: Callable[[int], None] = lambda n: None,
+                     phase_renders: int = PHASE_RENDERS) -> dict:
     """Time and measure each setting, a cutoff or a (cutoff, merge) pair (the flat uncut
-    render is added: cutoff 0), per method (module doc)."""
+    render is added: cutoff 0), per method, and each method's floor (module doc)."""
     pairs = [(float(s), None) if not isinstance(s, tuple) else
              (float(s[0]), None if s[1] is None else float(s[1])) for s in settings]
     flat = sorted({0.0, *(c for c, m in pairs if m is None)})
@@ -78,11 +122,17 @@ def light_cull_study(frame: Scene, methods: Sequence[str], settings: Sequence,
                                            light_tiles=g is not None,
                                            deferred_lights=g is None or p))
                     for m in methods for c, g, p in runs]
-        images = {v.name: v.renderer.render(frame)["beauty"] for v in variants}
+        floor = without_local_lights(frame)
+        variants += [TimingVariant(f"{m}@floor", pool.get(w, h, method=m, tag="floor"),
+                                   prepare=without_local_lights) for m in methods]
+        images = {v.name: v.renderer.render(v.prepare(frame))["beauty"] for v in variants}
         trips = {f"{m}@{setting_name(c, g, p)}": loop_trips(frame, m, c, g, resolution, p)
                  for m in methods for c, g, p in runs}
+        trips.update({f"{m}@floor": loop_trips(floor, m, 0.0, None, resolution)
+                      for m in methods})
         time_variants([frame], variants, warmup, repeat, tick=tick, settle=settle)
         medians = {v.name: frame_time_stats(v.times_ms)["median"] for v in variants}
+        phases = phase_times(variants, frame, phase_renders, settle, tick)
         for method in methods:
             uncut = f"{method}@0"
             for c, g, p in runs:
@@ -100,7 +150,20 @@ def light_cull_study(frame: Scene, methods: Sequence[str], settings: Sequence,
                     "light_iterations": trips[name],
                     "iterations_ratio": trips[uncut] / trips[name] if trips[name] else None,
                     "programs": len(v.renderer.programs),
+                    **phases[name],
                     **relative_error(images[name], images[uncut]),
                 })
+        floors = {}
+        for method in methods:
+            name, uncut = f"{method}@floor", f"{method}@0"
+            v = next(x for x in variants if x.name == name)
+            floors[method] = {
+                "lights": len(floor.lights), "frame_ms": medians[name],
+                "frame_ms_stats": frame_time_stats(v.times_ms),
+                "speedup_bound": medians[uncut] / medians[name] if medians[name] else None,
+                "lights_after_culling": v.renderer.stats.lights_after_culling,
+                "light_iterations": trips[name], "programs": len(v.renderer.programs),
+                **phases[name], **relative_error(images[name], images[uncut])}
     return {"resolution": [w, h], "time_code": frame.time, "lights": len(frame.lights),
-            "cutoffs": flat, "tiled": [list(p) for p in tiled], "entries": entries}
+            "cutoffs": flat, "tiled": [list(p) for p in tiled], "entries": entries,
+            "floor": floors}

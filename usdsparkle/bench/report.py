@@ -100,21 +100,35 @@ def light_culling_section(scenes: Sequence[dict]) -> list[str]:
              "/ sum |uncut| of the beauty RGB. Frame times are medians of interleaved renders, "
              "speed-up = uncut flat / this. Loop trips: the local-light loop iterations summed "
              "over the shaded fragments (counted in one more, untimed render), a cost that "
-             "does not depend on the machine's load; fewer = uncut flat / this.", ""]
+             "does not depend on the machine's load; fewer = uncut flat / this. Loop `floor`: "
+             "the same frame with the scene's local lights left out (its distant and dome "
+             "lights kept), timed interleaved with the others: what no culling of local lights "
+             "can remove, so its speed-up (uncut flat / floor) bounds every setting's.", ""]
     for s in studied:
         study = s["light_culling"]
         lines += [f"### {s['name']} ({study['lights']} lights, {_res(study['resolution'])}, "
                   f"time code {study['time_code']:g})", ""]
-        rows = [[e["method"], "tiled" if e.get("tiled") else "flat",
-                 (f"deferred ({e['deferred_draws']})" if e.get("deferred") else "forward"),
-                 f"{e['cutoff']:g}", "-" if e.get("merge") is None else f"{e['merge']:g}",
-                 "-" if not e.get("tiled") else f"{e['tile_mean_lights']:.1f}",
-                 str(e["lights_after_culling"]),
-                 str(e["programs"]), _trips(e.get("light_iterations")),
-                 _x(e.get("iterations_ratio")), _ms(e["frame_ms"]), _x(e["speedup"]),
-                 f"{100 * e['relative_l1']:.3f}%", f"{100 * e['relative_rmse']:.3f}%",
-                 f"{100 * e['max_relative']:.2f}%"]
-                for e in study["entries"]]
+        floors = study.get("floor") or {}
+        rows = []
+        for method in dict.fromkeys(e["method"] for e in study["entries"]):
+            rows += [[e["method"], "tiled" if e.get("tiled") else "flat",
+                      (f"deferred ({e['deferred_draws']})" if e.get("deferred") else "forward"),
+                      f"{e['cutoff']:g}", "-" if e.get("merge") is None else f"{e['merge']:g}",
+                      "-" if not e.get("tiled") else f"{e['tile_mean_lights']:.1f}",
+                      str(e["lights_after_culling"]),
+                      str(e["programs"]), _trips(e.get("light_iterations")),
+                      _x(e.get("iterations_ratio")), _ms(e["frame_ms"]), _x(e["speedup"]),
+                      f"{100 * e['relative_l1']:.3f}%", f"{100 * e['relative_rmse']:.3f}%",
+                      f"{100 * e['max_relative']:.2f}%"]
+                     for e in study["entries"] if e["method"] == method]
+            f = floors.get(method)
+            if f:
+                rows.append([method, "floor", "no local light", "-", "-", "-",
+                             str(f["lights_after_culling"]), str(f["programs"]),
+                             _trips(f["light_iterations"]), "-", _ms(f["frame_ms"]),
+                             _x(f["speedup_bound"]), f"{100 * f['relative_l1']:.3f}%",
+                             f"{100 * f['relative_rmse']:.3f}%",
+                             f"{100 * f['max_relative']:.2f}%"])
         lines += _table(["method", "loop", "pass", "cutoff", "merge", "list", "light-draw pairs",
                          "programs", "loop trips", "fewer", "frame ms",
                          "speed-up", "rel. L1", "rel. RMSE", "max / peak"], rows)
@@ -135,6 +149,61 @@ def light_culling_section(scenes: Sequence[dict]) -> list[str]:
                           f"{100 * best['relative_l1']:.3f}% ({_x(best.get('iterations_ratio'))} "
                           f"fewer loop trips); the goal (>= 3x at <= "
                           f"{100 * LIGHT_CUTOFF_MAX_ERROR:g}%) is {verdict} in this run.", ""]
+        lines += _time_goes(study, LIGHT_CUTOFF_MAX_ERROR)
+    return lines
+
+
+_PHASE_COLUMNS = (("prepare", "prepare ms"), ("tile_lists", "tile lists ms"),
+                  ("draws", "draws ms"), ("deferred", "deferred pass ms"))
+
+
+def _time_goes(study: dict, max_error: float) -> list[str]:
+    """The light study's "where the time goes" table: the phases of the uncut flat frame, of
+    each tiled deferred setting and of the floor, and per method what is left to the goal."""
+    floors = study.get("floor") or {}
+    shown = [e for e in study["entries"] if "phase_ms" in e
+             and (e.get("deferred") if e.get("tiled") else e["cutoff"] == 0)]
+    if not shown:
+        return []
+    rows = []
+    for method in dict.fromkeys(e["method"] for e in shown):
+        for e in (x for x in shown if x["method"] == method):
+            setting = ("uncut flat" if not e.get("tiled") else
+                       f"{e['cutoff']:g}:{e['merge']:g} deferred")
+            rows.append([method, setting, *(_ms(e["phase_ms"][k]) for k, _ in _PHASE_COLUMNS),
+                         _ms(e["phase_frame_ms"]), _ms(e["frame_ms"]), _x(e["speedup"])])
+        f = floors.get(method)
+        if f and "phase_ms" in f:
+            rows.append([method, "floor", *(_ms(f["phase_ms"][k]) for k, _ in _PHASE_COLUMNS),
+                         _ms(f["phase_frame_ms"]), _ms(f["frame_ms"]), _x(f["speedup_bound"])])
+    lines = ["#### Where the time goes", "",
+             "Each renderer's phases, timed apart after the timed renders (render/phases.py: "
+             "a ctx.finish() between phases, so a phased frame is a little slower than a timed "
+             "one; medians of a few phased renders each): prepare = the CPU preparation "
+             "(`Renderer._prepare`: variants, culled lights, instance uploads), tile lists = "
+             "`Renderer._tile_lists` (CPU + upload), draws = every draw call (the G-pass of "
+             "the deferred draws included), deferred pass = the screen pass of their tile "
+             "lights; phased frame = the median whole phased frame, frame ms = the timed "
+             "median of the table above.", ""]
+    lines += _table(["method", "setting (cutoff:merge)", *(h for _, h in _PHASE_COLUMNS), "phased frame ms",
+                     "frame ms", "speed-up"], rows)
+    for method, f in floors.items():
+        uncut = next((e for e in study["entries"] if e["method"] == method
+                      and not e.get("tiled") and e["cutoff"] == 0), None)
+        if uncut is None or not f.get("frame_ms"):
+            continue
+        ok = [e for e in study["entries"] if e["method"] == method
+              and e["relative_l1"] <= max_error and e["speedup"]]
+        text = (f"{method}: the floor takes {_ms(f['frame_ms'])} ms, so no light setting can "
+                f"run this frame more than {_x(f['speedup_bound'])} faster than uncut flat "
+                f"({_ms(uncut['frame_ms'])} ms); 3x needs {_ms(uncut['frame_ms'] / 3)} ms")
+        if ok:
+            best = max(ok, key=lambda e: e["speedup"])
+            gap = best["frame_ms"] - uncut["frame_ms"] / 3
+            text += (f", the fastest setting within {100 * max_error:g}% takes "
+                     f"{_ms(best['frame_ms'])} ms ("
+                     + (f"{_ms(gap)} ms more" if gap > 0 else f"{_ms(-gap)} ms less") + ")")
+        lines += [text + ".", ""]
     return lines
 
 
