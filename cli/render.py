@@ -135,7 +135,8 @@ def frame_names(output: str, times: list[float]) -> list[str]:
               "the renderer's, see README's performance section).")
 @click.option("--light-merge", type=float, default=None,
               help="Many lights: far lights merge into one representative per group whose "
-              "radius is at most this times its distance, on surfaces whose lobes are all "
+              "spread (rms distance of its lights from their centroid) is at most this "
+              "times its distance, on surfaces whose lobes are all "
               "rough (GGX alpha 0.5 up); shinier ones scale it by (alpha / 0.5)^2 (0: no "
               "merging; default: the renderer's, see README's performance section).")
 @click.option("--half", is_flag=True, help="EXR: write half floats instead of float.")

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from usdsparkle.render.camera import clip_range, projection, view_rotation
-from usdsparkle.render.light_clusters import (LIGHT_MERGE, MERGE_FULL_ALPHA, build_tree,
+from usdsparkle.render.light_clusters import (LIGHT_MERGE, MERGE_FULL_ALPHA,
+                                              MERGE_MAX_RADIUS, build_tree,
                                               camera_frame, cut_pairs, frame_tiles,
                                               lobe_merge_scale, narrowest_lobe)
 from usdsparkle.render.lights import LIGHT_CUTOFF_MAX_ERROR
@@ -197,6 +198,35 @@ def test_a_representative_carries_its_lights_power_centroid_and_spread():
                np.zeros(3), 0.3)[0]
     assert len(far) < 4 and all(i >= len(lights) for i in far)
     assert np.any(near < len(lights))
+
+
+def test_a_group_merges_by_its_spread_not_its_outlier():
+    """A tight cluster with one faint outlier has a large radius but a small spread (the
+    power-weighted rms distance, the lights' radii counted): it merges for a cell at a
+    distance where the radius test would keep it apart, and not where its radius would
+    reach past MERGE_MAX_RADIUS of the distance."""
+    tight = [LightData(f"/T{k}", "sphere", (10.0, 10.0, 10.0), position=(0.1 * k, 0.0, 0.0),
+                       radius=0.02) for k in range(4)]
+    outlier = LightData("/O", "sphere", (0.1, 0.1, 0.1), position=(2.0, 0.0, 0.0), radius=0.02)
+    lights = [*tight, outlier]
+    tree = build_tree(lights, [math.inf] * len(lights))
+    pos = np.array([x.position for x in lights])
+    w = np.array([sum(np.asarray(x.radiance) * math.pi * x.radius ** 2) for x in lights])
+    centre = (w[:, None] * pos).sum(0) / w.sum()
+    rms = math.sqrt((w * (((pos - centre) ** 2).sum(1) + 0.02 ** 2)).sum() / w.sum())
+    assert tree.spread[tree.root] == pytest.approx(rms, rel=1e-6)
+    radius = tree.radius[tree.root]
+    assert radius > 5.0 * rms  # the outlier sets the radius, not the spread
+    # a cell at distance D from the root's centre: merged once spread <= 0.3 D and
+    # radius <= MERGE_MAX_RADIUS D, although radius > 0.3 D
+    d = max(rms / 0.3, radius / MERGE_MAX_RADIUS) * 1.01
+    assert radius > 0.3 * d
+    cell = np.array([[centre[0], centre[1] + d, 0.0]])
+    assert list(cut(tree, cell, cell, np.eye(3), np.zeros(3), 0.3)[0]) == [tree.root]
+    # nearer than radius / MERGE_MAX_RADIUS: the root does not stand for them all
+    d = radius / MERGE_MAX_RADIUS * 0.9
+    cell = np.array([[centre[0], centre[1] + d, 0.0]])
+    assert tree.root not in cut(tree, cell, cell, np.eye(3), np.zeros(3), 0.3)[0]
 
 
 def test_tiled_lists_give_the_flat_image_when_nothing_is_cut():

@@ -11,14 +11,18 @@ tiles' headers, then their node ids); the tree's nodes go in one uniform block.
 
 Far lights merge (lightcuts, Walter et al. 2005, one cut per cell instead of per pixel): the
 lights form a binary tree, each node split along its longest axis where the two parts are
-tightest (_least_spread_split). Walking it from the root, a node whose lights all
-lie within `merge` times its distance to the cell stands for all of them as one
-representative light at their power-weighted centroid with their summed power. The shader
+tightest (_least_spread_split). Walking it from the root, a node whose spread (the
+power-weighted rms distance of its lights from their centroid, their own radii counted) is at
+most `merge` times its distance to the cell, and whose bounding radius is at most
+MERGE_MAX_RADIUS times that distance, stands for all of them as one representative light at
+their power-weighted centroid with their summed power. The shader
 (shaders/merged_lights.glsl) corrects a representative's irradiance with its lights'
 power-weighted covariance, to second order in their spread, and widens its highlight by their
-angular spread. Without the correction its irradiance is within a factor [(1 + merge)^-2,
-(1 - merge)^-2] of the lights' far-field sum; no bound is claimed for the shading as a
-whole: the bench's light study measures the beauty error against the uncut render. A draw
+angular spread: what is left is of third order in spread / distance, which is why the test
+is on the spread and not on the radius (a group with one outlying light has a large radius
+but a small spread; on the animated sample the spread test gives 5-7% fewer light-loop trips
+at the same beauty error). No bound is claimed for the shading as a whole: the bench's light
+study measures the beauty error against the uncut render. A draw
 merges with `merge` scaled by its narrowest lobe (lobe_merge_scale): on the animated sample
 the representatives' error sat on the shiny objects, which mirror each light, while the rough
 ground, which takes most pixels, merges at the full ratio. With
@@ -54,11 +58,14 @@ from .variants import LIGHT_NODE_ROWS
 TILE_COLUMNS = 16         # screen tiles across (square tiles)
 NODE_ROWS = 5             # vec4 rows per tree node in the node block (merged_lights.glsl's)
 TILED_MAX_LIGHTS = (LIGHT_NODE_ROWS // NODE_ROWS + 1) // 2  # a tree of 2n - 1 nodes fits
-# The default merge ratio: below the largest of the bench's light study (docs/benchmarks.md)
-# whose beauty error on the animated sample stays within LIGHT_CUTOFF_MAX_ERROR
-# (render/lights.py) for base shading and multigrid, with a margin (the study's 0.35 sat at
-# the bound for base shading); tests/test_light_culling.py checks it on the first frame.
-LIGHT_MERGE = 0.3
+# The default merge ratio (a group's spread over its distance): below the largest of the
+# bench's light study (docs/benchmarks.md) whose beauty error on the animated sample stays
+# within LIGHT_CUTOFF_MAX_ERROR (render/lights.py) for base shading and multigrid, with a
+# margin; tests/test_light_culling.py checks it on the first frame.
+LIGHT_MERGE = 0.26
+# A group never merges for a cell nearer than this times its bounding radius away: the
+# representative's correction is a series in the group's extent over its distance.
+MERGE_MAX_RADIUS = 0.8
 # A draw merges with `merge` x lobe_merge_scale(its narrowest lobe): lobes at least this wide
 # (GGX alpha, or the sparkle's Ward sqrt(ax ay)) merge at the full ratio.
 MERGE_FULL_ALPHA = 0.5
@@ -69,7 +76,7 @@ _FLOAT_MAX = float(np.finfo(np.float32).max)
 def merge_problem(merge: float) -> str | None:
     """Why `merge` is not a usable merge ratio (None when it is): in [0, 1)."""
     if not (math.isfinite(merge) and 0.0 <= merge < 1.0):
-        return ("expected a ratio in [0, 1) of a light group's radius to its distance "
+        return ("expected a ratio in [0, 1) of a light group's spread to its distance "
                 "(0: no merging)")
     return None
 
@@ -116,6 +123,8 @@ class LightTree:
     leaves: int
     centre: np.ndarray     # (nodes, 3) float64
     radius: np.ndarray     # (nodes,) every light of the node lies within this of its centre
+    spread: np.ndarray     # (nodes,) power-weighted rms distance of its lights from the
+                           # centre, their radii counted (0 at a leaf)
     reach: np.ndarray      # (nodes,) reach of the node's summed power (inf: no cutoff)
     left: np.ndarray       # (nodes,) child ids, -1 at a leaf
     right: np.ndarray
@@ -171,7 +180,7 @@ def build_tree(lights: list[LightData], reaches: list[float]) -> LightTree:
     finite = np.flatnonzero(np.isfinite(reach) & (reach > 0))
     threshold = float(power[finite[0]].max() / reach[finite[0]] ** 2) if len(finite) else 0.0
     centre, pw, cov = [*pos], [*power], [np.zeros(6)] * n
-    radius, node_reach = [0.0] * n, [*reach]
+    radius, spread, node_reach = [0.0] * n, [0.0] * n, [*reach]
     left, right = [-1] * n, [-1] * n
 
     def node(ids: np.ndarray) -> int:
@@ -193,6 +202,9 @@ def build_tree(lights: list[LightData], reaches: list[float]) -> LightTree:
         pw.append(p)
         cov.append(np.array([m[0, 0], m[1, 1], m[2, 2], m[0, 1], m[0, 2], m[1, 2]]))
         radius.append(float(np.max(np.linalg.norm(dev, axis=1) + size[ids])))
+        # a sphere light's own points lie at its radius from its centre: E|x - c|^2 gains r^2
+        weights = w / total if total > 0 else np.full(len(ids), 1.0 / len(ids))
+        spread.append(math.sqrt(float(np.trace(m)) + float((weights * size[ids] ** 2).sum())))
         node_reach.append(math.sqrt(float(p.max()) / threshold) if threshold > 0 else math.inf)
         left.append(a)
         right.append(b)
@@ -213,8 +225,8 @@ def build_tree(lights: list[LightData], reaches: list[float]) -> LightTree:
     cov_a = np.array(cov, np.float64).reshape(-1, 6)
     rows[n:, 3, :] = cov_a[n:, :4]
     rows[n:, 4, :2] = cov_a[n:, 4:]
-    return LightTree(rows, n, centre_a, radius_a, reach_a, np.array(left, int),
-                     np.array(right, int), root, tree_key(lights, reaches))
+    return LightTree(rows, n, centre_a, radius_a, np.array(spread, np.float64), reach_a,
+                     np.array(left, int), np.array(right, int), root, tree_key(lights, reaches))
 
 
 def camera_frame(camera: CameraData) -> np.ndarray:
@@ -372,9 +384,9 @@ def cut_pairs(tree: LightTree, lo: np.ndarray, hi: np.ndarray, frame: np.ndarray
     """The cuts of cells [lo[k], hi[k]] (camera frame, camera-relative) as (cell, node)
     pairs sorted by cell, then node id (a cell's leaves, in the scene's order, come before
     its representatives): walking the tree (all cells at once, level by level), a node is
-    kept when it is a leaf or its lights lie within `merge` (a ratio, or one per cell) x
-    its distance to the cell, left out when its summed power cannot reach the cell, else
-    its children are visited."""
+    kept when it is a leaf or its lights' spread is within `merge` (a ratio, or one per
+    cell) x its distance to the cell (and its radius within MERGE_MAX_RADIUS x), left out when its summed power cannot reach the cell, else
+    its children are visited (module doc)."""
     cells_n = len(lo)
     if tree.root < 0 or cells_n == 0:
         return np.zeros(0, int), np.zeros(0, int)
@@ -392,7 +404,8 @@ def cut_pairs(tree: LightTree, lo: np.ndarray, hi: np.ndarray, frame: np.ndarray
         drop = d - r >= tree.reach[nodes]
         leaf = tree.left[nodes] < 0
         g = merge[cells]
-        accept = ~leaf & (g > 0.0) & (r <= g * d)
+        accept = (~leaf & (g > 0.0) & (tree.spread[nodes] <= g * d)
+                  & (r <= MERGE_MAX_RADIUS * d))
         keep = ~drop & (leaf | accept)
         cut_cells.append(cells[keep])
         cut_nodes.append(nodes[keep])
