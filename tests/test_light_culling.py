@@ -212,6 +212,7 @@ def test_bench_light_study_reports_time_and_error_per_cutoff(tmp_path):
     text = md.read_text()
     assert "| none | floor | no local light |" in text
     assert "#### Where the time goes" in text and "| none | uncut flat |" in text
+    assert f"medians of {study['phase_renders']} phased renders" in text
     assert "none: the floor takes" in text
     bad = CliRunner().invoke(cli, ["bench", str(scene), "--light-study", "0.01,-1"])
     assert bad.exit_code == 2 and "--light-study" in bad.output

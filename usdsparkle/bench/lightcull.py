@@ -166,4 +166,4 @@ def light_cull_study(frame: Scene, methods: Sequence[str], settings: Sequence,
                 **phases[name], **relative_error(images[name], images[uncut])}
     return {"resolution": [w, h], "time_code": frame.time, "lights": len(frame.lights),
             "cutoffs": flat, "tiled": [list(p) for p in tiled], "entries": entries,
-            "floor": floors}
+            "floor": floors, "phase_renders": phase_renders}

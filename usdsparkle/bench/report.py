@@ -180,7 +180,8 @@ def _time_goes(study: dict, max_error: float) -> list[str]:
     lines = ["#### Where the time goes", "",
              "Each renderer's phases, timed apart after the timed renders (render/phases.py: "
              "a ctx.finish() between phases, so a phased frame is a little slower than a timed "
-             "one; medians of a few phased renders each): prepare = the CPU preparation "
+             f"one; medians of {study.get('phase_renders', 'a few')} phased renders each, "
+             "after a settling one): prepare = the CPU preparation "
              "(`Renderer._prepare`: variants, culled lights, instance uploads), tile lists = "
              "`Renderer._tile_lists` (CPU + upload), draws = every draw call (the G-pass of "
              "the deferred draws included), deferred pass = the screen pass of their tile "
