@@ -44,8 +44,6 @@ other scenes compile and compute none of this.
 """
 from __future__ import annotations
 
-import functools
-import itertools
 import math
 from dataclasses import dataclass
 
@@ -248,16 +246,6 @@ class Tile:
     row: int = 0
 
 
-def _tile_planes(proj: np.ndarray, x0: np.ndarray, x1: np.ndarray, y0: np.ndarray,
-                 y1: np.ndarray) -> np.ndarray:
-    """(tiles, 4, 4) planes (n, d) with n.p + d >= 0 inside the NDC tiles [x0,x1] x [y0,y1]
-    (arrays), camera space (OpenGL: the camera looks down -z)."""
-    w = proj[3]
-    # ndc = row.p / w.p  =>  row.p - lo w.p >= 0 and hi w.p - row.p >= 0
-    return np.stack([proj[0] - x0[:, None] * w, x1[:, None] * w - proj[0],
-                     proj[1] - y0[:, None] * w, y1[:, None] * w - proj[1]], 1)
-
-
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a x b over the last axis (np.cross is several times slower on many small vectors)."""
     ax, ay, az = a[..., 0], a[..., 1], a[..., 2]
@@ -265,26 +253,42 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.stack([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx], -1)
 
 
-@functools.lru_cache(maxsize=4)
-def _vertex_triples(planes: int) -> np.ndarray:
-    """The plane triples whose meeting point can be a vertex of a tile's polytope (planes: 6
-    box faces, the near plane unless `ortho`, the tile's x0, x1, y0, y1). Left out: both
-    faces of one box axis (parallel, they never meet) and both x or both y planes of the
-    tile: parallel (orthographic) or meeting only in the camera's plane w = 0, behind the
-    near plane (perspective), so never inside."""
-    tile = planes - 4
-    pairs = [(2 * a, 2 * a + 1) for a in range(3)] + [(tile, tile + 1), (tile + 2, tile + 3)]
-    return np.array([t for t in itertools.combinations(range(planes), 3)
-                     if not any(a in t and b in t for a, b in pairs)])
+def _slack(planes: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """n.p + d of planes (..., 4) at points (..., 3) (broadcast): >= 0 inside."""
+    return (planes[..., 0] * p[..., 0] + planes[..., 1] * p[..., 1]
+            + planes[..., 2] * p[..., 2] + planes[..., 3])
+
+
+def _ranges(starts: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The integer ranges [starts[g], starts[g] + counts[g]) laid end to end: (g, value)."""
+    group = np.repeat(np.arange(len(counts)), counts)
+    offset = np.cumsum(counts) - counts
+    return group, starts[group] + np.arange(len(group)) - offset[group]
+
+
+# A box's faces are planes 0..5 (2 axis + 0 at its low side, 1 at its high side): the
+# faces of its corners, and of its edges (two faces of different axes).
+_CORNER_FACES = np.array([(i, 2 + j, 4 + k) for i in (0, 1) for j in (0, 1) for k in (0, 1)])
+_EDGE_FACES = np.array([(2 * a + i, 2 * b + j) for a, b in ((0, 1), (0, 2), (1, 2))
+                        for i in (0, 1) for j in (0, 1)])
 
 
 def frame_tiles(camera: CameraData, proj: np.ndarray, view: np.ndarray,
                 samples: tuple[int, int], boxes: list, columns: int | None = None
                 ) -> list[list[Tile]]:
     """Per world box (lo, hi) of `boxes`, the tiles it covers, each with its cell: the box
-    clipped by the tile's four frustum planes and the near plane (vertices of the clipped
-    polytope from every triple of its planes, all the frame's tiles solved at once), bounded
-    in the camera's frame. Tiles a box misses are left out."""
+    clipped by the tile's four frustum planes and the near plane, bounded in the camera's
+    frame. Tiles a box misses are left out.
+
+    The clipped polytope's vertices are the meeting points of triples of its planes that
+    satisfy all of them (within 1e-7 relative). Neighbouring tiles share their boundary
+    planes (a tile's right plane is its right neighbour's left one, reversed), so each
+    meeting point is solved once per box and boundary, not once per tile: a box's corners,
+    its edges and faces where they meet the near plane, the tiles' boundary planes and the
+    boundary lines (where a column's and a row's planes meet). A point is then a vertex of
+    the tiles of its box's range whose planes it satisfies (a point on a boundary can only
+    be one of the two tiles beside it); the test splits into the box's planes (with the
+    near plane), a column's two planes and a row's two planes."""
     width, height = samples
     size = tile_size(width, columns)
     nx, ny = -(-width // size), -(-height // size)
@@ -294,82 +298,145 @@ def frame_tiles(camera: CameraData, proj: np.ndarray, view: np.ndarray,
     m = np.linalg.inv(to_camera)
     to_frame = m.T @ frame  # camera space -> the camera's orthonormal frame
     near = proj[2, 3] / (proj[2, 2] - 1.0) if not ortho else 0.0
-    out: list[list[Tile] | None] = []
-    planes_all, grids = [], []
-    for lo, hi in boxes:
-        rel_lo = np.asarray(lo, np.float64) - camera.position
-        rel_hi = np.asarray(hi, np.float64) - camera.position
-        corners = np.array([[a[0], b[1], c[2]] for a in (rel_lo, rel_hi)
-                            for b in (rel_lo, rel_hi) for c in (rel_lo, rel_hi)])
-        cam = corners @ to_camera.T
-        in_front = ortho or bool(np.all(cam[:, 2] < -near))
-        if in_front:
-            clip = np.c_[cam, np.ones(8)] @ proj.T
-            ndc = clip[:, :2] / clip[:, 3:4]
-            if np.any(ndc.max(0) < -1.0) or np.any(ndc.min(0) > 1.0):
-                out.append([])  # out of view
-                continue
-            if nx == ny == 1:  # one tile, the whole target: the cell is the box in view
-                local = corners @ frame
-                out.append([Tile((0, 0, width, height), local.min(0), local.max(0), 0, 0)])
-                continue
-        # box planes in camera space: world box faces, p_world = M p_cam with M = inv(view)
-        planes = []
-        for axis in range(3):
-            row = m[axis]  # world coordinate `axis` of a camera-space point (relative)
-            planes.append(np.array([*row, -rel_lo[axis]]))
-            planes.append(np.array([*(-row), rel_hi[axis]]))
+    n_boxes = len(boxes)
+    out: list[list[Tile]] = [[] for _ in range(n_boxes)]
+    if n_boxes == 0:
+        return out
+    eye = np.asarray(camera.position, np.float64)
+    rel = np.array([[np.asarray(lo, np.float64), np.asarray(hi, np.float64)]
+                    for lo, hi in boxes]).reshape(n_boxes, 2, 3) - eye
+    pick = np.array([(a, b, c) for a in (0, 1) for b in (0, 1) for c in (0, 1)])
+    corners = np.stack([rel[:, pick[:, 0], 0], rel[:, pick[:, 1], 1], rel[:, pick[:, 2], 2]],
+                       -1)  # (boxes, 8, 3)
+    cam = corners @ to_camera.T
+    in_front = np.full(n_boxes, True) if ortho else np.all(cam[..., 2] < -near, axis=1)
+    clip = np.concatenate([cam, np.ones((n_boxes, 8, 1))], -1) @ proj.T
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ndc = np.where(in_front[:, None, None], clip[..., :2] / clip[..., 3:4], 0.0)
+    seen = ~in_front | ~(np.any(ndc.max(1) < -1.0, axis=1) | np.any(ndc.min(1) > 1.0, axis=1))
+    if nx == ny == 1:  # one tile, the whole target: the cell of a box in front is the box
+        for k in np.flatnonzero(seen & in_front):
+            local = corners[k] @ frame
+            out[k] = [Tile((0, 0, width, height), local.min(0), local.max(0), 0, 0)]
+        seen &= ~in_front
+    # the tiles the box's projection can cover (all of them when it crosses the near plane)
+    tx = np.clip(((ndc[..., 0] + 1) * 0.5 * width) // size, 0, nx - 1).astype(int)
+    ty = np.clip(((ndc[..., 1] + 1) * 0.5 * height) // size, 0, ny - 1).astype(int)
+    c0 = np.where(in_front, tx.min(1), 0)
+    c1 = np.where(in_front, tx.max(1), nx - 1)
+    r0 = np.where(in_front, ty.min(1), 0)
+    r1 = np.where(in_front, ty.max(1), ny - 1)
+    solved = np.flatnonzero(seen)
+    if len(solved) == 0:
+        return out
+    # the planes (n, d), n.p + d >= 0 inside, camera space: each box's six faces (world box
+    # faces: p_world = M p_cam with M = inv(view)), the near plane z <= -near, then the
+    # boundaries between columns (x0 of column b, the right side of column b - 1), rows
+    face = np.empty((n_boxes, 6, 4))
+    face[:, 0::2, :3], face[:, 1::2, :3] = m, -m
+    face[:, 0::2, 3], face[:, 1::2, 3] = -rel[:, 0], rel[:, 1]
+    w = proj[3]
+    bx = 2 * np.minimum(np.arange(nx + 1) * size, width) / width - 1
+    by = 2 * np.minimum(np.arange(ny + 1) * size, height) / height - 1
+    x_planes = proj[0] - bx[:, None] * w
+    y_planes = proj[1] - by[:, None] * w
+    near_plane = np.array([0.0, 0.0, -1.0, -near])
+    planes = np.concatenate([face.reshape(-1, 4), near_plane[None], x_planes, y_planes])
+    at_near, at_x = 6 * n_boxes, 6 * n_boxes + 1
+    at_y = at_x + nx + 1
+    # the meeting points: their three planes (in the order a tile's planes take: faces,
+    # near, x, y), their box, the columns and rows whose tiles they may be a vertex of
+    groups = []
+
+    def add(box, triple, cols=None, rows=None):
+        groups.append((triple, box, c0[box] if cols is None else np.maximum(cols - 1, c0[box]),
+                       c1[box] if cols is None else np.minimum(cols, c1[box]),
+                       r0[box] if rows is None else np.maximum(rows - 1, r0[box]),
+                       r1[box] if rows is None else np.minimum(rows, r1[box])))
+
+    def each(box, count):  # every box of `box` repeated `count` times, its face ids
+        return np.repeat(box, count), 6 * np.repeat(box, count)
+
+    k, f = each(solved, 8)
+    add(k, f[:, None] + np.tile(_CORNER_FACES, (len(solved), 1)))
+    gx, col = _ranges(c0[solved], c1[solved] - c0[solved] + 2)  # column boundaries
+    box_x = solved[gx]
+    gy, row = _ranges(r0[solved], r1[solved] - r0[solved] + 2)  # row boundaries
+    box_y = solved[gy]
+    edges = len(_EDGE_FACES)
+    for box, line, at, is_x in ((box_x, col, at_x, True), (box_y, row, at_y, False)):
+        k, f = each(box, edges)
+        triple = np.c_[f[:, None] + np.tile(_EDGE_FACES, (len(box), 1)),
+                       np.repeat(at + line, edges)]
+        add(k, triple, *((np.repeat(line, edges), None) if is_x else (None, np.repeat(line, edges))))
         if not ortho:
-            planes.append(np.array([0.0, 0.0, -1.0, -near]))  # z <= -near
-        planes = np.array(planes)
-        # the tiles the box's projection can cover (all of them when it crosses the near
-        # plane)
-        if in_front:
-            tx = np.clip(((ndc[:, 0] + 1) * 0.5 * width) // size, 0, nx - 1).astype(int)
-            ty = np.clip(((ndc[:, 1] + 1) * 0.5 * height) // size, 0, ny - 1).astype(int)
-            cols, rows_ = np.arange(tx.min(), tx.max() + 1), np.arange(ty.min(), ty.max() + 1)
-        else:
-            cols, rows_ = np.arange(nx), np.arange(ny)
-        gx, gy = (g.ravel() for g in np.meshgrid(cols, rows_))
-        x0, y0 = gx * size, gy * size
-        x1, y1 = np.minimum(x0 + size, width), np.minimum(y0 + size, height)
-        tile_planes = _tile_planes(proj, 2 * x0 / width - 1, 2 * x1 / width - 1,
-                                   2 * y0 / height - 1, 2 * y1 / height - 1)
-        planes_all.append(np.concatenate(
-            [np.broadcast_to(planes, (len(gx), *planes.shape)), tile_planes], 1))
-        grids.append((len(out), gx, gy, x0, y0, x1, y1))
-        out.append(None)
-    if planes_all:
-        # every tile's planes at once: (tiles, planes, 4), the vertices of each polytope from
-        # every triple of its planes (singular triples replaced by the identity, then dropped)
-        allp = np.concatenate(planes_all)
-        triples = _vertex_triples(allp.shape[1])
-        # (Cramer's rule: n_i.p = -d_i gives p = -(d1 n2 x n3 + d2 n3 x n1 + d3 n1 x n2) / det)
-        n1, n2, n3 = (allp[:, triples[:, i], :3] for i in range(3))
-        d1, d2, d3 = (allp[:, triples[:, i], 3:] for i in range(3))
-        c23, c31, c12 = _cross(n2, n3), _cross(n3, n1), _cross(n1, n2)
-        det = np.einsum("tqk,tqk->tq", n1, c23)
-        ok = np.abs(det) > 1e-12
-        pts = -(d1 * c23 + d2 * c31 + d3 * c12) / np.where(ok, det, 1.0)[..., None]
-        slack = pts @ allp[:, :, :3].transpose(0, 2, 1) + allp[:, None, :, 3]
-        inside = ok & np.all(slack >= -1e-7 * (1.0 + np.abs(pts).max(2, keepdims=True)),
-                             axis=2)
-        # bounds in the camera's orthonormal frame (camera space may carry the camera's
-        # scale), of each tile's inside vertices
-        local = pts @ to_frame
-        big = np.finfo(np.float64).max
-        cell_lo = np.where(inside[..., None], local, big).min(1)
-        cell_hi = np.where(inside[..., None], local, -big).max(1)
-        seen = inside.any(1)
-        at = 0
-        for k, gx, gy, x0, y0, x1, y1 in grids:
-            tiles = []
-            for j in np.flatnonzero(seen[at:at + len(gx)]):
-                tiles.append(Tile((int(x0[j]), int(y0[j]), int(x1[j] - x0[j]),
-                                   int(y1[j] - y0[j])), cell_lo[at + j], cell_hi[at + j],
-                                  int(gx[j]), int(gy[j])))
-            out[k] = tiles
-            at += len(gx)
+            k, f = each(box, 6)
+            triple = np.c_[f + np.tile(np.arange(6), len(box)), np.full(len(k), at_near),
+                           np.repeat(at + line, 6)]
+            add(k, triple, *((np.repeat(line, 6), None) if is_x else (None, np.repeat(line, 6))))
+    if not ortho:
+        k, f = each(solved, edges)
+        add(k, np.c_[f[:, None] + np.tile(_EDGE_FACES, (len(solved), 1)),
+                     np.full(len(k), at_near)])
+    # where a column boundary and a row boundary of a box's range meet
+    g, row_x = _ranges(r0[box_x], r1[box_x] - r0[box_x] + 2)
+    box_xy, col_xy = box_x[g], col[g]
+    k, f = each(box_xy, 6)
+    add(k, np.c_[f + np.tile(np.arange(6), len(box_xy)), np.repeat(at_x + col_xy, 6),
+                 np.repeat(at_y + row_x, 6)], np.repeat(col_xy, 6), np.repeat(row_x, 6))
+    if not ortho:
+        add(box_xy, np.c_[np.full(len(box_xy), at_near), at_x + col_xy, at_y + row_x],
+            col_xy, row_x)
+    triple, box, col_lo, col_hi, row_lo, row_hi = (np.concatenate(x) for x in zip(*groups))
+    # each point from its three planes (Cramer's rule: n_i.p = -d_i gives
+    # p = -(d1 n2 x n3 + d2 n3 x n1 + d3 n1 x n2) / det), singular triples dropped
+    p3 = planes[triple]
+    n1, n2, n3 = p3[:, 0, :3], p3[:, 1, :3], p3[:, 2, :3]
+    d1, d2, d3 = p3[:, 0, 3:], p3[:, 1, 3:], p3[:, 2, 3:]
+    c23, c31, c12 = _cross(n2, n3), _cross(n3, n1), _cross(n1, n2)
+    det = np.einsum("qk,qk->q", n1, c23)
+    ok = np.abs(det) > 1e-12
+    pts = -(d1 * c23 + d2 * c31 + d3 * c12)[ok] / det[ok, None]
+    box, col_lo, col_hi, row_lo, row_hi = (x[ok] for x in (box, col_lo, col_hi, row_lo, row_hi))
+    tol = -1e-7 * (1.0 + np.abs(pts).max(1))
+    inside = np.all(_slack(face[box], pts[:, None]) >= tol[:, None], axis=1)
+    if not ortho:
+        inside &= _slack(near_plane, pts) >= tol
+    pts, tol = pts[inside], tol[inside, None]
+    box, col_lo, col_hi, row_lo, row_hi = (x[inside] for x in (box, col_lo, col_hi, row_lo, row_hi))
+    # the tiles each point is a vertex of: a column whose left plane and right plane (the
+    # next boundary's, reversed) it satisfies, and likewise a row
+    sx = _slack(x_planes, pts[:, None])
+    cols = np.arange(nx)
+    in_col = ((sx[:, :-1] >= tol) & (-sx[:, 1:] >= tol) & (cols >= col_lo[:, None])
+              & (cols <= col_hi[:, None]))
+    sy = _slack(y_planes, pts[:, None])
+    rows = np.arange(ny)
+    in_row = ((sy[:, :-1] >= tol) & (-sy[:, 1:] >= tol) & (rows >= row_lo[:, None])
+              & (rows <= row_hi[:, None]))
+    pc, cc = np.nonzero(in_col)
+    pr, rr = np.nonzero(in_row)
+    per_row = np.bincount(pr, minlength=len(pts))
+    first_row = np.cumsum(per_row) - per_row
+    entry, step = _ranges(np.zeros(len(pc), int), per_row[pc])
+    point = pc[entry]
+    tile = (box[point] * ny + rr[first_row[point] + step]) * nx + cc[entry]
+    if len(tile) == 0:
+        return out
+    # each tile's cell: the bounds, in the camera's orthonormal frame (camera space may
+    # carry the camera's scale), of its vertices
+    order = np.argsort(tile, kind="stable")
+    tile, point = tile[order], point[order]
+    start = np.flatnonzero(np.r_[True, tile[1:] != tile[:-1]])
+    local = pts[point] @ to_frame
+    cell_lo = np.minimum.reduceat(local, start)
+    cell_hi = np.maximum.reduceat(local, start)
+    for j, t in enumerate(tile[start].tolist()):
+        k, t = divmod(t, nx * ny)
+        r, c = divmod(t, nx)
+        x0, y0 = c * size, r * size
+        out[k].append(Tile((x0, y0, min(x0 + size, width) - x0, min(y0 + size, height) - y0),
+                           cell_lo[j], cell_hi[j], c, r))
     return out
 
 
