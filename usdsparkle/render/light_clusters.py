@@ -460,12 +460,18 @@ def cut_pairs(tree: LightTree, lo: np.ndarray, hi: np.ndarray, frame: np.ndarray
     merge = np.broadcast_to(np.asarray(merge, np.float64), (cells_n,))
     lo, hi = np.asarray(lo, np.float64), np.asarray(hi, np.float64)
     centre = (tree.centre - origin) @ frame
+    children = np.stack([tree.left, tree.right], 1)
     cut_cells, cut_nodes = [], []
     cells = np.arange(cells_n)
     nodes = np.full(cells_n, tree.root)
+    # (np.take, in place: row gathers by fancy index and fresh temporaries of this size
+    # cost several times the arithmetic; the values are the same)
     while len(cells):
-        q = centre[nodes]
-        gap = np.maximum(np.maximum(lo[cells] - q, 0.0), q - hi[cells])
+        q = np.take(centre, nodes, axis=0)
+        gap = np.take(lo, cells, axis=0)  # max(lo - q, 0, q - hi)
+        np.maximum(np.subtract(gap, q, out=gap), 0.0, out=gap)
+        above = np.take(hi, cells, axis=0)
+        np.maximum(gap, np.subtract(q, above, out=above), out=gap)
         d = np.sqrt(np.einsum("ij,ij->i", gap, gap))
         r = tree.radius[nodes]
         drop = d - r >= tree.reach[nodes]
@@ -478,11 +484,11 @@ def cut_pairs(tree: LightTree, lo: np.ndarray, hi: np.ndarray, frame: np.ndarray
         cut_nodes.append(nodes[keep])
         refine = ~drop & ~leaf & ~accept
         cells = np.repeat(cells[refine], 2)
-        nodes = np.stack([tree.left[nodes[refine]], tree.right[nodes[refine]]], 1).ravel()
-    cc = np.concatenate(cut_cells)
-    cn = np.concatenate(cut_nodes)
-    order = np.argsort(cc * len(tree.radius) + cn, kind="stable")
-    return cc[order], cn[order]
+        nodes = np.take(children, nodes[refine], axis=0).ravel()
+    # each (cell, node) once: sorting the keys sorts the pairs
+    key = np.concatenate(cut_cells) * len(tree.radius) + np.concatenate(cut_nodes)
+    key.sort()
+    return np.divmod(key, len(tree.radius))
 
 
 @dataclass
