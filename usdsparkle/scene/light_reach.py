@@ -46,17 +46,21 @@ def light_reaches(lights: list[LightData], boxes: list[tuple[np.ndarray, np.ndar
         return [NO_REACH] * len(lights)
     centres = np.array([0.5 * (np.asarray(lo, float) + np.asarray(hi, float))
                         for lo, hi in boxes])
+    # every light's nearest squared distance to a centre and brightest channel at once
+    # (the same sums and maxima, light by light, as one light at a time)
+    positions = np.array([light.position for light in lights], float).reshape(-1, 3)
+    d2s = np.min(np.sum((centres - positions[:, None]) ** 2, -1), 1).tolist()
+    brightest = np.max(np.array([light.radiance for light in lights], float).reshape(-1, 3),
+                       1).tolist()
+    infinite = [light.kind in INFINITE_LIGHT_KINDS for light in lights]
+    power = [b * power_factor(x) for b, x in zip(brightest, lights)]  # light_power's
     e_ref = 0.0
-    for light in lights:
-        if light.kind in INFINITE_LIGHT_KINDS:
-            e_ref = max(e_ref, float(np.max(light.radiance)) * power_factor(light))
-        else:
-            d2 = float(np.min(np.sum((centres - np.asarray(light.position, float)) ** 2, -1)))
-            e_ref = max(e_ref, light_power(light) / max(d2, floor_d2(light), 1e-12))
+    for light, p, d2, inf in zip(lights, power, d2s, infinite):
+        e_ref = max(e_ref, p if inf else p / max(d2, floor_d2(light), 1e-12))
     if not e_ref > 0.0 or not math.isfinite(e_ref):
         return [NO_REACH] * len(lights)
-    return [NO_REACH if light.kind in INFINITE_LIGHT_KINDS
-            else math.sqrt(light_power(light) / (cutoff * e_ref)) for light in lights]
+    return [NO_REACH if inf else math.sqrt(p / (cutoff * e_ref))
+            for p, inf in zip(power, infinite)]
 
 
 def aabb_distance(point: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
