@@ -8,6 +8,7 @@ origin is as precise as one at the origin.
 from __future__ import annotations
 
 import math
+import struct
 
 import numpy as np
 
@@ -82,25 +83,34 @@ def pack_lights(lights: list[LightData], camera_position: np.ndarray,
     """Sort by shader group and pack; returns (count per LIGHT_GROUPS, (n*3, 4) float32).
     `reaches` (metres, one per light) sets each light's reach^2 in row 2's w, which the shader
     tests per pixel; without them every light reaches everywhere."""
-    by_group: dict[str, list[tuple[LightData, float]]] = {g: [] for g in LIGHT_GROUPS}
-    for k, light in enumerate(lights):
-        by_group[light_group(light)].append((light, NO_REACH if reaches is None else reaches[k]))
-    rows = []
-    for group in LIGHT_GROUPS:
-        for light, reach in by_group[group]:
-            reach2 = min(reach * reach, _UNBOUNDED_REACH2) if math.isfinite(reach) \
-                else _UNBOUNDED_REACH2
-            le = np.asarray(light.radiance, dtype=np.float64)
-            rel = np.asarray(light.position, dtype=np.float64) - camera_position
-            axis = _unit(light.direction)
-            if group == "dome":  # row 0's w flags the textured dome (shaders/environment.glsl)
-                power, floor = le, (1.0 if light.texture_file else 0.0)
-            else:
-                power, floor = le * power_factor(light), floor_d2(light)
-            rows += [[*rel, floor], [*power, 0.0], [*axis, reach2]]
-    counts = tuple(len(by_group[g]) for g in LIGHT_GROUPS)
-    data = np.asarray(rows, dtype=np.float32).reshape(-1, 4) if rows else np.zeros((0, 4), np.float32)
-    return counts, data
+    group = [LIGHT_GROUPS.index(light_group(light)) for light in lights]
+    order = sorted(range(len(lights)), key=group.__getitem__)  # stable: the scene's order
+    counts = tuple(group.count(g) for g in range(len(LIGHT_GROUPS)))
+    if not lights:
+        return counts, np.zeros((0, 4), np.float32)
+    dome = LIGHT_GROUPS.index("dome")
+    ordered = [lights[k] for k in order]
+    rows = np.zeros((len(lights), 3, 4))
+    rows[:, 0, :3] = np.array([x.position for x in ordered], np.float64) - camera_position
+    le = np.array([x.radiance for x in ordered], np.float64)
+    is_dome = np.array([group[k] == dome for k in order])
+    # a dome: its Le, row 0's w flags a textured dome (shaders/environment.glsl); the others:
+    # their power Le x power_factor and floor of d^2
+    factor = np.array([1.0 if d else power_factor(x) for x, d in zip(ordered, is_dome)])
+    rows[:, 1, :3] = np.where(is_dome[:, None], le, le * factor[:, None])
+    rows[:, 0, 3] = [(1.0 if x.texture_file else 0.0) if d else floor_d2(x)
+                     for x, d in zip(ordered, is_dome)]
+    units: dict = {}  # lights share directions (a sphere's is its default)
+    for k, x in enumerate(ordered):
+        key = struct.pack("3d", *x.direction)  # the bits: -0.0 keeps its sign
+        axis = units.get(key)
+        if axis is None:
+            axis = units[key] = _unit(x.direction)
+        rows[k, 2, :3] = axis
+    reach = [NO_REACH if reaches is None else reaches[k] for k in order]
+    rows[:, 2, 3] = [min(r * r, _UNBOUNDED_REACH2) if math.isfinite(r) else _UNBOUNDED_REACH2
+                     for r in reach]
+    return counts, rows.astype(np.float32).reshape(-1, 4)
 
 
 def padded_counts(counts: tuple[int, ...], limits: tuple[int, ...]) -> tuple[int, ...]:
