@@ -5,6 +5,7 @@ keep the lights' power, shiny surfaces merge less than rough ones, and bad ratio
 refused."""
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -19,7 +20,7 @@ from usdsparkle.render.lights import LIGHT_CUTOFF_MAX_ERROR
 from usdsparkle.render.renderer import Renderer
 from usdsparkle.scene.light_reach import TILED_MIN_LIGHTS, aabb_distance
 from testscenes import cube, quad, scene_with, sparkle_material, translate
-from usdsparkle.scene.types import LightData
+from usdsparkle.scene.types import CameraData, LightData, look_at
 from usdsparkle.stability import relative_l1
 
 
@@ -97,6 +98,75 @@ def test_one_tile_cell_is_the_box_in_view_and_a_box_out_of_view_has_none():
     assert draw_tiles(camera, proj, view, (w, h), behind - 0.1, behind + 0.1, columns=1) == []
     aside = np.array([40.0, 0.0, 0.0])  # in front, far off to the side
     assert draw_tiles(camera, proj, view, (w, h), aside - 0.1, aside + 0.1, columns=1) == []
+
+
+def _slow_tiles(camera, proj, view, samples, lo, hi, columns):
+    """{(column, row): (cell lo, cell hi)} by the definition, tile by tile: every triple of
+    the tile's planes (the box's six faces, the near plane unless orthographic, the tile's
+    four sides) solved alone (np.linalg.solve), its point kept where it satisfies them all;
+    a tile with no such point is missed."""
+    width, height = samples
+    size = -(-width // columns)
+    ortho = camera.projection == "orthographic"
+    m = np.linalg.inv(view)
+    rel_lo, rel_hi = lo - camera.position, hi - camera.position
+    box = [np.r_[s * m[a], -s * b[a]] for a in range(3)
+           for s, b in ((1.0, rel_lo), (-1.0, rel_hi))]
+    if not ortho:
+        box.append(np.array([0.0, 0.0, -1.0, -proj[2, 3] / (proj[2, 2] - 1.0)]))
+    to_frame = m.T @ camera_frame(camera)
+    found = {}
+    for row in range(-(-height // size)):
+        for col in range(-(-width // size)):
+            x0, x1 = 2 * col * size / width - 1, 2 * min((col + 1) * size, width) / width - 1
+            y0, y1 = 2 * row * size / height - 1, 2 * min((row + 1) * size, height) / height - 1
+            planes = np.array(box + [proj[0] - x0 * proj[3], x1 * proj[3] - proj[0],
+                                     proj[1] - y0 * proj[3], y1 * proj[3] - proj[1]])
+            points = []
+            for triple in itertools.combinations(range(len(planes)), 3):
+                a = planes[list(triple)]
+                if abs(np.linalg.det(a[:, :3])) < 1e-9:
+                    continue
+                p = np.linalg.solve(a[:, :3], -a[:, 3])
+                if np.all(planes[:, :3] @ p + planes[:, 3] >= -1e-7 * (1 + np.abs(p).max())):
+                    points.append(p @ to_frame)
+            if points:
+                found[(col, row)] = (np.min(points, 0), np.max(points, 0))
+    return found
+
+
+@pytest.mark.parametrize("case", ["crosses the near plane", "orthographic", "inside one tile"])
+def test_cells_are_the_box_clipped_by_each_tiles_frustum(case):
+    """frame_tiles against the definition (_slow_tiles): the same tiles, the same cells, where
+    the box crosses the near plane (every tile is a candidate), under an orthographic
+    camera (no near plane, parallel tile planes) and for a box inside one tile of many; a
+    box given with others gets the tiles it gets alone."""
+    eye, target = np.array([0.0, -7.0, 5.0]), np.zeros(3)
+    camera = CameraData(None, look_at(eye, target),
+                        "orthographic" if case == "orthographic" else "perspective",
+                        horizontal_aperture=9.0 if case == "orthographic" else 0.036,
+                        vertical_aperture=6.0 if case == "orthographic" else 0.024, near=0.5)
+    lo, hi = {"crosses the near plane": (eye - [1.5, 0.3, 1.0], eye + [1.0, 4.0, 0.6]),
+              "orthographic": (np.array([-3.0, -1.0, -0.5]), np.array([2.0, 1.5, 0.7])),
+              "inside one tile": (np.array([0.31, 0.2, 0.1]), np.array([0.36, 0.26, 0.14]))}[case]
+    w, h, columns = 160, 90, 8
+    near, far = clip_range(camera, lo - 10, hi + 10)
+    proj, view = projection(camera, w, h, near, far), view_rotation(camera)
+    expected = _slow_tiles(camera, proj, view, (w, h), lo, hi, columns)
+    assert (len(expected) == 1) if case == "inside one tile" else (len(expected) > 8)
+    ground = (np.array([-6.0, -6.0, -0.1]), np.array([6.0, 6.0, 0.0]))
+    tiles, with_ground = frame_tiles(camera, proj, view, (w, h), [(lo, hi), ground], columns)
+    alone = frame_tiles(camera, proj, view, (w, h), [(lo, hi)], columns)[0]
+    assert [(t.rect, t.column, t.row, *t.lo, *t.hi) for t in tiles] == \
+        [(t.rect, t.column, t.row, *t.lo, *t.hi) for t in alone]
+    assert {(t.column, t.row) for t in tiles} == set(expected)
+    size = -(-w // columns)
+    for t in tiles:
+        assert t.rect == (t.column * size, t.row * size, min(size, w - t.column * size),
+                          min(size, h - t.row * size))
+        np.testing.assert_allclose(t.lo, expected[(t.column, t.row)][0], atol=1e-9)
+        np.testing.assert_allclose(t.hi, expected[(t.column, t.row)][1], atol=1e-9)
+    assert with_ground  # the other box has its own tiles
 
 
 def test_narrow_lobes_scale_the_merge_ratio_down():
