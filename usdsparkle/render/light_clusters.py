@@ -390,7 +390,7 @@ def frame_tiles(camera: CameraData, proj: np.ndarray, view: np.ndarray,
     triple, box, col_lo, col_hi, row_lo, row_hi = (np.concatenate(x) for x in zip(*groups))
     # each point from its three planes (Cramer's rule: n_i.p = -d_i gives
     # p = -(d1 n2 x n3 + d2 n3 x n1 + d3 n1 x n2) / det), singular triples dropped
-    p3 = planes[triple]
+    p3 = np.take(planes, triple, axis=0)
     n1, n2, n3 = p3[:, 0, :3], p3[:, 1, :3], p3[:, 2, :3]
     d1, d2, d3 = p3[:, 0, 3:], p3[:, 1, 3:], p3[:, 2, 3:]
     c23, c31, c12 = _cross(n2, n3), _cross(n3, n1), _cross(n1, n2)
@@ -398,8 +398,13 @@ def frame_tiles(camera: CameraData, proj: np.ndarray, view: np.ndarray,
     ok = np.abs(det) > 1e-12
     pts = -(d1 * c23 + d2 * c31 + d3 * c12)[ok] / det[ok, None]
     box, col_lo, col_hi, row_lo, row_hi = (x[ok] for x in (box, col_lo, col_hi, row_lo, row_hi))
-    tol = -1e-7 * (1.0 + np.abs(pts).max(1))
-    inside = np.all(_slack(face[box], pts[:, None]) >= tol[:, None], axis=1)
+    size_ = np.abs(pts)
+    tol = -1e-7 * (1.0 + np.maximum(np.maximum(size_[:, 0], size_[:, 1]), size_[:, 2]))
+    # the box's faces: world coordinate a of a point (m[a].p) against the box's low and
+    # high side (its planes (m[a], -lo) and (-m[a], hi), the same sums)
+    world = _slack(np.c_[m, np.zeros(3)], pts[:, None])
+    inside = np.all(world - np.take(rel[:, 0], box, axis=0) >= tol[:, None], axis=1)
+    inside &= np.all(np.take(rel[:, 1], box, axis=0) - world >= tol[:, None], axis=1)
     if not ortho:
         inside &= _slack(near_plane, pts) >= tol
     pts, tol = pts[inside], tol[inside, None]
