@@ -222,12 +222,17 @@ def sparkle_variant_fields(params: SparkleParams, method: str) -> dict:
     )
 
 
-def _write_view_direction(program: moderngl.Program, camera) -> None:
+def _view_direction_uniforms(camera) -> list[tuple[str, object, str]]:
     """The uniforms from which a fragment finds V (surface.frag.glsl, deferred_lights.frag.glsl):
     u_ortho, and u_orthoToCamera, the world direction towards an orthographic camera."""
-    _write(program, "u_ortho", int(camera.projection == "orthographic"), "i4")
     to_camera = np.asarray(camera.camera_to_world, float)[:3, 2]
-    _write(program, "u_orthoToCamera", to_camera / (np.linalg.norm(to_camera) or 1.0))
+    return [("u_ortho", int(camera.projection == "orthographic"), "i4"),
+            ("u_orthoToCamera", to_camera / (np.linalg.norm(to_camera) or 1.0), "f4")]
+
+
+def _write_view_direction(program: moderngl.Program, camera) -> None:
+    for name, value, dtype in _view_direction_uniforms(camera):
+        _write(program, name, value, dtype)
 
 
 def _release_cache(cache: dict, gl_objects) -> None:
@@ -980,13 +985,27 @@ class Renderer:
             ctx.depth_func = "<"
 
     def _set_frame_uniforms(self, program: moderngl.Program, frame: dict) -> None:
-        _write(program, "u_projection", frame["proj"].T)
-        _write(program, "u_viewRotation", frame["view"].T)
-        camera = frame["camera"]
-        _write_view_direction(program, camera)
-        _write(program, "u_cameraWorld", camera.position, "f8")
-        for name, (value, dtype) in footprint_uniforms(camera, self.width, self.height).items():
+        """The camera's uniforms, the same for every draw of `frame`: computed once a frame
+        (frame["uniforms"]) and written once per program (frame["given"]), since a program
+        keeps its values between draws; a later draw of that program records them in
+        `_written` again, truthfully (they hold this frame's values)."""
+        values = frame.get("uniforms")
+        if values is None:
+            camera = frame["camera"]
+            values = frame["uniforms"] = [
+                ("u_projection", frame["proj"].T, "f4"),
+                ("u_viewRotation", frame["view"].T, "f4"),
+                *_view_direction_uniforms(camera),
+                ("u_cameraWorld", camera.position, "f8"),
+                *((name, value, dtype) for name, (value, dtype)
+                  in footprint_uniforms(camera, self.width, self.height).items())]
+        given = frame.setdefault("given", set())
+        if program.glo in given:
+            _written.setdefault(program.glo, set()).update(name for name, _, _ in values)
+            return
+        for name, value, dtype in values:
             _write(program, name, value, dtype)
+        given.add(program.glo)
 
     def _set_draw_uniforms(self, program: moderngl.Program, d: _Draw, scene: Scene,
                            lights: np.ndarray | None = None) -> None:
