@@ -235,6 +235,17 @@ def _write_view_direction(program: moderngl.Program, camera) -> None:
         _write(program, name, value, dtype)
 
 
+# The texture uniforms of a draw without textures: identity transform rows, unit scale,
+# zero bias and modes (read-only; a textured draw fills a copy).
+_TEXTURE_SAMPLERS = tuple(f"u_tex_{name}" for name in TEXTURE_INPUTS)
+_UNTEXTURED = (np.tile([1.0, 0.0, 0.0], (len(TEXTURE_INPUTS), 1)),
+               np.tile([0.0, 1.0, 0.0], (len(TEXTURE_INPUTS), 1)),
+               np.ones((len(TEXTURE_INPUTS), 4)), np.zeros((len(TEXTURE_INPUTS), 4)),
+               np.zeros((len(TEXTURE_INPUTS), 4), np.int32))
+for _rows in _UNTEXTURED:
+    _rows.flags.writeable = False
+
+
 def _release_cache(cache: dict, gl_objects) -> None:
     """Release the GL objects `gl_objects(entry)` names for each entry of `cache` (None
     skipped), then empty it - Renderer.release's one loop over its per-size caches."""
@@ -1052,18 +1063,16 @@ class Renderer:
         _write(program, "u_spEnvAlpha", sparkle_env_alpha(d.sparkle))
 
     def _bind_textures(self, program: moderngl.Program, d: _Draw) -> None:
-        n = len(TEXTURE_INPUTS)
-        row0 = np.tile([1.0, 0.0, 0.0], (n, 1))
-        row1 = np.tile([0.0, 1.0, 0.0], (n, 1))
-        scale = np.ones((n, 4))
-        bias = np.zeros((n, 4))
-        modes = np.zeros((n, 4), np.int32)
-        for slot, name in enumerate(TEXTURE_INPUTS):
-            uniform = program.get(f"u_tex_{name}", None)
+        """The draw's textures and their transform rows (a draw without textures: the rows
+        made once, _UNTEXTURED), the noise and dictionary textures."""
+        _written.setdefault(program.glo, set()).update(_TEXTURE_SAMPLERS)
+        row0, row1, scale, bias, modes = (tuple(a.copy() for a in _UNTEXTURED) if d.textures
+                                          else _UNTEXTURED)
+        for slot, name in enumerate(TEXTURE_INPUTS if d.textures else ()):
             entry = d.textures.get(name)
-            _written.setdefault(program.glo, set()).add(f"u_tex_{name}")
             if entry is None:
                 continue  # uber: the unused sampler stays on unit 0 and is never read
+            uniform = program.get(_TEXTURE_SAMPLERS[slot], None)
             gpu, ref, wrap_s, wrap_t = entry
             row0[slot], row1[slot] = transform_rows(ref)
             scale[slot], bias[slot] = ref.scale, ref.bias
