@@ -246,6 +246,16 @@ for _rows in _UNTEXTURED:
     _rows.flags.writeable = False
 
 
+def _tiled_key(key: VariantKey, merged: bool, deferred: bool) -> VariantKey:
+    """A tiled draw's key: its tile lists merged or not; deferred, its lights are the
+    deferred pass's (no tile loop of its own)."""
+    key = VariantKey(**{**key.__dict__, "merged_lights": merged})
+    if deferred:
+        key = VariantKey(**{**key.__dict__, "light_tiles": False, "merged_lights": False,
+                            "deferred_lights": True})
+    return key
+
+
 def _release_cache(cache: dict, gl_objects) -> None:
     """Release the GL objects `gl_objects(entry)` names for each entry of `cache` (None
     skipped), then empty it - Renderer.release's one loop over its per-size caches."""
@@ -874,6 +884,7 @@ class Renderer:
             counter.write(np.zeros(1, np.uint32).tobytes())
             counter.bind_to_storage_buffer(1)
         stats = RenderStats()
+        tiled_keys: dict[tuple, VariantKey] = {}
         sparkle_materials = set()
         ctx.enable(moderngl.DEPTH_TEST)
         ctx.blend_func = moderngl.ONE, moderngl.ONE_MINUS_SRC_ALPHA
@@ -891,11 +902,9 @@ class Renderer:
             grid = grids.get(id(d))
             key = d.key
             slot = slots.get(id(d))
-            if grid is not None:
-                key = VariantKey(**{**key.__dict__, "merged_lights": grid.merged})
-                if slot is not None:  # its tile lists are the deferred pass's
-                    key = VariantKey(**{**key.__dict__, "light_tiles": False,
-                                        "merged_lights": False, "deferred_lights": True})
+            if grid is not None:  # the frame's draws share a few tiled keys: made once each
+                which = (key, grid.merged, slot is not None)
+                key = tiled_keys.get(which) or tiled_keys.setdefault(which, _tiled_key(*which))
                 stats.tile_draws += grid.tiles
                 stats.tile_mean_lights += grid.tiles * grid.mean_length
                 stats.merged_lights |= grid.merged
