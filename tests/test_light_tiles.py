@@ -472,3 +472,21 @@ def test_bad_merge_ratios_are_refused(tmp_path):
         assert bad.exit_code == 2 and "--light-merge" in bad.output, value
     bad = CliRunner().invoke(cli, ["bench", scene, "--light-study", "0.001:1.5"])
     assert bad.exit_code == 2 and "--light-study" in bad.output
+
+
+def test_the_deferred_pass_covers_only_its_draws_tiles():
+    """The screen pass is scissored to the bounding rectangle of the tiles its draws cover
+    (within the caller's scissor): none where no deferred draw has a cell."""
+    from usdsparkle.render.light_clusters import TileGrid
+    from usdsparkle.render.renderer import _covered_rect
+
+    def grid(column, row, columns, rows):
+        return TileGrid(0, column, row, columns, rows, False, columns * rows, 1.0)
+
+    # tiles of 10 samples on a 95 x 52 target: the last column and row are cut short
+    assert _covered_rect([grid(2, 1, 3, 2), grid(4, 0, 2, 1)], 10, (95, 52), None) == \
+        (20, 0, 40, 30)
+    assert _covered_rect([grid(8, 4, 2, 2)], 10, (95, 52), None) == (80, 40, 15, 12)
+    assert _covered_rect([grid(2, 1, 3, 2)], 10, (95, 52), (0, 15, 95, 5)) == (20, 15, 30, 5)
+    assert _covered_rect([grid(2, 1, 3, 2)], 10, (95, 52), (0, 40, 95, 12)) is None
+    assert _covered_rect([], 10, (95, 52), None) is None

@@ -222,6 +222,28 @@ def sparkle_variant_fields(params: SparkleParams, method: str) -> dict:
     )
 
 
+def _covered_rect(grids: list[TileGrid], size: int, samples: tuple[int, int],
+                  scissor) -> tuple[int, int, int, int] | None:
+    """The rectangle (x, y, w, h in samples) of the screen tiles these tile grids cover,
+    within `scissor` (None: the whole target); None when it is empty. Outside it no pixel
+    shows one of their draws (each such pixel lies in a tile with its draw's cell), so the
+    deferred pass needs no fragment there: on the animated sample the sky is a third of the
+    screen."""
+    if not grids:
+        return None
+    width, height = samples
+    x0 = min(g.column for g in grids) * size
+    y0 = min(g.row for g in grids) * size
+    x1 = min(max(g.column + g.columns for g in grids) * size, width)
+    y1 = min(max(g.row + g.rows for g in grids) * size, height)
+    if scissor is not None:
+        sx, sy, sw, sh = scissor
+        x0, y0, x1, y1 = max(x0, sx), max(y0, sy), min(x1, sx + sw), min(y1, sy + sh)
+    if x1 <= x0 or y1 <= y0:
+        return None
+    return (x0, y0, x1 - x0, y1 - y0)
+
+
 def _view_direction_uniforms(camera) -> list[tuple[str, object, str]]:
     """The uniforms from which a fragment finds V (surface.frag.glsl, deferred_lights.frag.glsl):
     u_ortho, and u_orthoToCamera, the world direction towards an orthographic camera."""
@@ -761,9 +783,13 @@ class Renderer:
             _write(program, name, GBUFFER_UNIT + k, "i4")
         self._light_buffers["nodes"].bind_to_uniform_block(0)
         self._light_buffers["lists"].bind_to_storage_buffer(0)
+        rect = _covered_rect([g for g in tiled if g.tiles], tile_size(self.sample_size[0]),
+                             self.sample_size, scissor)
+        if rect is None:  # no deferred draw is seen: no pixel to light
+            return
         light_fbo.use()
         light_fbo.viewport = (0, 0, *self.sample_size)
-        light_fbo.scissor = scissor
+        light_fbo.scissor = rect
         ctx.disable(moderngl.DEPTH_TEST)
         ctx.enable(moderngl.BLEND)
         ctx.blend_func = moderngl.ONE, moderngl.ONE
