@@ -469,8 +469,8 @@ def cut_pairs(tree: LightTree, lo: np.ndarray, hi: np.ndarray, frame: np.ndarray
     cut_cells, cut_nodes = [], []
     cells = np.arange(cells_n)
     nodes = np.full(cells_n, tree.root)
-    # (np.take, in place: row gathers by fancy index and fresh temporaries of this size
-    # cost several times the arithmetic; the values are the same)
+    # (np.take, np.compress, in place: gathers by fancy or boolean index and fresh
+    # temporaries of this size cost several times the arithmetic; the values are the same)
     while len(cells):
         q = np.take(centre, nodes, axis=0)
         gap = np.take(lo, cells, axis=0)  # max(lo - q, 0, q - hi)
@@ -485,11 +485,11 @@ def cut_pairs(tree: LightTree, lo: np.ndarray, hi: np.ndarray, frame: np.ndarray
         accept = (~leaf & (g > 0.0) & (tree.spread[nodes] <= g * d)
                   & (r <= MERGE_MAX_RADIUS * d))
         keep = ~drop & (leaf | accept)
-        cut_cells.append(cells[keep])
-        cut_nodes.append(nodes[keep])
+        cut_cells.append(np.compress(keep, cells))
+        cut_nodes.append(np.compress(keep, nodes))
         refine = ~drop & ~leaf & ~accept
-        cells = np.repeat(cells[refine], 2)
-        nodes = np.take(children, nodes[refine], axis=0).ravel()
+        cells = np.repeat(np.compress(refine, cells), 2)
+        nodes = np.take(children, np.compress(refine, nodes), axis=0).ravel()
     # each (cell, node) once: sorting the keys sorts the pairs
     key = np.concatenate(cut_cells) * len(tree.radius) + np.concatenate(cut_nodes)
     key.sort()
