@@ -527,34 +527,35 @@ def frame_tile_lists(tree: LightTree, draws: list[list[Tile]], frame: np.ndarray
     n_leaves = np.bincount(cc[leaf], minlength=len(cells))
     n_merged = np.bincount(cc[~leaf], minlength=len(cells))
     first = np.searchsorted(cc, np.arange(len(cells)))
-    grids, headers, base, k = [], [], 0, 0
-    for tiles in draws:
-        if not tiles:
-            grids.append(TileGrid(base, 0, 0, 1, 1, False, 0, 0.0))
-            headers.append(np.zeros(3, np.int64))
-            base += 3
-            continue
-        col = np.array([t.column for t in tiles])
-        row = np.array([t.row for t in tiles])
-        c0, r0 = int(col.min()), int(row.min())
-        columns, rows = int(col.max()) - c0 + 1, int(row.max()) - r0 + 1
-        head = np.zeros((rows * columns, 3), np.int64)
-        ids = slice(k, k + len(tiles))
-        at = (row - r0) * columns + (col - c0)
-        head[at, 0] = first[ids]
-        head[at, 1] = n_leaves[ids]
-        head[at, 2] = n_merged[ids]
-        lengths = n_leaves[ids] + n_merged[ids]
-        grids.append(TileGrid(base, c0, r0, columns, rows, bool(n_merged[ids].any()),
-                              len(tiles), float(lengths.mean())))
-        headers.append(head.ravel())
-        base += head.size
-        k += len(tiles)
-    header = np.concatenate(headers) if headers else np.zeros(0, np.int64)
-    # list entries follow the headers: shift each tile's first entry by the header's size
-    for g, head in zip(grids, headers):
-        h = head.reshape(-1, 3)
-        h[:, 0] += base
-        header[g.base:g.base + head.size] = h.ravel()
+    # each draw's grid: the rectangle of columns and rows its tiles span (one tile, listing
+    # nothing, for a draw without any), all draws at once
+    count = np.array([len(tiles) for tiles in draws], np.int64)
+    seen = count > 0
+    start = (np.cumsum(count) - count)[seen]
+    col = np.array([t.column for t in cells], np.int64)
+    row = np.array([t.row for t in cells], np.int64)
+    c0, c1, r0, r1 = (np.zeros(len(draws), np.int64) for _ in range(4))
+    if len(cells):
+        c0[seen], c1[seen] = np.minimum.reduceat(col, start), np.maximum.reduceat(col, start)
+        r0[seen], r1[seen] = np.minimum.reduceat(row, start), np.maximum.reduceat(row, start)
+    columns, rows = c1 - c0 + 1, r1 - r0 + 1
+    size = 3 * columns * rows
+    base = np.cumsum(size) - size
+    header = np.zeros(int(size.sum()), np.int64)
+    header[0::3] = len(header)  # list entries follow the headers
+    draw = np.repeat(np.arange(len(draws)), count)
+    at = np.take(base, draw) + 3 * ((row - np.take(r0, draw)) * np.take(columns, draw)
+                                     + col - np.take(c0, draw))
+    header[at] += first
+    header[at + 1] = n_leaves
+    header[at + 2] = n_merged
+    merged = np.zeros(len(draws), bool)
+    length = np.zeros(len(draws))
+    if len(cells):
+        merged[seen] = np.add.reduceat(n_merged, start) > 0
+        length[seen] = np.add.reduceat(n_leaves + n_merged, start) / count[seen]  # mean
+    grids = [TileGrid(*g) for g in zip(base.tolist(), c0.tolist(), r0.tolist(),
+                                       columns.tolist(), rows.tolist(), merged.tolist(),
+                                       count.tolist(), length.tolist())]
     data = np.concatenate([header, cn]).astype(np.int32)
     return data, grids
