@@ -28,8 +28,8 @@ from ..core.params import FOOTPRINT_QUALITIES, SparkleParams, sparkle_bound
 from ..core import methods
 from ..peers.uniforms import footprint_uniforms, glint_uniforms
 from ..scene.images import texture_without_uvs_message, unreadable_texture_message
-from ..scene.light_reach import (LIGHT_CUTOFF, MAX_LIGHTS, TILED_MIN_LIGHTS, cull_lights,
-                                 light_reaches, reach_table, too_many_lights_message)
+from ..scene.light_reach import (LIGHT_CUTOFF, MAX_LIGHTS, TILED_MIN_LIGHTS, light_reaches,
+                                 lights_reaching, reach_table, too_many_lights_message)
 from ..scene.types import MaterialData, MeshItem, Scene
 from .camera import clip_range, projection, view_rotation
 from .context import gl_context
@@ -564,7 +564,7 @@ class Renderer:
         table = reach_table(lights, reaches)
         in_scene = tuple(sum(light_group(x) == g for x in lights) for g in LIGHT_GROUPS)
         local = [(x, reach_of[id(x)]) for x in lights if light_group(x) == "sphere"]
-        spheres = {id(x) for x, _ in local}
+        sphere = np.array([light_group(x) == "sphere" for x in lights], bool)
         frame_lights = FrameLights(lights, cam, reaches)
         tree = None
         # The frame's expected-value tables in one batch, before the draws' variant keys
@@ -587,16 +587,17 @@ class Renderer:
             fed = tuple(name for name, _ in layout)
             method = effective_method(material, self.method_override)
             sparkle = material.sparkle if methods.get(method).sparkles else None
-            culled = cull_lights(lights, lo, hi, table=table)
+            reached = lights_reaching(table, lo, hi)  # cull_lights' mask
             # many local lights: the sphere group from the pixel's tile list (the tree of
             # the scene's local lights must fit the node block)
             tiled = (self.light_tiles and not self.uber and mtlx is None
                      and len(local) <= TILED_MAX_LIGHTS
-                     and sum(id(x) in spheres for x in culled) > TILED_MIN_LIGHTS)
-            reaching = len(culled)
+                     and np.count_nonzero(reached & sphere) > TILED_MIN_LIGHTS)
+            reaching = int(np.count_nonzero(reached))
             if tiled:
-                culled = [x for x in culled if id(x) not in spheres]
+                reached &= ~sphere
                 tree = tree or self._light_tree(local)
+            culled = [lights[k] for k in np.flatnonzero(reached).tolist()]
             limit = UBER_LIGHT_SLOTS if self.uber else MAX_LIGHTS
             if len(culled) > limit:
                 warnings.append(too_many_lights_message(item.prim_path, len(culled), limit))

@@ -92,11 +92,18 @@ def cull_lights(lights: list[LightData], lo: np.ndarray, hi: np.ndarray,
     """The lights whose `range` (and reach, one per light from light_reaches) reaches the
     world box [lo, hi] (distant and dome always do); `table`: their reach_table, made once
     for many boxes."""
-    positions, reach = table if table is not None else reach_table(lights, reaches)
+    keep = lights_reaching(table if table is not None else reach_table(lights, reaches), lo, hi)
+    return [light for light, kept in zip(lights, keep) if kept]
+
+
+def lights_reaching(table: tuple[np.ndarray, np.ndarray], lo: np.ndarray, hi: np.ndarray
+             ) -> np.ndarray:
+    """Per light of `table` (reach_table), whether it reaches the world box [lo, hi]: the
+    mask cull_lights keeps."""
+    positions, reach = table
     gap = np.maximum(np.maximum(np.asarray(lo, float) - positions, 0.0),
                      positions - np.asarray(hi, float))
-    keep = ~np.isfinite(reach) | (np.sqrt(np.einsum("ij,ij->i", gap, gap)) <= reach)
-    return [light for light, kept in zip(lights, keep) if kept]
+    return ~np.isfinite(reach) | (np.sqrt(np.einsum("ij,ij->i", gap, gap)) <= reach)
 
 
 def draw_bounds(item: MeshItem) -> tuple[np.ndarray, np.ndarray]:
