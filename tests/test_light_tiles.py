@@ -13,9 +13,9 @@ import pytest
 
 from usdsparkle.render.camera import clip_range, projection, view_rotation
 from usdsparkle.render.light_clusters import (LIGHT_MERGE, MERGE_FULL_ALPHA,
-                                              MERGE_MAX_RADIUS, build_tree,
-                                              camera_frame, cut_pairs, frame_tiles,
-                                              lobe_merge_scale, narrowest_lobe)
+                                              MERGE_MAX_RADIUS, Tile, build_tree,
+                                              camera_frame, cut_pairs, frame_tile_lists,
+                                              frame_tiles, lobe_merge_scale, narrowest_lobe)
 from usdsparkle.render.lights import LIGHT_CUTOFF_MAX_ERROR
 from usdsparkle.render.renderer import Renderer
 from usdsparkle.scene.light_reach import TILED_MIN_LIGHTS, aabb_distance
@@ -246,6 +246,51 @@ def test_uncut_lists_are_every_reaching_light_in_order():
         expected = [j for j, x in enumerate(lights)
                     if aabb_distance(np.asarray(x.position), lo[k], hi[k]) < reaches[j]]
         assert list(ids) == expected
+
+
+def test_each_tiles_header_points_at_its_cells_cut():
+    """frame_tile_lists' layout (shaders/light_tiles.glsl reads it): per draw a header of 3
+    ints per tile of its grid's rectangle, row-major (first entry, leaves, representatives),
+    then the lists; a tile of the rectangle without a cell lists nothing, a draw without
+    tiles gets a 1x1 grid listing nothing. Checked against each cell's cut alone."""
+    lights = _field(40)
+    rng = np.random.default_rng(2)
+    tree = build_tree(lights, list(1.0 + 3.0 * rng.random(len(lights))))
+    places = [[(2, 1), (4, 1), (3, 2)], [], [(0, 0), (1, 0)], [(5, 2)]]
+    draws = []
+    for at in places:
+        lo = (rng.random((len(at), 3)) - 0.5) * 8.0
+        draws.append([Tile((20 * c, 20 * r, 20, 20), a, a + rng.random(3), c, r)
+                      for (c, r), a in zip(at, lo)])
+    merges = [0.3, 0.3, 0.0, 0.6]
+    data, grids = frame_tile_lists(tree, draws, np.eye(3), np.zeros(3), merges)
+    assert data.dtype == np.int32
+    headers = sum(3 * g.columns * g.rows for g in grids)
+    entries = 0
+    for tiles, grid, merge in zip(draws, grids, merges):
+        assert grid.tiles == len(tiles)
+        lengths, merged = [], False
+        cols, rows = [t.column for t in tiles] or [0], [t.row for t in tiles] or [0]
+        assert (grid.column, grid.row) == ((min(cols), min(rows)) if tiles else (0, 0))
+        assert (grid.columns, grid.rows) == (max(cols) - min(cols) + 1, max(rows) - min(rows) + 1)
+        cell_at = {(t.column, t.row): t for t in tiles}
+        for r in range(grid.rows):
+            for c in range(grid.columns):
+                first, leaves, reps = data[grid.base + 3 * (r * grid.columns + c):][:3]
+                assert first >= headers
+                t = cell_at.get((grid.column + c, grid.row + r))
+                if t is None:
+                    assert leaves == reps == 0
+                    continue
+                (ids,) = cut(tree, t.lo[None], t.hi[None], np.eye(3), np.zeros(3), merge)
+                assert list(data[first:first + leaves + reps]) == list(ids)
+                assert leaves == np.count_nonzero(ids < tree.leaves)
+                lengths.append(len(ids))
+                merged |= reps > 0
+                entries += len(ids)
+        assert grid.merged == merged
+        assert grid.mean_length == pytest.approx(np.mean(lengths) if lengths else 0.0)
+    assert any(g.merged for g in grids) and len(data) == headers + entries
 
 
 def test_a_representative_carries_its_lights_power_centroid_and_spread():
