@@ -3,7 +3,9 @@
 // tile's list of light-tree nodes.
 //   u_nodes: the frame's tree nodes, NODE_ROWS (5) vec4 each, camera-relative: a leaf's
 //     first three rows are a sphere light's (lights.glsl), a representative's five
-//     merged_lights.glsl's. A uniform block: on llvmpipe a per-pixel index into uniform
+//     merged_lights.glsl's; row 1's w is every node's reach test (a leaf's reach^2, the
+//     copy of its row 2's w), so a leaf's loop trip reads two rows: each read by a per-pixel
+//     index is a gather on llvmpipe. A uniform block: on llvmpipe a per-pixel index into uniform
 //     memory costs what a compile-time one does, a storage buffer's twice that.
 //   u_tileLists: the frame's tile headers (3 ints a tile: first entry, leaves,
 //     representatives) and then the lists' node ids, leaves first.
@@ -33,7 +35,7 @@ int tileNode(int k) { return u_tileLists[k]; }
 // The one body of every leaf loop (surface.frag.glsl, deferred_lights.frag.glsl).
 bool tileLeafLight(int k, vec3 P, out vec3 L, out vec3 E) {
     int j = tileNode(k);
-    if (outOfReach(u_nodes[5 * j], u_nodes[5 * j + 2], P)) return false;
+    if (outOfReach(u_nodes[5 * j], u_nodes[5 * j + 1], P)) return false;
     sphereLightRows(u_nodes[5 * j], u_nodes[5 * j + 1], P, L, E);
     return true;
 }

@@ -3,7 +3,7 @@
 // power-weighted centroid with their summed power. Five vec4 per node (light_tiles.glsl's
 // node block, indexed by node id):
 //   [0] xyz: camera-relative centroid (metres), [1] rgb: summed power (Le pi r^2 each),
-//   [2] w: (reach + radius)^2 (float max: no limit),
+//   [1] w: (reach + radius)^2 (float max: no limit),
 //   [3] Cxx Cyy Czz Cxy, [4] Cxz Cyz - -: the power-weighted covariance C of the lights'
 //   positions about the centroid.
 #include "brdf.glsl"
@@ -47,7 +47,7 @@ void mergedLight(int i, vec3 P, vec3 N, out vec3 L, out vec3 E, out float spread
 bool tileMergedLight(int k, vec3 P, vec3 N, out vec3 L, out vec3 E, out float spread2) {
     int i = tileNode(k);
     vec3 d = u_nodes[5 * i].xyz - P;
-    if (dot(d, d) > u_nodes[5 * i + 2].w) return false;
+    if (dot(d, d) > u_nodes[5 * i + 1].w) return false;
     mergedLight(i, P, N, L, E, spread2);
     return true;
 }

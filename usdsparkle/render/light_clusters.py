@@ -117,7 +117,8 @@ class LightTree:
 
     rows: np.ndarray       # (nodes, 5, 4) float32 shader rows: a leaf's first three as
                            # lights.glsl's, a representative's five as merged_lights.glsl's;
-                           # row 0's xyz is set per frame (camera-relative)
+                           # row 0's xyz is set per frame (camera-relative); row 1's w is
+                           # every node's reach test (light_tiles.glsl)
     leaves: int
     centre: np.ndarray     # (nodes, 3) float64
     radius: np.ndarray     # (nodes,) every light of the node lies within this of its centre
@@ -219,7 +220,12 @@ def build_tree(lights: list[LightData], reaches: list[float]) -> LightTree:
     # per-pixel test of a representative: beyond reach + radius of its centre, every one of
     # its lights is beyond the group's reach
     test = np.where(np.isfinite(reach_a), (reach_a + radius_a) ** 2, np.inf)
-    rows[n:, 2, 3] = np.minimum(test[n:], _FLOAT_MAX)
+    # every node's reach test in row 1's w (a leaf's reach^2 is also its row 2's w, as the
+    # flat path packs it): the tile loops read two rows of a leaf, not three, and on llvmpipe
+    # each row read by a per-pixel index is a gather (the deferred pass 4% faster, animated
+    # sample, 960x540)
+    rows[n:, 1, 3] = np.minimum(test[n:], _FLOAT_MAX)
+    rows[:n, 1, 3] = rows[:n, 2, 3]
     cov_a = np.array(cov, np.float64).reshape(-1, 6)
     rows[n:, 3, :] = cov_a[n:, :4]
     rows[n:, 4, :2] = cov_a[n:, 4:]
