@@ -157,7 +157,9 @@ def _least_spread_split(points: np.ndarray) -> int:
     """Where to split points sorted along an axis: the count of the first part, such that
     the two parts' summed squared distances to their centroids (all coordinates) are least.
     Tighter groups than a median split: on the animated sample 11% fewer light-loop trips
-    at merge 0.3, for a relative L1 of 0.391% instead of 0.374% (480x270)."""
+    at merge 0.3 with the radius test of the time, for a relative L1 of 0.391% instead of
+    0.374% (480x270); a bottom-up tree (the pair of least merged radius first) gave more
+    trips and more error."""
     n = len(points)
     k = np.arange(1, n)[:, None]
     s1, s2 = np.cumsum(points, 0), np.cumsum(points * points, 0)
