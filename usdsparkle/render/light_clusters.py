@@ -50,7 +50,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..scene.types import CameraData, LightData
-from .lights import pack_lights
+from .lights import UNBOUNDED_REACH2, pack_lights
 from .variants import LIGHT_NODE_ROWS
 
 TILE_COLUMNS = 16         # screen tiles across (square tiles)
@@ -68,7 +68,6 @@ MERGE_MAX_RADIUS = 0.8
 # (GGX alpha, or the sparkle's Ward sqrt(ax ay)) merge at the full ratio.
 MERGE_FULL_ALPHA = 0.5
 _MIN_ALPHA = 0.01 ** 2    # shaders/brdf.glsl's MIN_ROUGHNESS, squared: the narrowest GGX lobe
-_FLOAT_MAX = float(np.finfo(np.float32).max)
 
 
 def merge_problem(merge: float) -> str | None:
@@ -226,7 +225,7 @@ def build_tree(lights: list[LightData], reaches: list[float]) -> LightTree:
     # flat path packs it): the tile loops read two rows of a leaf, not three, and on llvmpipe
     # each row read by a per-pixel index is a gather (the deferred pass 4% faster, animated
     # sample, 960x540)
-    rows[n:, 1, 3] = np.minimum(test[n:], _FLOAT_MAX)
+    rows[n:, 1, 3] = np.minimum(test[n:], UNBOUNDED_REACH2)
     rows[:n, 1, 3] = rows[:n, 2, 3]
     cov_a = np.array(cov, np.float64).reshape(-1, 6)
     rows[n:, 3, :] = cov_a[n:, :4]

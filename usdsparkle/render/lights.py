@@ -74,7 +74,7 @@ def _unit(v) -> np.ndarray:
 
 
 # reach^2 of a light that reaches everywhere (float32 max: no distance^2 exceeds it)
-_UNBOUNDED_REACH2 = float(np.finfo(np.float32).max)
+UNBOUNDED_REACH2 = float(np.finfo(np.float32).max)
 
 
 def pack_lights(lights: list[LightData], camera_position: np.ndarray,
@@ -108,7 +108,7 @@ def pack_lights(lights: list[LightData], camera_position: np.ndarray,
             axis = units[key] = _unit(x.direction)
         rows[k, 2, :3] = axis
     reach = [NO_REACH if reaches is None else reaches[k] for k in order]
-    rows[:, 2, 3] = [min(r * r, _UNBOUNDED_REACH2) if math.isfinite(r) else _UNBOUNDED_REACH2
+    rows[:, 2, 3] = [min(r * r, UNBOUNDED_REACH2) if math.isfinite(r) else UNBOUNDED_REACH2
                      for r in reach]
     return counts, rows.astype(np.float32).reshape(-1, 4)
 
