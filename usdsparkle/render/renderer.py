@@ -560,11 +560,11 @@ class Renderer:
             mesh = self.meshes.get(item)
             boxes[id(item)] = (mesh, *mesh.update_instances(item, scene.camera))
         reaches = light_reaches(lights, [b[1:] for b in boxes.values()], self.light_cutoff)
-        reach_of = {id(light): r for light, r in zip(lights, reaches)}
         table = reach_table(lights, reaches)
-        in_scene = tuple(sum(light_group(x) == g for x in lights) for g in LIGHT_GROUPS)
-        local = [(x, reach_of[id(x)]) for x in lights if light_group(x) == "sphere"]
-        sphere = np.array([light_group(x) == "sphere" for x in lights], bool)
+        groups = [light_group(x) for x in lights]
+        in_scene = tuple(groups.count(g) for g in LIGHT_GROUPS)
+        sphere = np.array([g == "sphere" for g in groups], bool)
+        local = [(x, r) for x, r, s in zip(lights, reaches, sphere.tolist()) if s]
         frame_lights = FrameLights(lights, cam, reaches)
         tree = None
         # The frame's expected-value tables in one batch, before the draws' variant keys
