@@ -271,11 +271,10 @@ for _rows in _UNTEXTURED:
 def _tiled_key(key: VariantKey, merged: bool, deferred: bool) -> VariantKey:
     """A tiled draw's key: its tile lists merged or not; deferred, its lights are the
     deferred pass's (no tile loop of its own)."""
-    key = VariantKey(**{**key.__dict__, "merged_lights": merged})
     if deferred:
-        key = VariantKey(**{**key.__dict__, "light_tiles": False, "merged_lights": False,
-                            "deferred_lights": True})
-    return key
+        return VariantKey(**{**key.__dict__, "light_tiles": False, "merged_lights": False,
+                             "deferred_lights": True})
+    return VariantKey(**{**key.__dict__, "merged_lights": merged})
 
 
 def _release_cache(cache: dict, gl_objects) -> None:
