@@ -464,8 +464,9 @@ def cut_pairs(tree: LightTree, lo: np.ndarray, hi: np.ndarray, frame: np.ndarray
     pairs sorted by cell, then node id (a cell's leaves, in the scene's order, come before
     its representatives): walking the tree (all cells at once, level by level), a node is
     kept when it is a leaf or its lights' spread is within `merge` (a ratio, or one per
-    cell) x its distance to the cell (and its radius within MERGE_MAX_RADIUS x), left out when its summed power cannot reach the cell, else
-    its children are visited (module doc)."""
+    cell) x its distance to the cell (and its radius within MERGE_MAX_RADIUS x), left out
+    when its summed power cannot reach the cell, else its children are visited (module
+    doc)."""
     cells_n = len(lo)
     if tree.root < 0 or cells_n == 0:
         return np.zeros(0, int), np.zeros(0, int)
