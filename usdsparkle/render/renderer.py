@@ -770,12 +770,16 @@ class Renderer:
         ctx = self.ctx
         _, light_fbo, gtargets = self._gbuffer(fbo)
         tiled = [grids[id(d)] for d in deferred]
+        size = tile_size(self.sample_size[0])
+        rect = _covered_rect([g for g in tiled if g.tiles], size, self.sample_size, scissor)
+        if rect is None:  # no deferred draw is seen: no pixel to light, no program needed
+            return
         program = self._deferred_program(any(g.merged for g in tiled),
                                          any(map(self._has_clearcoat, deferred)))
         _write(program, "u_drawGrids", [[g.base, g.column, g.row, g.columns] for g in tiled],
                "i4")
         _write(program, "u_drawRows", [g.rows for g in tiled], "i4")
-        _write(program, "u_tileSize", [tile_size(self.sample_size[0]), 0], "i4")
+        _write(program, "u_tileSize", [size, 0], "i4")
         _write_view_direction(program, frame["camera"])
         for k, (name, tex) in enumerate(zip(("u_gPosition", "u_gNormal", "u_gDiffuse", "u_gF0"),
                                             gtargets)):
@@ -783,10 +787,6 @@ class Renderer:
             _write(program, name, GBUFFER_UNIT + k, "i4")
         self._light_buffers["nodes"].bind_to_uniform_block(0)
         self._light_buffers["lists"].bind_to_storage_buffer(0)
-        rect = _covered_rect([g for g in tiled if g.tiles], tile_size(self.sample_size[0]),
-                             self.sample_size, scissor)
-        if rect is None:  # no deferred draw is seen: no pixel to light
-            return
         light_fbo.use()
         light_fbo.viewport = (0, 0, *self.sample_size)
         light_fbo.scissor = rect
