@@ -20,7 +20,7 @@ from typing import Callable
 
 import numpy as np
 
-from .methods import ALL_LIGHT_KINDS
+from .methods import ALL_LIGHT_KINDS, AREA_LIGHT_KINDS
 from .vec import as_vectors, dot, safe_normalize
 
 # Lights with no position (no d^2 falloff: they reach everywhere) and those with one.
@@ -50,7 +50,7 @@ def floor_d2(light) -> float:
     """A local light's floor of d^2 (r^2 for spheres, A / pi for rect and disk), else 0."""
     if light.kind in ("point", "sphere"):
         return float(light.radius) ** 2
-    return power_factor(light) / math.pi if light.kind in ("rect", "disk") else 0.0
+    return power_factor(light) / math.pi if light.kind in AREA_LIGHT_KINDS else 0.0
 
 
 def light_irradiance(light, P: np.ndarray, *, N: np.ndarray | None = None,
