@@ -16,6 +16,7 @@
 #include "common.glsl"
 #include "brdf.glsl"
 #include "light_tiles.glsl"
+#include "view.glsl"
 #if LIGHT_MERGED
 #include "merged_lights.glsl"
 #endif
@@ -29,8 +30,6 @@ uniform sampler2D u_gDiffuse;
 uniform sampler2D u_gF0;
 uniform ivec4 u_drawGrids[DEFERRED_SLOTS];
 uniform int u_drawRows[DEFERRED_SLOTS];
-uniform int u_ortho;
-uniform vec3 u_orthoToCamera;
 
 layout(location = 0) out vec4 o_beauty;
 
@@ -55,7 +54,7 @@ void main() {
     surf.opacity = 1.0;          // opaque draws only
     surf.occlusion = 1.0;        // read by the dome term alone, which the draw shaded
     vec3 v_rel = g0.xyz;
-    vec3 V = u_ortho != 0 ? u_orthoToCamera : safeNormalize(-v_rel, vec3(0.0, 0.0, 1.0));
+    vec3 V = viewDirection(v_rel);
     vec3 N = g1.xyz;
     vec3 color = vec3(0.0);
     vec3 specular = vec3(0.0);

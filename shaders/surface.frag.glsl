@@ -1,6 +1,7 @@
 // Forward shading of one UsdPreviewSurface (+ sparkle) fragment into linear HDR targets.
 // Variant defines come first (usdsparkle/render/variants.py); see that module for the list.
 #include "common.glsl"
+#include "view.glsl"
 #if UBER
 #include "uber.glsl"
 #endif
@@ -90,8 +91,6 @@ uniform float u_opacityThreshold;
 uniform float u_ior;
 uniform float u_occlusion;
 uniform int u_useSpecularWorkflow;
-uniform int u_ortho;            // orthographic camera: V is the camera's backward axis
-uniform vec3 u_orthoToCamera;   // world direction towards an orthographic camera
 #if WITH_SPARKLE
 uniform vec3 u_spColor;         // sparkle colour x intensity
 uniform float u_spBound;        // upper bound of max(I_total) x max(u_spColor)
@@ -212,7 +211,7 @@ void main() {
     float alpha = CUTOUT != 0 ? 1.0 : surf.opacity;
 
     float dist = length(v_rel);
-    vec3 V = u_ortho != 0 ? u_orthoToCamera : safeNormalize(-v_rel, vec3(0.0, 0.0, 1.0));
+    vec3 V = viewDirection(v_rel);
     vec3 N = safeNormalize(v_normal, V);  // a zero-length normal faces the camera
     if (!gl_FrontFacing) N = -N;          // double-sided: the back face shades with -N
     vec3 T;
