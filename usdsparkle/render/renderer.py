@@ -245,7 +245,7 @@ def _covered_rect(grids: list[TileGrid], size: int, samples: tuple[int, int],
 
 
 def _view_direction_uniforms(camera) -> list[tuple[str, object, str]]:
-    """The uniforms from which a fragment finds V (surface.frag.glsl, deferred_lights.frag.glsl):
+    """The uniforms from which a fragment finds V (shaders/view.glsl's viewDirection):
     u_ortho, and u_orthoToCamera, the world direction towards an orthographic camera."""
     to_camera = np.asarray(camera.camera_to_world, float)[:3, 2]
     return [("u_ortho", int(camera.projection == "orthographic"), "i4"),
