@@ -1,8 +1,8 @@
 // Per-pixel light lists of a tiled draw (usdsparkle/render/light_clusters.py), compiled only
 // with LIGHT_TILED: the fragment finds its screen tile from gl_FragCoord and loops over that
 // tile's list of light-tree nodes.
-//   u_nodes: the frame's tree nodes, NODE_ROWS (5) vec4 each, camera-relative: a leaf's
-//     first three rows are a sphere light's (lights.glsl), a representative's five
+//   u_nodes: the frame's tree nodes, NODE_ROWS (render/variants.py) vec4 each,
+//     camera-relative: a leaf's first three rows are a sphere light's (lights.glsl), a representative's five
 //     merged_lights.glsl's; row 1's w is every node's reach test (a leaf's reach^2, the
 //     copy of its row 2's w), so a leaf's loop trip reads two rows: each read by a per-pixel
 //     index is a gather on llvmpipe. A uniform block: on llvmpipe a per-pixel index into uniform
@@ -35,7 +35,7 @@ int tileNode(int k) { return u_tileLists[k]; }
 // The one body of every leaf loop (surface.frag.glsl, deferred_lights.frag.glsl).
 bool tileLeafLight(int k, vec3 P, out vec3 L, out vec3 E) {
     int j = tileNode(k);
-    if (outOfReach(u_nodes[5 * j], u_nodes[5 * j + 1], P)) return false;
-    sphereLightRows(u_nodes[5 * j], u_nodes[5 * j + 1], P, L, E);
+    if (outOfReach(u_nodes[NODE_ROWS * j], u_nodes[NODE_ROWS * j + 1], P)) return false;
+    sphereLightRows(u_nodes[NODE_ROWS * j], u_nodes[NODE_ROWS * j + 1], P, L, E);
     return true;
 }

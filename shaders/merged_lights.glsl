@@ -28,17 +28,17 @@ Surface widenedLobes(Surface s, float spread2) {
 // 1 + 15/2 (v'Cv) / r^4 - 3 (n'Cv) / ((n.v) r^2) - 3/2 tr(C) / r^2 (clamped to [0, 4]).
 // spread2: the lights' angular variance across L seen from P.
 void mergedLight(int i, vec3 P, vec3 N, out vec3 L, out vec3 E, out float spread2) {
-    vec3 d = u_nodes[5 * i].xyz - P;
+    vec3 d = u_nodes[NODE_ROWS * i].xyz - P;
     float d2 = max(dot(d, d), 1e-12);
     L = safeNormalize(d, vec3(0.0, 0.0, 1.0));
-    vec4 c0 = u_nodes[5 * i + 3];
-    vec4 c1 = u_nodes[5 * i + 4];
+    vec4 c0 = u_nodes[NODE_ROWS * i + 3];
+    vec4 c1 = u_nodes[NODE_ROWS * i + 4];
     mat3 C = mat3(c0.x, c0.w, c1.x, c0.w, c0.y, c1.y, c1.x, c1.y, c0.z);
     vec3 Cd = C * d;
     float nd = dot(N, d);
     float f = 1.0 + 7.5 * dot(d, Cd) / (d2 * d2) - 1.5 * (c0.x + c0.y + c0.z) / d2
               - 3.0 * dot(N, Cd) / ((nd < 0.0 ? -1.0 : 1.0) * max(abs(nd), 1e-6 * sqrt(d2)) * d2);
-    E = u_nodes[5 * i + 1].rgb / d2 * clamp(f, 0.0, 4.0);
+    E = u_nodes[NODE_ROWS * i + 1].rgb / d2 * clamp(f, 0.0, 4.0);
     spread2 = max(c0.x + c0.y + c0.z - dot(d, Cd) / d2, 0.0) / d2;
 }
 
@@ -46,8 +46,8 @@ void mergedLight(int i, vec3 P, vec3 N, out vec3 L, out vec3 E, out float spread
 // reach + radius of its centroid. The one body of every merged loop.
 bool tileMergedLight(int k, vec3 P, vec3 N, out vec3 L, out vec3 E, out float spread2) {
     int i = tileNode(k);
-    vec3 d = u_nodes[5 * i].xyz - P;
-    if (dot(d, d) > u_nodes[5 * i + 1].w) return false;
+    vec3 d = u_nodes[NODE_ROWS * i].xyz - P;
+    if (dot(d, d) > u_nodes[NODE_ROWS * i + 1].w) return false;
     mergedLight(i, P, N, L, E, spread2);
     return true;
 }

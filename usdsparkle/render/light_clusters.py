@@ -51,10 +51,9 @@ import numpy as np
 
 from ..scene.types import CameraData, LightData
 from .lights import UNBOUNDED_REACH2, pack_lights
-from .variants import LIGHT_NODE_ROWS
+from .variants import LIGHT_NODE_ROWS, NODE_ROWS
 
 TILE_COLUMNS = 16         # screen tiles across (square tiles)
-NODE_ROWS = 5             # vec4 rows per tree node in the node block (merged_lights.glsl's)
 TILED_MAX_LIGHTS = (LIGHT_NODE_ROWS // NODE_ROWS + 1) // 2  # a tree of 2n - 1 nodes fits
 # The default merge ratio (a group's spread over its distance): below the largest of the
 # bench's light study (docs/benchmarks.md) whose beauty error on the animated sample stays

@@ -36,7 +36,7 @@ from .context import gl_context
 from .environment import (MATERIALX_FROM_DOME, EnvironmentTextures, MaterialXEnvironment,
                           dome_from_world, textured_dome)
 from .gpu_mesh import GpuMesh, GpuMeshCache
-from .light_clusters import (LIGHT_MERGE, LIGHT_NODE_ROWS, TILED_MAX_LIGHTS, LightTree, TileGrid, build_tree, camera_frame, frame_tile_lists,
+from .light_clusters import (LIGHT_MERGE, LIGHT_NODE_ROWS, NODE_ROWS, TILED_MAX_LIGHTS, LightTree, TileGrid, build_tree, camera_frame, frame_tile_lists,
                              frame_tiles, lobe_merge_scale, merge_problem, narrowest_lobe,
                              tile_size, tree_key)
 from .lights import (default_camera_light, light_cutoff_problem, light_group, pack_lights,
@@ -756,6 +756,7 @@ class Renderer:
                                         "LIGHT_MERGED": int(merged), "LIGHT_SLOTS": 1,
                                         "WITH_CLEARCOAT": int(clearcoat),
                                         "LIGHT_NODE_ROWS": LIGHT_NODE_ROWS,
+                                        "NODE_ROWS": NODE_ROWS,
                                         "DEFERRED_SLOTS": DEFERRED_SLOTS,
                                         "COUNT_LIGHT_ITERATIONS":
                                             int(self.count_light_iterations)})

@@ -24,9 +24,11 @@ from ..core import methods
 from ..core.params import FOOTPRINT_QUALITIES, SMOOTH_QUALITIES
 from ..resources import shaders_dir
 from ..scene.images import TEXTURE_INPUTS
-# vec4 rows of the tiled draws' node block (shaders/light_tiles.glsl): 64 KiB, the GL 4.5
-# floor of GL_MAX_UNIFORM_BLOCK_SIZE, in whole nodes of 5 rows (render/light_clusters.py)
-LIGHT_NODE_ROWS = 65536 // 16 // 5 * 5
+# vec4 rows per light-tree node in the tiled draws' node block (shaders/light_tiles.glsl,
+# merged_lights.glsl; render/light_clusters.py), and the block's rows: 64 KiB, the GL 4.5
+# floor of GL_MAX_UNIFORM_BLOCK_SIZE, in whole nodes
+NODE_ROWS = 5
+LIGHT_NODE_ROWS = 65536 // 16 // NODE_ROWS * NODE_ROWS
 from ..scene.primvar_inputs import PRIMVAR_INPUTS, offsets, slot_count
 from .preprocess import ShaderCompileError, ShaderSource, preprocess, translate_log
 
@@ -146,6 +148,7 @@ class VariantKey:
             "LIGHT_MERGED": int(self.light_tiles and self.merged_lights and not self.uber),
             "LIGHT_DEFERRED": int(self.deferred_lights and not self.uber),
             "LIGHT_NODE_ROWS": LIGHT_NODE_ROWS,
+            "NODE_ROWS": NODE_ROWS,
             "COUNT_LIGHT_ITERATIONS": int(self.count_iterations),
             "SPARKLE_ONLY": int(self.sparkle_only and not self.uber),
             "WITH_GLINTS": int(self.glints),
