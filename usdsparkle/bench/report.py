@@ -73,6 +73,11 @@ def _trips(n: int | None) -> str:
     return "-" if n is None else f"{n / 1e6:.2f}M"
 
 
+# The light study's goal: the fastest setting within LIGHT_CUTOFF_MAX_ERROR at least this many
+# times the uncut flat frame.
+LIGHT_SPEEDUP_GOAL = 3.0
+
+
 def light_culling_section(scenes: Sequence[dict]) -> list[str]:
     """Per scene with a light study: frame time and beauty error of each light cutoff."""
     studied = [s for s in scenes if s.get("light_culling")]
@@ -119,39 +124,47 @@ def light_culling_section(scenes: Sequence[dict]) -> list[str]:
                       str(e["lights_after_culling"]),
                       str(e["programs"]), _trips(e.get("light_iterations")),
                       _x(e.get("iterations_ratio")), _ms(e["frame_ms"]), _x(e["speedup"]),
-                      f"{100 * e['relative_l1']:.3f}%", f"{100 * e['relative_rmse']:.3f}%",
-                      f"{100 * e['max_relative']:.2f}%"]
+                      *_error_cells(e)]
                      for e in study["entries"] if e["method"] == method]
             f = floors.get(method)
             if f:
                 rows.append([method, "floor", "no local light", "-", "-", "-",
                              str(f["lights_after_culling"]), str(f["programs"]),
                              _trips(f["light_iterations"]), "-", _ms(f["frame_ms"]),
-                             _x(f["speedup_bound"]), f"{100 * f['relative_l1']:.3f}%",
-                             f"{100 * f['relative_rmse']:.3f}%",
-                             f"{100 * f['max_relative']:.2f}%"])
+                             _x(f["speedup_bound"]), *_error_cells(f)])
         lines += _table(["method", "loop", "pass", "cutoff", "merge", "list", "light-draw pairs",
                          "programs", "loop trips", "fewer", "frame ms",
                          "speed-up", "rel. L1", "rel. RMSE", "max / peak"], rows)
         from ..render.lights import LIGHT_CUTOFF_MAX_ERROR
         for method in dict.fromkeys(e["method"] for e in study["entries"]):
-            ok = [e for e in study["entries"] if e["method"] == method
-                  and e["relative_l1"] <= LIGHT_CUTOFF_MAX_ERROR and e["speedup"]]
-            if ok:
-                best = max(ok, key=lambda e: e["speedup"])
+            best = _fastest_within(study["entries"], method, LIGHT_CUTOFF_MAX_ERROR)
+            if best:
                 setting = (f"cutoff {best['cutoff']:g}" + (
                     f", merge {best['merge']:g} (tiled, "
                     f"{'deferred' if best.get('deferred') else 'forward'})"
                     if best.get("tiled") else " (flat)"))
-                verdict = "met" if best["speedup"] >= 3.0 else "**not met**"
+                verdict = "met" if best["speedup"] >= LIGHT_SPEEDUP_GOAL else "**not met**"
                 lines += [f"{method}: the fastest setting within "
                           f"{100 * LIGHT_CUTOFF_MAX_ERROR:g}% relative L1 is {setting}, "
                           f"{_x(best['speedup'])} the uncut flat frame at "
                           f"{100 * best['relative_l1']:.3f}% ({_x(best.get('iterations_ratio'))} "
-                          f"fewer loop trips); the goal (>= 3x at <= "
+                          f"fewer loop trips); the goal (>= {LIGHT_SPEEDUP_GOAL:g}x at <= "
                           f"{100 * LIGHT_CUTOFF_MAX_ERROR:g}%) is {verdict} in this run.", ""]
         lines += _time_goes(study, LIGHT_CUTOFF_MAX_ERROR)
     return lines
+
+
+def _error_cells(e: dict) -> list[str]:
+    """A light-study row's error columns: rel. L1, rel. RMSE, max / peak."""
+    return [f"{100 * e['relative_l1']:.3f}%", f"{100 * e['relative_rmse']:.3f}%",
+            f"{100 * e['max_relative']:.2f}%"]
+
+
+def _fastest_within(entries: Sequence[dict], method: str, max_error: float) -> dict | None:
+    """`method`'s fastest light setting within `max_error` relative L1, or None."""
+    ok = [e for e in entries if e["method"] == method
+          and e["relative_l1"] <= max_error and e["speedup"]]
+    return max(ok, key=lambda e: e["speedup"]) if ok else None
 
 
 _PHASE_COLUMNS = (("prepare", "prepare ms"), ("tile_lists", "tile lists ms"),
@@ -194,14 +207,13 @@ def _time_goes(study: dict, max_error: float) -> list[str]:
                       and not e.get("tiled") and e["cutoff"] == 0), None)
         if uncut is None or not f.get("frame_ms"):
             continue
-        ok = [e for e in study["entries"] if e["method"] == method
-              and e["relative_l1"] <= max_error and e["speedup"]]
+        best = _fastest_within(study["entries"], method, max_error)
         text = (f"{method}: the floor takes {_ms(f['frame_ms'])} ms, so no light setting can "
                 f"run this frame more than {_x(f['speedup_bound'])} faster than uncut flat "
-                f"({_ms(uncut['frame_ms'])} ms); 3x needs {_ms(uncut['frame_ms'] / 3)} ms")
-        if ok:
-            best = max(ok, key=lambda e: e["speedup"])
-            gap = best["frame_ms"] - uncut["frame_ms"] / 3
+                f"({_ms(uncut['frame_ms'])} ms); {LIGHT_SPEEDUP_GOAL:g}x needs "
+                f"{_ms(uncut['frame_ms'] / LIGHT_SPEEDUP_GOAL)} ms")
+        if best:
+            gap = best["frame_ms"] - uncut["frame_ms"] / LIGHT_SPEEDUP_GOAL
             text += (f", the fastest setting within {100 * max_error:g}% takes "
                      f"{_ms(best['frame_ms'])} ms ("
                      + (f"{_ms(gap)} ms more" if gap > 0 else f"{_ms(-gap)} ms less") + ")")
