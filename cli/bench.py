@@ -447,19 +447,18 @@ def _viewer(scenes, resolution, repeat, script_path, screenshot_path, json_path,
                          "(e.g. docs/viewer_bench.json)")
     from usdsparkle.view.script import ScriptError, parse_script
     try:
-        text = Path(script_path).read_text()
-        parse_script(text, script_path)
+        parsed = parse_script(Path(script_path).read_text(), script_path)
     except OSError as exc:
         raise InputError(f"--script {script_path}: cannot read ({exc.strerror})") from None
     except ScriptError as exc:
         raise InputError(f"--script {script_path}: {exc}") from None
-    steps = json.loads(text)
-    saves = [i for i, step in enumerate(steps) if "save" in step]
+    saves = [i for i, (kind, _) in enumerate(parsed) if kind == "save"]
     if saves:
         raise InputError(f"--script {script_path}: step {saves[0]}: a benchmark does not save "
                          "the scene's layers; remove the save step")
     _check_outputs(mkdir, ("--screenshot", screenshot_path), ("--markdown", markdown_path),
                    ("--json", json_path))
+    steps = [{kind: arg} for kind, arg in parsed]  # each step is a one-key object
     from usdsparkle.bench.viewer import (ViewerRunFailed, ViewerUnavailable, markdown,
                                          viewer_study)
     try:
