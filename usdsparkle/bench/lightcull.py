@@ -131,13 +131,14 @@ def light_cull_study(frame: Scene, methods: Sequence[str], settings: Sequence,
         trips.update({f"{m}@floor": loop_trips(floor, m, 0.0, None, resolution)
                       for m in methods})
         time_variants([frame], variants, warmup, repeat, tick=tick, settle=settle)
+        by_name = {v.name: v for v in variants}
         medians = {v.name: frame_time_stats(v.times_ms)["median"] for v in variants}
         phases = phase_times(variants, frame, phase_renders, settle, tick)
         for method in methods:
             uncut = f"{method}@0"
             for c, g, p in runs:
                 name = f"{method}@{setting_name(c, g, p)}"
-                v = next(x for x in variants if x.name == name)
+                v = by_name[name]
                 entries.append({
                     "method": method, "cutoff": c, "merge": g, "tiled": g is not None,
                     "deferred": p, "deferred_draws": v.renderer.stats.deferred_draws,
@@ -156,7 +157,7 @@ def light_cull_study(frame: Scene, methods: Sequence[str], settings: Sequence,
         floors = {}
         for method in methods:
             name, uncut = f"{method}@floor", f"{method}@0"
-            v = next(x for x in variants if x.name == name)
+            v = by_name[name]
             floors[method] = {
                 "lights": len(floor.lights), "frame_ms": medians[name],
                 "frame_ms_stats": frame_time_stats(v.times_ms),
