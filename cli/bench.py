@@ -433,25 +433,14 @@ def _viewer(scenes, resolution, repeat, script_path, screenshot_path, json_path,
             mkdir) -> None:
     """--study viewer: the viewer window's --stats over --repeat runs
     (usdsparkle/bench/viewer.py)."""
-    from usdsparkle.view.app import missing_extra
-
-    from .view import INSTALL_LINE
+    from .view import read_script, require_viewer_extra
 
     _one_scene(scenes, "viewer")
-    missing = missing_extra()
-    if missing:
-        raise InputError(f"--study viewer needs the viewer extra ({missing}); install it with: "
-                         f"{INSTALL_LINE}")
+    require_viewer_extra("--study viewer")
     if script_path is None:
         raise InputError("--study viewer: needs --script FILE, the steps every run performs "
                          "(e.g. docs/viewer_bench.json)")
-    from usdsparkle.view.script import ScriptError, parse_script
-    try:
-        parsed = parse_script(Path(script_path).read_text(), script_path)
-    except OSError as exc:
-        raise InputError(f"--script {script_path}: cannot read ({exc.strerror})") from None
-    except ScriptError as exc:
-        raise InputError(f"--script {script_path}: {exc}") from None
+    parsed = read_script(script_path)
     saves = [i for i, (kind, _) in enumerate(parsed) if kind == "save"]
     if saves:
         raise InputError(f"--script {script_path}: step {saves[0]}: a benchmark does not save "

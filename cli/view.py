@@ -16,6 +16,30 @@ from .render_checks import check_size
 INSTALL_LINE = "pip install 'usdsparkle[view]'"
 
 
+def require_viewer_extra(command: str) -> None:
+    """A usage error when the viewer extra is not installed (`command` needs it)."""
+    from usdsparkle.view.app import missing_extra
+
+    missing = missing_extra()
+    if missing:
+        raise InputError(f"{command} needs the viewer extra ({missing}); install it with: "
+                         f"{INSTALL_LINE}")
+
+
+def read_script(script_path: str) -> list:
+    """The checked steps of a --script file (view.script.parse_script), or a usage error."""
+    from usdsparkle.view.script import ScriptError, parse_script
+
+    try:
+        text = Path(script_path).read_text()
+    except OSError as exc:
+        raise InputError(f"--script {script_path}: cannot read ({exc.strerror})") from None
+    try:
+        return parse_script(text, script_path)
+    except ScriptError as exc:
+        raise InputError(f"--script {script_path}: {exc}") from None
+
+
 @click.command("view")
 @click.argument("scene", type=click.Path(dir_okay=False))
 @click.option("--camera", help="Camera prim path or name to look through first "
@@ -42,29 +66,14 @@ def view(scene: str, camera: str | None, layer_arg: str | None, resolution: str,
     Exit codes: 0 ok, 1 a script step failed (nothing saved by it), 2 bad usage, unreadable
     scene or script, or the `view` extra is not installed.
     """
-    from usdsparkle.view.app import missing_extra
-
-    missing = missing_extra()
-    if missing:
-        raise InputError(f"usdsparkle view needs the viewer extra ({missing}); install it with: "
-                         f"{INSTALL_LINE}")
+    require_viewer_extra("usdsparkle view")
     width, height = parse_resolution(resolution)
     problem = None if time is None else time_code_problem(time)
     if problem:
         raise InputError(f"--time {time:g}: {problem}")
     if stats_path is not None:
         ensure_parent(stats_path, "--stats", mkdir)
-    steps = None
-    if script_path is not None:
-        from usdsparkle.view.script import ScriptError, parse_script
-        try:
-            text = Path(script_path).read_text()
-        except OSError as exc:
-            raise InputError(f"--script {script_path}: cannot read ({exc.strerror})") from None
-        try:
-            steps = parse_script(text, script_path)
-        except ScriptError as exc:
-            raise InputError(f"--script {script_path}: {exc}") from None
+    steps = None if script_path is None else read_script(script_path)
 
     from pxr import Usd
 
