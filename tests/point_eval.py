@@ -249,7 +249,7 @@ def lobe_widths(params: SparkleParams) -> tuple[float, float | None]:
     lobes = methods.get(params.method).lobes
     if lobes is not None:
         return methods.resolve(lobes)(params)
-    return max(min(params.roughness_x, params.roughness_y), 1e-6), None
+    return min(params.alphas), None  # SparkleParams.alphas: roughness at least ROUGHNESS_MIN
 
 
 def resolvable(params: SparkleParams, point: EvalPoint) -> bool:
