@@ -24,8 +24,8 @@ from usdsparkle.render.renderer import (DICTIONARY_UNIT, NOISE_UNIT, Renderer,
                                         UnwrittenUniformError, _write, _written,
                                         sparkle_variant_fields, unwritten_uniforms)
 from usdsparkle.render.variants import VariantKey, compile_program
-from usdsparkle.scene.types import look_at
-from usdsparkle.scene.types import CameraData, LightData, MaterialData, MeshItem, Scene
+from usdsparkle.scene.types import (CameraData, LightData, MaterialData, MeshItem, Scene,
+                                    look_at)
 
 
 def _f32(v) -> tuple:

@@ -160,8 +160,7 @@ def test_hybrid_parents_have_one_mean(light, view):
     them (Deliot alone), with its middle at them (both blended) and with it before them (the
     flakes alone)."""
     from usdsparkle.reference.glints import glint_radiance, hybrid_near_weight
-    from usdsparkle.scene.types import look_at
-    from usdsparkle.scene.types import CameraData, LightData
+    from usdsparkle.scene.types import CameraData, LightData, look_at
     rng = np.random.default_rng(5)
     n = _unit3([0.2, 1.0, 0.3])
     t = _unit3(np.cross(n, [0.0, 0.0, 1.0]))

@@ -183,8 +183,7 @@ def test_glint_ndf_mean_converges_to_the_smooth_lobe():
 
 
 def test_footprint_is_the_pixel_step_on_a_facing_plane():
-    from usdsparkle.scene.types import look_at
-    from usdsparkle.scene.types import CameraData
+    from usdsparkle.scene.types import CameraData, look_at
     camera = CameraData("/C", look_at((0.0, 0.0, 2.0), (0.0, 0.0, 0.0)), focal_length=0.05,
                         horizontal_aperture=0.036, vertical_aperture=0.036)
     ex, ey, depth_axis = pixel_axes(camera, 100, 100)

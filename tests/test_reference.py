@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from usdsparkle.core.params import SparkleParams
+from usdsparkle.core.params import ROUGHNESS_MIN, SparkleParams
 from usdsparkle.core.pcg import pcg3d, seed_vectors
 from usdsparkle.core.perlin import (NOISE_TEXTURE_PERIOD, NOISE_TEXTURE_RESOLUTION, PERMUTATION,
                                     fade, grad, make_noise_texture, perlin3, texture_noise)
@@ -20,7 +20,6 @@ from usdsparkle.reference import (
     INSTANCE_ORDER, fade_factor, flake_intensity, flake_tint, grid_level, instance_level,
     remapped_view, sparkle_intensity, sparkle_radiance, tangent_frame, ward)
 from usdsparkle.core.lights import light_irradiance
-from usdsparkle.core.params import ROUGHNESS_MIN
 from usdsparkle.reference.ward import NV_MIN, S_MAX
 from usdsparkle.scene.types import LightData
 
