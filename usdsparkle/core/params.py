@@ -394,13 +394,19 @@ assert [f.name for f in dataclasses.fields(SparkleParams)] == [p.field for p in 
 SPARKLE_BOUND_LIMIT = FLOAT32_MAX * 1e-8
 
 
-def sparkle_bound(params: SparkleParams, layers: tuple[int, int] | None = None) -> float:
-    """Largest sparkle radiance factor before lighting: peak x grid instances x seeds x
-    (1 + colorVariation) x max(color) x intensity. `layers` (grid instances, seeds) are the
-    ones drawn (the shader's u_spBound: the method's fixed counts); by default the authored."""
+def flake_sum_bound(params: SparkleParams, layers: tuple[int, int] | None = None) -> float:
+    """Largest flake sum I_total: peak x grid instances x seeds x (1 + colorVariation).
+    `layers` (grid instances, seeds) are the ones drawn (the method's fixed counts); by
+    default the authored."""
     grids, seeds = layers if layers is not None else (params.grid_count, params.seed_count)
+    return float(params.peak) * grids * seeds * (1.0 + float(params.color_variation))
+
+
+def sparkle_bound(params: SparkleParams, layers: tuple[int, int] | None = None) -> float:
+    """Largest sparkle radiance factor before lighting: flake_sum_bound x max(color) x
+    intensity (the shader's u_spBound with the drawn `layers`)."""
     color = max(float(c) for c in params.color) * float(params.intensity)
-    return (float(params.peak) * grids * seeds * (1.0 + float(params.color_variation)) * color)
+    return flake_sum_bound(params, layers) * color
 
 
 def sparkle_overflow(path: str, params: SparkleParams) -> str | None:

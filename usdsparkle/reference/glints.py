@@ -18,7 +18,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ..core.params import SparkleParams
+from ..core.params import SparkleParams, flake_sum_bound
 from ..core.pixel_footprint import footprint, pixel_axes, surface_coords
 from ..core import methods
 from ..scene.types import CameraData, LightData
@@ -113,7 +113,7 @@ def hybrid_peak(st: np.ndarray, dsx: np.ndarray, dsy: np.ndarray,
     DEBIAS_RANGE[1] times the plain ones; far, the brightness-matched flakes, I_total /
     E[I_total] <= max I / min E, times (N.L) Vis D_GGX(h) <= D(n) / (4 NV_MIN)."""
     from ..peers.uniforms import hybrid_mean_intensity
-    flakes = params.peak * params.seed_count * params.grid_count * (1 + params.color_variation)
+    flakes = flake_sum_bound(params)
     mean = float(np.min(hybrid_mean_intensity(params.replace(method=methods.PAPER.name))))
     far = flakes / mean * d_max(params) / (4 * NV_MIN) if mean > 1e-30 else 0.0
     return max(DEBIAS_RANGE[1] * deliot_peak(st, dsx, dsy, params), far)
