@@ -3,8 +3,6 @@ precision, textures, ssaa, transparency, instancing, noise texture, visibility b
 stiff inputs. Small resolutions (the CI machine renders on the CPU)."""
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import OpenImageIO as oiio
 import pytest
@@ -14,8 +12,8 @@ from usdsparkle.core.params import SparkleParams
 from usdsparkle.render import Renderer, render_visibility
 from usdsparkle.core.perlin import perlin3
 from usdsparkle.render.noise_texture import PERIOD, RESOLUTION, noise_texture_data
-from testscenes import (cube, look_at, quad, scene_with, sparkle_material,
-                                          sparkle_quad_scene, translate, uv_sphere)
+from testscenes import (cube, quad, scene_with, sparkle_material, sparkle_quad_scene,
+                        translate, uv_sphere)
 from usdsparkle.scene.types import LightData, MaterialData, TextureRef
 
 pytestmark = pytest.mark.gl
