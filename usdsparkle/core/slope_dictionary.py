@@ -104,17 +104,14 @@ def binned_rows() -> np.ndarray:
     start = 0
     for level in range(LEVELS):
         stop = 2 ** level
+        if level >= EXACT_LEVELS - 1:  # bin the level's new centres (the last exact level: all)
+            first = 0 if level == EXACT_LEVELS - 1 else start
+            idx = (lower[:, first:stop] + offsets).ravel()
+            f = frac[:, first:stop].ravel()
+            counts += np.bincount(idx, weights=1.0 - f, minlength=counts.size)
+            counts += np.bincount(idx + 1, weights=f, minlength=counts.size)
         if level >= EXACT_LEVELS:
-            idx = (lower[:, start:stop] + offsets).ravel()
-            f = frac[:, start:stop].ravel()
-            counts += np.bincount(idx, weights=1.0 - f, minlength=counts.size)
-            counts += np.bincount(idx + 1, weights=f, minlength=counts.size)
             out[level] = counts.reshape(DISTRIBUTIONS, bins) @ kernel.T
-        elif level == EXACT_LEVELS - 1:
-            idx = (lower[:, :stop] + offsets).ravel()
-            f = frac[:, :stop].ravel()
-            counts += np.bincount(idx, weights=1.0 - f, minlength=counts.size)
-            counts += np.bincount(idx + 1, weights=f, minlength=counts.size)
         start = stop
     lobes_per_level = 2.0 * 2.0 ** np.arange(LEVELS)
     return out / lobes_per_level[:, None, None]
