@@ -224,10 +224,11 @@ def _layer_means_many(taus, fall: int, jitter_values: np.ndarray,
     """`_layer_means` of several taus that share an integer falloff 1 <= F <= 8 and a jitter
     distribution, in one pass: the same values bit for bit (the same float operations on each
     element; tests/test_footprint_table.py checks it), at a fraction of the cost per table.
-    The counts: per quadrature row, every table's needles of the row's jitter, sorted, merged
-    with the row's values below the largest needle by one stable argsort (two sorted runs: a
-    linear merge), each needle's count being its place in the merge less its rank (needles
-    go first, so a value equal to a needle is not counted as below it). The sums: one array pass over every table's layers."""
+    A jitter at a time: its needles s (every table's layers) sorted once; only those the flake
+    reaches (s > 0, the sorted suffix) are counted, by one searchsorted per quadrature row,
+    and summed there. Working a jitter at a time keeps the temporaries small (a few hundred
+    KB, reused from the heap): one pass over all layers at once needed ~70 MB of fresh memory
+    a call, whose page faults cost more than the arithmetic on this machine."""
     jitter_values = np.asarray(jitter_values, np.float64)
     cols = np.array([_CENTRE_INDEX[float(v)] for v in jitter_values])
     rows = _sorted_inplane()
@@ -236,37 +237,33 @@ def _layer_means_many(taus, fall: int, jitter_values: np.ndarray,
     h = (np.arange(H_BINS) + 0.5) / H_BINS
     centre = 0.75 - 0.5 * jitter_values
     budget = np.stack([np.float64(tau) - (h[None, :] - centre[:, None]) ** 2 for tau in taus])
-    counts = np.empty((n_t, n_j, H_BINS, n_c), np.int64)  # values of row (c, j) below s
-    rank = np.arange(n_t * H_BINS)
-    found = np.empty(n_t * H_BINS, np.int64)
+    tau_of_needle = np.repeat(np.asarray(taus, np.float64), H_BINS)
+    tau_powers = [np.repeat([np.float64(tau) ** k for tau in taus], H_BINS)
+                  for k in range(fall + 1)]
+    prefixes = [None] + [_power_prefix(k).ravel() for k in range(1, fall + 1)]
+    row_base = np.arange(n_c)[:, None] * n_all
+    means = np.zeros((n_t, n_c, n_j, H_BINS))
     for j, col in enumerate(cols):
-        needles = budget[:, j, :].ravel()
+        needles = budget[:, j, :].ravel()  # (tau, h) row-major
         order = np.argsort(needles, kind="stable")
-        ordered = needles[order]
+        first = int(np.searchsorted(needles[order], 0.0, side="right"))
+        if first == needles.size:  # the flake reaches no layer of this jitter
+            continue
+        live = order[first:]
+        s = needles[live]  # sorted, > 0
+        count = np.empty((n_c, live.size), np.int64)  # values of row (c, j) below s
         for c in range(n_c):
-            # Values at or above the largest needle are below none: left out of the merge.
-            row = rows[c, col]
-            row = row[:np.searchsorted(row, ordered[-1], side="left")]
-            slots = np.flatnonzero(np.argsort(np.concatenate([ordered, row]), kind="stable")
-                                   < needles.size)
-            found[order] = slots - rank
-            counts[:, j, :, c] = found.reshape(n_t, H_BINS)
-    tt, jj, hh = np.nonzero(budget > 0.0)  # the layers each flake reaches
-    total = np.zeros((n_t, n_c, n_j, H_BINS))
-    if len(tt):
-        s = budget[tt, jj, hh][:, None]
-        count = counts[tt, jj, hh]  # (layers, c)
-        at = (np.arange(n_c)[None, :] * n_all + cols[jj][:, None]) * (width + 1) + count
-        ratio = s / np.asarray(taus, np.float64)[tt][:, None]
+            count[c] = np.searchsorted(rows[c, col], s, side="left")
+        at = (row_base + col) * (width + 1) + count  # into the flattened prefix tables
+        ratio = s / tau_of_needle[live]
         acc = np.zeros(count.shape)
         binom = 1.0
         for k in range(fall + 1):
-            prefix = count if k == 0 else _power_prefix(k).ravel()[at]
-            tau_k = np.array([np.float64(tau) ** k for tau in taus])[tt][:, None]
-            acc += binom * ratio ** (fall - k) * prefix / tau_k
+            prefix = count if k == 0 else prefixes[k][at]
+            acc += binom * ratio ** (fall - k) * prefix / tau_powers[k][live]
             binom *= -(fall - k) / (k + 1.0)
-        total[tt, :, jj, hh] = acc
-    means = total / width
+        tt, hh = np.divmod(live, H_BINS)
+        means[tt, :, j, hh] = (acc / width).T  # the mean over azimuths and points
     weights = np.asarray(jitter_weights, np.float64)
     return [np.einsum("ijh,j->ih", means[t], weights) for t in range(n_t)]
 
