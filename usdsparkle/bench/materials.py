@@ -108,7 +108,7 @@ def _clear_table_caches() -> None:
 
 
 def materials_study(count: int = 250, resolution: tuple[int, int] = (480, 270),
-                    repeat: int = 5, settle: int = 1, cold_repeat: int = 3) -> dict:
+                    repeat: int = 5, settle: int = 1, cold_repeat: int = 5) -> dict:
     """Time the `count`-material stage against the 1-material stage (module doc), interleaved.
     Cold frames: a fresh renderer with the table caches emptied, `cold_repeat` times each;
     their compile ms (preprocess + compile + link of the programs) is reported apart. Warm
