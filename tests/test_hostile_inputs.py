@@ -381,32 +381,63 @@ def test_every_renderer_warning_has_a_validate_counterpart():
             assert where[len("case "):] in CASE_BY_NAME, where
 
 
-def test_tiled_sphere_lights_are_not_reported_as_beyond_one_draw(tmp_path):
-    """300 sphere lights on one draw are tiled by render (each tile a cut of the light tree),
-    so none is left out and validate must not say so; 300 rect lights are not tiled."""
+def _many_lights_stage(path, kind: str, size: str, count: int):
+    """The base scene lit by `count` lights of `kind` in a grid 1 m above its quad."""
     from hostile_corpus import scene_text
-    from pxr import Usd, UsdValidation
-    from usdsparkle.validation.render_rules import check_render_readiness
-
-    def lights(kind: str, size: str) -> str:
-        return "".join(f"""
+    from pxr import Usd
+    path.write_text(scene_text(light="".join(f"""
     def {kind} "l{i}" {{
         float inputs:intensity = 20
         {size}
         double3 xformOp:translate = ({(i % 20) * 0.05 - 0.5:.2f}, {(i // 20) * 0.05 - 0.4:.2f}, 1)
         uniform token[] xformOpOrder = ["xformOp:translate"]
-    }}""" for i in range(300))
+    }}""" for i in range(count))))
+    return Usd.Stage.Open(str(path))
+
+
+def test_tiled_sphere_lights_are_not_reported_as_beyond_one_draw(tmp_path):
+    """300 sphere lights on one draw are tiled by render (each tile a cut of the light tree),
+    so none is left out and validate must not say so; 300 rect lights are not tiled."""
+    from pxr import UsdValidation
+    from usdsparkle.validation.render_rules import check_render_readiness
 
     said = {}
     for kind, size in (("SphereLight", "float inputs:radius = 0.02"),
                        ("RectLight", "float inputs:width = 0.05\n        float inputs:height = 0.05")):
-        path = tmp_path / f"{kind}.usda"
-        path.write_text(scene_text(light=lights(kind, size)))
-        problems = check_render_readiness(Usd.Stage.Open(str(path)),
-                                          UsdValidation.ValidationTimeRange())
+        stage = _many_lights_stage(tmp_path / f"{kind}.usda", kind, size, 300)
+        problems = check_render_readiness(stage, UsdValidation.ValidationTimeRange())
         said[kind] = [p.message for p in problems if "lights reach it" in p.message]
     assert said["SphereLight"] == []
     assert said["RectLight"] == ["300 lights reach it, only the 256 strongest are used"]
+
+
+@pytest.mark.gl
+def test_sphere_lights_beyond_the_tree_are_reported_as_render_says(tmp_path):
+    """More sphere lights than the node block's tree holds (TILED_MAX_LIGHTS): render keeps
+    the flat loop and its strongest MAX_LIGHTS, so validate says what render says (both
+    decide tiling with scene/light_reach.tiles_lights); one fewer than the limit is tiled."""
+    from pxr import UsdValidation
+    from usdsparkle.render.renderer import Renderer
+    from usdsparkle.scene import StageScene
+    from usdsparkle.scene.light_reach import MAX_LIGHTS, TILED_MAX_LIGHTS
+    from usdsparkle.validation.render_rules import check_render_readiness
+
+    renderer = Renderer(32, 24)
+    try:
+        for count, tiled in ((TILED_MAX_LIGHTS + 1, False), (TILED_MAX_LIGHTS, True)):
+            stage = _many_lights_stage(tmp_path / f"s{count}.usda", "SphereLight",
+                                       "float inputs:radius = 0.02", count)
+            problems = check_render_readiness(stage, UsdValidation.ValidationTimeRange())
+            validate_says = [p.message for p in problems if "lights reach it" in p.message]
+            renderer.render(StageScene(stage).frame(1.0))
+            render_says = [w.partition(": ")[2] for w in renderer.stats.warnings
+                           if "lights reach it" in w]
+            assert [k.light_tiles for k in renderer.stats.variant_keys] == [tiled]
+            expected = [] if tiled else [
+                f"{count} lights reach it, only the {MAX_LIGHTS} strongest are used"]
+            assert validate_says == render_says == expected
+    finally:
+        renderer.release()
 
 
 @pytest.mark.gl

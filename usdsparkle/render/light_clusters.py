@@ -40,7 +40,8 @@ storage buffer (probed at 960x540, 64 lights: 370 / 370 / 700 ms). A loop there 
 every lane of a block has left it, so a pixel pays for its tile's list only. A uniform block
 holds 64 KiB: LIGHT_NODE_ROWS rows, so a scene with more than TILED_MAX_LIGHTS local lights
 keeps the flat loop. Only draws reached by more than TILED_MIN_LIGHTS local lights are tiled:
-other scenes compile and compute none of this.
+other scenes compile and compute none of this. Which draws are tiled is decided in one place,
+scene/light_reach.tiles_lights, which validate counts a draw's lights with too.
 """
 from __future__ import annotations
 
@@ -51,10 +52,8 @@ import numpy as np
 
 from ..scene.types import CameraData, LightData
 from .lights import UNBOUNDED_REACH2, pack_lights
-from .variants import LIGHT_NODE_ROWS, NODE_ROWS
 
 TILE_COLUMNS = 16         # screen tiles across (square tiles)
-TILED_MAX_LIGHTS = (LIGHT_NODE_ROWS // NODE_ROWS + 1) // 2  # a tree of 2n - 1 nodes fits
 # The default merge ratio (a group's spread over its distance): below the largest of the
 # bench's light study (docs/benchmarks.md) whose beauty error on the animated sample stays
 # within LIGHT_CUTOFF_MAX_ERROR (render/lights.py) for base shading and multigrid, with a

@@ -14,12 +14,13 @@ import numpy as np
 
 from ..core.lights import INFINITE_LIGHT_KINDS, floor_d2, power_factor
 from ..scene.lights import default_camera_light as scene_default_light
-from ..scene.light_reach import NO_REACH, aabb_distance
+from ..scene.light_reach import NO_REACH, TILED_LIGHT_KINDS, aabb_distance
 from ..scene.types import LightData, Scene
 from .variants import LIGHT_GROUPS
 
-_GROUP_OF_KIND = {"point": "sphere", "sphere": "sphere", "distant": "distant", "rect": "rect",
-                  "disk": "disk", "dome": "dome"}
+# the sphere group is what a tiled draw takes from its tile lists (scene/light_reach.py)
+_GROUP_OF_KIND = {**dict.fromkeys(TILED_LIGHT_KINDS, "sphere"), "distant": "distant",
+                  "rect": "rect", "disk": "disk", "dome": "dome"}
 
 
 def light_group(light: LightData) -> str:

@@ -28,15 +28,16 @@ from ..core.params import FOOTPRINT_QUALITIES, SparkleParams, sparkle_bound
 from ..core import methods
 from ..peers.uniforms import footprint_uniforms, glint_uniforms
 from ..scene.images import texture_without_uvs_message, unreadable_texture_message
-from ..scene.light_reach import (LIGHT_CUTOFF, MAX_LIGHTS, TILED_MIN_LIGHTS, light_reaches,
-                                 lights_reaching, reach_table, too_many_lights_message)
+from ..scene.light_reach import (LIGHT_CUTOFF, LIGHT_NODE_ROWS, MAX_LIGHTS, NODE_ROWS,
+                                 light_reaches, lights_reaching, reach_table, tiles_lights,
+                                 too_many_lights_message)
 from ..scene.types import MaterialData, MeshItem, Scene
 from .camera import clip_range, projection, view_rotation
 from .context import gl_context
 from .environment import (MATERIALX_FROM_DOME, EnvironmentTextures, MaterialXEnvironment,
                           dome_from_world, textured_dome)
 from .gpu_mesh import GpuMesh, GpuMeshCache
-from .light_clusters import (LIGHT_MERGE, LIGHT_NODE_ROWS, NODE_ROWS, TILED_MAX_LIGHTS, LightTree, TileGrid, build_tree, camera_frame, frame_tile_lists,
+from .light_clusters import (LIGHT_MERGE, LightTree, TileGrid, build_tree, camera_frame, frame_tile_lists,
                              frame_tiles, lobe_merge_scale, merge_problem, narrowest_lobe,
                              tile_size, tree_key)
 from .lights import (default_camera_light, light_cutoff_problem, light_group, pack_lights,
@@ -588,10 +589,10 @@ class Renderer:
             sparkle = material.sparkle if methods.get(method).sparkles else None
             reached = lights_reaching(table, lo, hi)  # cull_lights' mask
             # many local lights: the sphere group from the pixel's tile list (the tree of
-            # the scene's local lights must fit the node block)
-            tiled = (self.light_tiles and not self.uber and mtlx is None
-                     and len(local) <= TILED_MAX_LIGHTS
-                     and np.count_nonzero(reached & sphere) > TILED_MIN_LIGHTS)
+            # the scene's local lights must fit the node block; validate decides alike)
+            tiled = (self.light_tiles and not self.uber
+                     and tiles_lights(len(local), int(np.count_nonzero(reached & sphere)),
+                                      mtlx is not None))
             reaching = int(np.count_nonzero(reached))
             if tiled:
                 reached &= ~sphere

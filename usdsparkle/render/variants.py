@@ -24,11 +24,7 @@ from ..core import methods
 from ..core.params import FOOTPRINT_QUALITIES, SMOOTH_QUALITIES
 from ..resources import shaders_dir
 from ..scene.images import TEXTURE_INPUTS
-# vec4 rows per light-tree node in the tiled draws' node block (shaders/light_tiles.glsl,
-# merged_lights.glsl; render/light_clusters.py), and the block's rows: 64 KiB, the GL 4.5
-# floor of GL_MAX_UNIFORM_BLOCK_SIZE, in whole nodes
-NODE_ROWS = 5
-LIGHT_NODE_ROWS = 65536 // 16 // NODE_ROWS * NODE_ROWS
+from ..scene.light_reach import LIGHT_NODE_ROWS, NODE_ROWS  # the tiled draws' node block
 from ..scene.primvar_inputs import PRIMVAR_INPUTS, offsets, slot_count
 from .preprocess import ShaderCompileError, ShaderSource, preprocess, translate_log
 

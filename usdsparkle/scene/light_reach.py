@@ -22,6 +22,28 @@ LIGHT_CUTOFF = 0.001
 NO_REACH = float("inf")
 MAX_LIGHTS = 256       # a specialised variant's light array holds all lights of a draw
 TILED_MIN_LIGHTS = 16  # a draw reached by more local lights than this is tiled
+# The lights a tiled draw takes from its tile lists: the shader's sphere group (a point light
+# shares the sphere formula, render/lights.py).
+TILED_LIGHT_KINDS = ("point", "sphere")
+# The tiled draws' light-tree nodes sit in one uniform block (render/light_clusters.py,
+# shaders/light_tiles.glsl, merged_lights.glsl): NODE_ROWS vec4 rows per node, LIGHT_NODE_ROWS
+# rows in all (64 KiB, the GL 4.5 floor of GL_MAX_UNIFORM_BLOCK_SIZE, in whole nodes). A tree
+# over n lights has 2n - 1 nodes, so a scene with more local lights than TILED_MAX_LIGHTS
+# keeps the flat loop.
+NODE_ROWS = 5
+LIGHT_NODE_ROWS = 65536 // 16 // NODE_ROWS * NODE_ROWS
+TILED_MAX_LIGHTS = (LIGHT_NODE_ROWS // NODE_ROWS + 1) // 2
+
+
+def tiles_lights(scene_local: int, reaching_local: int, materialx: bool) -> bool:
+    """Whether a draw takes its local lights (TILED_LIGHT_KINDS) from per-pixel tile lists
+    instead of its own light array: when more than TILED_MIN_LIGHTS of them reach it, the
+    tree of the scene's `scene_local` ones fits the node block, and its program is not a
+    MaterialX one (which has no tile loop). The renderer's decision at its default settings
+    (it also keeps the flat loop with tiles turned off or in the uber program), and the one
+    validate counts a draw's lights with."""
+    return (not materialx and scene_local <= TILED_MAX_LIGHTS
+            and reaching_local > TILED_MIN_LIGHTS)
 
 
 def light_power(light: LightData) -> float:

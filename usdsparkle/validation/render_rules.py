@@ -148,22 +148,24 @@ def _texture_problems(frame, read_problems: dict[str, str | None]) -> list[str]:
 def _light_limit_problems(frame) -> list[str]:
     """The draws render would give only the MAX_LIGHTS strongest of the lights reaching
     them, counted as the renderer counts at its default settings (scene/light_reach.py:
-    the default light cutoff; a draw reached by more than TILED_MIN_LIGHTS sphere lights is
-    tiled, those lights then not in its list; a MaterialX draw is not tiled), in its words."""
-    from ..scene.light_reach import (LIGHT_CUTOFF, MAX_LIGHTS, TILED_MIN_LIGHTS, cull_lights,
-                                     draw_bounds, light_reaches, too_many_lights_message)
+    the default light cutoff; a tiled draw (tiles_lights) takes its TILED_LIGHT_KINDS lights
+    from its tile lists, those lights then not in its list), in its words."""
+    from ..scene.light_reach import (LIGHT_CUTOFF, MAX_LIGHTS, TILED_LIGHT_KINDS, cull_lights,
+                                     draw_bounds, light_reaches, tiles_lights,
+                                     too_many_lights_message)
     if len(frame.lights) <= MAX_LIGHTS:
         return []
     items = [item for item in frame.meshes if len(item.indices)]
     boxes = [draw_bounds(item) for item in items]
     reaches = light_reaches(frame.lights, boxes, LIGHT_CUTOFF)
+    scene_local = sum(x.kind in TILED_LIGHT_KINDS for x in frame.lights)
     found = []
     for item, (lo, hi) in zip(items, boxes):
         material = frame.materials.get(item.material_path) if item.material_path else None
         culled = cull_lights(frame.lights, lo, hi, reaches)
-        local = [x for x in culled if x.kind in ("point", "sphere")]
-        if (material is None or material.mtlx is None) and len(local) > TILED_MIN_LIGHTS:
-            culled = [x for x in culled if x.kind not in ("point", "sphere")]
+        local = sum(x.kind in TILED_LIGHT_KINDS for x in culled)
+        if tiles_lights(scene_local, local, material is not None and material.mtlx is not None):
+            culled = [x for x in culled if x.kind not in TILED_LIGHT_KINDS]
         if len(culled) > MAX_LIGHTS:
             found.append(too_many_lights_message(item.prim_path, len(culled), MAX_LIGHTS))
     return found
