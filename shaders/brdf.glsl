@@ -1,5 +1,7 @@
 // UsdPreviewSurface base shading: Lambert diffuse + GGX / height-correlated Smith specular,
 // metallic and specular workflows, clearcoat (white GGX lobe, F0 = 0.04).
+// Switch: WITH_CLEARCOAT (some surface the program shades may have a coat: render/variants.py);
+// 0 leaves the lobe out, which adds exactly nothing where the coat is 0.
 #include "common.glsl"
 struct Surface {
     vec3 diffuseAlbedo;   // already reduced by metallic in the metallic workflow
@@ -50,12 +52,14 @@ void shadeLight(Surface s, vec3 N, vec3 V, vec3 L, vec3 E, inout vec3 diffuseSum
     vec3 F = fresnelSchlick(s.F0, s.F90, VH);
     vec3 spec = F * (ggxD(NH, s.alpha) * smithVisibility(NL, NV, s.alpha));
     vec3 diffuse = (1.0 - F) * s.diffuseAlbedo / PI;
+#if WITH_CLEARCOAT
     if (s.clearcoat > 0.0) {
         float Fc = fresnelSchlick(vec3(0.04), vec3(1.0), VH).x * s.clearcoat;
         float coat = Fc * ggxD(NH, s.clearcoatAlpha) * smithVisibility(NL, NV, s.clearcoatAlpha);
         diffuse *= 1.0 - Fc;
         spec = spec * (1.0 - Fc) + vec3(coat);
     }
+#endif
     diffuseSum += diffuse * E * NL;
     specularSum += spec * E * NL;
 }
@@ -77,12 +81,14 @@ void shadeDome(Surface s, vec3 N, vec3 V, vec3 Le, inout vec3 diffuseSum,
     vec2 ab = environmentBRDF(sqrt(s.alpha), NV);
     vec3 diffuse = s.diffuseAlbedo;
     vec3 spec = s.F0 * ab.x + s.F90 * ab.y;
+#if WITH_CLEARCOAT
     if (s.clearcoat > 0.0) {
         vec2 cab = environmentBRDF(sqrt(s.clearcoatAlpha), NV);
         float coat = s.clearcoat * (0.04 * cab.x + cab.y);
         diffuse *= 1.0 - coat;
         spec = spec * (1.0 - coat) + vec3(coat);
     }
+#endif
     diffuseSum += diffuse * Le * s.occlusion;
     specularSum += spec * Le * s.occlusion;
 }

@@ -39,12 +39,14 @@ void shadeEnvironment(Surface s, vec3 N, vec3 V, vec3 Le, inout vec3 diffuseSum,
     vec2 ab = environmentBRDF(sqrt(s.alpha), NV);
     vec3 diffuse = s.diffuseAlbedo * envIrradianceOverPi(N);
     vec3 spec = (s.F0 * ab.x + s.F90 * ab.y) * envRadiance(R, s.alpha);
+#if WITH_CLEARCOAT
     if (s.clearcoat > 0.0) {
         vec2 cab = environmentBRDF(sqrt(s.clearcoatAlpha), NV);
         float coat = s.clearcoat * (0.04 * cab.x + cab.y);
         diffuse *= 1.0 - coat;
         spec = spec * (1.0 - coat) + coat * envRadiance(R, s.clearcoatAlpha);
     }
+#endif
     diffuseSum += diffuse * Le * s.occlusion;
     specularSum += spec * Le * s.occlusion;
 }

@@ -195,7 +195,11 @@ Surface evaluateSurface(vec2 st, out float opacity, out float opacityThreshold) 
     float rough = clamp(roughness, MIN_ROUGHNESS, 1.0);
     s.alpha = rough * rough;
     float ccRough = clamp(clearcoatRoughness, MIN_ROUGHNESS, 1.0);
+#if WITH_CLEARCOAT
     s.clearcoat = clamp(clearcoat, 0.0, 1.0);
+#else
+    s.clearcoat = 0.0;  // no coat above 0, none fed per texel or vertex: the lobe is left out
+#endif
     s.clearcoatAlpha = ccRough * ccRough;
     s.emissive = max(emissive, vec3(0.0));
     s.opacity = clamp(opacity, 0.0, 1.0);

@@ -233,6 +233,56 @@ def test_light_counts_in_the_key_are_bucketed_and_the_padding_adds_nothing(monke
     assert np.array_equal(image, unpadded)
 
 
+def test_the_clearcoat_lobe_is_compiled_only_where_a_coat_may_be_on(tmp_path, monkeypatch):
+    """A surface's program has the clearcoat lobe (WITH_CLEARCOAT) only where its coat is
+    above 0 or fed by a texture or primvar; where the coat is 0 the lobe adds exactly nothing,
+    so the program without it draws the same pixels as one that has it."""
+    import OpenImageIO as oiio
+    import usdsparkle.render.renderer as renderer_module
+    from usdsparkle.scene.types import LightData, TextureRef
+
+    lit = VariantKey(lights=(1, 0, 0, 0, 1), environment=True)
+    for key, on in ((lit, False), (dataclasses.replace(lit, clearcoat=True), True),
+                    (dataclasses.replace(lit, uber=True), True)):
+        text = _source(key)
+        assert key.defines()["WITH_CLEARCOAT"] == int(on)
+        # the light's lobe (brdf.glsl), the dome's and the textured dome's (environment.glsl)
+        assert text.count("smithVisibility(NL, NV, s.clearcoatAlpha)") == int(on), key
+        assert text.count("environmentBRDF(sqrt(s.clearcoatAlpha)") == 2 * int(on), key
+
+    path = tmp_path / "coat.png"  # two values: not folded into a constant
+    buf = oiio.ImageBuf(oiio.ImageSpec(2, 1, 1, oiio.UINT8))
+    buf.set_pixels(oiio.ROI(0, 2, 0, 1, 0, 1, 0, 1), np.array([[[0], [255]]], np.uint8))
+    assert buf.write(str(path)), buf.geterror()
+    lights = [*sparkle_quad_scene().lights, LightData("/Dome", "dome", (0.2, 0.2, 0.25))]
+
+    def scene(sparkle=None, **inputs):
+        return sparkle_quad_scene(sparkle, lights=[LightData(**vars(x)) for x in lights],
+                                  **inputs)
+
+    textured = scene()
+    textured.materials["/Mat"].textures["clearcoat"] = TextureRef(str(path))
+    renderer = Renderer(48, 48)
+    try:
+        assert not _keys(scene())[0].clearcoat
+        assert not _keys(scene(SparkleParams(), clearcoat=0.0))[0].clearcoat
+        assert _keys(scene(clearcoat=0.4))[0].clearcoat
+        assert [k.clearcoat for k in renderer.variant_keys(textured)] == [True]
+        without = [renderer.render(scene(p))["beauty"] for p in (None, SparkleParams())]
+        monkeypatch.setattr(renderer_module, "has_clearcoat", lambda values, varying: True)
+        assert _keys(scene())[0].clearcoat
+        fresh = Renderer(48, 48)
+        try:
+            with_lobe = [fresh.render(scene(p))["beauty"] for p in (None, SparkleParams())]
+        finally:
+            fresh.release()
+        for a, b in zip(without, with_lobe):
+            assert a[..., :3].max() > 0.0
+            assert np.array_equal(a, b)
+    finally:
+        renderer.release()
+
+
 def test_programs_are_cached_per_key():
     renderer = Renderer(16, 16)
     scene = scene_with([quad(prim_path="/A"), quad(prim_path="/B")], [sparkle_material()],

@@ -52,6 +52,7 @@ import numpy as np
 
 from ..scene.types import CameraData, LightData
 from .lights import UNBOUNDED_REACH2, pack_lights
+from .variants import has_clearcoat
 
 TILE_COLUMNS = 16         # screen tiles across (square tiles)
 # The default merge ratio (a group's spread over its distance): below the largest of the
@@ -100,7 +101,7 @@ def narrowest_lobe(values: dict, varying: set, sparkle_alpha: float | None,
         return min(max(float(values[name]), 0.01), 1.0) ** 2
 
     lobes = [alpha("roughness")]
-    if "clearcoat" in varying or float(values["clearcoat"]) > 0.0:
+    if has_clearcoat(values, varying):
         lobes.append(alpha("clearcoatRoughness"))
     if sparkle_alpha is not None:
         lobes.append(sparkle_alpha)

@@ -54,7 +54,7 @@ from .uniforms import write_uniform as _write, written as _written
 from .textures import (CHANNEL_CODES, WRAP_CODES, TextureCache, TextureReadError, resolve_wrap,
                        transform_rows)
 from .variants import (LIGHT_GROUPS, TEXTURE_INPUTS, UBER_LIGHT_SLOTS, CompiledProgram,
-                       ProgramCache, VariantKey, compile_program)
+                       ProgramCache, VariantKey, compile_program, has_clearcoat)
 
 AOVS = ("beauty", "sparkle", "normal", "depth")
 NOISE_MODES = ("runtime", "texture")
@@ -629,6 +629,7 @@ class Renderer:
                 normal_map="normal" in textures,
                 uvs=bool(textures),
                 vertex_colors=material is None and item.colors is not None,
+                clearcoat=mtlx is None and has_clearcoat(values, set(textures) | set(fed)),
                 primvars=fed,
                 # Object-space sparkle on a skinned mesh: the grid on the rest pose.
                 rest_positions=rest, light_tiles=tiled,
@@ -722,13 +723,6 @@ class Renderer:
                   and not d.key.sparkle and not d.key.glints]
         return chosen[:DEFERRED_SLOTS]
 
-    @staticmethod
-    def _has_clearcoat(d: _Draw) -> bool:
-        """Whether `d` may shade a clearcoat lobe (a value above 0, or fed per texel or
-        vertex); without one the shader's clearcoat block never runs."""
-        fed = set(d.textures) | {name for name, _ in d.primvar_layout}
-        return "clearcoat" in fed or float(d.inputs["clearcoat"]) > 0.0
-
     def _gbuffer(self, fbo: moderngl.Framebuffer) -> tuple:
         """(G-buffer framebuffer: `fbo`'s targets, then the four G-buffer targets, and its
         depth; the light pass's framebuffer: the beauty target alone; the four targets)."""
@@ -777,7 +771,7 @@ class Renderer:
         if rect is None:  # no deferred draw is seen: no pixel to light, no program needed
             return
         program = self._deferred_program(any(g.merged for g in tiled),
-                                         any(map(self._has_clearcoat, deferred)))
+                                         any(d.key.clearcoat for d in deferred))
         _write(program, "u_drawGrids", [[g.base, g.column, g.row, g.columns] for g in tiled],
                "i4")
         _write(program, "u_drawRows", [g.rows for g in tiled], "i4")

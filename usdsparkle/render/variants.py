@@ -62,6 +62,13 @@ def glint_light_switches(method: methods.Method) -> dict[str, int]:
     return switches
 
 
+def has_clearcoat(values: dict, varying: set) -> bool:
+    """Whether a surface may shade a clearcoat lobe: its coat is above 0, or fed per texel or
+    vertex (`varying`: its texture- and primvar-fed inputs). Without one the lobe adds exactly
+    nothing (brdf.glsl shades it where the coat is above 0), so its program leaves it out."""
+    return "clearcoat" in varying or float(values["clearcoat"]) > 0.0
+
+
 @dataclass(frozen=True)
 class VariantKey:
     """Everything that selects a program. Fields irrelevant to a draw hold neutral values
@@ -90,6 +97,7 @@ class VariantKey:
     count_iterations: bool = False                # measurement: light-loop trips counted
     uvs: bool = False                             # UVs uploaded (some texture needs them)
     vertex_colors: bool = False                   # displayColor drives the diffuse colour
+    clearcoat: bool = False                       # the clearcoat lobe (has_clearcoat)
     primvars: tuple[str, ...] = ()                # inputs fed per vertex by primvar readers
     rest_positions: bool = False                  # skinned: the sparkle grid reads rest pose
     noise: str = "runtime"                        # runtime | texture (only with jitter)
@@ -134,6 +142,7 @@ class VariantKey:
             "WITH_QUALITY": int(self.uber or (self.sparkle and self.quality != "paper")),
             "WITH_UV": int(self.uber or self.uvs),
             "WITH_COLORS": int(self.uber or self.vertex_colors),
+            "WITH_CLEARCOAT": int(self.uber or self.clearcoat),
             "WITH_PRIMVARS": int(bool(self.primvars)),
             "WITH_REST_POSITIONS": int(self.rest_positions),
             "PV_SLOTS": slot_count(self.primvars),
