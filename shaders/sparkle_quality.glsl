@@ -12,6 +12,8 @@
 //     x = log2(0.3 dist + 3) / log2 1.3, instead of eq 2's floor alone.
 // Value macros (literals, or uniforms in the uber shader): QUALITY_FOOTPRINT, QUALITY_SMOOTHLOD,
 // QUALITY_HARMONICS (how many harmonics of the layer-mean table are not 0).
+// QUALITY_TERM_PROBE (measurement only, 0 in every render: 1 or 2 makes spTermProbe, whose
+// factors surface.frag.glsl then writes to the AOV targets in place of the AOVs).
 // The constants are those of footprint.py (tests/test_quality.py checks they agree).
 #include "common.glsl"
 #include "sparkle.glsl"
@@ -192,3 +194,62 @@ vec3 sparkleIntensityQuality(vec3 P, vec3 viewDir, vec3 N, vec3 rel, float dist,
     if (FADE != 0) total *= exp2(-dist / u_spFadeDistance);
     return total;
 }
+
+#if QUALITY_TERM_PROBE
+// Measurement only (usdsparkle/bench/quantum_skip.py; docs/quality.md, "The quantisation
+// skip"): what bounds each term alpha' X of level z0 before its noise runs. Term (g, s) adds
+// at most alpha'_g cell[g][s] peak (1 + colorVariation) fade to I_total: cell = max over the
+// jitter of ((tau - delta) / tau)^falloff for the seed's cell (the segment flakeOutOfReach
+// tests; the jitter 0.5 without jitter), stored as -1 - cell where the noise does not run.
+struct SpTermProbe {
+    vec3 alpha;       // alpha' of instances g = 0, 1, 2 at level z0 (0 past GRID_COUNT)
+    float wUp;        // the smooth LOD's weight of level z0 + 1
+    vec3 alphaUp;     // alpha' at level z0 + 1
+    vec3 cell[3];     // cell[g][s], s = 0, 1, 2 (-2 past GRID_COUNT or SEED_COUNT)
+};
+
+SpTermProbe spTermProbe(vec3 P, vec3 viewDir, vec3 N, vec3 rel, float dist, vec3 dPdx,
+                        vec3 dPdy) {
+    SpTermProbe probe;
+    float x = log2(0.3 * dist + 3.0) / 0.37851162325;
+    float zf = floor(x);
+    int z0 = clamp(int(zf), 0, SPARKLE_LEVELS - 1);
+    probe.wUp = 0.0;
+    if (QUALITY_SMOOTHLOD != 0) {
+        probe.wUp = x - zf;
+        if (z0 > SPARKLE_LEVELS - 2) { z0 = SPARKLE_LEVELS - 2; probe.wUp = 1.0; }
+    }
+    int z1 = min(z0 + 1, SPARKLE_LEVELS - 1);
+    SparklePoint sp = sparklePoint(P, viewDir, N, rel);
+    float cosV = STRETCH != 0 ? abs(dot(viewDir, N)) : 1.0;
+    float sqrtArea = sqrt(min(length(cross(dPdx, dPdy)), 1e30));
+    vec3 viewTerms[SEED_COUNT_MAX];
+    float tenZeta = sparkleViewTerms(z0, viewDir, viewTerms);
+    vec3 upTerms[SEED_COUNT_MAX];
+    float tenZetaUp = sparkleViewTerms(z1, viewDir, upTerms);
+    vec3 jitterDir = vec3(1.0) + (sp.t.x + sp.t.y + sp.t.z) * sp.tScaled;
+    float jitterDirInv = 1.0 / max(dot(jitterDir, jitterDir), 1e-30);
+    float skipBeyond = u_spTau * (1.0 + 1e-3) + 1e-4;  // sparklePoint's margin
+    probe.alpha = vec3(0.0);
+    probe.alphaUp = vec3(0.0);
+    for (int g = 0; g < 3; ++g) {
+        probe.cell[g] = vec3(-2.0);
+        if (g >= GRID_COUNT) continue;
+        SparkleGrid grid = sparkleGrid(g, z0, tenZeta);
+        probe.alpha[g] = spInstanceWeight(grid, sqrtArea, cosV);
+        probe.alphaUp[g] = spInstanceWeight(sparkleGrid(g, z1, tenZetaUp), sqrtArea, cosV);
+        for (int s = 0; s < min(SEED_COUNT, 3); ++s) {
+            SparkleCell cell = sparkleCell(sp, grid, viewTerms[s]);
+            vec3 a = cell.frac - 0.75;
+            vec3 A = a + dot(a, sp.t) * sp.tScaled;
+            float j = JITTER != 0 ? clamp(-dot(A, jitterDir) * jitterDirInv, 0.0, 0.5) : 0.25;
+            vec3 nearest = A + j * jitterDir;
+            float delta = dot(nearest, nearest);
+            float bound = delta < u_spTau ? pow((u_spTau - delta) / u_spTau, u_spFalloff) : 0.0;
+            bool noise = JITTER != 0 && WITH_NOISE != 0 && !(delta > skipBeyond);
+            probe.cell[g][s] = noise ? bound : -1.0 - bound;
+        }
+    }
+    return probe;
+}
+#endif

@@ -320,6 +320,14 @@ void main() {
     }
 
     vec3 sparkle = vec3(0.0);
+#if WITH_QUALITY && QUALITY_TERM_PROBE
+    // Measurement only (sparkle_quality.glsl's spTermProbe): each term's bound, 0 where the
+    // sparkle is not evaluated; termProbeF = u_spColor x lighting x peak x max tint x fade.
+    SpTermProbe termProbe = SpTermProbe(vec3(0.0), 0.0, vec3(0.0),
+                                        vec3[3](vec3(0.0), vec3(0.0), vec3(0.0)));
+    vec3 termProbeF = vec3(0.0);
+    float termProbeOn = 0.0;
+#endif
 #if WITH_SPARKLE
     // Early out: the sparkle radiance is at most wardSum * u_spBound; below u_spSkipBelow
     // (default 1e-6, absolute, scene-linear) I_total is not computed. UNLIT (wang2016's own
@@ -343,6 +351,15 @@ void main() {
         vec3 I = sparkleIntensity(v_objPos, viewDir, Ns, v_rel, dist);
 #endif
         sparkle = u_spColor * I * lighting;
+#if WITH_QUALITY && QUALITY_TERM_PROBE
+        if (QUALITY_FOOTPRINT != 0) {
+            termProbe = spTermProbe(v_objPos, viewDir, Ns, v_rel, dist, spDx, spDy);
+            termProbeF = u_spColor * lighting * u_spPeak
+                         * (COLOR_VARIATION != 0 ? 1.0 + u_spColorVariation : 1.0)
+                         * (FADE != 0 ? exp2(-dist / u_spFadeDistance) : 1.0);
+            termProbeOn = 2.0;  // a value no AOV alpha takes
+        }
+#endif
     }
 #endif
 #if WITH_GLINTS
@@ -364,8 +381,18 @@ void main() {
     o_gF0 = vec4(surf.F0, surf.clearcoatAlpha);
 #endif
 #if WITH_AOVS
+#if WITH_QUALITY && QUALITY_TERM_PROBE == 1
+    o_sparkle = vec4(termProbeF, termProbeOn);
+    o_normal = vec4(termProbe.alpha, termProbe.wUp);
+    o_depth = vec4(termProbe.alphaUp, 0.0);
+#elif WITH_QUALITY && QUALITY_TERM_PROBE == 2
+    o_sparkle = vec4(termProbe.cell[0], termProbeOn);
+    o_normal = vec4(termProbe.cell[1], 0.0);
+    o_depth = vec4(termProbe.cell[2], 0.0);
+#else
     o_sparkle = vec4(sparkle * alpha, alpha);
     o_normal = vec4(N * alpha, alpha);
     o_depth = vec4(dist * alpha, 0.0, 0.0, alpha);
+#endif
 #endif
 }

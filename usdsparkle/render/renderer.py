@@ -297,7 +297,8 @@ class Renderer:
                  materialx: bool = True, light_cutoff: float = LIGHT_CUTOFF,
                  zero_weight_skip: bool = True, light_merge: float = LIGHT_MERGE,
                  light_tiles: bool = True, count_light_iterations: bool = False,
-                 deferred_lights: bool = True, time_phases: bool = False):
+                 deferred_lights: bool = True, time_phases: bool = False,
+                 term_probe: int = 0):
         """`share`: use that renderer's programs, GPU geometry and textures instead of making
         new ones (the viewer draws interaction frames and still strips at other sizes).
         `materialx`: draw MaterialX materials with MaterialXGenGlsl programs (else through
@@ -315,7 +316,9 @@ class Renderer:
         `time_phases`: measurement only: each frame records the milliseconds of its phases
         (stats.phase_ms, render/phases.py), with a ctx.finish() between phases, which slows
         the frame a little; programs do not depend on it, so it may be switched between
-        frames."""
+        frames.
+        `term_probe`: measurement only (usdsparkle/bench/quantum_skip.py): 1 or 2 makes the
+        footprint draws write their terms' bounds to the AOV targets in place of the AOVs."""
         if width < 1 or height < 1 or ssaa < 1:
             raise ValueError(f"bad render size {width}x{height} ssaa {ssaa}")
         if noise not in NOISE_MODES:
@@ -347,6 +350,9 @@ class Renderer:
         self._light_buffers: dict[str, moderngl.Buffer] = {}
         # False only to measure the footprint modes' exact skip (X where alpha' = 0)
         self.zero_weight_skip = bool(zero_weight_skip)
+        if term_probe not in (0, 1, 2):
+            raise ValueError(f"term_probe must be 0, 1 or 2, got {term_probe!r}")
+        self.term_probe = int(term_probe)
         self.ctx = gl_context()
         self._owner = share
         if share is None:
@@ -642,6 +648,8 @@ class Renderer:
                 key = VariantKey(**{**key.__dict__, "noise": "runtime"})
             if not self.zero_weight_skip and key.quality in FOOTPRINT_QUALITIES:
                 key = VariantKey(**{**key.__dict__, "zero_weight_skip": False})
+            if self.term_probe and key.quality in FOOTPRINT_QUALITIES:
+                key = VariantKey(**{**key.__dict__, "term_probe": self.term_probe})
             centre = 0.5 * (lo + hi)
             far = np.maximum(np.abs(lo - cam), np.abs(hi - cam))  # the box's farthest corner
             draws.append(_Draw(item, mesh, key, material, sparkle, packed, values, textures,

@@ -95,6 +95,7 @@ class VariantKey:
     merged_lights: bool = False                   # ... listing merged far lights
     deferred_lights: bool = False                 # ... shaded by the deferred pass (G-buffer)
     count_iterations: bool = False                # measurement: light-loop trips counted
+    term_probe: int = 0                           # measurement: footprint terms' bounds (1, 2)
     uvs: bool = False                             # UVs uploaded (some texture needs them)
     vertex_colors: bool = False                   # displayColor drives the diffuse colour
     clearcoat: bool = False                       # the clearcoat lobe (has_clearcoat)
@@ -155,6 +156,7 @@ class VariantKey:
             "LIGHT_NODE_ROWS": LIGHT_NODE_ROWS,
             "NODE_ROWS": NODE_ROWS,
             "COUNT_LIGHT_ITERATIONS": int(self.count_iterations),
+            "QUALITY_TERM_PROBE": int(self.term_probe),
             "SPARKLE_ONLY": int(self.sparkle_only and not self.uber),
             "WITH_GLINTS": int(self.glints),
             **{switch: int(switch in methods.get(self.method).shader_defines)
