@@ -18,7 +18,7 @@ from usdsparkle.render.light_clusters import (LIGHT_MERGE, MERGE_FULL_ALPHA,
                                               frame_tiles, lobe_merge_scale, narrowest_lobe)
 from usdsparkle.render.lights import LIGHT_CUTOFF_MAX_ERROR
 from usdsparkle.render.renderer import Renderer
-from usdsparkle.scene.light_reach import TILED_MIN_LIGHTS, aabb_distance
+from usdsparkle.scene.light_reach import TILED_MIN_LIGHTS, aabb_distance, reaches_at
 from testscenes import cube, quad, scene_with, sparkle_material, translate
 from usdsparkle.scene.types import CameraData, LightData, look_at
 from usdsparkle.stability import relative_l1
@@ -237,15 +237,40 @@ def test_uncut_lists_are_every_reaching_light_in_order():
     lo = (rng.random((30, 3)) - 0.5) * 8.0
     hi = lo + rng.random((30, 3)) * 2.0
     frame, origin = np.eye(3), np.zeros(3)
-    tree = build_tree(lights, [math.inf] * len(lights))
+    tree = build_tree(lights, [math.inf] * len(lights), 0.0)
     for ids in cut(tree, lo, hi, frame, origin, 0.0):
         np.testing.assert_array_equal(ids, np.arange(len(lights)))
-    reaches = list(1.0 + 3.0 * rng.random(len(lights)))
-    tree = build_tree(lights, reaches)
+    threshold = 2e-3  # the cutoff irradiance: reaches of 1.8 to 4 m
+    reaches = reaches_at(lights, threshold)
+    tree = build_tree(lights, reaches, threshold)
     for k, ids in enumerate(cut(tree, lo, hi, frame, origin, 0.0)):
         expected = [j for j, x in enumerate(lights)
                     if aabb_distance(np.asarray(x.position), lo[k], hi[k]) < reaches[j]]
         assert list(ids) == expected
+
+
+def test_a_nodes_reach_is_its_summed_powers_at_the_cutoff_irradiance():
+    """Each node reaches where its lights' summed power (brightest channel, as packed) gives
+    the cutoff irradiance the renderer's reaches came from (scene/light_reach), so a node is
+    never cut where one of its lights reaches; a leaf keeps its own reach."""
+    lights = _field(40)
+    threshold = 2e-3
+    reaches = reaches_at(lights, threshold)
+    tree = build_tree(lights, reaches, threshold)
+    power = tree.rows[:tree.leaves, 1, :3].astype(np.float64)
+
+    def summed(node: int) -> np.ndarray:
+        if node < tree.leaves:
+            return power[node]
+        return summed(tree.left[node]) + summed(tree.right[node])
+
+    assert tree.reach[:tree.leaves].tolist() == reaches
+    for node in range(tree.leaves, len(tree.reach)):
+        assert tree.reach[node] == pytest.approx(
+            math.sqrt(float(summed(node).max()) / threshold), rel=1e-12)
+        assert tree.reach[node] >= max(tree.reach[tree.left[node]], tree.reach[tree.right[node]])
+    uncut = build_tree(lights, reaches_at(lights, 0.0), 0.0)
+    assert np.isinf(uncut.reach).all()
 
 
 def test_each_tiles_header_points_at_its_cells_cut():
@@ -255,7 +280,7 @@ def test_each_tiles_header_points_at_its_cells_cut():
     tiles gets a 1x1 grid listing nothing. Checked against each cell's cut alone."""
     lights = _field(40)
     rng = np.random.default_rng(2)
-    tree = build_tree(lights, list(1.0 + 3.0 * rng.random(len(lights))))
+    tree = build_tree(lights, reaches_at(lights, 2e-3), 2e-3)
     places = [[(2, 1), (4, 1), (3, 2)], [], [(0, 0), (1, 0)], [(5, 2)]]
     draws = []
     for at in places:
@@ -295,7 +320,7 @@ def test_each_tiles_header_points_at_its_cells_cut():
 
 def test_a_representative_carries_its_lights_power_centroid_and_spread():
     lights = _field(40)
-    tree = build_tree(lights, [math.inf] * len(lights))
+    tree = build_tree(lights, [math.inf] * len(lights), 0.0)
     rows, merged = tree.entries(np.array([tree.root]), np.zeros(3))
     assert len(rows) == 0 and merged.shape == (5, 4)
     power = sum(np.asarray(x.radiance) * math.pi * x.radius ** 2 for x in lights)
@@ -324,7 +349,7 @@ def test_a_group_merges_by_its_spread_not_its_outlier():
                        radius=0.02) for k in range(4)]
     outlier = LightData("/O", "sphere", (0.1, 0.1, 0.1), position=(2.0, 0.0, 0.0), radius=0.02)
     lights = [*tight, outlier]
-    tree = build_tree(lights, [math.inf] * len(lights))
+    tree = build_tree(lights, [math.inf] * len(lights), 0.0)
     pos = np.array([x.position for x in lights])
     w = np.array([sum(np.asarray(x.radiance) * math.pi * x.radius ** 2) for x in lights])
     centre = (w[:, None] * pos).sum(0) / w.sum()

@@ -29,7 +29,7 @@ ground, which takes most pixels, merges at the full ratio. With
 `merge` 0 nothing merges: a tile's list holds exactly the lights that can reach its cell, in
 the scene's order, so the image is the flat loop's.
 
-The light cutoff (render/lights.py) applies to tree nodes: a node is left out of a cell
+The light cutoff (scene/light_reach.py) applies to tree nodes: a node is left out of a cell
 that is farther from every one of its lights than the reach of their summed power (below
 `cutoff` x E_ref together, so never more than the flat per-light cut leaves out).
 
@@ -146,9 +146,9 @@ class LightTree:
         return rows.reshape(-1, 4)
 
 
-def tree_key(lights: list[LightData], reaches: list[float]) -> bytes:
-    return np.array([[*x.position, *x.radiance, x.radius, r] for x, r in zip(lights, reaches)],
-                    np.float64).tobytes()
+def tree_key(lights: list[LightData], reaches: list[float], threshold: float) -> bytes:
+    return (np.array([[*x.position, *x.radiance, x.radius, r] for x, r in zip(lights, reaches)],
+                     np.float64).tobytes() + np.float64(threshold).tobytes())
 
 
 def _least_spread_split(points: np.ndarray) -> int:
@@ -166,8 +166,10 @@ def _least_spread_split(points: np.ndarray) -> int:
     return int(np.argmin(first + rest)) + 1
 
 
-def build_tree(lights: list[LightData], reaches: list[float]) -> LightTree:
-    """The tree of `lights` (sphere/point only) with one reach per light (light_reaches)."""
+def build_tree(lights: list[LightData], reaches: list[float], threshold: float) -> LightTree:
+    """The tree of `lights` (sphere/point only) with one reach per light and the cutoff
+    irradiance `threshold` they came from (scene/light_reach: reaches_at(lights, threshold);
+    0: no cutoff): a node reaches as far as its summed power does at `threshold`."""
     n = len(lights)
     _, packed = pack_lights(lights, np.zeros(3), reaches)
     packed = packed.reshape(n, 3, 4)
@@ -175,9 +177,6 @@ def build_tree(lights: list[LightData], reaches: list[float]) -> LightTree:
     power = packed[:, 1, :3].astype(np.float64)
     size = np.array([float(x.radius) for x in lights])
     reach = np.array(reaches, np.float64)
-    # the cutoff irradiance (cutoff x E_ref): power / reach^2 of a light with a finite reach
-    finite = np.flatnonzero(np.isfinite(reach) & (reach > 0))
-    threshold = float(power[finite[0]].max() / reach[finite[0]] ** 2) if len(finite) else 0.0
     centre, pw, cov = [*pos], [*power], [np.zeros(6)] * n
     radius, spread, node_reach = [0.0] * n, [0.0] * n, [*reach]
     left, right = [-1] * n, [-1] * n
@@ -230,7 +229,8 @@ def build_tree(lights: list[LightData], reaches: list[float]) -> LightTree:
     rows[n:, 3, :] = cov_a[n:, :4]
     rows[n:, 4, :2] = cov_a[n:, 4:]
     return LightTree(rows, n, centre_a, radius_a, np.array(spread, np.float64), reach_a,
-                     np.array(left, int), np.array(right, int), root, tree_key(lights, reaches))
+                     np.array(left, int), np.array(right, int), root,
+                     tree_key(lights, reaches, threshold))
 
 
 def camera_frame(camera: CameraData) -> np.ndarray:

@@ -29,8 +29,8 @@ from ..core import methods
 from ..peers.uniforms import footprint_uniforms, glint_uniforms
 from ..scene.images import texture_without_uvs_message, unreadable_texture_message
 from ..scene.light_reach import (LIGHT_CUTOFF, LIGHT_NODE_ROWS, MAX_LIGHTS, NODE_ROWS,
-                                 light_reaches, lights_reaching, reach_table, tiles_lights,
-                                 too_many_lights_message)
+                                 cutoff_irradiance, lights_reaching, reach_table, reaches_at,
+                                 tiles_lights, too_many_lights_message)
 from ..scene.types import MaterialData, MeshItem, Scene
 from .camera import clip_range, projection, view_rotation
 from .context import gl_context
@@ -565,7 +565,9 @@ class Renderer:
                 continue
             mesh = self.meshes.get(item)
             boxes[id(item)] = (mesh, *mesh.update_instances(item, scene.camera))
-        reaches = light_reaches(lights, [b[1:] for b in boxes.values()], self.light_cutoff)
+        threshold = cutoff_irradiance(lights, [b[1:] for b in boxes.values()],
+                                      self.light_cutoff)
+        reaches = reaches_at(lights, threshold)  # light_reaches, its threshold kept
         table = reach_table(lights, reaches)
         groups = [light_group(x) for x in lights]
         in_scene = tuple(groups.count(g) for g in LIGHT_GROUPS)
@@ -602,7 +604,7 @@ class Renderer:
             reaching = int(np.count_nonzero(reached))
             if tiled:
                 reached &= ~sphere
-                tree = tree or self._light_tree(local)
+                tree = tree or self._light_tree(local, threshold)
             culled = [lights[k] for k in np.flatnonzero(reached).tolist()]
             limit = UBER_LIGHT_SLOTS if self.uber else MAX_LIGHTS
             if len(culled) > limit:
@@ -680,12 +682,12 @@ class Renderer:
             plain = dataclasses.replace(light, texture_file=None)
             return [plain if x is light else x for x in lights], None
 
-    def _light_tree(self, local: list) -> LightTree:
-        """The light tree of the scene's local lights (with their reaches), rebuilt only
-        when they change."""
+    def _light_tree(self, local: list, threshold: float) -> LightTree:
+        """The light tree of the scene's local lights (with their reaches, and the cutoff
+        irradiance they came from), rebuilt only when they change."""
         lights, reaches = [x for x, _ in local], [r for _, r in local]
-        if self._tree is None or self._tree.key != tree_key(lights, reaches):
-            self._tree = build_tree(lights, reaches)
+        if self._tree is None or self._tree.key != tree_key(lights, reaches, threshold):
+            self._tree = build_tree(lights, reaches, threshold)
         return self._tree
 
     @staticmethod

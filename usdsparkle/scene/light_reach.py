@@ -55,34 +55,57 @@ def light_power(light: LightData) -> float:
     return float(np.max(light.radiance)) * power_factor(light)
 
 
-def light_reaches(lights: list[LightData], boxes: list[tuple[np.ndarray, np.ndarray]],
-                  cutoff: float) -> list[float]:
-    """Per light, the distance beyond which its irradiance is below `cutoff` x E_ref (issue 17).
+def _far_field(lights: list[LightData]) -> tuple[list[float], list[bool]]:
+    """Per light, the far-field numerator of its irradiance, brightest channel (E = power / d^2
+    for sphere/point, rect and disk lights: Le x core/lights' power factor, times the emitter
+    cosine <= 1; a distant light's E, a dome's Le pi), and whether it reaches everywhere."""
+    brightest = np.max(np.array([light.radiance for light in lights], float).reshape(-1, 3),
+                       1).tolist()
+    return ([b * power_factor(x) for b, x in zip(brightest, lights)],
+            [light.kind in INFINITE_LIGHT_KINDS for light in lights])
+
+
+def cutoff_irradiance(lights: list[LightData], boxes: list[tuple[np.ndarray, np.ndarray]],
+                      cutoff: float) -> float:
+    """The irradiance below which a light is left out (issue 17): `cutoff` x E_ref; 0 when
+    none is (cutoff <= 0, nothing drawn, no light with a finite E_ref).
 
     E_ref is the brightest irradiance a single light gives at the centre of a drawn box: a
     local light's far-field power / max(d^2, its floor), a distant light's E, a dome's Le pi.
     A box centre stands for the surface the box holds; the box's nearest point would let a
-    light that touches a surface set E_ref. Distant and dome lights, and every light when
-    cutoff <= 0 (or nothing is drawn), reach everywhere."""
-    if cutoff <= 0.0 or not boxes:
-        return [NO_REACH] * len(lights)
+    light that touches a surface set E_ref."""
+    if cutoff <= 0.0 or not boxes or not lights:
+        return 0.0
     centres = np.array([0.5 * (np.asarray(lo, float) + np.asarray(hi, float))
                         for lo, hi in boxes])
-    # every light's nearest squared distance to a centre and brightest channel at once
-    # (the same sums and maxima, light by light, as one light at a time)
+    # every light's nearest squared distance to a centre at once (the same sums and minima,
+    # light by light, as one light at a time)
     positions = np.array([light.position for light in lights], float).reshape(-1, 3)
     d2s = np.min(np.sum((centres - positions[:, None]) ** 2, -1), 1).tolist()
-    brightest = np.max(np.array([light.radiance for light in lights], float).reshape(-1, 3),
-                       1).tolist()
-    infinite = [light.kind in INFINITE_LIGHT_KINDS for light in lights]
-    power = [b * power_factor(x) for b, x in zip(brightest, lights)]  # light_power's
+    power, infinite = _far_field(lights)
     e_ref = 0.0
     for light, p, d2, inf in zip(lights, power, d2s, infinite):
         e_ref = max(e_ref, p if inf else p / max(d2, floor_d2(light), 1e-12))
     if not e_ref > 0.0 or not math.isfinite(e_ref):
+        return 0.0
+    return cutoff * e_ref
+
+
+def reaches_at(lights: list[LightData], threshold: float) -> list[float]:
+    """Per light, the distance beyond which its far-field irradiance is below `threshold`
+    (cutoff_irradiance): sqrt(power / threshold); distant and dome lights, and every light
+    when `threshold` is 0, reach everywhere."""
+    if not threshold > 0.0:
         return [NO_REACH] * len(lights)
-    return [NO_REACH if inf else math.sqrt(p / (cutoff * e_ref))
-            for p, inf in zip(power, infinite)]
+    power, infinite = _far_field(lights)
+    return [NO_REACH if inf else math.sqrt(p / threshold) for p, inf in zip(power, infinite)]
+
+
+def light_reaches(lights: list[LightData], boxes: list[tuple[np.ndarray, np.ndarray]],
+                  cutoff: float) -> list[float]:
+    """Per light, the distance beyond which its irradiance is below `cutoff` x E_ref:
+    reaches_at(lights, cutoff_irradiance(lights, boxes, cutoff))."""
+    return reaches_at(lights, cutoff_irradiance(lights, boxes, cutoff))
 
 
 def aabb_distance(point: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
