@@ -10,7 +10,8 @@ import pytest
 
 from usdsparkle.render.lights import LIGHT_CUTOFF_MAX_ERROR, pack_lights
 from usdsparkle.render.renderer import Renderer
-from usdsparkle.scene.light_reach import LIGHT_CUTOFF, light_power, light_reaches
+from usdsparkle.core.lights import light_irradiance
+from usdsparkle.scene.light_reach import LIGHT_CUTOFF, cutoff_irradiance, light_reaches
 from testscenes import quad, scene_with, sparkle_material, translate
 from usdsparkle.scene.types import LightData
 from usdsparkle.stability import relative_l1
@@ -28,14 +29,20 @@ def test_reach_is_where_the_irradiance_falls_to_the_cutoff_of_the_brightest():
     bright = _sphere("/A", 100.0, (0.0, 0.0, 1.0))       # E at the centre: P / 1
     dim = _sphere("/B", 1.0, (5.0, 0.0, 0.0))
     sun = LightData("/Sun", "distant", (0.01, 0.01, 0.01), angle=1.0)
-    reaches = light_reaches([bright, dim, sun], [box], 0.01)
-    e_ref = light_power(bright) / 1.0
+    lights = [bright, dim, sun]
+    reaches = light_reaches(lights, [box], 0.01)
+    # E_ref: the bright light's irradiance at the box's centre (core/lights, the formula the
+    # reference and the shader's packed lights share)
+    e_ref = float(light_irradiance(bright, np.zeros(3))[0].max())
+    assert cutoff_irradiance(lights, [box], 0.01) == pytest.approx(0.01 * e_ref, rel=1e-12)
     for light, reach in zip((bright, dim), reaches):
-        assert reach == pytest.approx(math.sqrt(light_power(light) / (0.01 * e_ref)))
-        # at its reach, the light's far-field irradiance is the cutoff's share of E_ref
-        assert light_power(light) / reach ** 2 == pytest.approx(0.01 * e_ref)
+        # at its reach (beyond its radius), the light's irradiance is the cutoff's share of E_ref
+        at = np.asarray(light.position) + (0.0, reach, 0.0)
+        assert reach > light.radius
+        assert light_irradiance(light, at)[0].max() == pytest.approx(0.01 * e_ref, rel=1e-12)
     assert math.isinf(reaches[2])
     assert all(math.isinf(r) for r in light_reaches([bright, dim], [box], 0.0))
+    assert cutoff_irradiance([bright, dim], [box], 0.0) == 0.0
 
 
 def test_pack_lights_puts_each_reach_squared_in_the_axis_row():

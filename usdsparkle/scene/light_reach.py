@@ -46,15 +46,6 @@ def tiles_lights(scene_local: int, reaching_local: int, materialx: bool) -> bool
             and reaching_local > TILED_MIN_LIGHTS)
 
 
-def light_power(light: LightData) -> float:
-    """The far-field numerator of the light's irradiance, brightest channel: E = power / d^2
-    for sphere/point, rect and disk lights (Le x core/lights' power factor, times the emitter
-    cosine <= 1); inf for distant and dome lights."""
-    if light.kind in INFINITE_LIGHT_KINDS:
-        return math.inf
-    return float(np.max(light.radiance)) * power_factor(light)
-
-
 def _far_field(lights: list[LightData]) -> tuple[list[float], list[bool]]:
     """Per light, the far-field numerator of its irradiance, brightest channel (E = power / d^2
     for sphere/point, rect and disk lights: Le x core/lights' power factor, times the emitter
