@@ -377,7 +377,8 @@ def test_compare_split_draws_the_other_method_right_of_the_divider(session):
 
 @pytest.mark.gl
 def test_interaction_frames_shrink_while_over_budget_and_grow_back(showroom):
-    from usdsparkle.view.session import INTERACTION_BUDGET_MS, ViewerSession
+    from usdsparkle.bench import viewer as viewer_study
+    from usdsparkle.view.session import INTERACTION_BUDGET_MS, TARGET_FPS, ViewerSession
     s = ViewerSession(str(showroom), resolution=(96, 54), ssaa=2)
     try:
         s._adapt_divisor(INTERACTION_BUDGET_MS * 2)
@@ -385,6 +386,11 @@ def test_interaction_frames_shrink_while_over_budget_and_grow_back(showroom):
         assert s.interaction_divisor == 3
         s._adapt_divisor(INTERACTION_BUDGET_MS / 10)
         assert s.interaction_divisor == 2
+        # a frame drawn in the whole of a frame at the speed goal the viewer study checks
+        # leaves no room for the display: over budget
+        s._adapt_divisor(1000.0 / viewer_study.TARGET_FPS)
+        assert s.interaction_divisor == 3
+        assert viewer_study.TARGET_FPS == TARGET_FPS
     finally:
         s.close()
     fixed = ViewerSession(str(showroom), resolution=(96, 54), ssaa=2, interactive_divisor=3)

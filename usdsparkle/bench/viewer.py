@@ -22,11 +22,12 @@ import tempfile
 from pathlib import Path
 from typing import Callable
 
+from ..view.session import TARGET_FPS
 from .report import generated_at, regenerate_lines
 
-# The issue 13 targets the table checks each run against.
-TARGET_FPS = 15.0
-EDIT_SLACK_MS = 20.0  # an edit's frame within one interaction frame plus this
+# The issue 13 targets the table checks each run against: the viewer's own TARGET_FPS, and
+# an edit's frame within one interaction frame plus EDIT_SLACK_MS.
+EDIT_SLACK_MS = 20.0
 
 
 class ViewerUnavailable(RuntimeError):

@@ -41,10 +41,14 @@ from ..scene.light_reach import draw_bounds
 from .freecam import FreeCamera
 
 DEFAULT_SSAA = 4
-# Interaction frames are drawn at 1/d of the viewport's width and height, d adapted after each
-# one so that they stay within the budget (15 frames per second, with room for the display).
+# The viewer's speed goal (issue 13): interaction frames at TARGET_FPS or more (the viewer
+# study, bench/viewer.py, checks each run against it). Interaction frames are drawn at 1/d of
+# the viewport's width and height, d adapted after each one so that its drawing stays within
+# INTERACTION_BUDGET_MS: DRAW_SHARE of a frame at TARGET_FPS, the rest left to the display.
+TARGET_FPS = 15.0
+DRAW_SHARE = 0.75
 INTERACTION_DIVISORS = (1, 2, 3, 4, 6, 8)
-INTERACTION_BUDGET_MS = 50.0
+INTERACTION_BUDGET_MS = DRAW_SHARE * 1000.0 / TARGET_FPS  # 50 ms
 AOVS = ("beauty", "sparkle", "normal", "depth")
 
 
