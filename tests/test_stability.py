@@ -72,6 +72,18 @@ def test_the_narrow_lobes_are_lit_at_their_mirror_pixel(results):
     assert lit.any(axis=1).all() and lit.any(axis=0).sum() < 48
 
 
+def test_the_narrow_lobes_flakes_cover_every_point():
+    """The narrow-lobe cases raise the flake size so that tau (core/params.tau_of) is
+    TAU_EVERYWHERE, above max rho.rho = 3 (3/4)^2, whatever the scale; a larger size stays."""
+    from usdsparkle.stiff_cases import TAU_EVERYWHERE
+    for params in (SparkleParams(), SparkleParams(scale=40.0), SparkleParams(size=100.0)):
+        scene = CASE_BY_NAME["roughness-1e-4"].build(params)
+        (material,) = scene.materials.values()
+        assert material.sparkle.tau == pytest.approx(max(TAU_EVERYWHERE, params.tau),
+                                                     rel=1e-12)
+        assert material.sparkle.tau > 3 * 0.75 ** 2
+
+
 def test_a_black_case_that_lights_fails_and_a_lit_case_that_is_black_fails():
     """The judge of where a case must sparkle can fail both ways."""
     from usdsparkle.stability import lit_problems

@@ -14,7 +14,7 @@ from typing import Callable
 
 import numpy as np
 
-from .core.params import SparkleParams
+from .core.params import ROUGHNESS_MIN, TAU_DIVISOR, SparkleParams
 from .scene.types import CameraData, LightData, MaterialData, MeshItem, Scene, look_at
 
 MATERIAL = "/Looks/Sparkle"
@@ -154,8 +154,9 @@ LOBE_FACETS_PER_PIXEL = 1.0e4
 
 
 def _lobe_scene(params: SparkleParams, ax: float, ay: float) -> Scene:
-    alpha = max(min(ax, ay), 1e-6)
-    size = max(float(params.size), TAU_EVERYWHERE * 75000.0 / float(params.scale) ** 2)
+    alpha = max(min(ax, ay), ROUGHNESS_MIN)  # the lobe's alpha, as SparkleParams.alphas
+    # the size whose tau (core/params.tau_of) is TAU_EVERYWHERE
+    size = max(float(params.size), TAU_EVERYWHERE * TAU_DIVISOR / float(params.scale) ** 2)
     log_density = float(np.log(LOBE_FACETS_PER_PIXEL / alpha ** 2))
     params = params.replace(
         deliot_log_microfacet_density=max(params.deliot_log_microfacet_density, log_density),

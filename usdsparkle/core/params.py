@@ -394,12 +394,18 @@ assert [f.name for f in dataclasses.fields(SparkleParams)] == [p.field for p in 
 SPARKLE_BOUND_LIMIT = FLOAT32_MAX * 1e-8
 
 
-def flake_sum_bound(params: SparkleParams, layers: tuple[int, int] | None = None) -> float:
-    """Largest flake sum I_total: peak x grid instances x seeds x (1 + colorVariation).
+def flake_peak_sum(params: SparkleParams, layers: tuple[int, int] | None = None) -> float:
+    """peak x grid instances x seeds: what the flake sum I_total scales with (times one
+    instance's mean I / peak, its expected value; times 1 + colorVariation, its bound).
     `layers` (grid instances, seeds) are the ones drawn (the method's fixed counts); by
     default the authored."""
     grids, seeds = layers if layers is not None else (params.grid_count, params.seed_count)
-    return float(params.peak) * grids * seeds * (1.0 + float(params.color_variation))
+    return float(params.peak) * grids * seeds
+
+
+def flake_sum_bound(params: SparkleParams, layers: tuple[int, int] | None = None) -> float:
+    """Largest flake sum I_total: flake_peak_sum x (1 + colorVariation)."""
+    return flake_peak_sum(params, layers) * (1.0 + float(params.color_variation))
 
 
 def sparkle_bound(params: SparkleParams, layers: tuple[int, int] | None = None) -> float:

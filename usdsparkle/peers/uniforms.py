@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from ..core.params import SparkleParams
+from ..core.params import SparkleParams, flake_peak_sum
 from ..scene.types import CameraData
 from ..core.pixel_footprint import pixel_axes
 
@@ -49,12 +49,12 @@ def deliot_uniforms(params: SparkleParams) -> dict[str, tuple]:
 
 def hybrid_mean_intensity(params: SparkleParams) -> np.ndarray:
     """E[I_total] of the multi-grid flakes at view cosines c = |Vdir.N| = i / 16 (17 values,
-    without the fade): peak x seeds x grids x the volume mean of one instance's I / peak
-    (usdsparkle.core.footprint). The hybrid divides the flakes by it (brightness match,
+    without the fade): core/params.flake_peak_sum (peak x grids x seeds) x the volume mean
+    of one instance's I / peak (usdsparkle.core.footprint). The hybrid divides the flakes by it (brightness match,
     docs/methods.md); eq 8's stretch off uses the c = 1 row."""
     from ..core.footprint import fourier_table
     mean = np.array(fourier_table(params)[:, 0], np.float64)
-    return float(params.peak) * params.seed_count * params.grid_count * mean
+    return flake_peak_sum(params) * mean
 
 
 def hybrid_uniforms(params: SparkleParams) -> dict[str, tuple]:
