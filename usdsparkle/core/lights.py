@@ -26,7 +26,16 @@ from .vec import as_vectors, dot, safe_normalize
 # Lights with no position (no d^2 falloff: they reach everywhere) and those with one.
 INFINITE_LIGHT_KINDS = ("distant", "dome")
 LOCAL_LIGHT_KINDS = tuple(k for k in ALL_LIGHT_KINDS if k not in INFINITE_LIGHT_KINDS)
-_TINY = 1.0e-300  # floor of squared distances: turns 0/0 (no power at d = 0) into 0
+# Floors of d^2. This float64 formula (the reference's: the converged truth the shader is
+# measured against) floors d^2 by the light's own floor_d2 only, and by _TINY, which just
+# turns 0/0 (a light of no size carries no power, at d = 0) into 0. The shaders
+# (shaders/irradiance.glsl) floor it at SHADER_D2_FLOOR as well: 1e-300 is 0 in float32, and
+# there a d^2 below 1e-12 m^2 is rounding (camera-relative float32 positions are good to about
+# 1e-7 of their size, 1e-6 m at 10 m). So the two differ on purpose, and only within 1e-6 m of
+# a light whose own floor_d2 is below 1e-12 (radius under 1e-6 m), where the shader's E is
+# the smaller; light culling (scene/light_reach.py) sets E_ref with the shader's floor.
+_TINY = 1.0e-300
+SHADER_D2_FLOOR = 1.0e-12
 
 
 def distant_solid_angle(angle: float) -> float:

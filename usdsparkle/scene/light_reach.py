@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from ..core.lights import INFINITE_LIGHT_KINDS, floor_d2, power_factor
+from ..core.lights import INFINITE_LIGHT_KINDS, SHADER_D2_FLOOR, floor_d2, power_factor
 from .types import LightData, MeshItem
 
 # Light culling by bounded contribution (issue 17): a light is left out wherever its
@@ -76,7 +76,7 @@ def cutoff_irradiance(lights: list[LightData], boxes: list[tuple[np.ndarray, np.
     power, infinite = _far_field(lights)
     e_ref = 0.0
     for light, p, d2, inf in zip(lights, power, d2s, infinite):
-        e_ref = max(e_ref, p if inf else p / max(d2, floor_d2(light), 1e-12))
+        e_ref = max(e_ref, p if inf else p / max(d2, floor_d2(light), SHADER_D2_FLOOR))
     if not e_ref > 0.0 or not math.isfinite(e_ref):
         return 0.0
     return cutoff * e_ref
