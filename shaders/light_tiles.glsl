@@ -1,10 +1,11 @@
 // Per-pixel light lists of a tiled draw (usdsparkle/render/light_clusters.py), compiled only
 // with LIGHT_TILED: the fragment finds its screen tile from gl_FragCoord and loops over that
 // tile's list of light-tree nodes.
-//   u_nodes: the frame's tree nodes, NODE_ROWS (render/variants.py) vec4 each,
-//     camera-relative: a leaf's first three rows are a sphere light's (lights.glsl), a representative's five
-//     merged_lights.glsl's; row 1's w is every node's reach test (a leaf's reach^2, the
-//     copy of its row 2's w), so a leaf's loop trip reads two rows: each read by a per-pixel
+//   u_nodes: the frame's tree nodes, NODE_ROWS (scene/light_reach.py) vec4 each,
+//     camera-relative: a leaf's first three rows are a sphere light's (lights.glsl), a
+//     representative's four merged_lights.glsl's; row 1's w is every node's reach test (a
+//     leaf's reach^2, the copy of its row 2's w), so a leaf's loop trip reads two rows (its
+//     third, the axis row, is not read: a node has 4 rows, not 5): each read by a per-pixel
 //     index is a gather on llvmpipe. A uniform block: on llvmpipe a per-pixel index into uniform
 //     memory costs what a compile-time one does, a storage buffer's twice that.
 //   u_tileLists: the frame's tile headers (3 ints a tile: first entry, leaves,

@@ -1,10 +1,10 @@
 // Merged far lights (usdsparkle/render/light_clusters.py), compiled only with LIGHT_MERGED:
 // a tiled draw's representatives, each standing for a group of far lights at their
-// power-weighted centroid with their summed power. Five vec4 per node (light_tiles.glsl's
-// node block, indexed by node id):
+// power-weighted centroid with their summed power. NODE_ROWS (4) vec4 per node
+// (light_tiles.glsl's node block, indexed by node id):
 //   [0] xyz: camera-relative centroid (metres), [1] rgb: summed power (Le pi r^2 each),
 //   [1] w: (reach + radius)^2 (float max: no limit),
-//   [3] Cxx Cyy Czz Cxy, [4] Cxz Cyz - -: the power-weighted covariance C of the lights'
+//   [2] Cxx Cyy Czz Cxy, [3] Cxz Cyz - -: the power-weighted covariance C of the lights'
 //   positions about the centroid.
 #include "brdf.glsl"
 #include "light_tiles.glsl"
@@ -31,8 +31,8 @@ void mergedLight(int i, vec3 P, vec3 N, out vec3 L, out vec3 E, out float spread
     vec3 d = u_nodes[NODE_ROWS * i].xyz - P;
     float d2 = max(dot(d, d), 1e-12);
     L = safeNormalize(d, vec3(0.0, 0.0, 1.0));
-    vec4 c0 = u_nodes[NODE_ROWS * i + 3];
-    vec4 c1 = u_nodes[NODE_ROWS * i + 4];
+    vec4 c0 = u_nodes[NODE_ROWS * i + 2];
+    vec4 c1 = u_nodes[NODE_ROWS * i + 3];
     mat3 C = mat3(c0.x, c0.w, c1.x, c0.w, c0.y, c1.y, c1.x, c1.y, c0.z);
     vec3 Cd = C * d;
     float nd = dot(N, d);

@@ -18,7 +18,8 @@ from usdsparkle.render.light_clusters import (LIGHT_MERGE, MERGE_FULL_ALPHA,
                                               frame_tiles, lobe_merge_scale, narrowest_lobe)
 from usdsparkle.render.lights import LIGHT_CUTOFF_MAX_ERROR
 from usdsparkle.render.renderer import Renderer
-from usdsparkle.scene.light_reach import TILED_MIN_LIGHTS, aabb_distance, reaches_at
+from usdsparkle.scene.light_reach import (NODE_ROWS, TILED_MAX_LIGHTS, TILED_MIN_LIGHTS,
+                                         aabb_distance, reaches_at)
 from testscenes import cube, quad, scene_with, sparkle_material, translate
 from usdsparkle.scene.types import CameraData, LightData, look_at
 from usdsparkle.stability import relative_l1
@@ -322,7 +323,7 @@ def test_a_representative_carries_its_lights_power_centroid_and_spread():
     lights = _field(40)
     tree = build_tree(lights, [math.inf] * len(lights), 0.0)
     rows, merged = tree.entries(np.array([tree.root]), np.zeros(3))
-    assert len(rows) == 0 and merged.shape == (5, 4)
+    assert len(rows) == 0 and merged.shape == (NODE_ROWS, 4) == (4, 4)
     power = sum(np.asarray(x.radiance) * math.pi * x.radius ** 2 for x in lights)
     np.testing.assert_allclose(merged[1, :3], power, rtol=1e-5)
     pos = np.array([x.position for x in lights])
@@ -330,7 +331,8 @@ def test_a_representative_carries_its_lights_power_centroid_and_spread():
     centre = (w[:, None] * pos).sum(0) / w.sum()
     np.testing.assert_allclose(merged[0, :3], centre, rtol=1e-5, atol=1e-6)
     cov = np.cov(pos.T, aweights=w, bias=True)
-    np.testing.assert_allclose(merged[3, :3], np.diag(cov), rtol=1e-4)
+    np.testing.assert_allclose(merged[2, :3], np.diag(cov), rtol=1e-4)
+    np.testing.assert_allclose(merged[3, :2], [cov[0, 2], cov[1, 2]], rtol=1e-4, atol=1e-6)
     # merged far away, a cell sees a few representatives; close by, its own lights
     far = cut(tree, np.array([[40.0, 40.0, 0.0]]), np.array([[41.0, 41.0, 0.0]]), np.eye(3),
               np.zeros(3), 0.3)[0]
@@ -379,6 +381,41 @@ def test_tiled_lists_give_the_flat_image_when_nothing_is_cut():
         assert tiled.stats.tile_draws > 8  # the quad has per-tile lists
         assert not any(k.merged_lights for k in tiled.stats.variant_keys)  # nothing merged
         assert (a[..., 3] > 0).mean() > 0.5
+        np.testing.assert_array_equal(a, b)
+    finally:
+        flat.release()
+        tiled.release()
+
+
+def test_a_full_node_block_of_lights_is_tiled_and_gives_the_flat_image():
+    """TILED_MAX_LIGHTS local lights (a tree of 2n - 1 nodes of NODE_ROWS rows fills the
+    64 KiB block: 512 since a node has 4 rows, 410 with 5), in groups of 64 over 8 quads
+    that only their own group reaches (the cutoff): every quad is tiled, and with nothing
+    merged the image is the flat loop's, the last nodes of the block read as the first."""
+    assert (2 * TILED_MAX_LIGHTS - 1) * NODE_ROWS * 16 <= 65536 and TILED_MAX_LIGHTS == 512
+    groups = TILED_MAX_LIGHTS // 64
+    rng = np.random.default_rng(5)
+    quads, lights = [], []
+    for g in range(groups):  # a 4 x 2 grid of 2 m quads, 4 m apart
+        x, y = 4.0 * (g % 4), 4.0 * (g // 4)
+        item = quad(size=2.0, prim_path=f"/Q{g}")
+        item.local_to_world = translate((x, y, 0.0))
+        quads.append(item)
+        xy = 2.0 * (rng.random((64, 2)) - 0.5)
+        lights += [LightData(f"/L{g}_{k}", "sphere", (20.0, 16.0, 12.0),
+                             position=(x + xy[k, 0], y + xy[k, 1], 0.3), radius=0.01)
+                   for k in range(64)]
+    scene = scene_with(quads, [sparkle_material(sparkle=None, roughness=0.5)], lights,
+                       eye=(6.0, -2.0, 15.0), target=(6.0, 2.0, 0.0))
+    cutoff = 0.04  # E_ref from a light ~0.3 m above a centre: each reaches ~1.6 m
+    flat = Renderer(192, 96, light_cutoff=cutoff, light_tiles=False)
+    tiled = Renderer(192, 96, light_cutoff=cutoff, light_merge=0.0)
+    try:
+        a, b = flat.render(scene)["beauty"], tiled.render(scene)["beauty"]
+        assert flat.stats.lights_per_draw == [64] * groups and flat.stats.tile_draws == 0
+        assert tiled.stats.deferred_draws == groups  # every quad tiled (and deferred)
+        assert tiled.stats.tile_draws > groups
+        assert (a[..., 3] > 0).mean() > 0.05 and a[..., :3].max() > 0.0
         np.testing.assert_array_equal(a, b)
     finally:
         flat.release()

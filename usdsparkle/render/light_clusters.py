@@ -51,6 +51,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..scene.types import CameraData, LightData
+from ..scene.light_reach import NODE_ROWS
 from .lights import UNBOUNDED_REACH2, pack_lights
 from .variants import has_clearcoat
 
@@ -113,10 +114,11 @@ class LightTree:
     """A binary tree over local lights, world space; nodes 0..n-1 are the lights (leaves)
     in their order, internal nodes follow, the root last."""
 
-    rows: np.ndarray       # (nodes, 5, 4) float32 shader rows: a leaf's first three as
-                           # lights.glsl's, a representative's five as merged_lights.glsl's;
-                           # row 0's xyz is set per frame (camera-relative); row 1's w is
-                           # every node's reach test (light_tiles.glsl)
+    rows: np.ndarray       # (nodes, NODE_ROWS, 4) float32 shader rows: a leaf's first three
+                           # as lights.glsl's (the shaders read its first two), a
+                           # representative's four as merged_lights.glsl's; row 0's xyz is set
+                           # per frame (camera-relative); row 1's w is every node's reach test
+                           # (light_tiles.glsl)
     leaves: int
     centre: np.ndarray     # (nodes, 3) float64
     radius: np.ndarray     # (nodes,) every light of the node lies within this of its centre
@@ -132,7 +134,7 @@ class LightTree:
                 ) -> tuple[np.ndarray, np.ndarray]:
         """The shader rows of these nodes, camera-relative (float64 before the cast, as
         pack_lights): the leaves' (3 rows each, the sphere group) and the representatives'
-        (5 rows each, u_merged)."""
+        (NODE_ROWS rows each, merged_lights.glsl's)."""
         rows = self.rows[ids].copy()
         rows[:, 0, :3] = self.centre[ids] - np.asarray(camera_position, np.float64)
         leaf = ids < self.leaves
@@ -213,7 +215,7 @@ def build_tree(lights: list[LightData], reaches: list[float], threshold: float) 
     radius_a = np.array(radius, np.float64)
     reach_a = np.array(node_reach, np.float64)
     nodes = len(centre_a)
-    rows = np.zeros((nodes, 5, 4), np.float32)
+    rows = np.zeros((nodes, NODE_ROWS, 4), np.float32)
     rows[:n, :3] = packed  # the leaves exactly as the flat path packs them
     rows[n:, 1, :3] = np.array(pw[n:], np.float64).reshape(-1, 3)
     # per-pixel test of a representative: beyond reach + radius of its centre, every one of
@@ -226,8 +228,8 @@ def build_tree(lights: list[LightData], reaches: list[float], threshold: float) 
     rows[n:, 1, 3] = np.minimum(test[n:], UNBOUNDED_REACH2)
     rows[:n, 1, 3] = rows[:n, 2, 3]
     cov_a = np.array(cov, np.float64).reshape(-1, 6)
-    rows[n:, 3, :] = cov_a[n:, :4]
-    rows[n:, 4, :2] = cov_a[n:, 4:]
+    rows[n:, 2, :] = cov_a[n:, :4]
+    rows[n:, 3, :2] = cov_a[n:, 4:]
     return LightTree(rows, n, centre_a, radius_a, np.array(spread, np.float64), reach_a,
                      np.array(left, int), np.array(right, int), root,
                      tree_key(lights, reaches, threshold))

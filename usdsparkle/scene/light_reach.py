@@ -30,7 +30,7 @@ TILED_LIGHT_KINDS = ("point", "sphere")
 # rows in all (64 KiB, the GL 4.5 floor of GL_MAX_UNIFORM_BLOCK_SIZE, in whole nodes). A tree
 # over n lights has 2n - 1 nodes, so a scene with more local lights than TILED_MAX_LIGHTS
 # keeps the flat loop.
-NODE_ROWS = 5
+NODE_ROWS = 4  # a leaf's first two rows of lights.glsl's three (and its axis row), a representative's four
 LIGHT_NODE_ROWS = 65536 // 16 // NODE_ROWS * NODE_ROWS
 TILED_MAX_LIGHTS = (LIGHT_NODE_ROWS // NODE_ROWS + 1) // 2
 
