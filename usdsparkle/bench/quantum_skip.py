@@ -68,7 +68,8 @@ def probe_frame(scene, width: int, height: int, **renderer_kw) -> TermProbe:
     frame, p1, p2 = frames
     for p in (p1, p2):
         if not np.array_equal(p["beauty"], frame["beauty"]):
-            raise AssertionError("the term probe changed the beauty")
+            raise RuntimeError("the term probe changed the beauty: its figures would not be "
+                               "those of the image")
     probed = (p1["sparkle"][..., 3] == PROBED) & (p2["sparkle"][..., 3] == PROBED)
     raw = np.stack([p2["sparkle"][..., :3], p2["normal"][..., :3], p2["depth"][..., :3]], -2)
     noise = raw >= 0.0
