@@ -29,7 +29,7 @@ Surface widenedLobes(Surface s, float spread2) {
 // spread2: the lights' angular variance across L seen from P.
 void mergedLight(int i, vec3 P, vec3 N, out vec3 L, out vec3 E, out float spread2) {
     vec3 d = u_nodes[NODE_ROWS * i].xyz - P;
-    float d2 = max(dot(d, d), 1e-12);
+    float d2 = max(dot(d, d), 1e-12);  // irradiance.glsl's floor (core/lights.SHADER_D2_FLOOR)
     L = safeNormalize(d, vec3(0.0, 0.0, 1.0));
     vec4 c0 = u_nodes[NODE_ROWS * i + 2];
     vec4 c1 = u_nodes[NODE_ROWS * i + 3];

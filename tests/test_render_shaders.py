@@ -284,13 +284,15 @@ def test_the_clearcoat_lobe_is_compiled_only_where_a_coat_may_be_on(tmp_path, mo
 
 
 def test_the_shaders_d2_floor_is_the_one_light_culling_assumes():
-    """shaders/irradiance.glsl floors d^2 at core/lights.SHADER_D2_FLOOR (which E_ref of the
-    light cutoff uses, scene/light_reach.py), not the float64 reference's 1e-300 (core/lights
-    says why they differ)."""
+    """shaders/irradiance.glsl (and a merged light's irradiance) floor d^2 at
+    core/lights.SHADER_D2_FLOOR (which E_ref of the light cutoff uses, scene/light_reach.py),
+    not the float64 reference's 1e-300 (core/lights says why they differ)."""
     from usdsparkle.core.lights import SHADER_D2_FLOOR
     text = (shaders_dir() / "irradiance.glsl").read_text(encoding="utf-8")
     floors = re.findall(r"max\(floorD2, ([0-9.eE+-]+)\)", text)
-    assert len(floors) == 2 and all(float(f) == SHADER_D2_FLOOR for f in floors), floors
+    merged = (shaders_dir() / "merged_lights.glsl").read_text(encoding="utf-8")
+    floors += re.findall(r"max\(dot\(d, d\), ([0-9.eE+-]+)\)", merged)
+    assert len(floors) == 3 and all(float(f) == SHADER_D2_FLOOR for f in floors), floors
 
 
 def test_programs_are_cached_per_key():
