@@ -112,3 +112,18 @@ def test_the_shares_count_the_tail_whose_bound_fits_the_budget():
     # the cell bound (0.05 + 0.01 + 0.05 = 0.11 <= 0.122) drops all three of instance 1
     assert at_pre["share_trips_1x1_blocks"] == pytest.approx(2 / 6)
     assert at_pre["share_trips_1x1_blocks_cell_bound"] == pytest.approx(3 / 6)
+
+
+@pytest.mark.parametrize("args, says", [
+    (["nosuch.usda"], "nosuch.usda: no such file"),
+    ([str(PLANE), "--size", "abc"], "--size: 'abc': expected WIDTHxHEIGHT"),
+    ([str(PLANE), "--size", "0x0"], "--size: '0x0': width and height must be above 0"),
+    ([str(PLANE), "--quality", "paper"], "--quality: invalid choice: 'paper'"),
+    ([str(PLANE), "--size", "16x9", "--quality", "filtered"], "smooth LOD"),
+])
+def test_the_command_names_what_it_cannot_measure_and_exits_2(args, says, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        qs.main(args)
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err
+    assert says in err and "Traceback" not in err

@@ -17,7 +17,8 @@ the sparkle is added (what the shader knows when it sums the terms).
 The renderer's `term_probe` switch (shaders/sparkle_quality.glsl, spTermProbe) writes the
 bounds' factors to the AOV targets: probe 1 F, alpha' and the LOD weight, probe 2 the cells'
 bounds. `python -m usdsparkle.bench.quantum_skip SCENE [--time T] [--size WxH]` prints the
-shares (docs/quality.md, "The quantisation skip", quotes them).
+shares (docs/quality.md, "The quantisation skip", quotes them); exit 0, or 2 with a message
+naming the file (and prim, attribute) for bad usage or a scene it cannot measure.
 """
 from __future__ import annotations
 
@@ -27,12 +28,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core.params import FOOTPRINT_QUALITIES
 from ..render.renderer import Renderer
+from ..scene.errors import SceneError
 from .quality import with_sparkle_params
 
 PROBE_AOVS = ("beauty", "sparkle", "normal", "depth")
 PROBED = 2.0  # the flag termProbeOn writes where a footprint draw evaluated the sparkle
 TERMS = 3     # instances and seeds the probe holds (each at most 3)
+
+
+class NotMeasurable(ValueError):
+    """The scene or quality is one the probe cannot measure (the CLI: a message, exit 2)."""
 
 
 @dataclass
@@ -128,7 +135,7 @@ def skip_shares(probe: TermProbe, quantum: str, at: str = "final", seeds: int = 
     leave out with its summed bound at most the quantum's radius of the pixel at `at`
     ("final" value, or "pre" sparkle), level z0 of the footprint mode (w_up = 0)."""
     if np.any(probe.w_up[probe.probed] != 0.0):
-        raise ValueError("smooth LOD (w_up > 0): the probe holds level z0 only")
+        raise NotMeasurable("smooth LOD (w_up > 0): the probe holds level z0 only")
     value = probe.beauty[..., :3]
     if at == "pre":
         value = np.maximum(value - probe.sparkle, 0.0)
@@ -142,8 +149,8 @@ def skip_shares(probe: TermProbe, quantum: str, at: str = "final", seeds: int = 
     n = len(budget)
     live_terms = np.repeat(live, seeds, axis=1)  # loop order: instance, then seed
     peak = np.where(live_terms, np.repeat(alpha, seeds, axis=1), 0.0)
-    cell = peak * probe.cell[sel][:, :grids, :seeds].reshape(n, -1)
-    noise = probe.noise[sel][:, :grids, :seeds].reshape(n, -1) & live_terms
+    cell = peak * probe.cell[sel][:, :grids, :seeds].reshape(n, grids * seeds)
+    noise = probe.noise[sel][:, :grids, :seeds].reshape(n, grids * seeds) & live_terms
     n_live = live_terms.sum(axis=1)
     dead = (~live_terms).sum(axis=1)  # dead instances come last (alpha' falls with |k|)
     seed_tail = np.clip(tail_count(peak, budget) - dead, 0, n_live)
@@ -190,9 +197,11 @@ def study(scene, width: int, height: int, quality: str = "footprint", **renderer
     seeds = max((p.seed_count for p in params), default=0)
     grids = max((p.grid_count for p in params), default=0)
     if seeds > TERMS or grids > TERMS:
-        raise ValueError(f"the probe holds {TERMS} seeds and instances, the scene has "
+        raise NotMeasurable(f"the probe holds {TERMS} seeds and instances, the scene has "
                          f"{seeds} and {grids}")
     probe = probe_frame(scene, width, height, **renderer_kw)
+    if not probe.probed.any():
+        raise NotMeasurable(f"no pixel of the view has a {quality} sparkle: nothing to measure")
     out = {"size": f"{width}x{height}", "quality": quality,
            "sparkle_pixels": int(probe.probed.sum())}
     for at in ("final", "pre"):
@@ -201,18 +210,37 @@ def study(scene, width: int, height: int, quality: str = "footprint", **renderer
     return out
 
 
+def _size(text: str) -> tuple[int, int]:
+    """`--size WxH`: two positive integers."""
+    try:
+        width, height = (int(x) for x in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: expected WIDTHxHEIGHT, e.g. 960x540") from None
+    if width <= 0 or height <= 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: width and height must be above 0")
+    return width, height
+
+
 def main(argv=None) -> None:
+    """Print the study's JSON; bad usage or a scene it cannot measure: a message, exit 2."""
     from ..scene.loader import load_scene
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("scene")
     ap.add_argument("--time", type=float, default=None)
-    ap.add_argument("--size", default="960x540")
-    ap.add_argument("--quality", default="footprint")
+    ap.add_argument("--size", type=_size, default=(960, 540), metavar="WxH")
+    # the probe holds level z0 of the footprint modes (smooth LOD: NotMeasurable)
+    ap.add_argument("--quality", default="footprint", choices=FOOTPRINT_QUALITIES)
     args = ap.parse_args(argv)
-    width, height = (int(x) for x in args.size.lower().split("x"))
-    scene = load_scene(args.scene, args.time, aspect=width / height)
-    result = {"scene": args.scene, "time": args.time,
-              **study(scene, width, height, args.quality)}
+    width, height = args.size
+    try:
+        scene = load_scene(args.scene, args.time, aspect=width / height)
+        result = {"scene": args.scene, "time": args.time,
+                  **study(scene, width, height, args.quality)}
+    except SceneError as exc:  # its message names the file, prim and attribute
+        ap.exit(2, f"{ap.prog}: error: {exc}\n")
+    except NotMeasurable as exc:
+        ap.exit(2, f"{ap.prog}: error: {args.scene}: {exc}\n")
     print(json.dumps(result, indent=1))
 
 
