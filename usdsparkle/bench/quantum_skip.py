@@ -83,7 +83,7 @@ def probe_frame(scene, width: int, height: int, **renderer_kw) -> TermProbe:
     cell = np.where(noise, raw, -1.0 - raw)
     return TermProbe(frame["beauty"], frame["sparkle"][..., :3], probed, p1["sparkle"][..., :3],
                      p1["normal"][..., :3], p1["normal"][..., 3], np.clip(cell, 0.0, 1.0),
-                     noise & (raw > -1.5))
+                     noise)
 
 
 def srgb_encode(u: np.ndarray) -> np.ndarray:
