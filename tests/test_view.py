@@ -378,7 +378,7 @@ def test_compare_split_draws_the_other_method_right_of_the_divider(session):
 @pytest.mark.gl
 def test_interaction_frames_shrink_while_over_budget_and_grow_back(showroom):
     from usdsparkle.bench import viewer as viewer_study
-    from usdsparkle.view.session import INTERACTION_BUDGET_MS, TARGET_FPS, ViewerSession
+    from usdsparkle.view.session import INTERACTION_BUDGET_MS, ViewerSession
     s = ViewerSession(str(showroom), resolution=(96, 54), ssaa=2)
     try:
         s._adapt_divisor(INTERACTION_BUDGET_MS * 2)
@@ -390,7 +390,6 @@ def test_interaction_frames_shrink_while_over_budget_and_grow_back(showroom):
         # leaves no room for the display: over budget
         s._adapt_divisor(1000.0 / viewer_study.TARGET_FPS)
         assert s.interaction_divisor == 3
-        assert viewer_study.TARGET_FPS == TARGET_FPS
     finally:
         s.close()
     fixed = ViewerSession(str(showroom), resolution=(96, 54), ssaa=2, interactive_divisor=3)
