@@ -51,7 +51,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..scene.types import CameraData, LightData
-from ..scene.light_reach import NODE_ROWS
+from ..scene.light_reach import NODE_ROWS, reach_of
 from .lights import UNBOUNDED_REACH2, pack_lights
 from .variants import has_clearcoat
 
@@ -205,7 +205,7 @@ def build_tree(lights: list[LightData], reaches: list[float], threshold: float) 
         # a sphere light's own points lie at its radius from its centre: E|x - c|^2 gains r^2
         weights = w / total if total > 0 else np.full(len(ids), 1.0 / len(ids))
         spread.append(math.sqrt(float(np.trace(m)) + float((weights * size[ids] ** 2).sum())))
-        node_reach.append(math.sqrt(float(p.max()) / threshold) if threshold > 0 else math.inf)
+        node_reach.append(reach_of(float(p.max()), threshold))
         left.append(a)
         right.append(b)
         return len(centre) - 1

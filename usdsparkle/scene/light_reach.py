@@ -82,14 +82,21 @@ def cutoff_irradiance(lights: list[LightData], boxes: list[tuple[np.ndarray, np.
     return cutoff * e_ref
 
 
+def reach_of(power: float, threshold: float) -> float:
+    """The distance beyond which a far-field numerator `power` (E = power / d^2) gives less
+    than the irradiance `threshold`: sqrt(power / threshold); NO_REACH when `threshold` is 0.
+    A light's reach (reaches_at) and a light-tree node's (render/light_clusters.build_tree)."""
+    return math.sqrt(power / threshold) if threshold > 0.0 else NO_REACH
+
+
 def reaches_at(lights: list[LightData], threshold: float) -> list[float]:
     """Per light, the distance beyond which its far-field irradiance is below `threshold`
-    (cutoff_irradiance): sqrt(power / threshold); distant and dome lights, and every light
+    (cutoff_irradiance): reach_of its power; distant and dome lights, and every light
     when `threshold` is 0, reach everywhere."""
     if not threshold > 0.0:
         return [NO_REACH] * len(lights)
     power, infinite = _far_field(lights)
-    return [NO_REACH if inf else math.sqrt(p / threshold) for p, inf in zip(power, infinite)]
+    return [NO_REACH if inf else reach_of(p, threshold) for p, inf in zip(power, infinite)]
 
 
 def light_reaches(lights: list[LightData], boxes: list[tuple[np.ndarray, np.ndarray]],
