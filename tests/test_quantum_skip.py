@@ -56,6 +56,8 @@ def test_the_probe_leaves_paper_mode_alone():
         np.testing.assert_array_equal(images[0][aov], images[1][aov])
     with pytest.raises(ValueError, match="term_probe"):
         Renderer(W, H, term_probe=3)
+    with pytest.raises(ValueError, match="term_probe"):  # the uber program would ignore it
+        Renderer(W, H, uber=True, term_probe=1)
 
 
 def test_the_png_quantum_is_that_of_the_written_png(tmp_path):

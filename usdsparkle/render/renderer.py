@@ -318,7 +318,8 @@ class Renderer:
         the frame a little; programs do not depend on it, so it may be switched between
         frames.
         `term_probe`: measurement only (usdsparkle/bench/quantum_skip.py): 1 or 2 makes the
-        footprint draws write their terms' bounds to the AOV targets in place of the AOVs."""
+        footprint draws write their terms' bounds to the AOV targets in place of the AOVs
+        (not with `uber`: the uber program has no probe)."""
         if width < 1 or height < 1 or ssaa < 1:
             raise ValueError(f"bad render size {width}x{height} ssaa {ssaa}")
         if noise not in NOISE_MODES:
@@ -352,6 +353,8 @@ class Renderer:
         self.zero_weight_skip = bool(zero_weight_skip)
         if term_probe not in (0, 1, 2):
             raise ValueError(f"term_probe must be 0, 1 or 2, got {term_probe!r}")
+        if term_probe and self.uber:  # VariantKey.as_uber drops the switch: no probe drawn
+            raise ValueError("term_probe needs the specialised programs, not uber=True")
         self.term_probe = int(term_probe)
         self.ctx = gl_context()
         self._owner = share
