@@ -322,8 +322,11 @@ def test_each_tiles_header_points_at_its_cells_cut():
 def test_a_representative_carries_its_lights_power_centroid_and_spread():
     lights = _field(40)
     tree = build_tree(lights, [math.inf] * len(lights), 0.0)
-    rows, merged = tree.entries(np.array([tree.root]), np.zeros(3))
-    assert len(rows) == 0 and merged.shape == (NODE_ROWS, 4) == (4, 4)
+    # the root's rows in the frame's node block (what the shaders read), camera at 0
+    block = tree.node_rows(np.zeros(3))
+    assert tree.root >= tree.leaves and block.shape == (len(tree.reach) * NODE_ROWS, 4)
+    merged = block[NODE_ROWS * tree.root:NODE_ROWS * (tree.root + 1)]
+    assert merged.shape == (NODE_ROWS, 4) == (4, 4)
     power = sum(np.asarray(x.radiance) * math.pi * x.radius ** 2 for x in lights)
     np.testing.assert_allclose(merged[1, :3], power, rtol=1e-5)
     pos = np.array([x.position for x in lights])

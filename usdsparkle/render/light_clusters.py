@@ -130,16 +130,6 @@ class LightTree:
     root: int
     key: bytes = b""       # what it was built from (Renderer keeps it while that holds)
 
-    def entries(self, ids: np.ndarray, camera_position: np.ndarray
-                ) -> tuple[np.ndarray, np.ndarray]:
-        """The shader rows of these nodes, camera-relative (float64 before the cast, as
-        pack_lights): the leaves' (3 rows each, the sphere group) and the representatives'
-        (NODE_ROWS rows each, merged_lights.glsl's)."""
-        rows = self.rows[ids].copy()
-        rows[:, 0, :3] = self.centre[ids] - np.asarray(camera_position, np.float64)
-        leaf = ids < self.leaves
-        return rows[leaf, :3].reshape(-1, 4), rows[~leaf].reshape(-1, 4)
-
     def node_rows(self, camera_position: np.ndarray) -> np.ndarray:
         """Every node's NODE_ROWS shader rows, camera-relative, in node order: the frame's
         node block (a leaf's first three rows are the flat path's, pack_lights)."""
