@@ -156,18 +156,26 @@ vec3 spLevel(int z, SparklePoint sp, vec3 viewDir, float cosV, int axis, float s
     return total;
 }
 
-// I_total of a quality mode. Arguments as sparkleIntensity, plus the footprint axes
-// dPdx, dPdy: fine screen derivatives of the sparkle-space position (object P, or rel).
-vec3 sparkleIntensityQuality(vec3 P, vec3 viewDir, vec3 N, vec3 rel, float dist,
-                             vec3 dPdx, vec3 dPdy) {
+// The level z0 of a sample at `dist` (eq 2's x) and, with QUALITY_SMOOTHLOD, the weight wUp
+// of level z0 + 1 (the last level's: z0 + 1 takes it all); 0 without it.
+void spLevels(float dist, out int z0, out float wUp) {
     float x = log2(0.3 * dist + 3.0) / 0.37851162325;
     float zf = floor(x);
-    int z0 = clamp(int(zf), 0, SPARKLE_LEVELS - 1);
-    float wUp = 0.0;
+    z0 = clamp(int(zf), 0, SPARKLE_LEVELS - 1);
+    wUp = 0.0;
     if (QUALITY_SMOOTHLOD != 0) {
         wUp = x - zf;
         if (z0 > SPARKLE_LEVELS - 2) { z0 = SPARKLE_LEVELS - 2; wUp = 1.0; }
     }
+}
+
+// I_total of a quality mode. Arguments as sparkleIntensity, plus the footprint axes
+// dPdx, dPdy: fine screen derivatives of the sparkle-space position (object P, or rel).
+vec3 sparkleIntensityQuality(vec3 P, vec3 viewDir, vec3 N, vec3 rel, float dist,
+                             vec3 dPdx, vec3 dPdy) {
+    int z0;
+    float wUp;
+    spLevels(dist, z0, wUp);
     SparklePoint sp = sparklePoint(P, viewDir, N, rel);
     float cosV = STRETCH != 0 ? abs(dot(viewDir, N)) : 1.0;  // c = 1: no stretch (stretch off)
     // Footprint: area |dPdx x dPdy| and spread along the normal's dominant axis.
@@ -211,14 +219,8 @@ struct SpTermProbe {
 SpTermProbe spTermProbe(vec3 P, vec3 viewDir, vec3 N, vec3 rel, float dist, vec3 dPdx,
                         vec3 dPdy) {
     SpTermProbe probe;
-    float x = log2(0.3 * dist + 3.0) / 0.37851162325;
-    float zf = floor(x);
-    int z0 = clamp(int(zf), 0, SPARKLE_LEVELS - 1);
-    probe.wUp = 0.0;
-    if (QUALITY_SMOOTHLOD != 0) {
-        probe.wUp = x - zf;
-        if (z0 > SPARKLE_LEVELS - 2) { z0 = SPARKLE_LEVELS - 2; probe.wUp = 1.0; }
-    }
+    int z0;
+    spLevels(dist, z0, probe.wUp);  // sparkleIntensityQuality's levels
     int z1 = min(z0 + 1, SPARKLE_LEVELS - 1);
     SparklePoint sp = sparklePoint(P, viewDir, N, rel);
     float cosV = STRETCH != 0 ? abs(dot(viewDir, N)) : 1.0;
@@ -229,7 +231,7 @@ SpTermProbe spTermProbe(vec3 P, vec3 viewDir, vec3 N, vec3 rel, float dist, vec3
     float tenZetaUp = sparkleViewTerms(z1, viewDir, upTerms);
     vec3 jitterDir = vec3(1.0) + (sp.t.x + sp.t.y + sp.t.z) * sp.tScaled;
     float jitterDirInv = 1.0 / max(dot(jitterDir, jitterDir), 1e-30);
-    float skipBeyond = u_spTau * (1.0 + 1e-3) + 1e-4;  // sparklePoint's margin
+    float skipBeyond = flakeSkipBeyond();  // sparklePoint's
     probe.alpha = vec3(0.0);
     probe.alphaUp = vec3(0.0);
     for (int g = 0; g < 3; ++g) {

@@ -239,6 +239,12 @@ float jitterFraction(float jitter, float eta) {
                              : productMod(vec3(jitter), vec3(eta), 1.0).x;
 }
 
+// The squared distance beyond which flakeOutOfReach skips a cell's noise: tau with a margin
+// that keeps the skip exact against float rounding (only clear misses skip).
+float flakeSkipBeyond() {
+    return u_spTau * (1.0 + 1e-3) + 1e-4;
+}
+
 // True when no jitter in [0, 1) can bring this cell's flake onto the sample: rho(j) moves along
 // the fixed direction jitterDir as the jitter j/2 runs over [0, 0.5], so the nearest point of
 // that segment to the cell centre decides. Lets the caller skip the noise on sure misses.
@@ -303,7 +309,7 @@ SparklePoint sparklePoint(vec3 P, vec3 viewDir, vec3 N, vec3 rel) {
     // The margin keeps the skip exact against float rounding (only clear misses skip).
     sp.jitterDir = vec3(1.0) + (sp.t.x + sp.t.y + sp.t.z) * sp.tScaled;
     sp.jitterDirInv = 1.0 / max(dot(sp.jitterDir, sp.jitterDir), 1e-30);
-    sp.skipBeyond = u_spTau * (1.0 + 1e-3) + 1e-4;
+    sp.skipBeyond = flakeSkipBeyond();
 
     return sp;
 }
