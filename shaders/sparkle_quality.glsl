@@ -229,7 +229,7 @@ SpTermProbe spTermProbe(vec3 P, vec3 viewDir, vec3 N, vec3 rel, float dist, vec3
     float tenZeta = sparkleViewTerms(z0, viewDir, viewTerms);
     vec3 upTerms[SEED_COUNT_MAX];
     float tenZetaUp = sparkleViewTerms(z1, viewDir, upTerms);
-    vec3 jitterDir = vec3(1.0) + (sp.t.x + sp.t.y + sp.t.z) * sp.tScaled;
+    vec3 jitterDir = flakeJitterDir(sp.t, sp.tScaled);  // sparklePoint's (WITH_NOISE only)
     float jitterDirInv = 1.0 / max(dot(jitterDir, jitterDir), 1e-30);
     float skipBeyond = flakeSkipBeyond();  // sparklePoint's
     probe.alpha = vec3(0.0);
@@ -242,11 +242,8 @@ SpTermProbe spTermProbe(vec3 P, vec3 viewDir, vec3 N, vec3 rel, float dist, vec3
         probe.alphaUp[g] = spInstanceWeight(sparkleGrid(g, z1, tenZetaUp), sqrtArea, cosV);
         for (int s = 0; s < min(SEED_COUNT, 3); ++s) {
             SparkleCell cell = sparkleCell(sp, grid, viewTerms[s]);
-            vec3 a = cell.frac - 0.75;
-            vec3 A = a + dot(a, sp.t) * sp.tScaled;
-            float j = JITTER != 0 ? clamp(-dot(A, jitterDir) * jitterDirInv, 0.0, 0.5) : 0.25;
-            vec3 nearest = A + j * jitterDir;
-            float delta = dot(nearest, nearest);
+            float delta = flakeNearestDelta(cell.frac, sp.t, sp.tScaled, jitterDir, jitterDirInv,
+                                            JITTER != 0);
             float bound = delta < u_spTau ? pow((u_spTau - delta) / u_spTau, u_spFalloff) : 0.0;
             bool noise = JITTER != 0 && WITH_NOISE != 0 && !(delta > skipBeyond);
             probe.cell[g][s] = noise ? bound : -1.0 - bound;

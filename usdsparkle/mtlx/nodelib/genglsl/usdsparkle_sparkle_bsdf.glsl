@@ -245,16 +245,29 @@ float flakeSkipBeyond() {
     return u_spTau * (1.0 + 1e-3) + 1e-4;
 }
 
-// True when no jitter in [0, 1) can bring this cell's flake onto the sample: rho(j) moves along
-// the fixed direction jitterDir as the jitter j/2 runs over [0, 0.5], so the nearest point of
-// that segment to the cell centre decides. Lets the caller skip the noise on sure misses.
-bool flakeOutOfReach(vec3 cellFrac, vec3 t, vec3 tScaled, vec3 jitterDir, float jitterDirInv,
-                     float skipBeyond) {
+// rho((1,1,1)) under eq 8's stretch (t, tScaled): the direction the jitter moves rho along.
+vec3 flakeJitterDir(vec3 t, vec3 tScaled) {
+    return vec3(1.0) + (t.x + t.y + t.z) * tScaled;
+}
+
+// The smallest rho.rho of this cell's flake: rho(j) moves along the fixed direction jitterDir
+// as the jitter j/2 runs over [0, 0.5], so the nearest point of that segment to the cell
+// centre decides (`jitter` false: the one point j = 0.25, the flake of jitter 0.5).
+float flakeNearestDelta(vec3 cellFrac, vec3 t, vec3 tScaled, vec3 jitterDir,
+                        float jitterDirInv, bool jitter) {
     vec3 a = cellFrac - 0.75;
     vec3 A = a + dot(a, t) * tScaled;
-    float j = clamp(-dot(A, jitterDir) * jitterDirInv, 0.0, 0.5);
+    float j = jitter ? clamp(-dot(A, jitterDir) * jitterDirInv, 0.0, 0.5) : 0.25;
     vec3 nearest = A + j * jitterDir;
-    return dot(nearest, nearest) > skipBeyond;
+    return dot(nearest, nearest);
+}
+
+// True when no jitter in [0, 1) can bring this cell's flake onto the sample (its nearest
+// point, flakeNearestDelta, is beyond skipBeyond). Lets the caller skip the noise on sure
+// misses.
+bool flakeOutOfReach(vec3 cellFrac, vec3 t, vec3 tScaled, vec3 jitterDir, float jitterDirInv,
+                     float skipBeyond) {
+    return flakeNearestDelta(cellFrac, t, tScaled, jitterDir, jitterDirInv, true) > skipBeyond;
 }
 
 // One flake's intensity with its colour tint (eqs 6, 8-10 and docs/model.md): `cellFrac` is
@@ -307,7 +320,7 @@ SparklePoint sparklePoint(vec3 P, vec3 viewDir, vec3 N, vec3 rel) {
     // D = rho((1,1,1)) fixed per pixel: a sample whose whole segment j in [0, 0.5] stays
     // outside the flake radius gets no flake whatever the noise says, and skips the noise.
     // The margin keeps the skip exact against float rounding (only clear misses skip).
-    sp.jitterDir = vec3(1.0) + (sp.t.x + sp.t.y + sp.t.z) * sp.tScaled;
+    sp.jitterDir = flakeJitterDir(sp.t, sp.tScaled);
     sp.jitterDirInv = 1.0 / max(dot(sp.jitterDir, sp.jitterDir), 1e-30);
     sp.skipBeyond = flakeSkipBeyond();
 
