@@ -46,9 +46,9 @@ void main() {
     surf.F0 = g3.rgb;
     surf.F90 = vec3(1.0);
     surf.alpha = g1.w;
-    // WITH_CLEARCOAT 0: no deferred draw has a clearcoat (0 everywhere, as its draw shades
-    // it), so shadeLight's clearcoat block folds away.
-    surf.clearcoat = WITH_CLEARCOAT != 0 ? g2.w : 0.0;
+    // read only with WITH_CLEARCOAT (brdf.glsl leaves the lobe out without it: no deferred
+    // draw has a coat, 0 everywhere in the G-buffer)
+    surf.clearcoat = g2.w;
     surf.clearcoatAlpha = g3.w;
     surf.emissive = vec3(0.0);   // the draw added it, with its other lights
     surf.opacity = 1.0;          // opaque draws only
