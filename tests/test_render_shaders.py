@@ -268,6 +268,17 @@ def test_the_clearcoat_lobe_is_compiled_only_where_a_coat_may_be_on(tmp_path, mo
         assert not _keys(scene(SparkleParams(), clearcoat=0.0))[0].clearcoat
         assert _keys(scene(clearcoat=0.4))[0].clearcoat
         assert [k.clearcoat for k in renderer.variant_keys(textured)] == [True]
+        # a textured coat roughness without a coat: nothing reads it, so it is not sampled
+        rough = scene()
+        rough.materials["/Mat"].textures["clearcoatRoughness"] = TextureRef(str(path))
+        [bare] = renderer.variant_keys(rough)
+        assert not bare.clearcoat and "clearcoatRoughness" not in bare.textures
+        assert not bare.uvs
+        coated = scene(clearcoat=0.4)
+        coated.materials["/Mat"].textures["clearcoatRoughness"] = TextureRef(str(path))
+        [key] = renderer.variant_keys(coated)
+        assert key.clearcoat and "clearcoatRoughness" in key.textures and key.uvs
+        assert np.array_equal(renderer.render(rough)["beauty"], renderer.render(scene())["beauty"])
         without = [renderer.render(scene(p))["beauty"] for p in (None, SparkleParams())]
         monkeypatch.setattr(renderer_module, "has_clearcoat", lambda values, varying: True)
         assert _keys(scene())[0].clearcoat

@@ -634,13 +634,18 @@ class Renderer:
                 rest = False
             blended = mtlx is None and not cutout and ("opacity" in textures or "opacity" in fed
                                                        or float(values["opacity"]) < 1.0)
+            coat = mtlx is None and has_clearcoat(values, set(textures) | set(fed))
+            if not coat and "clearcoatRoughness" in textures:
+                # without a coat nothing reads its roughness: the texture is not bound or
+                # sampled (and needs no UVs)
+                textures = {n: t for n, t in textures.items() if n != "clearcoatRoughness"}
             key = VariantKey(
                 lights=counts,
                 textures=tuple(n for n in TEXTURE_INPUTS if n in textures and n != "normal"),
                 normal_map="normal" in textures,
                 uvs=bool(textures),
                 vertex_colors=material is None and item.colors is not None,
-                clearcoat=mtlx is None and has_clearcoat(values, set(textures) | set(fed)),
+                clearcoat=coat,
                 primvars=fed,
                 # Object-space sparkle on a skinned mesh: the grid on the rest pose.
                 rest_positions=rest, light_tiles=tiled,
