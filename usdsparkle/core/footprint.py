@@ -222,7 +222,7 @@ def _layer_means(tau: float, falloff: float, jitter_values: np.ndarray,
 def _layer_means_many(taus, fall: int, jitter_values: np.ndarray,
                       jitter_weights: np.ndarray) -> list[np.ndarray]:
     """`_layer_means` of several taus that share an integer falloff 1 <= F <= 8 and a jitter
-    distribution, in one pass: the same values bit for bit (the same float operations on each
+    distribution, together: the same values bit for bit (the same float operations on each
     element; tests/test_footprint_table.py checks it), at a fraction of the cost per table.
     A jitter at a time: its needles s (every table's layers) sorted once; only those the flake
     reaches (s > 0, the sorted suffix) are counted, by one searchsorted per quadrature row,
