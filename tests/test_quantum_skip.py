@@ -12,6 +12,7 @@ import pytest
 from usdsparkle.bench import quantum_skip as qs
 from usdsparkle.render.imagefile import write_image
 from usdsparkle.render.renderer import Renderer
+from usdsparkle.render.textures import srgb_to_linear
 from usdsparkle.scene.loader import load_scene
 
 W, H = 240, 135  # instance 0 live in part of the plane, 1 and 2 nowhere (alpha' 0)
@@ -64,7 +65,7 @@ def test_the_png_quantum_is_that_of_the_written_png(tmp_path):
     # values at the centre of their 8-bit code: a drop of 0.99 radius keeps the code, 2.01
     # radii (one whole step) changes it, in the PNG write_image makes
     codes = np.array([3.0, 10.0, 40.0, 128.0, 200.0, 250.0])
-    centre = qs.srgb_decode(codes / 255.0)
+    centre = srgb_to_linear(codes / 255.0)
     alpha = np.ones_like(centre)
     radius = qs.png_half_step(centre, alpha)
     rows = np.stack([centre, centre - 0.99 * radius, centre - 2.01 * radius])

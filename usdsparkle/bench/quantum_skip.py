@@ -30,6 +30,7 @@ import numpy as np
 
 from ..core.params import FOOTPRINT_QUALITIES
 from ..render.renderer import Renderer
+from ..render.textures import linear_to_srgb, srgb_to_linear
 from ..scene.errors import SceneError
 from .quality import with_sparkle_params
 
@@ -86,22 +87,18 @@ def probe_frame(scene, width: int, height: int, **renderer_kw) -> TermProbe:
                      noise)
 
 
-def srgb_encode(u: np.ndarray) -> np.ndarray:
-    u = np.clip(u, 0.0, 1.0)
-    return np.where(u <= 0.0031308, 12.92 * u, 1.055 * np.power(u, 1 / 2.4) - 0.055)
-
-
-def srgb_decode(s: np.ndarray) -> np.ndarray:
-    s = np.clip(s, 0.0, 1.0)
-    return np.where(s <= 0.04045, s / 12.92, np.power((s + 0.055) / 1.055, 2.4))
+def _code_edge(code: np.ndarray) -> np.ndarray:
+    """The linear value at 8-bit sRGB code position `code` (a half-integer: a step's edge),
+    clamped to [0, 1]."""
+    return srgb_to_linear(np.clip(code / 255.0, 0.0, 1.0))
 
 
 def png_half_step(value: np.ndarray, alpha: np.ndarray) -> np.ndarray:
     """Half the linear width of the 8-bit sRGB code step holding each premultiplied value
     (the PNG stores value / alpha; the result is premultiplied again)."""
     u = np.where(alpha > 0, value / np.maximum(alpha, 1e-30), 0.0)
-    code = np.round(255.0 * srgb_encode(u))
-    width = srgb_decode((code + 0.5) / 255.0) - srgb_decode((code - 0.5) / 255.0)
+    code = np.round(255.0 * linear_to_srgb(np.clip(u, 0.0, 1.0)))
+    width = _code_edge(code + 0.5) - _code_edge(code - 0.5)
     return alpha * 0.5 * width
 
 
@@ -116,7 +113,7 @@ def png_clip_radius(value: np.ndarray, alpha: np.ndarray) -> np.ndarray:
     """png_half_step, or where a channel is at code 255 the drop that leaves it there (an
     upper limit: a clipped channel hides any drop that stays above the code's lower edge)."""
     u = np.where(alpha > 0, value / np.maximum(alpha, 1e-30), 0.0)
-    above = alpha * np.maximum(u - srgb_decode(254.5 / 255.0), 0.0)
+    above = alpha * np.maximum(u - _code_edge(np.float64(254.5)), 0.0)
     return np.maximum(png_half_step(value, alpha), above)
 
 
