@@ -244,7 +244,7 @@ SpTermProbe spTermProbe(vec3 P, vec3 viewDir, vec3 N, vec3 rel, float dist, vec3
             SparkleCell cell = sparkleCell(sp, grid, viewTerms[s]);
             float delta = flakeNearestDelta(cell.frac, sp.t, sp.tScaled, jitterDir, jitterDirInv,
                                             JITTER != 0);
-            float bound = delta < u_spTau ? pow((u_spTau - delta) / u_spTau, u_spFalloff) : 0.0;
+            float bound = delta < u_spTau ? flakeProfile(delta) : 0.0;
             bool noise = JITTER != 0 && WITH_NOISE != 0 && !(delta > skipBeyond);
             probe.cell[g][s] = noise ? bound : -1.0 - bound;
         }

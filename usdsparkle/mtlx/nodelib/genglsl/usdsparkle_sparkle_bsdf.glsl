@@ -270,6 +270,12 @@ bool flakeOutOfReach(vec3 cellFrac, vec3 t, vec3 tScaled, vec3 jitterDir, float 
     return flakeNearestDelta(cellFrac, t, tScaled, jitterDir, jitterDirInv, true) > skipBeyond;
 }
 
+// The flake profile ((tau - delta) / tau)^falloff at rho.rho = delta < tau (eqs 9-10, I / peak):
+// flakeTerm's, and the quantisation study's bound of a cell (sparkle_quality.glsl).
+float flakeProfile(float delta) {
+    return pow((u_spTau - delta) / u_spTau, u_spFalloff);
+}
+
 // One flake's intensity with its colour tint (eqs 6, 8-10 and docs/model.md): `cellFrac` is
 // fract(p), `jitter` the fraction of eq 6, `t`/`tScaled` the grazing stretch of eq 8.
 vec3 flakeTerm(vec3 cellFrac, float jitter, vec3 t, vec3 tScaled, uvec3 cellHash, int s,
@@ -278,7 +284,7 @@ vec3 flakeTerm(vec3 cellFrac, float jitter, vec3 t, vec3 tScaled, uvec3 cellHash
     vec3 rho = dp + dot(dp, t) * tScaled;
     float delta = dot(rho, rho);
     if (delta >= u_spTau) return vec3(0.0);
-    float I = u_spPeak * pow((u_spTau - delta) / u_spTau, u_spFalloff);
+    float I = u_spPeak * flakeProfile(delta);
     vec3 tint = vec3(1.0);
 
     if (COLOR_VARIATION != 0) {
